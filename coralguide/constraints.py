@@ -1,0 +1,101 @@
+"""The safety constraints every plan must hold, as vectorised predicates.
+
+``VehicleConstraint`` keeps a vehicle inside the bounds and its body clear of
+obstacles and the seabed; ``TetherConstraint`` keeps the pair within reach of the
+tether (with a margin) and the hanging catenary clear of obstacles and the seabed.
+The planner's searches, the scenario validation and the plan checker all ask these
+same two objects, so "feasible" means one thing everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from coralguide.obstacles import FloatArray
+from coralguide.tether import CatenaryBatch, catenary_batch
+from coralguide.world import World
+
+
+@dataclass(frozen=True)
+class VehicleConstraint:
+    """A vehicle as a sphere of ``radius_m`` that must stay ``clearance_m`` further clear.
+
+    ``required_m`` = radius + clearance is the smallest world clearance the planner
+    accepts for the vehicle's reference point.
+    """
+
+    world: World
+    radius_m: float
+    clearance_m: float
+    surface: bool = False
+
+    @property
+    def required_m(self) -> float:
+        return self.radius_m + self.clearance_m
+
+    def clearance(self, points: FloatArray, cutoff_m: float = np.inf) -> FloatArray:
+        """World clearance of the reference points (obstacles and seabed)."""
+        return self.world.clearance(points, cutoff_m)
+
+    def ok(self, points: FloatArray, extra_m: float = 0.0) -> NDArray[np.bool_]:
+        """Inside the bounds and at least ``required_m + extra_m`` clear."""
+        p = np.asarray(points, float)
+        inside = self.world.bounds.contains(p, margin_m=self.radius_m)
+        need = self.required_m + extra_m
+        return inside & (self.clearance(p, cutoff_m=need + 1.0) >= need)
+
+
+@dataclass(frozen=True)
+class TetherConstraint:
+    """Tether of ``length_m`` between the ASV and AUV attachment points.
+
+    A pair is feasible when the attachment points are at most ``max_chord_ratio *
+    length_m`` apart (slack in reserve) and every lumped point of the catenary is
+    ``clearance_m`` clear of obstacles and the seabed. ``clearance_m`` should include
+    half the lumped-point spacing so that the segments between points are clear too.
+    """
+
+    world: World
+    length_m: float
+    asv_attach_ned: tuple[float, float, float]
+    auv_attach_ned: tuple[float, float, float]
+    clearance_m: float = 0.1
+    n_points: int = 32
+    max_chord_ratio: float = 0.95
+
+    @property
+    def point_spacing_m(self) -> float:
+        return self.length_m / (self.n_points - 1)
+
+    def shapes(self, asv_ned: FloatArray, auv_ned: FloatArray) -> CatenaryBatch:
+        """Catenaries for (M, 3) ASV and AUV reference positions."""
+        a = np.atleast_2d(np.asarray(asv_ned, float)) + np.asarray(self.asv_attach_ned)
+        b = np.atleast_2d(np.asarray(auv_ned, float)) + np.asarray(self.auv_attach_ned)
+        return catenary_batch(a, b, self.length_m, self.n_points)
+
+    def chord_ok(self, asv_ned: FloatArray, auv_ned: FloatArray) -> NDArray[np.bool_]:
+        a = np.atleast_2d(np.asarray(asv_ned, float)) + np.asarray(self.asv_attach_ned)
+        b = np.atleast_2d(np.asarray(auv_ned, float)) + np.asarray(self.auv_attach_ned)
+        return np.linalg.norm(b - a, axis=-1) <= self.max_chord_ratio * self.length_m
+
+    def clearance(self, asv_ned: FloatArray, auv_ned: FloatArray) -> FloatArray:
+        """(M,) smallest world clearance along each tether (lumped points)."""
+        shapes = self.shapes(asv_ned, auv_ned)
+        # Skip the two end points: they sit on the vehicles, whose own clearance is
+        # checked by the vehicle constraint.
+        inner = shapes.points[:, 1:-1]
+        need = self.clearance_m + 1.0
+        return self.world.clearance(inner, cutoff_m=need).min(axis=-1)
+
+    def ok(self, asv_ned: FloatArray, auv_ned: FloatArray, extra_m: float = 0.0) -> NDArray[np.bool_]:
+        """Feasible pairs: within reach and clear along the whole cable."""
+        asv = np.atleast_2d(np.asarray(asv_ned, float))
+        auv = np.atleast_2d(np.asarray(auv_ned, float))
+        result = self.chord_ok(asv, auv)
+        if result.any():
+            idx = np.flatnonzero(result)
+            result[idx] = self.clearance(asv[idx], auv[idx]) >= self.clearance_m + extra_m
+        return result

@@ -1,0 +1,162 @@
+"""Obstacles in the local NED frame and their exact signed distance fields.
+
+Every obstacle answers ``signed_distance(points)`` for an ``(N, 3)`` array of NED
+points (north, east, down; metres): negative inside, zero on the surface, positive
+outside, and never larger than the true Euclidean distance to the solid. That last
+property (the field is 1-Lipschitz) is what lets the planner and the checker turn
+samples into guarantees: if a point is ``c + h/2`` clear, every point within
+``h/2`` of it is at least ``c`` clear.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+class Obstacle(Protocol):
+    """What the world needs of an obstacle."""
+
+    def signed_distance(self, points: FloatArray) -> FloatArray:
+        """Signed distance [m] of each NED point in ``points`` (N, 3) to the solid."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """The obstacle as the plan file writes it."""
+        ...
+
+    def aabb(self) -> tuple[FloatArray, FloatArray]:
+        """Axis-aligned bounding box (min NED, max NED)."""
+        ...
+
+
+def _box_sdf(points: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    centre = 0.5 * (lo + hi)
+    half = 0.5 * (hi - lo)
+    q = np.abs(points - centre) - half
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    inside = np.minimum(q.max(axis=-1), 0.0)
+    return outside + inside
+
+
+@dataclass(frozen=True)
+class Box:
+    """Axis-aligned box from ``min_ned`` to ``max_ned`` (metres, NED)."""
+
+    min_ned: tuple[float, float, float]
+    max_ned: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        if any(lo >= hi for lo, hi in zip(self.min_ned, self.max_ned)):
+            raise ValueError("box min must be below max on every axis")
+
+    def signed_distance(self, points: FloatArray) -> FloatArray:
+        return _box_sdf(np.asarray(points, float), np.asarray(self.min_ned), np.asarray(self.max_ned))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "box", "min": list(self.min_ned), "max": list(self.max_ned)}
+
+    def aabb(self) -> tuple[FloatArray, FloatArray]:
+        return np.asarray(self.min_ned, float), np.asarray(self.max_ned, float)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """Vertical cylinder: axis at ``center_ne`` (north, east), ``radius_m``, spanning
+    depths ``down_m = (top, bottom)`` (down positive, top < bottom).
+
+    A monopile that pierces the surface and stands on the seabed has a top above the
+    water (negative down) and a bottom at or below the seabed depth.
+    """
+
+    center_ne: tuple[float, float]
+    radius_m: float
+    down_m: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        if self.radius_m <= 0:
+            raise ValueError("cylinder radius must be positive")
+        if self.down_m[0] >= self.down_m[1]:
+            raise ValueError("cylinder down range must be (top, bottom) with top < bottom")
+
+    def signed_distance(self, points: FloatArray) -> FloatArray:
+        p = np.asarray(points, float)
+        radial = np.hypot(p[..., 0] - self.center_ne[0], p[..., 1] - self.center_ne[1]) - self.radius_m
+        mid = 0.5 * (self.down_m[0] + self.down_m[1])
+        half = 0.5 * (self.down_m[1] - self.down_m[0])
+        vertical = np.abs(p[..., 2] - mid) - half
+        w = np.stack([radial, vertical], axis=-1)
+        return np.linalg.norm(np.maximum(w, 0.0), axis=-1) + np.minimum(w.max(axis=-1), 0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "type": "cylinder",
+            "center": list(self.center_ne),
+            "radius": self.radius_m,
+            "down": list(self.down_m),
+        }
+
+    def aabb(self) -> tuple[FloatArray, FloatArray]:
+        n, e = self.center_ne
+        r = self.radius_m
+        return (
+            np.array([n - r, e - r, self.down_m[0]]),
+            np.array([n + r, e + r, self.down_m[1]]),
+        )
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """Sphere of ``radius_m`` centred at ``center_ned``."""
+
+    center_ned: tuple[float, float, float]
+    radius_m: float
+
+    def __post_init__(self) -> None:
+        if self.radius_m <= 0:
+            raise ValueError("sphere radius must be positive")
+
+    def signed_distance(self, points: FloatArray) -> FloatArray:
+        p = np.asarray(points, float)
+        return np.linalg.norm(p - np.asarray(self.center_ned), axis=-1) - self.radius_m
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"type": "sphere", "center": list(self.center_ned), "radius": self.radius_m}
+
+    def aabb(self) -> tuple[FloatArray, FloatArray]:
+        c = np.asarray(self.center_ned, float)
+        return c - self.radius_m, c + self.radius_m
+
+
+def _triple(value: Any, what: str) -> tuple[float, float, float]:
+    arr = [float(v) for v in value]
+    if len(arr) != 3:
+        raise ValueError(f"{what} needs 3 numbers [north, east, down], got {len(arr)}")
+    return (arr[0], arr[1], arr[2])
+
+
+def _pair(value: Any, what: str) -> tuple[float, float]:
+    arr = [float(v) for v in value]
+    if len(arr) != 2:
+        raise ValueError(f"{what} needs 2 numbers, got {len(arr)}")
+    return (arr[0], arr[1])
+
+
+def obstacle_from_dict(data: dict[str, Any]) -> Obstacle:
+    """Build an obstacle from its plan-file / scenario-file form.
+
+    Raises ``ValueError`` (with the offending key in the message) on bad input.
+    """
+    kind = data.get("type")
+    if kind == "box":
+        return Box(_triple(data["min"], "min"), _triple(data["max"], "max"))
+    if kind == "cylinder":
+        return Cylinder(_pair(data["center"], "center"), float(data["radius"]), _pair(data["down"], "down"))
+    if kind == "sphere":
+        return Sphere(_triple(data["center"], "center"), float(data["radius"]))
+    raise ValueError(f"unknown obstacle type {kind!r}: use 'box', 'cylinder' or 'sphere'")

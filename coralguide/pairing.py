@@ -1,0 +1,187 @@
+"""Step 1b of Algorithm 1: the second vehicle's path, computed with the first one's and the tether.
+
+A coordinated A* over states ``(follower_state, k)``: the follower at a lattice or
+arc state while the leader is at its k-th waypoint. From each state both vehicles
+may move (the follower by one of its moves, the leader to waypoint k + 1), or one
+of them waits while the other moves. Every transition is accepted only if the
+follower's move is collision-free and the tether between the pair is feasible at
+its end and midway (within reach, clear of obstacles and the seabed, vehicles apart).
+The cost is the transition's duration at the vehicles' top speeds plus a weighted
+follower path length, so the result is a fast, short, synchronized pairing in which
+the leader waits when the follower cannot keep up, never a tether violation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coralguide.astar import astar
+from coralguide.constraints import TetherConstraint
+from coralguide.motion import ArcMotion, GridMotion
+
+
+@dataclass
+class Pairing:
+    """Synchronized waypoints of both vehicles.
+
+    ``leader_index[i]`` is the leader waypoint the pair is at in synchronized step i;
+    ``follower_points[i]`` the follower's position then. ``follower_geometry[i]`` holds
+    the follower's dense points from step i to step i + 1 (end included).
+    """
+
+    leader_index: np.ndarray  # (M,) ints, non-decreasing, 0 .. K-1
+    follower_points: np.ndarray  # (M, 3)
+    follower_geometry: list[np.ndarray]  # M - 1 arrays
+    expansions: int
+
+
+@dataclass(frozen=True)
+class PairingSettings:
+    path_weight: float = 0.5  # weight of follower path length (in seconds at top speed)
+    heuristic_weight: float = 2.0
+    min_separation_m: float = 1.2  # vehicles' centres never closer (hull + margin)
+    max_expansions: int = 150_000
+
+
+def pair_follower(
+    leader_points: np.ndarray,
+    leader_speed_m_s: float,
+    follower: GridMotion | ArcMotion,
+    follower_start,
+    follower_goal: np.ndarray,
+    follower_speed_m_s: float,
+    tether: TetherConstraint,
+    leader_is_asv: bool,
+    *,
+    follower_goal_yaw_rad: float | None = None,
+    settings: PairingSettings = PairingSettings(),
+) -> Pairing:
+    """Coordinated search of the follower against the leader's waypoints.
+
+    Raises ``SearchFailed`` when no tether-feasible pairing exists.
+    """
+    lead = np.asarray(leader_points, float)
+    last = lead.shape[0] - 1
+    seg = np.linalg.norm(np.diff(lead, axis=0), axis=1)
+    remaining = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+    goal = np.asarray(follower_goal, float)
+    v1, v2 = leader_speed_m_s, follower_speed_m_s
+    w = settings.path_weight
+
+    def pairs_ok(lead_pts: np.ndarray, foll_pts: np.ndarray) -> np.ndarray:
+        apart = np.linalg.norm(lead_pts - foll_pts, axis=1) >= settings.min_separation_m
+        ok = apart.copy()
+        if ok.any():
+            idx = np.flatnonzero(ok)
+            if leader_is_asv:
+                ok[idx] = tether.ok(lead_pts[idx], foll_pts[idx])
+            else:
+                ok[idx] = tether.ok(foll_pts[idx], lead_pts[idx])
+        return ok
+
+    end_cache: dict = {}
+
+    def successors(state):
+        s2, k = state
+        here = follower.position(s2)
+        moves = follower.expand(s2)
+        m = len(moves.states)
+        out = []
+        advances = (0, 1) if k < last else (0,)
+        # Candidate list: follower moves with the leader waiting or advancing, plus the
+        # follower waiting while the leader advances.
+        cand_states, lead_end, lead_mid, foll_end, foll_mid, lengths, pens, geoms, dks = ([] for _ in range(9))
+        for dk in advances:
+            lead_e = lead[k + dk]
+            lead_m = 0.5 * (lead[k] + lead_e)
+            if m:
+                cand_states.extend(moves.states)
+                lead_end.append(np.repeat(lead_e[None], m, 0))
+                lead_mid.append(np.repeat(lead_m[None], m, 0))
+                foll_end.append(moves.ends)
+                foll_mid.append(moves.mids)
+                lengths.append(moves.lengths)
+                pens.append(moves.penalties)
+                geoms.extend(moves.geometry)
+                dks.extend([dk] * m)
+            if dk == 1:
+                cand_states.append(s2)
+                lead_end.append(lead_e[None])
+                lead_mid.append(lead_m[None])
+                foll_end.append(here[None])
+                foll_mid.append(here[None])
+                lengths.append(np.zeros(1))
+                pens.append(np.zeros(1))
+                geoms.append(here[None])
+                dks.append(1)
+        if not cand_states:
+            return out
+        le, lm = np.concatenate(lead_end), np.concatenate(lead_mid)
+        fe, fm = np.concatenate(foll_end), np.concatenate(foll_mid)
+        dk_arr = np.array(dks)
+        # End configurations recur (many parents reach the same (state, k)): cache them.
+        end_keys = [(follower.key(c), k + int(d)) for c, d in zip(cand_states, dks)]
+        ok = np.array([end_cache.get(ek, True) for ek in end_keys])
+        unknown = np.array([ek not in end_cache for ek in end_keys])
+        if unknown.any():
+            idx = np.flatnonzero(unknown)
+            res = pairs_ok(le[idx], fe[idx])
+            for i, r in zip(idx.tolist(), res.tolist()):
+                end_cache[end_keys[i]] = r
+            ok[idx] = res
+        if ok.any():
+            idx = np.flatnonzero(ok)
+            ok[idx] = pairs_ok(lm[idx], fm[idx])
+        length2 = np.concatenate(lengths)
+        pen2 = np.concatenate(pens)
+        length1 = np.where(dk_arr == 1, seg[min(k, last - 1)] if last > 0 else 0.0, 0.0)
+        cost = np.maximum(length1 / v1, length2 / v2) + w * length2 * (1.0 + pen2) / v2
+        for i in np.flatnonzero(ok):
+            out.append(((cand_states[i], k + int(dk_arr[i])), float(cost[i]), geoms[i]))
+        return out
+
+    def heuristic(state) -> float:
+        s2, k = state
+        d2 = float(np.linalg.norm(follower.position(s2) - goal))
+        return settings.heuristic_weight * (max(remaining[k] / v1, d2 / v2) + w * d2 / v2)
+
+    def finish(state):
+        s2, k = state
+        if k != last:
+            return None
+        if isinstance(follower, ArcMotion):
+            shot = follower.connect(s2, goal, follower_goal_yaw_rad, reach_m=8.0 * follower.step)
+        else:
+            shot = follower.connect(s2, goal)
+        if shot is None:
+            return None
+        length, pts = shot
+        lead_rep = np.repeat(lead[last][None], len(pts), 0)
+        if not pairs_ok(lead_rep, pts).all():
+            return None
+        return length / v2 * (1.0 + w), pts
+
+    def key(state):
+        return (follower.key(state[0]), state[1])
+
+    result = astar(
+        (follower_start, 0),
+        successors,
+        heuristic,
+        is_goal=lambda s: False,
+        key=key,
+        finish=finish,
+        max_expansions=settings.max_expansions,
+    )
+    states = result.states
+    leader_index = [s[1] for s in states] + [last]
+    follower_pts = [follower.position(s[0]) for s in states] + [goal]
+    geometry = list(result.payloads) + [result.finish_payload]
+    return Pairing(
+        leader_index=np.array(leader_index),
+        follower_points=np.array(follower_pts),
+        follower_geometry=geometry,
+        expansions=result.expansions,
+    )

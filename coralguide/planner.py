@@ -1,0 +1,464 @@
+"""The CoralGuide planner: Algorithm 1 end to end, and the paper's A* ablation baseline.
+
+``plan(scenario)`` runs, for the first vehicle (``--first``) and then the second:
+
+1. A* for the first vehicle (``search``), with the clearance, depth and tether-reach
+   heuristics; tether-aware coordinated A* for the second (``pairing``);
+2. shortcuts and Bezier corner smoothing (``smoothing``);
+3. trapezoidal timing and synchronization (eqs. 2-4, ``timing``) and the QP
+   optimization of J (``optimize``);
+4. cubic-spline velocity smoothing and sampling every 0.1 s (``trajectory``);
+
+then verifies the result with the same checker as ``coralguide check``. A plan that
+fails the check is re-planned with wider margins; one that still fails is refused.
+The core reads no clock: pass a ``stopwatch`` (e.g. ``time.perf_counter``) to get
+computation times in the metrics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable
+
+import numpy as np
+
+from coralguide import __version__
+from coralguide.astar import SearchFailed
+from coralguide.constraints import TetherConstraint, VehicleConstraint
+from coralguide.grid import ClearanceLattice
+from coralguide.metrics import plan_metrics
+from coralguide.motion import ArcMotion, CostWeights, GridMotion, segment_points
+from coralguide.optimize import OptimizationSettings, optimize_progress
+from coralguide.pairing import Pairing, PairingSettings, pair_follower
+from coralguide.planfile import FORMAT, VERSION, PlanData, parse_plan, to_json_safe
+from coralguide.scenario import Scenario
+from coralguide.search import PathResult, TetherReach, resample_polyline, search_path
+from coralguide.smoothing import arc_lengths, project_to_curve, round_corners, shortcut
+from coralguide.timing import VehiclePath, independent_knots, synchronize, trapezoid_time
+from coralguide.trajectory import (
+    Progress,
+    Trajectory,
+    heading_yaw,
+    interpolated_yaw,
+    limit_ratio,
+    point_at,
+    sample_times,
+    sample_vehicle,
+)
+from coralguide.verify import CheckReport, check_plan
+
+VEHICLES = ("asv", "auv")
+
+
+class PlanningError(RuntimeError):
+    """No acceptable plan, with the scenario field to change and how."""
+
+    def __init__(self, source: str, field: str, reason: str) -> None:
+        super().__init__(f"{source}: {field}: {reason}")
+        self.source = source
+        self.field = field
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Planner settings; the defaults are the CoralGuide method as evaluated."""
+
+    first_vehicle: str | None = None  # None: the scenario's choice
+    baseline: bool = False  # the paper's ablation row (plain A*, no pairing/sync/optimization)
+    sample_dt_s: float = 0.1
+    weights: CostWeights = field(default_factory=CostWeights)
+    pairing: PairingSettings = field(default_factory=PairingSettings)
+    optimization: OptimizationSettings = field(default_factory=OptimizationSettings)
+    heuristic_weight: float = 1.5
+    retries: int = 2  # re-plans with wider margins if the check fails
+
+
+@dataclass
+class PlanResult:
+    """A verified plan: the plan-file dict, its parsed form, check report and metrics."""
+
+    plan: dict[str, Any]
+    data: PlanData
+    report: CheckReport
+    metrics: dict[str, Any]
+    attempts: int
+
+
+class _Clock:
+    def __init__(self, stopwatch: Callable[[], float] | None) -> None:
+        self._sw = stopwatch
+        self.spent: dict[str, float] = {}
+
+    def measure(self, name: str, fn: Callable[[], Any]) -> Any:
+        if self._sw is None:
+            return fn()
+        t0 = self._sw()
+        out = fn()
+        self.spent[name] = self.spent.get(name, 0.0) + self._sw() - t0
+        return out
+
+
+@dataclass
+class _Setup:
+    """Per-attempt constraints and motion models."""
+
+    scenario: Scenario
+    lattice: ClearanceLattice
+    constraints: dict[str, VehicleConstraint]
+    tether: TetherConstraint
+    motions: dict[str, GridMotion | ArcMotion]
+    starts: dict[str, Any]
+
+
+def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float) -> _Setup:
+    world = scenario.world
+    constraints = {
+        v: VehicleConstraint(world, scenario.task(v).radius_m, scenario.task(v).clearance_m + widen_m, surface=v == "asv")
+        for v in VEHICLES
+    }
+    base = scenario.tether_constraint()
+    tether = replace(base, clearance_m=base.clearance_m + 1.5 * widen_m)
+    cap = max(c.required_m for c in constraints.values()) + options.weights.influence_m + 1.0
+    lattice = ClearanceLattice(world, scenario.resolution_m, cap_m=cap)
+    auv = scenario.auv
+    motions: dict[str, GridMotion | ArcMotion] = {
+        "auv": GridMotion(lattice, constraints["auv"], np.array(auv.start_ned), min_down_m=auv.radius_m, weights=options.weights),
+        "asv": ArcMotion(constraints["asv"], scenario.resolution_m, scenario.asv.min_turn_radius_m, weights=options.weights),
+    }
+    starts = {"auv": "start", "asv": (scenario.asv.start_ned[0], scenario.asv.start_ned[1], scenario.asv.start_yaw_rad)}
+    return _Setup(scenario, lattice, constraints, tether, motions, starts)
+
+
+def _reach(scenario: Scenario, leader: str) -> TetherReach:
+    """Horizontal reach of the tether around the second vehicle's corridor."""
+    follower = "auv" if leader == "asv" else "asv"
+    auv = scenario.auv
+    depth = max(auv.start_ned[2], auv.goal_ned[2]) + scenario.tether.auv_attach_ned[2] - scenario.tether.asv_attach_ned[2]
+    chord = 0.95 * scenario.tether.length_m
+    reach = math.sqrt(max(chord**2 - depth**2, 0.25))
+    task = scenario.task(follower)
+    return TetherReach(np.array([task.start_ned, task.goal_ned], float), reach)
+
+
+def _search(setup: _Setup, vehicle: str, reach: TetherReach | None, options: PlannerOptions) -> PathResult:
+    task = setup.scenario.task(vehicle)
+    try:
+        return search_path(
+            setup.motions[vehicle],
+            setup.starts[vehicle],
+            np.array(task.goal_ned),
+            goal_yaw_rad=task.goal_yaw_rad if vehicle == "asv" else None,
+            reach=reach,
+            heuristic_weight=options.heuristic_weight,
+        )
+    except SearchFailed as exc:
+        raise PlanningError(
+            setup.scenario.source,
+            f"{vehicle}.goal_ned",
+            f"unreachable from {vehicle}.start_ned ({exc}); move the goal out of enclosed space, lower the "
+            f"clearance or the ASV's turning radius, or refine resolution_m",
+        ) from None
+
+
+def _smooth_auv_leader(setup: _Setup, nodes: np.ndarray) -> np.ndarray:
+    """Shortcut then round the first vehicle's lattice path (AUV: holonomic)."""
+    c = setup.constraints["auv"]
+    step = setup.lattice.res / 2.0
+
+    def straight_ok(i: int, j: int) -> bool:
+        return bool(c.ok(segment_points(nodes[i], nodes[j], step), extra_m=step / 2).all())
+
+    kept = nodes[shortcut(len(nodes), straight_ok)]
+    return round_corners(kept, lambda pts: bool(c.ok(pts, extra_m=0.06).all()), step_m=0.1)
+
+
+def _pairs_ok(setup: _Setup, leader: str, lead_pts: np.ndarray, foll_pts: np.ndarray, min_sep: float) -> np.ndarray:
+    apart = np.linalg.norm(lead_pts - foll_pts, axis=1) >= min_sep
+    if leader == "asv":
+        return apart & setup.tether.ok(lead_pts, foll_pts)
+    return apart & setup.tether.ok(foll_pts, lead_pts)
+
+
+def _follower_path(setup: _Setup, leader: str, lead_wp: np.ndarray, pairing: Pairing, options: PlannerOptions) -> tuple[np.ndarray, np.ndarray]:
+    """The second vehicle's dense curve and the arc position of each synchronized step."""
+    follower = "auv" if leader == "asv" else "asv"
+    pts = pairing.follower_points
+    pieces = [pts[:1]]
+    sync_s = [0.0]
+    for a, g in zip(pts[:-1], pairing.follower_geometry):
+        seg = np.concatenate([a[None], g])
+        sync_s.append(sync_s[-1] + float(np.linalg.norm(np.diff(seg, axis=0), axis=1).sum()))
+        pieces.append(g)
+    raw_curve = np.concatenate(pieces)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(raw_curve, axis=0), axis=1) > 1e-9])
+    raw_curve = raw_curve[keep]
+    raw_sync = np.minimum(np.array(sync_s), arc_lengths(raw_curve)[-1])
+    if follower == "asv":
+        return raw_curve, raw_sync
+
+    lead_at = lead_wp[pairing.leader_index]
+    lead_mid = 0.5 * (lead_at[:-1] + lead_at[1:])
+    c = setup.constraints["auv"]
+    step = setup.lattice.res / 2.0
+    min_sep = options.pairing.min_separation_m
+
+    def linear(i: int, j: int) -> np.ndarray:
+        f = (np.arange(i, j + 1) - i) / (j - i)
+        return pts[i] + f[:, None] * (pts[j] - pts[i])
+
+    def straight_ok(i: int, j: int) -> bool:
+        if not c.ok(segment_points(pts[i], pts[j], step), extra_m=step / 2).all():
+            return False
+        line = linear(i, j)
+        mids = 0.5 * (line[:-1] + line[1:])
+        return bool(_pairs_ok(setup, leader, np.concatenate([lead_at[i : j + 1], lead_mid[i:j]]), np.concatenate([line, mids]), min_sep).all())
+
+    kept = shortcut(len(pts), straight_ok)
+    new_pts = pts.copy()
+    for i, j in zip(kept[:-1], kept[1:]):
+        new_pts[i : j + 1] = linear(i, j)
+    poly = new_pts[kept]
+    poly_s = arc_lengths(poly)
+    seg_s = np.concatenate([poly_s[:1], poly_s])
+    sync = np.empty(len(pts))
+    for n_k, (i, j) in enumerate(zip(kept[:-1], kept[1:])):
+        f = (np.arange(i, j + 1) - i) / (j - i)
+        sync[i : j + 1] = poly_s[n_k] + f * (poly_s[n_k + 1] - poly_s[n_k])
+    del seg_s
+    curve = round_corners(poly, lambda p: bool(c.ok(p, extra_m=0.06).all()), step_m=0.1)
+    curve_s = arc_lengths(curve)
+    mapped = project_to_curve(curve, curve_s, new_pts, sync * (curve_s[-1] / max(poly_s[-1], 1e-9)), window_m=1.5)
+    mapped[0], mapped[-1] = 0.0, curve_s[-1]
+    on_curve = point_at_curve(curve, curve_s, mapped)
+    mids = point_at_curve(curve, curve_s, 0.5 * (mapped[:-1] + mapped[1:]))
+    if _pairs_ok(setup, leader, np.concatenate([lead_at, lead_mid]), np.concatenate([on_curve, mids]), min_sep).all():
+        return curve, mapped
+    dense = round_corners(poly, lambda p: False, step_m=0.1)  # the shortcut polyline, densified
+    return dense, sync
+
+
+def point_at_curve(curve: np.ndarray, curve_s: np.ndarray, s: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.interp(s, curve_s, curve[:, a]) for a in range(3)])
+
+
+def _time_synchronized(paths: dict[str, VehiclePath], options: PlannerOptions) -> tuple[np.ndarray, dict[str, Progress], dict[str, Any]]:
+    """Eqs. 2-4, the J optimization and spline smoothing; stretch time until within limits."""
+    sync = synchronize([paths[v] for v in VEHICLES])
+    knots = sync.knot_times_s
+    info: dict[str, Any] = {}
+    for _ in range(10):
+        progress = {}
+        for v in VEHICLES:
+            p = paths[v]
+            res = optimize_progress(knots, p.sync_s, options.optimization)
+            progress[v] = Progress(knots, res.knot_values_m)
+            info[v] = {"J_before": res.cost_before, "J_after": res.cost_after, "optimized": res.success, "spline": progress[v].kind}
+        ratio = max(limit_ratio(paths[v], progress[v]) for v in VEHICLES)
+        if ratio <= 1.0:
+            break
+        knots = knots * (math.sqrt(ratio) * 1.03)
+    info["time_stretch"] = float(knots[-1] / sync.knot_times_s[-1])
+    return knots, progress, info
+
+
+def _stop_and_go(path: VehiclePath, knots: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Baseline timing: each segment from rest at eq. (2)'s law, speed dropping to 0 at its end."""
+    a, vmax = path.max_accel_m_s2, path.max_speed_m_s
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    tau = np.clip(t - knots[seg], 0.0, None)
+    t_acc = vmax / a
+    dist = np.where(tau < t_acc, 0.5 * a * tau**2, 0.5 * a * t_acc**2 + vmax * (tau - t_acc))
+    speed = np.where(tau < t_acc, a * tau, vmax)
+    seg_len = np.diff(path.sync_s)[seg]
+    done = dist >= seg_len
+    s = path.sync_s[seg] + np.minimum(dist, seg_len)
+    speed = np.where(done, 0.0, speed)
+    finished = t >= knots[-1]
+    s = np.where(finished, path.sync_s[-1], s)
+    speed = np.where(finished, 0.0, speed)
+    return s, speed
+
+
+def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str, Any]) -> dict[str, Any]:
+    w = scenario.world
+    return to_json_safe(
+        {
+            "format": FORMAT,
+            "version": VERSION,
+            "scenario": scenario.name,
+            "frame": "local_ned",
+            "origin": {"lat_deg": scenario.origin.lat_deg, "lon_deg": scenario.origin.lon_deg, "alt_m": scenario.origin.alt_m},
+            "bounds": {"north": list(w.bounds.north_m), "east": list(w.bounds.east_m), "down": [0.0, w.bounds.max_depth_m]},
+            "seabed": w.seabed.to_dict(),
+            "tether": {
+                "length_m": scenario.tether.length_m,
+                "asv_attach": list(scenario.tether.asv_attach_ned),
+                "auv_attach": list(scenario.tether.auv_attach_ned),
+                "lumped_points": scenario.tether.lumped_points,
+            },
+            "first_vehicle": leader,
+            "limits": {
+                v: {
+                    "max_speed": scenario.task(v).max_speed_m_s,
+                    "max_accel": scenario.task(v).max_accel_m_s2,
+                    "clearance": scenario.task(v).clearance_m,
+                    "radius": scenario.task(v).radius_m,
+                    **({"min_turn_radius": scenario.task(v).min_turn_radius_m} if v == "asv" else {}),
+                }
+                for v in VEHICLES
+            },
+            "t": traj.t_s,
+            "vehicles": {v: {"position": traj.position[v], "velocity": traj.velocity[v], "yaw": traj.yaw[v]} for v in VEHICLES},
+            "waypoints": [
+                {"t": float(tw), "asv": traj.waypoints["asv"][i], "auv": traj.waypoints["auv"][i]} for i, tw in enumerate(traj.waypoint_t_s)
+            ],
+            "obstacles": [o.to_dict() for o in w.obstacles],
+            "metrics": {},
+            "planner": {"name": "coralguide", "version": __version__, **extra},
+        }
+    )
+
+
+def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, clock: _Clock) -> tuple[Trajectory, dict[str, Any]]:
+    scenario = setup.scenario
+    follower = "auv" if leader == "asv" else "asv"
+    res = scenario.resolution_m
+
+    def lead_path() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        found = _search(setup, leader, _reach(scenario, leader), options)
+        curve = _smooth_auv_leader(setup, found.nodes) if leader == "auv" else found.points
+        wp, wp_s = resample_polyline(curve, res)
+        return curve, wp, wp_s
+
+    lead_curve, lead_wp, lead_wp_s = clock.measure(f"C{leader.upper()}", lead_path)
+    ftask = scenario.task(follower)
+
+    def follow() -> tuple[Pairing, np.ndarray, np.ndarray]:
+        try:
+            pairing = pair_follower(
+                lead_wp,
+                scenario.task(leader).max_speed_m_s,
+                setup.motions[follower],
+                setup.starts[follower],
+                np.array(ftask.goal_ned),
+                ftask.max_speed_m_s,
+                setup.tether,
+                leader_is_asv=leader == "asv",
+                follower_goal_yaw_rad=ftask.goal_yaw_rad if follower == "asv" else None,
+                settings=options.pairing,
+            )
+        except SearchFailed as exc:
+            other = follower
+            raise PlanningError(
+                scenario.source,
+                "tether.length_m",
+                f"the {follower.upper()} cannot follow the {leader.upper()}'s path with the tether clear ({exc}); "
+                f"try --first {other}, a longer tether, or goals closer together",
+            ) from None
+        curve, sync_s = _follower_path(setup, leader, lead_wp, pairing, options)
+        return pairing, curve, sync_s
+
+    pairing, foll_curve, foll_sync = clock.measure(f"C{follower.upper()}", follow)
+
+    def timed() -> tuple[Trajectory, dict[str, Any]]:
+        lead_sync = lead_wp_s[pairing.leader_index]
+        lead_sync = np.minimum(lead_sync, arc_lengths(lead_curve)[-1])
+        paths = {
+            leader: VehiclePath(leader, lead_curve, arc_lengths(lead_curve), lead_sync, scenario.task(leader).max_speed_m_s, scenario.task(leader).max_accel_m_s2),
+            follower: VehiclePath(follower, foll_curve, arc_lengths(foll_curve), foll_sync, ftask.max_speed_m_s, ftask.max_accel_m_s2),
+        }
+        knots, progress, info = _time_synchronized(paths, options)
+        t = sample_times(float(knots[-1]), options.sample_dt_s)
+        pos, vel, yaw, wps = {}, {}, {}, {}
+        for v in VEHICLES:
+            pos[v], vel[v] = sample_vehicle(paths[v], progress[v], t)
+            wps[v] = point_at(paths[v], progress[v](knots))
+        pos["asv"][:, 2] = 0.0
+        vel["asv"][:, 2] = 0.0
+        wps["asv"][:, 2] = 0.0
+        yaw["asv"] = heading_yaw(vel["asv"], scenario.asv.start_yaw_rad)
+        yaw["auv"] = interpolated_yaw(progress["auv"](t) / max(paths["auv"].length_m, 1e-9), scenario.auv.start_yaw_rad, scenario.auv.goal_yaw_rad)
+        info["expansions"] = {"pairing": pairing.expansions}
+        info["synchronized_waypoints"] = len(knots)
+        return Trajectory(t, pos, vel, yaw, knots, wps), info
+
+    traj, info = clock.measure("CTRAJ", timed)
+    return traj, info
+
+
+def _baseline_trajectory(setup: _Setup, leader: str, options: PlannerOptions, clock: _Clock) -> tuple[Trajectory, dict[str, Any]]:
+    scenario = setup.scenario
+    follower = "auv" if leader == "asv" else "asv"
+    found = {}
+    found[leader] = clock.measure(f"C{leader.upper()}", lambda: _search(setup, leader, _reach(scenario, leader), options))
+    found[follower] = clock.measure(f"C{follower.upper()}", lambda: _search(setup, follower, None, options))
+
+    def timed() -> tuple[Trajectory, dict[str, Any]]:
+        paths, knots = {}, {}
+        for v in VEHICLES:
+            task = scenario.task(v)
+            curve = found[v].points
+            cs = arc_lengths(curve)
+            node_s = project_to_curve(curve, cs, found[v].nodes, np.linspace(0, cs[-1], len(found[v].nodes)), window_m=cs[-1] + 1)
+            node_s[0], node_s[-1] = 0.0, cs[-1]
+            node_s = np.unique(node_s)
+            paths[v] = VehiclePath(v, curve, cs, node_s, task.max_speed_m_s, task.max_accel_m_s2)
+            knots[v] = independent_knots(paths[v])
+        duration = max(float(k[-1]) for k in knots.values())
+        t = sample_times(duration, options.sample_dt_s)
+        pos, vel, yaw = {}, {}, {}
+        for v in VEHICLES:
+            s, speed = _stop_and_go(paths[v], knots[v], t)
+            pos[v] = point_at(paths[v], s)
+            from coralguide.trajectory import tangent_at
+
+            vel[v] = tangent_at(paths[v], s) * speed[:, None]
+        pos["asv"][:, 2] = 0.0
+        vel["asv"][:, 2] = 0.0
+        yaw["asv"] = heading_yaw(vel["asv"], scenario.asv.start_yaw_rad)
+        yaw["auv"] = np.full(len(t), scenario.auv.start_yaw_rad)
+        wt = np.array([0.0, duration])
+        wps = {v: np.stack([pos[v][0], pos[v][-1]]) for v in VEHICLES}
+        return Trajectory(t, pos, vel, yaw, wt, wps), {"baseline": True}
+
+    return clock.measure("CTRAJ", timed)
+
+
+def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwatch: Callable[[], float] | None = None) -> PlanResult:
+    """Plan both vehicles for ``scenario``; raises ``PlanningError`` when it cannot.
+
+    A CoralGuide plan always passes ``check_plan``; the baseline is returned as it is,
+    violations and all (that is what it is for).
+    """
+    leader = options.first_vehicle or scenario.first_vehicle
+    if leader not in VEHICLES:
+        raise PlanningError(scenario.source, "first_vehicle", f"must be 'asv' or 'auv', got {leader!r}")
+    last_report: CheckReport | None = None
+    attempts = options.retries + 1 if not options.baseline else 1
+    for attempt in range(attempts):
+        clock = _Clock(stopwatch)
+        setup = _setup(scenario, options, widen_m=0.1 * attempt)
+        build = _baseline_trajectory if options.baseline else _coralguide_trajectory
+        traj, info = build(setup, leader, options, clock)
+        info["attempt"] = attempt + 1
+        plan_dict = _assemble(scenario, leader, traj, info)
+        data = parse_plan(plan_dict, f"<plan of {scenario.name}>")
+        report = check_plan(data)
+        if report.ok or options.baseline:
+            metrics = plan_metrics(data, report)
+            for key in ("CASV", "CAUV", "CTRAJ"):
+                metrics[key] = clock.spent.get(key) if stopwatch is not None else None
+            if stopwatch is not None:
+                metrics["CTOTAL"] = sum(clock.spent.values())
+            plan_dict["metrics"] = to_json_safe(metrics)
+            data.metrics = plan_dict["metrics"]
+            return PlanResult(plan_dict, data, report, plan_dict["metrics"], attempt + 1)
+        last_report = report
+    assert last_report is not None
+    first = "; ".join(str(v) for v in last_report.violations[:3])
+    raise PlanningError(scenario.source, "(plan)", f"no plan passed verification after {attempts} attempts: {first}")
+
+
+__all__ = ["PlanResult", "PlannerOptions", "PlanningError", "plan", "trapezoid_time"]

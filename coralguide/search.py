@@ -1,0 +1,131 @@
+"""Step 1 of Algorithm 1: A* for the first vehicle, with CoralGuide's heuristics.
+
+The cost of a move is its length times ``1 + penalties``: a distance-field term that
+keeps clearance from obstacles, a depth-change term for the AUV, a turning term for
+the ASV, and a tether-reach term that keeps the first vehicle within the tether's
+horizontal reach of the corridor the second vehicle must travel (its start-goal
+segment). The heuristic is the straight-line distance to the goal, inflated by
+``heuristic_weight`` (weighted A*, bounded suboptimality ``heuristic_weight``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from coralguide.astar import SearchFailed, astar
+from coralguide.motion import ArcMotion, GridMotion, Moves
+
+
+@dataclass(frozen=True)
+class TetherReach:
+    """Soft limit on how far the first vehicle strays from the second one's corridor.
+
+    ``corridor`` is the second vehicle's start and goal (2, 3); ``reach_m`` the
+    horizontal distance the tether can span at the working depth.
+    """
+
+    corridor: np.ndarray
+    reach_m: float
+    weight: float = 4.0
+    free_fraction: float = 0.6
+
+    def penalty(self, points: np.ndarray) -> np.ndarray:
+        a = self.corridor[0, :2]
+        b = self.corridor[1, :2]
+        ab = b - a
+        denom = float(ab @ ab)
+        p = np.atleast_2d(points)[:, :2]
+        t = np.zeros(len(p)) if denom < 1e-12 else np.clip(((p - a) @ ab) / denom, 0.0, 1.0)
+        dist = np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+        excess = np.maximum(dist / self.reach_m - self.free_fraction, 0.0)
+        return self.weight * excess**2
+
+
+@dataclass
+class PathResult:
+    """A vehicle's searched path: dense points from start to goal and search effort."""
+
+    points: np.ndarray  # (P, 3) NED, start first, goal last, spacing <= half the resolution
+    nodes: np.ndarray  # (Q, 3) the search states' positions (the A* waypoints), start and goal included
+    expansions: int
+
+
+def _successors(motion: GridMotion | ArcMotion, reach: TetherReach | None):
+    def successors(state):
+        moves: Moves = motion.expand(state)
+        if not moves.states:
+            return []
+        pen = moves.penalties
+        if reach is not None:
+            pen = pen + reach.penalty(moves.ends)
+        costs = moves.lengths * (1.0 + pen)
+        return list(zip(moves.states, costs.tolist(), moves.geometry))
+
+    return successors
+
+
+def search_path(
+    motion: GridMotion | ArcMotion,
+    start_state,
+    goal_ned: np.ndarray,
+    *,
+    goal_yaw_rad: float | None = None,
+    reach: TetherReach | None = None,
+    heuristic_weight: float = 1.5,
+    max_expansions: int = 200_000,
+) -> PathResult:
+    """A* from ``start_state`` to the exact ``goal_ned`` with the motion model's moves.
+
+    Raises ``SearchFailed`` when the goal cannot be reached.
+    """
+    goal = np.asarray(goal_ned, float)
+    start_pos = motion.position(start_state)
+    if isinstance(motion, ArcMotion):
+        shot_reach = 20.0 * motion.step
+
+        def finish(state):
+            return motion.connect(state, goal, goal_yaw_rad, reach_m=shot_reach)
+    else:
+
+        def finish(state):
+            return motion.connect(state, goal)
+
+    def heuristic(state) -> float:
+        return heuristic_weight * float(np.linalg.norm(motion.position(state) - goal))
+
+    result = astar(
+        start_state,
+        _successors(motion, reach),
+        heuristic,
+        is_goal=lambda s: False,
+        key=motion.key,
+        finish=finish,
+        max_expansions=max_expansions,
+    )
+    pieces = [start_pos[None, :]] + list(result.payloads)
+    pieces.append(result.finish_payload)
+    points = np.concatenate(pieces)
+    nodes = np.array([motion.position(s) for s in result.states] + [goal])
+    # Drop repeated points (a zero-length final connection).
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(points, axis=0), axis=1) > 1e-9])
+    return PathResult(points=points[keep], nodes=nodes, expansions=result.expansions)
+
+
+def resample_polyline(points: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``spacing_m`` (or slightly less) along a polyline, both ends kept.
+
+    Returns the points and their arc-length positions.
+    """
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(cum[-1])
+    count = max(1, int(math.ceil(total / spacing_m)))
+    s = np.linspace(0.0, total, count + 1)
+    out = np.column_stack([np.interp(s, cum, points[:, a]) for a in range(points.shape[1])])
+    return out, s
+
+
+__all__ = ["PathResult", "SearchFailed", "TetherReach", "resample_polyline", "search_path"]

@@ -1,0 +1,167 @@
+"""Independent re-verification of a plan file (``coralguide check``).
+
+Nothing here trusts the planner: the plan's own samples are interpolated (cubic
+Hermite on positions and velocities) at ``dense_dt_s``, the tether is rebuilt as a
+catenary at every dense instant, and every constraint of the contract is tested:
+
+- vehicles: inside the bounds, bodies (spheres of ``radius``) clear of obstacles and
+  the seabed, apart from each other, the ASV on its constant surface level;
+- tether: attachment points no further apart than its length, every lumped point
+  clear of obstacles and above the seabed;
+- limits: speed within ``max_speed`` and acceleration within ``max_accel``;
+- synchronization: both vehicles at each synchronized waypoint at its time, sample
+  spacing at most 0.1 s.
+
+Violations are merged into time intervals so that a report says what and when.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from coralguide.planfile import MAX_SAMPLE_SPACING_S, VEHICLES, PlanData
+from coralguide.tether import catenary_batch
+
+SPEED_TOLERANCE = 1.02
+ACCEL_TOLERANCE = 1.10
+WAYPOINT_TOLERANCE_M = 0.05
+CHECK_TETHER_POINTS = 64
+
+
+@dataclass
+class Violation:
+    """A constraint broken from ``start_s`` to ``end_s`` (plan time)."""
+
+    kind: str  # collision, seabed, bounds, separation, surface, tether_length, tether_collision, speed, accel, sync, sampling
+    subject: str  # asv, auv, tether, plan
+    start_s: float
+    end_s: float
+    detail: str
+
+    def __str__(self) -> str:
+        when = f"t={self.start_s:.2f} s" if self.end_s - self.start_s < 1e-9 else f"t={self.start_s:.2f}-{self.end_s:.2f} s"
+        return f"{when}: {self.subject}: {self.kind}: {self.detail}"
+
+
+@dataclass
+class Inspection:
+    """Dense samples of a plan with every clearance the checks and metrics need."""
+
+    t_s: np.ndarray
+    position: dict[str, np.ndarray]
+    tether_points: np.ndarray  # (N, P, 3)
+    body_obstacle_m: dict[str, np.ndarray]  # body surface to nearest obstacle (N,)
+    body_seabed_m: dict[str, np.ndarray]  # body surface to the seabed (N,)
+    tether_obstacle_m: np.ndarray  # (N,) nearest lumped point to an obstacle
+    tether_seabed_m: np.ndarray  # (N,)
+    chord_m: np.ndarray  # (N,)
+    separation_m: np.ndarray  # (N,) distance between the vehicles' bodies
+
+
+@dataclass
+class CheckReport:
+    violations: list[Violation] = field(default_factory=list)
+    inspection: Inspection | None = None
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    def count(self, kinds: set[str]) -> int:
+        return sum(1 for v in self.violations if v.kind in kinds)
+
+
+def _intervals(t: np.ndarray, bad: np.ndarray) -> list[tuple[int, int]]:
+    """Index runs (first, last) where ``bad`` holds."""
+    if not bad.any():
+        return []
+    idx = np.flatnonzero(bad)
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends = np.concatenate([idx[breaks], [idx[-1]]])
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def inspect(plan: PlanData, dense_dt_s: float = 0.025) -> Inspection:
+    """Dense samples of both vehicles and the tether, with their clearances."""
+    t = plan.t_s
+    n = int(np.ceil(t[-1] / dense_dt_s))
+    td = np.unique(np.concatenate([np.linspace(0.0, t[-1], n + 1), t]))
+    pos = {v: CubicHermiteSpline(t, plan.position[v], plan.velocity[v], axis=0)(td) for v in VEHICLES}
+    world = plan.world
+    body_obs, body_bed = {}, {}
+    for v in VEHICLES:
+        r = plan.limits[v].radius_m
+        body_obs[v] = world.obstacle_distance(pos[v]) - r
+        body_bed[v] = world.seabed.clearance(pos[v]) - r
+    shapes = catenary_batch(pos["asv"] + plan.asv_attach_ned, pos["auv"] + plan.auv_attach_ned, plan.tether_length_m, CHECK_TETHER_POINTS)
+    inner = shapes.points[:, 1:-1]
+    tether_obs = world.obstacle_distance(inner).min(axis=1)
+    tether_bed = world.seabed.clearance(inner).min(axis=1)
+    sep = np.linalg.norm(pos["asv"] - pos["auv"], axis=1) - plan.limits["asv"].radius_m - plan.limits["auv"].radius_m
+    return Inspection(td, pos, shapes.points, body_obs, body_bed, tether_obs, tether_bed, shapes.chord_m, sep)
+
+
+def check_plan(plan: PlanData, dense_dt_s: float = 0.025) -> CheckReport:
+    """Every violation of the plan contract, merged into time intervals."""
+    report = CheckReport()
+    out = report.violations
+    t = plan.t_s
+    spacing = np.diff(t)
+    if np.any(spacing > MAX_SAMPLE_SPACING_S + 1e-9):
+        i = int(np.argmax(spacing))
+        out.append(Violation("sampling", "plan", float(t[i]), float(t[i + 1]), f"samples {spacing[i]:.3f} s apart (at most {MAX_SAMPLE_SPACING_S} s)"))
+    ins = inspect(plan, dense_dt_s)
+    report.inspection = ins
+    td = ins.t_s
+
+    def add(kind: str, subject: str, bad: np.ndarray, values: np.ndarray, describe) -> None:
+        for a, b in _intervals(td, bad):
+            worst = a + int(np.argmin(values[a : b + 1]))
+            out.append(Violation(kind, subject, float(td[a]), float(td[b]), describe(worst)))
+
+    bounds = plan.world.bounds
+    for v in VEHICLES:
+        p = ins.position[v]
+        r = plan.limits[v].radius_m
+        inside = bounds.contains(p, margin_m=0.0)
+        add("bounds", v, ~inside, np.zeros(len(td)), lambda i, p=p: f"at {np.round(p[i], 2).tolist()}, outside the bounds")
+        add("collision", v, ins.body_obstacle_m[v] < 0, ins.body_obstacle_m[v],
+            lambda i, v=v: f"body {-ins.body_obstacle_m[v][i]:.3f} m inside an obstacle")
+        add("seabed", v, ins.body_seabed_m[v] < 0, ins.body_seabed_m[v],
+            lambda i, v=v: f"body {-ins.body_seabed_m[v][i]:.3f} m into the seabed")
+        del r
+    surface = np.abs(ins.position["asv"][:, 2] - plan.position["asv"][0, 2]) > 1e-3
+    add("surface", "asv", surface, -np.abs(ins.position["asv"][:, 2]), lambda i: f"ASV down {ins.position['asv'][i, 2]:.3f} m, not its surface value")
+    add("separation", "plan", ins.separation_m < 0, ins.separation_m, lambda i: f"vehicles' bodies overlap by {-ins.separation_m[i]:.3f} m")
+    over = ins.chord_m - plan.tether_length_m
+    add("tether_length", "tether", over > 1e-6, -over, lambda i: f"ends {ins.chord_m[i]:.3f} m apart, tether is {plan.tether_length_m:.3f} m")
+    add("tether_collision", "tether", ins.tether_obstacle_m < 0, ins.tether_obstacle_m, lambda i: f"{-ins.tether_obstacle_m[i]:.3f} m inside an obstacle")
+    add("tether_seabed", "tether", ins.tether_seabed_m < 0, ins.tether_seabed_m, lambda i: f"{-ins.tether_seabed_m[i]:.3f} m below the seabed")
+
+    for v in VEHICLES:
+        lim = plan.limits[v]
+        speed = np.linalg.norm(plan.velocity[v], axis=1)
+        fast = speed > lim.max_speed_m_s * SPEED_TOLERANCE
+        for a, b in _intervals(t, fast):
+            worst = a + int(np.argmax(speed[a : b + 1]))
+            out.append(Violation("speed", v, float(t[a]), float(t[b]), f"{speed[worst]:.3f} m/s, limit {lim.max_speed_m_s:.3f} m/s"))
+        accel = np.linalg.norm(np.diff(plan.velocity[v], axis=0), axis=1) / np.diff(t)
+        hard = accel > lim.max_accel_m_s2 * ACCEL_TOLERANCE
+        for a, b in _intervals(t[:-1], hard):
+            worst = a + int(np.argmax(accel[a : b + 1]))
+            out.append(Violation("accel", v, float(t[a]), float(t[b + 1]), f"{accel[worst]:.3f} m/s², limit {lim.max_accel_m_s2:.3f} m/s²"))
+
+    for i, wt in enumerate(plan.waypoint_t_s):
+        for v in VEHICLES:
+            at = np.array([np.interp(wt, td, ins.position[v][:, a]) for a in range(3)])
+            miss = float(np.linalg.norm(at - plan.waypoints[v][i]))
+            if miss > WAYPOINT_TOLERANCE_M:
+                out.append(Violation("sync", v, float(wt), float(wt), f"waypoint {i} missed by {miss:.3f} m"))
+    if np.any(np.diff(plan.waypoint_t_s) < 0):
+        out.append(Violation("sync", "plan", 0.0, float(t[-1]), "waypoint times go backwards"))
+    out.sort(key=lambda v: (v.start_s, v.kind))
+    return report

@@ -1,0 +1,1 @@
+"""Run logs: MCAP recording, reading and deviation analysis (not built yet)."""
