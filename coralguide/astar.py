@@ -54,11 +54,13 @@ def astar(
     start_key = key(start)
     g: dict[Hashable, float] = {start_key: 0.0}
     parent: dict[Hashable, tuple[Hashable | None, S, Any]] = {start_key: (None, start, None)}
-    frontier: list[tuple[float, int, float, S]] = [(heuristic(start), next(counter), 0.0, start)]
+    # Ties in f go to the deeper state (larger g): on lattices many paths tie, and
+    # preferring depth avoids expanding the whole band of equal-cost alternatives.
+    frontier: list[tuple[float, float, int, float, S]] = [(heuristic(start), 0.0, next(counter), 0.0, start)]
     closed: set[Hashable] = set()
     expansions = 0
     while frontier:
-        _, _, cost, state = heapq.heappop(frontier)
+        _, _, _, cost, state = heapq.heappop(frontier)
         k = key(state)
         if k in closed:
             continue
@@ -80,7 +82,7 @@ def astar(
             if ng < g.get(nk, float("inf")):
                 g[nk] = ng
                 parent[nk] = (k, nxt, payload)
-                heapq.heappush(frontier, (ng + heuristic(nxt), next(counter), ng, nxt))
+                heapq.heappush(frontier, (ng + heuristic(nxt), -ng, next(counter), ng, nxt))
     reason = "search budget exhausted" if frontier else "no path exists"
     raise SearchFailed(f"{reason} after {expansions} expansions", expansions)
 

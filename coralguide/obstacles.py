@@ -36,11 +36,13 @@ class Obstacle(Protocol):
 
 
 def _box_sdf(points: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    centre = 0.5 * (lo + hi)
-    half = 0.5 * (hi - lo)
-    q = np.abs(points - centre) - half
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    inside = np.minimum(q.max(axis=-1), 0.0)
+    # Written per axis rather than with norm/max over the last axis: reductions over a
+    # length-3 axis are several times slower in numpy than element-wise operations,
+    # and this runs on every lumped tether point of every candidate the planner tries.
+    qs = [np.abs(points[..., a] - 0.5 * (lo[a] + hi[a])) - 0.5 * (hi[a] - lo[a]) for a in range(3)]
+    pos = [np.maximum(q, 0.0) for q in qs]
+    outside = np.sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2])
+    inside = np.minimum(np.maximum(np.maximum(qs[0], qs[1]), qs[2]), 0.0)
     return outside + inside
 
 
@@ -90,8 +92,9 @@ class Cylinder:
         mid = 0.5 * (self.down_m[0] + self.down_m[1])
         half = 0.5 * (self.down_m[1] - self.down_m[0])
         vertical = np.abs(p[..., 2] - mid) - half
-        w = np.stack([radial, vertical], axis=-1)
-        return np.linalg.norm(np.maximum(w, 0.0), axis=-1) + np.minimum(w.max(axis=-1), 0.0)
+        r_out = np.maximum(radial, 0.0)
+        v_out = np.maximum(vertical, 0.0)
+        return np.sqrt(r_out * r_out + v_out * v_out) + np.minimum(np.maximum(radial, vertical), 0.0)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -123,7 +126,9 @@ class Sphere:
 
     def signed_distance(self, points: FloatArray) -> FloatArray:
         p = np.asarray(points, float)
-        return np.linalg.norm(p - np.asarray(self.center_ned), axis=-1) - self.radius_m
+        c = self.center_ned
+        dn, de, dd = p[..., 0] - c[0], p[..., 1] - c[1], p[..., 2] - c[2]
+        return np.sqrt(dn * dn + de * de + dd * dd) - self.radius_m
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "sphere", "center": list(self.center_ned), "radius": self.radius_m}

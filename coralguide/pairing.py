@@ -43,6 +43,7 @@ class PairingSettings:
     heuristic_weight: float = 2.0
     min_separation_m: float = 1.2  # vehicles' centres never closer (hull + margin)
     max_expansions: int = 150_000
+    progress_tiebreak: float = 0.1
 
 
 def pair_follower(
@@ -122,18 +123,19 @@ def pair_follower(
         fe, fm = np.concatenate(foll_end), np.concatenate(foll_mid)
         dk_arr = np.array(dks)
         # End configurations recur (many parents reach the same (state, k)): cache them.
+        # Unknown ends and every midway configuration go to the tether in one batch,
+        # since a call's fixed cost dominates at these sizes.
         end_keys = [(follower.key(c), k + int(d)) for c, d in zip(cand_states, dks)]
-        ok = np.array([end_cache.get(ek, True) for ek in end_keys])
-        unknown = np.array([ek not in end_cache for ek in end_keys])
-        if unknown.any():
-            idx = np.flatnonzero(unknown)
-            res = pairs_ok(le[idx], fe[idx])
-            for i, r in zip(idx.tolist(), res.tolist()):
-                end_cache[end_keys[i]] = r
-            ok[idx] = res
-        if ok.any():
-            idx = np.flatnonzero(ok)
-            ok[idx] = pairs_ok(lm[idx], fm[idx])
+        known = np.array([end_cache.get(ek) for ek in end_keys], dtype=object)
+        unknown = np.flatnonzero(known == None)  # noqa: E711 (element-wise)
+        maybe = np.flatnonzero(known != False)  # noqa: E712
+        res = pairs_ok(np.concatenate([le[unknown], lm[maybe]]), np.concatenate([fe[unknown], fm[maybe]]))
+        end_ok, mid_ok = res[: unknown.size], res[unknown.size :]
+        for i, r in zip(unknown.tolist(), end_ok.tolist()):
+            end_cache[end_keys[i]] = r
+        ok = np.zeros(len(end_keys), bool)
+        ok[maybe] = mid_ok
+        ok[unknown] &= end_ok
         length2 = np.concatenate(lengths)
         pen2 = np.concatenate(pens)
         length1 = np.where(dk_arr == 1, seg[min(k, last - 1)] if last > 0 else 0.0, 0.0)
@@ -145,7 +147,10 @@ def pair_follower(
     def heuristic(state) -> float:
         s2, k = state
         d2 = float(np.linalg.norm(follower.position(s2) - goal))
-        return settings.heuristic_weight * (max(remaining[k] / v1, d2 / v2) + w * d2 / v2)
+        # The last term breaks the tie between states that differ only in the leader's
+        # progress (equal f otherwise whenever the follower is the slower one): without
+        # it the search expands every (cell, k) combination of a plateau.
+        return settings.heuristic_weight * (max(remaining[k] / v1, d2 / v2) + w * d2 / v2) + settings.progress_tiebreak * remaining[k] / v1
 
     def finish(state):
         s2, k = state

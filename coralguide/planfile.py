@@ -210,6 +210,8 @@ def _clean(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [_clean(v) for v in value]
     if isinstance(value, np.ndarray):
+        if value.dtype.kind == "f" and np.isfinite(value).all():
+            return np.round(value, 6).tolist()  # the common case, without a Python loop
         return _clean(value.tolist())
     if isinstance(value, (np.floating, float)):
         f = float(value)

@@ -55,7 +55,7 @@ class Inspection:
     tether_points: np.ndarray  # (N, P, 3)
     body_obstacle_m: dict[str, np.ndarray]  # body surface to nearest obstacle (N,)
     body_seabed_m: dict[str, np.ndarray]  # body surface to the seabed (N,)
-    tether_obstacle_m: np.ndarray  # (N,) nearest lumped point to an obstacle
+    tether_obstacle_m: np.ndarray  # (N,) nearest lumped point to an obstacle (exact where < 0 and at the minimum)
     tether_seabed_m: np.ndarray  # (N,)
     chord_m: np.ndarray  # (N,)
     separation_m: np.ndarray  # (N,) distance between the vehicles' bodies
@@ -85,6 +85,26 @@ def _intervals(t: np.ndarray, bad: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), ends.tolist()))
 
 
+def _screened_min(points: np.ndarray, field, spacing_m: float, stride: int = 4) -> np.ndarray:
+    """Per-instant minimum of a 1-Lipschitz ``field`` over the lumped points (N, P, 3).
+
+    The field is first read at every ``stride``-th point; each other point is within
+    ``stride // 2`` spacings of arc length (so of distance) of one of those, which
+    bounds its value from below. Only instants whose bound is under both zero and the
+    best coarse value are read at every point. The result is exact at every instant
+    where it is negative and at the overall minimum; elsewhere it is the coarse
+    minimum, an upper bound of an instant that is clean and not the closest.
+    """
+    n_pts = points.shape[1]
+    coarse_idx = np.unique(np.concatenate([np.arange(0, n_pts, stride), [n_pts - 1]]))
+    coarse = field(points[:, coarse_idx]).min(axis=1)
+    lower = coarse - (stride // 2) * spacing_m
+    refine = np.flatnonzero(lower < max(float(coarse.min(initial=np.inf)), 0.0))
+    if refine.size:
+        coarse[refine] = field(points[refine]).min(axis=1)
+    return coarse
+
+
 def inspect(plan: PlanData, dense_dt_s: float = 0.025) -> Inspection:
     """Dense samples of both vehicles and the tether, with their clearances."""
     t = plan.t_s
@@ -99,8 +119,9 @@ def inspect(plan: PlanData, dense_dt_s: float = 0.025) -> Inspection:
         body_bed[v] = world.seabed.clearance(pos[v]) - r
     shapes = catenary_batch(pos["asv"] + plan.asv_attach_ned, pos["auv"] + plan.auv_attach_ned, plan.tether_length_m, CHECK_TETHER_POINTS)
     inner = shapes.points[:, 1:-1]
-    tether_obs = world.obstacle_distance(inner).min(axis=1)
-    tether_bed = world.seabed.clearance(inner).min(axis=1)
+    spacing = plan.tether_length_m / (CHECK_TETHER_POINTS - 1)
+    tether_obs = _screened_min(inner, world.obstacle_distance, spacing)
+    tether_bed = _screened_min(inner, world.seabed.clearance, spacing)
     sep = np.linalg.norm(pos["asv"] - pos["auv"], axis=1) - plan.limits["asv"].radius_m - plan.limits["auv"].radius_m
     return Inspection(td, pos, shapes.points, body_obs, body_bed, tether_obs, tether_bed, shapes.chord_m, sep)
 
