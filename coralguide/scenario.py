@@ -372,7 +372,10 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
 
     def draw(vehicle: str, near: np.ndarray | None, within: float) -> np.ndarray | None:
         task = scenario.task(vehicle)
-        m = task.radius_m + 0.5
+        # The boat needs room for a turning circle on either side of any heading, or a
+        # random start facing a wall or a pile would leave it no feasible first move.
+        room = 2.0 * task.min_turn_radius_m if vehicle == "asv" else 0.0
+        m = task.radius_m + 0.5 + room
         for _ in range(200):
             if near is None:
                 n = rng.uniform(w.bounds.north_m[0] + m, w.bounds.north_m[1] - m)
@@ -381,6 +384,8 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
                 ang = rng.uniform(0, 2 * np.pi)
                 dist = rng.uniform(0, within)
                 n, e = near[0] + dist * np.cos(ang), near[1] + dist * np.sin(ang)
+            if not w.bounds.contains(np.array([n, e, 0.0]), margin_m=m):
+                continue
             if vehicle == "asv":
                 p = np.array([n, e, 0.0])
             else:
@@ -388,7 +393,7 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
                 if bed < 1.0:
                     continue
                 p = np.array([n, e, rng.uniform(1.0, bed)])
-            if vcs[vehicle].ok(p[None, :], extra_m=0.1)[0]:
+            if vcs[vehicle].ok(p[None, :], extra_m=0.1 + room)[0]:
                 return p
         return None
 
