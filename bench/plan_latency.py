@@ -10,6 +10,13 @@ printed; nothing is asserted (speed targets live here, not in timed tests).
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread: on 2 shared cores a threaded BLAS spends more time contending
+# than computing on these small dense solves (measured: seconds lost per plan).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import argparse
 import statistics
 import time

@@ -97,8 +97,13 @@ def optimize_progress(
             1e3 * scale * np.ones((1, m - 1)),
         ]
         rhs = [np.zeros(len(tq)), np.zeros(len(tq)), np.sqrt(tracking) * y0, [1e3 * scale * total]]
-        res = lsq_linear(np.vstack(rows), np.concatenate(rhs), bounds=(lo, np.maximum(hi, lo + 1e-12)), method="bvls")
-        inc = res.x * (total / max(float(res.x.sum()), 1e-12))
+        a, b = np.vstack(rows), np.concatenate(rhs)
+        # The bounds rarely bind: one unconstrained solve first, BVLS (whose active-set
+        # iterations cost a dense solve each, hundreds on a long transit) only if needed.
+        x = np.linalg.lstsq(a, b, rcond=None)[0]
+        if np.any(x < lo - 1e-12) or np.any(x > hi + 1e-12):
+            x = lsq_linear(a, b, bounds=(lo, np.maximum(hi, lo + 1e-12)), method="bvls").x
+        inc = x * (total / max(float(x.sum()), 1e-12))
         y = cum @ inc
         if np.max(np.abs(y - y0)) <= settings.band_m:
             return OptimizationResult(y, before, cost(y), True)

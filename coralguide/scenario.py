@@ -358,6 +358,10 @@ def load_scenario(name_or_path: str) -> Scenario:
     return parse_scenario(data, source)
 
 
+def _chord(tc: TetherConstraint, pair: dict[str, np.ndarray]) -> float:
+    return float(np.linalg.norm((pair["auv"] + np.asarray(tc.auv_attach_ned)) - (pair["asv"] + np.asarray(tc.asv_attach_ned))))
+
+
 def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_path_m: float = 10.0, attempts: int = 20000) -> Scenario:
     """The scenario with starts and goals drawn at random, as the paper's evaluation does.
 
@@ -376,6 +380,8 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
         # random start facing a wall or a pile would leave it no feasible first move.
         room = 2.0 * task.min_turn_radius_m if vehicle == "asv" else 0.0
         m = task.radius_m + 0.5 + room
+        if w.bounds.north_m[1] - w.bounds.north_m[0] <= 2 * m or w.bounds.east_m[1] - w.bounds.east_m[0] <= 2 * m:
+            return None  # the site is too small for this vehicle to start anywhere
         for _ in range(200):
             if near is None:
                 n = rng.uniform(w.bounds.north_m[0] + m, w.bounds.north_m[1] - m)
@@ -397,7 +403,11 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
                 return p
         return None
 
-    reach = tc.max_chord_ratio * tc.length_m
+    # Starts and goals keep the tether well slack: a boat with a turning radius may
+    # first have to turn away from the other vehicle, which a nearly taut tether at the
+    # start would forbid (such draws have no feasible pairing at all).
+    reach = min(tc.max_chord_ratio * tc.length_m, tc.length_m - 4.0 * scenario.asv.min_turn_radius_m)
+    reach = max(reach, 0.5 * tc.length_m)
     for _ in range(attempts):
         first = "asv" if rng.random() < 0.5 else "auv"
         other = "auv" if first == "asv" else "asv"
@@ -417,9 +427,7 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
         lengths = [float(np.linalg.norm(goals[v] - starts[v])) for v in VEHICLES]
         if not all(min_path_m <= length <= max_path_m for length in lengths):
             continue
-        if not tc.ok(starts["asv"][None], starts["auv"][None], extra_m=0.1)[0]:
-            continue
-        if not tc.ok(goals["asv"][None], goals["auv"][None], extra_m=0.1)[0]:
+        if not all(tc.ok(pair["asv"][None], pair["auv"][None], extra_m=0.1)[0] and _chord(tc, pair) <= reach for pair in (starts, goals)):
             continue
         yaw = {v: float(rng.uniform(-np.pi, np.pi)) for v in VEHICLES}
         tasks = {

@@ -114,6 +114,10 @@ class Seabed:
         return {"north_m": n.tolist(), "east_m": e.tolist(), "depths_m": grid.tolist()}
 
 
+_CULL_CHUNK = 2048
+_CULL_MIN_OBSTACLES = 4
+
+
 @dataclass
 class World:
     """Bounds, seabed and obstacles; answers clearance queries for NED points."""
@@ -147,11 +151,32 @@ class World:
         p = np.asarray(points, float)
         flat = p.reshape(-1, 3)
         out = np.full(flat.shape[0], cutoff_m if np.isfinite(cutoff_m) else np.inf)
-        if flat.shape[0] == 0:
+        if flat.shape[0] == 0 or not self.obstacles:
             return out.reshape(p.shape[:-1])
-        for i in self._candidates(flat, cutoff_m):
-            np.minimum(out, self.obstacles[i].signed_distance(flat), out=out)
+        # Consecutive points (along a path, a tether, a tile) lie close together, so
+        # culling per chunk keeps only the few obstacles near each stretch of a long
+        # query: a 500 m transit through a hundred piles meets a handful at a time.
+        chunk = _CULL_CHUNK if len(self.obstacles) > _CULL_MIN_OBSTACLES else flat.shape[0]
+        for start in range(0, flat.shape[0], chunk):
+            part = flat[start : start + chunk]
+            view = out[start : start + chunk]
+            reach = cutoff_m
+            if not np.isfinite(reach):
+                # Without a cutoff the nearest obstacle must be found: bound the search by
+                # the distance to the nearest obstacle's box from the chunk's centre.
+                reach = self._reach_bound(part)
+            for i in self._candidates(part, reach):
+                np.minimum(view, self.obstacles[i].signed_distance(part), out=view)
         return out.reshape(p.shape[:-1])
+
+    def _reach_bound(self, points: FloatArray) -> float:
+        """A distance within which the nearest obstacle of every point surely lies."""
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        # Every obstacle lies inside its box, so some point of it is no further from the
+        # centre than the box's farthest corner; add the chunk's own radius.
+        far = np.linalg.norm(np.maximum(np.abs(self._lo - centre), np.abs(self._hi - centre)), axis=1)
+        return float(far.min() + 0.5 * np.linalg.norm(hi - lo))
 
     def clearance(self, points: FloatArray, cutoff_m: float = np.inf) -> FloatArray:
         """Distance [m] to the nearest obstacle or the seabed (negative inside)."""
