@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
+_EPS = 1e-9
 
 
 def _mod(a: float) -> float:
@@ -83,6 +84,9 @@ def shortest_path(start: tuple[float, float, float], goal: tuple[float, float, f
     """The shortest of the six Dubins words from pose ``start`` to pose ``goal``."""
     dn, de = goal[0] - start[0], goal[1] - start[1]
     d = math.hypot(dn, de) / radius_m
+    if d == 0.0 and _mod(goal[2] - start[2]) == 0.0:
+        # Already there: the formulas below would take atan2(0, 0) and go round a full circle.
+        return DubinsPath(start, radius_m, (("S", 0.0),))
     phi = math.atan2(de, dn)
     a = _mod(start[2] - phi)
     b = _mod(goal[2] - phi)
@@ -90,35 +94,39 @@ def shortest_path(start: tuple[float, float, float], goal: tuple[float, float, f
     cab = math.cos(a - b)
     candidates: list[tuple[str, tuple[float, float, float]]] = []
 
+    # Pure arcs (no straight part) sit exactly on the p2 = 0 and |tmp| = 1 boundaries,
+    # where rounding alone would drop the shortest word: hence the tolerances.
     p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
-    if p2 >= 0:
+    if p2 >= -_EPS:
         tmp = math.atan2(cb - ca, d + sa - sb)
-        candidates.append(("LSL", (_mod(-a + tmp), math.sqrt(p2), _mod(b - tmp))))
+        candidates.append(("LSL", (_mod(-a + tmp), math.sqrt(max(p2, 0.0)), _mod(b - tmp))))
     p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
-    if p2 >= 0:
+    if p2 >= -_EPS:
         tmp = math.atan2(ca - cb, d - sa + sb)
-        candidates.append(("RSR", (_mod(a - tmp), math.sqrt(p2), _mod(-b + tmp))))
+        candidates.append(("RSR", (_mod(a - tmp), math.sqrt(max(p2, 0.0)), _mod(-b + tmp))))
     p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
-    if p2 >= 0:
-        p = math.sqrt(p2)
+    if p2 >= -_EPS:
+        p = math.sqrt(max(p2, 0.0))
         tmp = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2.0, p)
         candidates.append(("LSR", (_mod(-a + tmp), p, _mod(-b + tmp))))
     p2 = -2 + d * d + 2 * cab - 2 * d * (sa + sb)
-    if p2 >= 0:
-        p = math.sqrt(p2)
+    if p2 >= -_EPS:
+        p = math.sqrt(max(p2, 0.0))
         tmp = math.atan2(ca + cb, d - sa - sb) - math.atan2(2.0, p)
         candidates.append(("RSL", (_mod(a - tmp), p, _mod(b - tmp))))
     tmp = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
-    if abs(tmp) <= 1:
-        p = _mod(TWO_PI - math.acos(tmp))
+    if abs(tmp) <= 1 + _EPS:
+        p = _mod(TWO_PI - math.acos(max(-1.0, min(1.0, tmp))))
         t = _mod(a - math.atan2(ca - cb, d - sa + sb) + p / 2)
         candidates.append(("RLR", (t, p, _mod(a - b - t + p))))
     tmp = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8
-    if abs(tmp) <= 1:
-        p = _mod(TWO_PI - math.acos(tmp))
+    if abs(tmp) <= 1 + _EPS:
+        p = _mod(TWO_PI - math.acos(max(-1.0, min(1.0, tmp))))
         t = _mod(-a - math.atan2(ca - cb, d + sa - sb) + p / 2)
         candidates.append(("LRL", (t, p, _mod(b - a - t + p))))
 
+    # An angle a hair below 2 pi is a zero turn that rounding pushed through _mod.
+    candidates = [(w, tuple(0.0 if v > TWO_PI - _EPS else v for v in params)) for w, params in candidates]
     word, params = min(candidates, key=lambda c: sum(c[1]))
     segments = tuple((k, v * radius_m) for k, v in zip(word, params))
     return DubinsPath(start, radius_m, segments)
@@ -133,8 +141,9 @@ def path_to_point(start: tuple[float, float, float], goal_ne: tuple[float, float
         cn = n - sign * radius_m * math.sin(yaw)
         ce = e + sign * radius_m * math.cos(yaw)
         rho = math.hypot(goal_ne[0] - cn, goal_ne[1] - ce)
-        if rho < radius_m:
+        if rho < radius_m * (1.0 - _EPS):
             continue
+        rho = max(rho, radius_m)  # a point on the circle, up to rounding
         gamma = math.atan2(goal_ne[1] - ce, goal_ne[0] - cn)
         straight = math.sqrt(max(rho * rho - radius_m * radius_m, 0.0))
         if sign > 0:

@@ -10,6 +10,7 @@ samples into guarantees: if a point is ``c + h/2`` clear, every point within
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -138,15 +139,42 @@ class Sphere:
         return c - self.radius_m, c + self.radius_m
 
 
+def _floats(value: Any, what: str, size: int) -> list[float]:
+    try:
+        arr = [float(v) for v in value]
+    except (TypeError, ValueError):
+        arr = []
+    if not arr or not all(math.isfinite(v) for v in arr):
+        raise ValueError(f"{what} needs {size} finite numbers, got {value!r}")
+    return arr
+
+
+def _field(data: dict[str, Any], key: str) -> Any:
+    if key not in data:
+        raise ValueError(f"{key} is missing")
+    return data[key]
+
+
+def _radius(data: dict[str, Any]) -> float:
+    value = _field(data, "radius")
+    try:
+        radius = float(value)
+    except (TypeError, ValueError):
+        radius = math.nan
+    if not math.isfinite(radius):
+        raise ValueError(f"radius must be a finite number, got {value!r}")
+    return radius
+
+
 def _triple(value: Any, what: str) -> tuple[float, float, float]:
-    arr = [float(v) for v in value]
+    arr = _floats(value, what, 3)
     if len(arr) != 3:
         raise ValueError(f"{what} needs 3 numbers [north, east, down], got {len(arr)}")
     return (arr[0], arr[1], arr[2])
 
 
 def _pair(value: Any, what: str) -> tuple[float, float]:
-    arr = [float(v) for v in value]
+    arr = _floats(value, what, 2)
     if len(arr) != 2:
         raise ValueError(f"{what} needs 2 numbers, got {len(arr)}")
     return (arr[0], arr[1])
@@ -157,11 +185,13 @@ def obstacle_from_dict(data: dict[str, Any]) -> Obstacle:
 
     Raises ``ValueError`` (with the offending key in the message) on bad input.
     """
+    if not isinstance(data, dict):
+        raise ValueError(f"an obstacle must be a table with a type, got {data!r}")
     kind = data.get("type")
     if kind == "box":
-        return Box(_triple(data["min"], "min"), _triple(data["max"], "max"))
+        return Box(_triple(_field(data, "min"), "min"), _triple(_field(data, "max"), "max"))
     if kind == "cylinder":
-        return Cylinder(_pair(data["center"], "center"), float(data["radius"]), _pair(data["down"], "down"))
+        return Cylinder(_pair(_field(data, "center"), "center"), _radius(data), _pair(_field(data, "down"), "down"))
     if kind == "sphere":
-        return Sphere(_triple(data["center"], "center"), float(data["radius"]))
+        return Sphere(_triple(_field(data, "center"), "center"), _radius(data))
     raise ValueError(f"unknown obstacle type {kind!r}: use 'box', 'cylinder' or 'sphere'")

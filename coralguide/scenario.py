@@ -406,7 +406,7 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
     # Starts and goals keep the tether well slack: a boat with a turning radius may
     # first have to turn away from the other vehicle, which a nearly taut tether at the
     # start would forbid (such draws have no feasible pairing at all).
-    reach = min(tc.max_chord_ratio * tc.length_m, tc.length_m - 4.0 * scenario.asv.min_turn_radius_m)
+    reach = tc.max_chord_ratio * tc.length_m - 2.0 * scenario.asv.min_turn_radius_m
     reach = max(reach, 0.5 * tc.length_m)
     for _ in range(attempts):
         first = "asv" if rng.random() < 0.5 else "auv"
