@@ -1,0 +1,219 @@
+"""The two simulated vehicles as the MAVLink personality sees them (``SimVehicle``).
+
+``SimAuv`` is a BlueROV2 under ArduSub (``SubController`` -> vectored mixer -> six T200s),
+``SimAsv`` a BlueBoat under ArduRover (``BoatController`` -> skid-steer mixer -> two
+T200s). Each owns its rigid body, battery and sensors; the world steps them with the
+tether force and the current, then resolves contacts. ``set_motor_override`` bypasses
+the controller with raw motor outputs (ArduPilot JSON SITL, motor tests).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from coralguide.scenario import Origin
+from sitl.interface import ControlKind, Demand, SensorFrame, Truth
+from sitl.physics.battery import Battery, BatteryParams
+from sitl.physics.boat import BoatDynamics, BoatParams, skid_mix
+from sitl.physics.body import RigidBody
+from sitl.physics.control import BoatControlParams, BoatController, SubControlParams, SubController
+from sitl.physics.rov import RovDynamics, RovParams, vectored_mix
+from sitl.physics.sensors import RangeDown, SensorConfig, SensorSuite
+
+Triple = tuple[float, float, float]
+
+
+def _as_floats(v: object) -> Triple | None:
+    if v is None:
+        return None
+    a, b, c = v  # type: ignore[misc]
+    return (float(a), float(b), float(c))
+
+
+def _snapshot(demand: Demand) -> Demand:
+    """A private copy with plain-float targets (cheap to read every physics step)."""
+    return replace(
+        demand,
+        target_position_ned=_as_floats(demand.target_position_ned),  # type: ignore[arg-type]
+        target_velocity_ned=_as_floats(demand.target_velocity_ned),  # type: ignore[arg-type]
+        manual=tuple(float(x) for x in demand.manual),  # type: ignore[arg-type]
+    )
+
+
+class _SimVehicleBase:
+    """What both vehicles share: demand, override, battery, sensors, truth."""
+
+    name: str
+    body: RigidBody
+
+    def __init__(self, name: str, radius_m: float, attach_offset_ned: Triple, battery: BatteryParams,
+                 sensors: SensorConfig, origin: Origin, seed: int, range_down: RangeDown) -> None:
+        self.name = name
+        self.radius_m = float(radius_m)
+        self.attach_offset_ned = tuple(float(x) for x in attach_offset_ned)
+        self.battery = Battery(battery)
+        self._demand = Demand()
+        self._override: tuple[float, ...] | None = None
+        self._time_s = 0.0
+        self._sensors = SensorSuite(sensors, origin, seed, range_down)
+        self._sensors.sample(0.0, self.body, self.battery)
+
+    # ---------------------------------------------------------------- SimVehicle protocol
+
+    def set_demand(self, demand: Demand) -> None:
+        """Replace the controller's demand; takes effect from the next physics step."""
+        self._demand = _snapshot(demand)
+
+    @property
+    def demand(self) -> Demand:
+        """The demand in force (a private copy of the last one set)."""
+        return self._demand
+
+    def truth(self) -> Truth:
+        """Ground truth now (attitude level: roll = pitch = 0)."""
+        b = self.body
+        return Truth(
+            time_s=self._time_s,
+            position_ned=np.array([b.north_m, b.east_m, b.down_m]),
+            velocity_ned=np.array([b.vn, b.ve, b.vd]),
+            attitude_rpy_rad=np.array([0.0, 0.0, b.yaw_rad]),
+            angular_rate_frd_rad_s=np.array([0.0, 0.0, b.yaw_rate_rad_s]),
+            accel_ned_m_s2=np.array([b.acc_n, b.acc_e, b.acc_d]),
+        )
+
+    def sensors(self) -> SensorFrame:
+        """The latest noisy readings (each sensor held between its samples)."""
+        return self._sensors.frame()
+
+    # ---------------------------------------------------------------- extras for the personality
+
+    def set_motor_override(self, outputs: tuple[float, ...] | None) -> None:
+        """Drive the motors directly with outputs in -1..1 (None: back to the controller)."""
+        self._override = None if outputs is None else tuple(max(-1.0, min(1.0, float(o))) for o in outputs)
+
+    @property
+    def time_s(self) -> float:
+        return self._time_s
+
+    def attach_point_ned(self) -> Triple:
+        """Where the tether is fastened, NED m (offset not rotated: the planner's convention)."""
+        b, o = self.body, self.attach_offset_ned
+        return (b.north_m + o[0], b.east_m + o[1], b.down_m + o[2])
+
+    def velocity_ned(self) -> Triple:
+        b = self.body
+        return (b.vn, b.ve, b.vd)
+
+    def _after_step(self, time_s: float, current_a: float, dt_s: float) -> None:
+        self._time_s = time_s
+        self.battery.draw(current_a, dt_s)
+
+    def sample_sensors(self) -> None:
+        """Take the sensor readings due now (the world calls this after contacts)."""
+        self._sensors.sample(self._time_s, self.body, self.battery)
+
+
+class SimAuv(_SimVehicleBase):
+    """A BlueROV2 (vectored frame) under an ArduSub-shaped controller."""
+
+    def __init__(
+        self,
+        start_ned: Triple,
+        start_yaw_rad: float,
+        *,
+        origin: Origin,
+        seed: int,
+        range_down: RangeDown,
+        radius_m: float = 0.35,
+        attach_offset_ned: Triple = (0.0, 0.0, -0.1),
+        params: RovParams | None = None,
+        control: SubControlParams | None = None,
+        sensors: SensorConfig | None = None,
+        battery: BatteryParams | None = None,
+        name: str = "auv",
+    ) -> None:
+        self.params = params or RovParams()
+        self.dynamics = RovDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_ned[2]), float(start_yaw_rad))
+        self.body = self.dynamics.body
+        self.controller = SubController(control)
+        super().__init__(name, radius_m, attach_offset_ned, battery or BatteryParams(),
+                         sensors or SensorConfig.auv(), origin, seed, range_down)
+
+    @property
+    def motor_outputs(self) -> tuple[float, ...]:
+        """Motor 1-6 outputs in -1..1 (PWM = 1500 + 400 * output on ArduSub)."""
+        return self.dynamics.outputs
+
+    @property
+    def position_target_ned(self) -> Triple | None:
+        """The controller's current (shaped) position command, if it flies to one."""
+        return self.controller.position_target_ned
+
+    def target_reached(self) -> bool:
+        return self.controller.target_reached(self.body)
+
+    def step(self, dt_s: float, time_after_s: float, external_ned_n: Triple, current_ned_m_s: Triple) -> None:
+        """One physics step: controller (or override), mixer, dynamics, battery."""
+        if self._override is not None:
+            out = (self._override + (0.0,) * 6)[:6]
+        elif not self._demand.armed or self._demand.kind is ControlKind.IDLE:
+            self.controller.update(self._demand, self.body, dt_s)
+            out = (0.0,) * 6
+        else:
+            out = vectored_mix(*self.controller.update(self._demand, self.body, dt_s))
+        self.dynamics.set_outputs(out)
+        self.dynamics.step(dt_s, external_ned_n, current_ned_m_s)
+        self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
+
+
+class SimAsv(_SimVehicleBase):
+    """A BlueBoat (skid steering) under an ArduRover-shaped controller, on the surface."""
+
+    def __init__(
+        self,
+        start_ned: Triple,
+        start_yaw_rad: float,
+        *,
+        origin: Origin,
+        seed: int,
+        range_down: RangeDown,
+        radius_m: float = 0.6,
+        attach_offset_ned: Triple = (0.0, 0.0, 0.15),
+        params: BoatParams | None = None,
+        control: BoatControlParams | None = None,
+        sensors: SensorConfig | None = None,
+        battery: BatteryParams | None = None,
+        name: str = "asv",
+    ) -> None:
+        self.params = params or BoatParams()
+        self.dynamics = BoatDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_yaw_rad))
+        self.body = self.dynamics.body
+        self.controller = BoatController(control)
+        super().__init__(name, radius_m, attach_offset_ned, battery or BatteryParams(),
+                         sensors or SensorConfig.asv(), origin, seed, range_down)
+
+    @property
+    def motor_outputs(self) -> tuple[float, ...]:
+        """(left, right) outputs in -1..1 (SERVO1 ThrottleLeft, SERVO3 ThrottleRight)."""
+        return self.dynamics.outputs
+
+    @property
+    def position_target_ned(self) -> Triple | None:
+        return self.controller.position_target_ned
+
+    def target_reached(self) -> bool:
+        return self.controller.target_reached(self.body)
+
+    def step(self, dt_s: float, time_after_s: float, external_ned_n: Triple, current_ned_m_s: Triple) -> None:
+        """One physics step: controller (or override), skid mixer, dynamics, battery."""
+        if self._override is not None:
+            out = (self._override + (0.0, 0.0))[:2]
+        else:
+            throttle, steering = self.controller.update(self._demand, self.body, dt_s)
+            out = skid_mix(throttle, steering) if (throttle or steering) else (0.0, 0.0)
+        self.dynamics.set_outputs(out)  # type: ignore[arg-type]
+        self.dynamics.step(dt_s, external_ned_n, (current_ned_m_s[0], current_ned_m_s[1], 0.0))
+        self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
+

@@ -1,0 +1,187 @@
+"""BlueROV2 under the ArduSub-shaped controller: every ControlKind as the firmware mode does it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim_scenarios import build_scenario, horizontal
+from sitl.interface import ControlKind as K
+from sitl.interface import Demand
+from sitl.physics.rov import VECTORED_FACTORS, vectored_mix
+from sitl.world import SimWorld
+
+
+def _world(**kw: object) -> SimWorld:
+    return SimWorld(build_scenario(**kw), seed=3)  # type: ignore[arg-type]
+
+
+def _pos(w: SimWorld) -> np.ndarray:
+    return w.auv.truth().position_ned
+
+
+def test_mixer_matches_the_vectored_factor_table() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        fwd, lat, vert, yaw = rng.uniform(-0.6, 0.6, 4)
+        out = vectored_mix(fwd, lat, vert, yaw)
+        for i in range(4):
+            f = VECTORED_FACTORS[i]
+            assert out[i] == pytest.approx(yaw * f[2] + fwd * f[4] + lat * f[5]) or max(abs(x) for x in out[:4]) == pytest.approx(1.0)
+        assert out[4] == out[5] == pytest.approx(-vert * VECTORED_FACTORS[4][3])
+
+
+def test_guided_position_reaches_the_target_in_a_realistic_time() -> None:
+    w = _world()
+    target = np.array([10.0, 5.0, 8.0])
+    w.auv.set_demand(Demand(kind=K.POSITION, armed=True, target_position_ned=target))
+    track = []
+    for _ in range(450):
+        w.step(0.1)
+        t = w.auv.truth()
+        track.append((w.time_s, np.linalg.norm(t.position_ned - target), horizontal(t.velocity_ned)))
+    err_at = {round(t): e for t, e, _ in track}
+    # Speed-limited (WPNAV_SPEED 1 m/s, accel 1 m/s^2): 11 m cannot be flown in 5 s ...
+    assert err_at[5] > 5.0
+    assert max(v for _, _, v in track) < 1.4
+    # ... but it arrives within ~half a minute and then holds the point.
+    arrived = next(t for t, e, _ in track if e < 0.3)
+    assert 11.0 < arrived < 35.0
+    assert max(e for t, e, _ in track if t > 40.0) < 0.1
+    assert w.auv.target_reached()
+
+
+def test_depth_hold_keeps_depth_and_follows_a_new_depth_target() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.DEPTH_HOLD, armed=True))
+    w.step(0.2)
+    depths = []
+    for _ in range(200):
+        w.step(0.1)
+        depths.append(_pos(w)[2])
+    assert max(abs(d - 5.0) for d in depths) < 0.05  # positively buoyant, still held
+    w.auv.set_demand(Demand(kind=K.DEPTH_HOLD, armed=True, depth_target_m=8.0))
+    w.step(3.0)
+    assert 5.5 < _pos(w)[2] < 7.8  # descending at PILOT_SPEED_DN, not jumping
+    w.step(15.0)
+    assert _pos(w)[2] == pytest.approx(8.0, abs=0.05)
+
+
+def test_depth_hold_pilot_throttle_changes_depth() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.DEPTH_HOLD, armed=True, manual=(0.0, 0.0, 1.0, 0.0)))
+    w.step(6.0)
+    assert _pos(w)[2] > 7.0  # full stick down: about 0.5 m/s
+    w.auv.set_demand(Demand(kind=K.DEPTH_HOLD, armed=True))
+    w.step(1.0)
+    held = _pos(w)[2]
+    w.step(10.0)
+    assert _pos(w)[2] == pytest.approx(held, abs=0.1)
+
+
+def test_surface_climbs_at_pilot_rate_to_the_surface() -> None:
+    w = _world(auv_start=(0.0, 0.0, 10.0), tether_m=14.0)
+    w.auv.set_demand(Demand(kind=K.SURFACE, armed=True))
+    w.step(8.0)
+    assert 4.0 < _pos(w)[2] < 8.0
+    w.step(20.0)
+    assert _pos(w)[2] < 0.15
+
+
+def test_idle_and_disarmed_give_no_thrust_and_the_hull_floats_up() -> None:
+    w = _world()
+    for demand in (Demand(kind=K.IDLE, armed=True), Demand(kind=K.POSITION, armed=False, target_position_ned=np.zeros(3))):
+        w.auv.set_demand(demand)
+        w.step(1.0)
+        assert w.auv.motor_outputs == (0.0,) * 6
+    w.step(20.0)
+    assert _pos(w)[2] < 4.0  # +0.2 kg net buoyancy
+
+
+def test_manual_sticks_drive_the_motors_directly() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.MANUAL, armed=True, manual=(0.5, 0.0, 0.0, 0.0)))
+    w.step(8.0)
+    t = w.auv.truth()
+    assert t.position_ned[0] > 4.0 and abs(t.position_ned[1]) < 0.2
+    assert w.auv.motor_outputs[:4] == pytest.approx((-0.5, -0.5, 0.5, 0.5))
+    assert _pos(w)[2] < 5.0  # nobody holds depth in MANUAL: it floats up
+
+
+def test_stabilize_holds_heading_and_yaw_stick_turns() -> None:
+    w = _world(auv_yaw_deg=30.0)
+    w.auv.set_demand(Demand(kind=K.STABILIZE, armed=True, manual=(0.4, 0.2, 0.0, 0.0)))
+    w.step(10.0)
+    assert math.degrees(w.auv.truth().attitude_rpy_rad[2]) == pytest.approx(30.0, abs=2.0)
+    w.auv.set_demand(Demand(kind=K.STABILIZE, armed=True, manual=(0.0, 0.0, 0.0, 0.3)))
+    w.step(2.0)
+    assert w.auv.truth().angular_rate_frd_rad_s[2] > 0.3
+
+
+def test_hold_position_stays_put_against_a_current() -> None:
+    w = SimWorld(build_scenario(), current=(0.3, 0.0, 0.0), seed=1)
+    w.auv.set_demand(Demand(kind=K.HOLD_POSITION, armed=True))
+    errs = []
+    for _ in range(300):
+        w.step(0.2)
+        errs.append(np.linalg.norm(_pos(w) - np.array([0.0, 0.0, 5.0])))
+    assert 0.05 < max(errs[:50]) < 1.0  # the current pushes it off at first ...
+    assert max(errs[-100:]) < 0.05  # ... until the integrator has learnt the current
+
+
+def test_hold_position_sticks_reposition_and_the_new_point_is_held() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.HOLD_POSITION, armed=True, manual=(0.5, 0.0, 0.0, 0.0)))
+    w.step(5.0)
+    moved = _pos(w)[0]
+    assert moved > 2.0
+    w.auv.set_demand(Demand(kind=K.HOLD_POSITION, armed=True))
+    w.step(15.0)
+    settled = _pos(w)[0]
+    w.step(10.0)
+    assert _pos(w)[0] == pytest.approx(settled, abs=0.1)
+    assert settled == pytest.approx(moved, abs=1.0)  # the new point, not the entry point
+
+
+def test_guided_velocity_follows_the_velocity_with_lag() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.VELOCITY, armed=True, target_velocity_ned=np.array([0.0, 0.5, 0.2])))
+    w.step(0.5)
+    assert horizontal(w.auv.truth().velocity_ned) < 0.4  # accel-limited start
+    w.step(15.0)
+    v = w.auv.truth().velocity_ned
+    assert v[1] == pytest.approx(0.5, abs=0.05)
+    assert abs(v[0]) < 0.05
+    assert v[2] == pytest.approx(0.2, abs=0.05)
+
+
+def test_guided_posvel_tracks_a_moving_target_with_bounded_lag() -> None:
+    w = _world()
+    errs = []
+    for k in range(400):
+        t = w.time_s
+        target = np.array([0.4 * t, 0.0, 5.0])
+        w.auv.set_demand(Demand(kind=K.POSVEL, armed=True, target_position_ned=target, target_velocity_ned=np.array([0.4, 0.0, 0.0])))
+        w.step(0.1)
+        if t > 15.0:
+            errs.append(np.linalg.norm(_pos(w) - np.array([0.4 * w.time_s, 0.0, 5.0])))
+    assert max(errs) < 0.3
+    assert np.mean(errs) > 1e-3
+
+
+def test_guided_yaw_target_turns_at_the_auto_yaw_slew_rate() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.POSITION, armed=True, target_position_ned=np.array([0.0, 0.0, 5.0]), target_yaw_rad=math.radians(90.0)))
+    w.step(1.0)
+    assert 30.0 < math.degrees(w.auv.truth().attitude_rpy_rad[2]) < 75.0  # 60 deg/s slew
+    w.step(5.0)
+    assert math.degrees(w.auv.truth().attitude_rpy_rad[2]) == pytest.approx(90.0, abs=2.0)
+
+
+def test_stop_is_motors_off_for_the_sub_too() -> None:
+    w = _world()
+    w.auv.set_demand(Demand(kind=K.STOP, armed=True, manual=(1.0, 0.0, 0.0, 0.0)))
+    w.step(2.0)
+    assert w.auv.motor_outputs == (0.0,) * 6
