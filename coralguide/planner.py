@@ -139,7 +139,12 @@ def _reach(scenario: Scenario, leader: str) -> TetherReach:
     chord = 0.95 * scenario.tether.length_m
     reach = math.sqrt(max(chord**2 - depth**2, 0.25))
     task = scenario.task(follower)
-    return TetherReach(np.array([task.start_ned, task.goal_ned], float), reach)
+    corridor = np.array([task.start_ned, task.goal_ned], float)
+    if leader == "asv":
+        # The water column the cable hangs through, down to the AUV's working depth.
+        column = tuple(np.linspace(0.5, max(depth, 0.5), 4).tolist())
+        return TetherReach(corridor, reach, world=scenario.world, cable_depths_m=column)
+    return TetherReach(corridor, reach)
 
 
 def _search(setup: _Setup, vehicle: str, reach: TetherReach | None, options: PlannerOptions) -> PathResult:

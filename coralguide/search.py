@@ -17,20 +17,35 @@ import numpy as np
 
 from coralguide.astar import SearchFailed, astar
 from coralguide.motion import ArcMotion, GridMotion, Moves
+from coralguide.world import World
+
+
+_SHOT_PENALTY_LIMIT = 0.05
+_SHOT_EVERY = 6
 
 
 @dataclass(frozen=True)
 class TetherReach:
-    """Soft limit on how far the first vehicle strays from the second one's corridor.
+    """Soft limits that keep the first vehicle's path easy for the tether.
 
     ``corridor`` is the second vehicle's start and goal (2, 3); ``reach_m`` the
-    horizontal distance the tether can span at the working depth.
+    horizontal distance the tether can span at the working depth: the first vehicle
+    pays for straying beyond ``free_fraction`` of it from the corridor. When the
+    first vehicle is the boat, ``world`` and ``cable_depths_m`` add a second term:
+    the cable hangs below the boat through those depths, so passing right over a
+    subsea structure (a BOP stack) forces the tether against it and the second
+    vehicle into a narrow pairing; the boat pays for obstacles within
+    ``overhead_radius_m`` of the water column below it.
     """
 
     corridor: np.ndarray
     reach_m: float
     weight: float = 4.0
     free_fraction: float = 0.6
+    world: World | None = None
+    cable_depths_m: tuple[float, ...] = ()
+    overhead_weight: float = 2.0
+    overhead_radius_m: float = 2.0
 
     def penalty(self, points: np.ndarray) -> np.ndarray:
         a = self.corridor[0, :2]
@@ -41,7 +56,13 @@ class TetherReach:
         t = np.zeros(len(p)) if denom < 1e-12 else np.clip(((p - a) @ ab) / denom, 0.0, 1.0)
         dist = np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
         excess = np.maximum(dist / self.reach_m - self.free_fraction, 0.0)
-        return self.weight * excess**2
+        pen = self.weight * excess**2
+        if self.world is not None and self.world.obstacles and self.cable_depths_m:
+            depths = np.asarray(self.cable_depths_m)
+            column = np.concatenate([np.repeat(p, len(depths), axis=0), np.tile(depths, len(p))[:, None]], axis=1)
+            near = self.world.obstacle_distance(column, cutoff_m=self.overhead_radius_m).reshape(len(p), len(depths)).min(axis=1)
+            pen = pen + self.overhead_weight * np.maximum(1.0 - near / self.overhead_radius_m, 0.0) ** 2
+        return pen
 
 
 @dataclass
@@ -86,8 +107,24 @@ def search_path(
     if isinstance(motion, ArcMotion):
         shot_reach = 20.0 * motion.step
 
+        tries = [0]
+
         def finish(state):
-            return motion.connect(state, goal, goal_yaw_rad, reach_m=shot_reach)
+            # As Hybrid A* does, try the analytic shot only every few expansions unless
+            # the goal is near: a rejected shot costs as much as several expansions.
+            tries[0] += 1
+            near = float(np.linalg.norm(motion.position(state)[:2] - goal[:2])) <= 4.0 * motion.step
+            if not near and tries[0] % _SHOT_EVERY != 1:
+                return None
+            shot = motion.connect(state, goal, goal_yaw_rad, reach_m=shot_reach)
+            # A long analytic shot skips the move costs: accept it only where those
+            # soft limits do not object (so it cannot cut straight over a BOP).
+            if shot is not None and reach is not None:
+                # Penalties at the shot's own ends are unavoidable (a goal above a BOP).
+                pen = reach.penalty(np.concatenate([shot[1][::4], [motion.position(state), goal]]))
+                if float(pen[:-2].max(initial=0.0)) > float(pen[-2:].max()) + _SHOT_PENALTY_LIMIT:
+                    return None
+            return shot
     else:
 
         def finish(state):
