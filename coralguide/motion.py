@@ -209,6 +209,15 @@ class ArcMotion:
         self._local: list[tuple[np.ndarray, np.ndarray]] = [
             dubins.arc((0.0, 0.0, 0.0), float(k), self.step, self.sample_step) for k in self.curvatures
         ]
+        # All arcs' sample points (start excluded) stacked, with where each arc begins:
+        # one rotation and one clearance query per expansion instead of one per arc.
+        self._stack = np.concatenate([pts[1:] for pts, _ in self._local])
+        counts = [len(pts) - 1 for pts, _ in self._local]
+        self._starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+        self._ends = np.cumsum(counts) - 1
+        self._mids = self._starts + np.array(counts) // 2
+        self._turn_yaw = np.array([yaws[-1] for _, yaws in self._local])
+        self._turn_pen = weights.turning * np.abs(self.curvatures) * self.radius
 
     def key(self, state: Any) -> Hashable:
         n, e, yaw = state
@@ -221,32 +230,25 @@ class ArcMotion:
     def expand(self, state: Any) -> Moves:
         n, e, yaw = state
         cy, sy = math.cos(yaw), math.sin(yaw)
-        states, ends, mids, geoms, pens = [], [], [], [], []
-        all_pts = []
-        for pts, yaws in self._local:
-            rn = n + cy * pts[1:, 0] - sy * pts[1:, 1]
-            re = e + sy * pts[1:, 0] + cy * pts[1:, 1]
-            all_pts.append(np.stack([rn, re, np.zeros_like(rn)], axis=-1))
-        flat = np.concatenate(all_pts)
+        local = self._stack
+        flat = np.empty((len(local), 3))
+        flat[:, 0] = n + cy * local[:, 0] - sy * local[:, 1]
+        flat[:, 1] = e + sy * local[:, 0] + cy * local[:, 1]
+        flat[:, 2] = 0.0
         inside = self.constraint.world.bounds.contains(flat, margin_m=self.constraint.radius_m)
         clear = self.constraint.clearance(flat, cutoff_m=self.required + self.weights.influence_m + 1.0)
         need = self.required + self.sample_step / 2
-        offset = 0
-        for (pts, yaws), k, geom in zip(self._local, self.curvatures, all_pts):
-            m = geom.shape[0]
-            seg_ok = inside[offset : offset + m].all() and (clear[offset : offset + m] >= need).all()
-            seg_clear = clear[offset : offset + m].min()
-            offset += m
-            if not seg_ok:
-                continue
-            states.append((float(geom[-1, 0]), float(geom[-1, 1]), float(yaw + yaws[-1])))
-            ends.append(geom[-1])
-            mids.append(geom[m // 2])
-            geoms.append(geom)
-            pens.append(float(clearance_penalty(np.array([seg_clear]), self.required, self.weights)[0]) + self.weights.turning * abs(k) * self.radius)
-        if not states:
+        good = inside & (clear >= need)
+        arc_ok = np.logical_and.reduceat(good, self._starts)
+        arc_clear = np.minimum.reduceat(clear, self._starts)
+        idx = np.flatnonzero(arc_ok)
+        if idx.size == 0:
             return _empty_moves()
-        return Moves(states, np.array(ends), np.array(mids), np.full(len(states), self.step), np.array(pens), geoms)
+        ends = flat[self._ends[idx]]
+        states = [(float(p[0]), float(p[1]), float(yaw + dy)) for p, dy in zip(ends.tolist(), self._turn_yaw[idx].tolist())]
+        pens = clearance_penalty(arc_clear[idx], self.required, self.weights) + self._turn_pen[idx]
+        geoms = [flat[self._starts[i] : self._ends[i] + 1] for i in idx.tolist()]
+        return Moves(states, ends, flat[self._mids[idx]], np.full(idx.size, self.step), pens, geoms)
 
     def connect(self, state: Any, goal: np.ndarray, goal_yaw_rad: float | None = None, reach_m: float | None = None) -> tuple[float, np.ndarray] | None:
         """Dubins (or turn-then-straight) final move onto ``goal`` if clear: (length, points)."""

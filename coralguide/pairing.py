@@ -40,7 +40,10 @@ class Pairing:
 @dataclass(frozen=True)
 class PairingSettings:
     path_weight: float = 0.5  # weight of follower path length (in seconds at top speed)
-    heuristic_weight: float = 2.0
+    # Inflation of the heuristic (weighted A*): clearance penalties near a structure
+    # make true costs up to 3x the straight-line estimate, and a lower weight floods
+    # the region in front of it (bop, ASV first: 771 expansions at 2.0, 126 at 3.0).
+    heuristic_weight: float = 3.0
     min_separation_m: float = 1.2  # vehicles' centres never closer (hull + margin)
     max_expansions: int = 150_000
     progress_tiebreak: float = 0.1

@@ -11,7 +11,7 @@ segment). The heuristic is the straight-line distance to the goal, inflated by
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -22,6 +22,7 @@ from coralguide.world import World
 
 _SHOT_PENALTY_LIMIT = 0.05
 _SHOT_EVERY = 6
+_OVERHEAD_CELL_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class TetherReach:
     cable_depths_m: tuple[float, ...] = ()
     overhead_weight: float = 2.0
     overhead_radius_m: float = 2.0
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def penalty(self, points: np.ndarray) -> np.ndarray:
         a = self.corridor[0, :2]
@@ -58,11 +60,24 @@ class TetherReach:
         excess = np.maximum(dist / self.reach_m - self.free_fraction, 0.0)
         pen = self.weight * excess**2
         if self.world is not None and self.world.obstacles and self.cable_depths_m:
-            depths = np.asarray(self.cable_depths_m)
-            column = np.concatenate([np.repeat(p, len(depths), axis=0), np.tile(depths, len(p))[:, None]], axis=1)
-            near = self.world.obstacle_distance(column, cutoff_m=self.overhead_radius_m).reshape(len(p), len(depths)).min(axis=1)
-            pen = pen + self.overhead_weight * np.maximum(1.0 - near / self.overhead_radius_m, 0.0) ** 2
+            pen = pen + self._overhead(p)
         return pen
+
+    def _overhead(self, ne: np.ndarray) -> np.ndarray:
+        """Water-column penalty, read on a 10 cm grid and cached (a soft cost needs no more)."""
+        cells = np.rint(ne / _OVERHEAD_CELL_M).astype(np.int64)
+        keys = list(map(tuple, cells.tolist()))
+        cache = self._cache
+        missing = [i for i, k in enumerate(keys) if k not in cache]
+        if missing:
+            centres = cells[missing] * _OVERHEAD_CELL_M
+            depths = np.asarray(self.cable_depths_m)
+            column = np.concatenate([np.repeat(centres, len(depths), axis=0), np.tile(depths, len(centres))[:, None]], axis=1)
+            near = self.world.obstacle_distance(column, cutoff_m=self.overhead_radius_m).reshape(len(centres), len(depths)).min(axis=1)
+            values = self.overhead_weight * np.maximum(1.0 - near / self.overhead_radius_m, 0.0) ** 2
+            for i, v in zip(missing, values.tolist()):
+                cache[keys[i]] = v
+        return np.array([cache[k] for k in keys])
 
 
 @dataclass
