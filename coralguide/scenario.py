@@ -362,12 +362,31 @@ def _chord(tc: TetherConstraint, pair: dict[str, np.ndarray]) -> float:
     return float(np.linalg.norm((pair["auv"] + np.asarray(tc.auv_attach_ned)) - (pair["asv"] + np.asarray(tc.asv_attach_ned))))
 
 
-def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_path_m: float = 10.0, attempts: int = 20000) -> Scenario:
+def _engages(world: World, starts: dict[str, np.ndarray], goals: dict[str, np.ndarray], within_m: float) -> bool:
+    """True when some vehicle's straight run from start to goal passes within
+    ``within_m`` of an obstacle, so that the structure is part of the task."""
+    s = np.linspace(0.0, 1.0, 41)[:, None]
+    return any(
+        float(world.obstacle_distance(starts[v] + s * (goals[v] - starts[v])).min()) <= within_m for v in VEHICLES
+    )
+
+
+def randomized(
+    scenario: Scenario,
+    seed: int,
+    *,
+    min_path_m: float = 3.0,
+    max_path_m: float = 10.0,
+    engage_m: float | None = 1.5,
+    attempts: int = 20000,
+) -> Scenario:
     """The scenario with starts and goals drawn at random, as the paper's evaluation does.
 
     Draws are deterministic for a seed and always valid: inside the bounds, clear of
     obstacles and the seabed, the tether feasible at start and goal, and each vehicle's
-    straight start-goal distance within [min_path_m, max_path_m].
+    straight start-goal distance within [min_path_m, max_path_m]. Where the world has
+    obstacles, some vehicle's straight run passes within ``engage_m`` of one (None:
+    anywhere), as in the paper's scenarios, which are built around their structure.
     """
     rng = np.random.default_rng(seed)
     w = scenario.world
@@ -428,6 +447,8 @@ def randomized(scenario: Scenario, seed: int, *, min_path_m: float = 3.0, max_pa
         if not all(min_path_m <= length <= max_path_m for length in lengths):
             continue
         if not all(tc.ok(pair["asv"][None], pair["auv"][None], extra_m=0.1)[0] and _chord(tc, pair) <= reach for pair in (starts, goals)):
+            continue
+        if engage_m is not None and w.obstacles and not _engages(w, starts, goals, engage_m):
             continue
         yaw = {v: float(rng.uniform(-np.pi, np.pi)) for v in VEHICLES}
         tasks = {
