@@ -71,7 +71,7 @@ class PlannerOptions:
     weights: CostWeights = field(default_factory=CostWeights)
     pairing: PairingSettings = field(default_factory=PairingSettings)
     optimization: OptimizationSettings = field(default_factory=OptimizationSettings)
-    heuristic_weight: float = 1.5
+    heuristic_weight: float = 2.5
     retries: int = 2  # re-plans with wider margins if the check fails
 
 

@@ -22,7 +22,7 @@ from coralguide.world import World
 
 _SHOT_PENALTY_LIMIT = 0.05
 _SHOT_EVERY = 6
-_OVERHEAD_CELL_M = 0.1
+_OVERHEAD_CELL_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ class TetherReach:
         return pen
 
     def _overhead(self, ne: np.ndarray) -> np.ndarray:
-        """Water-column penalty, read on a 10 cm grid and cached (a soft cost needs no more)."""
+        """Water-column penalty, read on a 25 cm grid and cached (a soft cost needs no more)."""
         cells = np.rint(ne / _OVERHEAD_CELL_M).astype(np.int64)
         keys = list(map(tuple, cells.tolist()))
         cache = self._cache
