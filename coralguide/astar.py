@@ -59,6 +59,7 @@ def astar(
     frontier: list[tuple[float, float, int, float, S]] = [(heuristic(start), 0.0, next(counter), 0.0, start)]
     closed: set[Hashable] = set()
     expansions = 0
+    exhausted = False
     while frontier:
         _, _, _, cost, state = heapq.heappop(frontier)
         k = key(state)
@@ -73,6 +74,7 @@ def astar(
             if shot is not None:
                 return _unwind(parent, k, cost + shot[0], expansions, shot[1])
         if expansions >= max_expansions:
+            exhausted = True  # this state's successors were never generated
             break
         for nxt, step, payload in successors(state):
             nk = key(nxt)
@@ -83,7 +85,7 @@ def astar(
                 g[nk] = ng
                 parent[nk] = (k, nxt, payload)
                 heapq.heappush(frontier, (ng + heuristic(nxt), -ng, next(counter), ng, nxt))
-    reason = "search budget exhausted" if frontier else "no path exists"
+    reason = "search budget exhausted" if exhausted else "no path exists"
     raise SearchFailed(f"{reason} after {expansions} expansions", expansions)
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 TWO_PI = 2.0 * math.pi
 _EPS = 1e-9
+_COINCIDENT = 1e-13  # p2 below this is roundoff: turning circles that coincide
 
 
 def _mod(a: float) -> float:
@@ -94,16 +95,22 @@ def shortest_path(start: tuple[float, float, float], goal: tuple[float, float, f
     cab = math.cos(a - b)
     candidates: list[tuple[str, tuple[float, float, float]]] = []
 
-    # Pure arcs (no straight part) sit exactly on the p2 = 0 and |tmp| = 1 boundaries,
-    # where rounding alone would drop the shortest word: hence the tolerances.
+    # Paths without a straight part sit exactly on the p2 = 0 and |tmp| = 1 boundaries,
+    # where rounding alone would drop the shortest word: hence the tolerances. Where
+    # p2 vanishes for LSL / RSR the turning circles coincide: the path is one arc, and
+    # the straight's direction (the atan2 of two roundoff-sized numbers) is meaningless.
     p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
-    if p2 >= -_EPS:
+    if p2 < _COINCIDENT:
+        candidates.append(("LSL", (_mod(b - a), 0.0, 0.0)))
+    else:
         tmp = math.atan2(cb - ca, d + sa - sb)
-        candidates.append(("LSL", (_mod(-a + tmp), math.sqrt(max(p2, 0.0)), _mod(b - tmp))))
+        candidates.append(("LSL", (_mod(-a + tmp), math.sqrt(p2), _mod(b - tmp))))
     p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
-    if p2 >= -_EPS:
+    if p2 < _COINCIDENT:
+        candidates.append(("RSR", (_mod(a - b), 0.0, 0.0)))
+    else:
         tmp = math.atan2(ca - cb, d - sa + sb)
-        candidates.append(("RSR", (_mod(a - tmp), math.sqrt(max(p2, 0.0)), _mod(-b + tmp))))
+        candidates.append(("RSR", (_mod(a - tmp), math.sqrt(p2), _mod(-b + tmp))))
     p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
     if p2 >= -_EPS:
         p = math.sqrt(max(p2, 0.0))
@@ -125,8 +132,10 @@ def shortest_path(start: tuple[float, float, float], goal: tuple[float, float, f
         t = _mod(-a - math.atan2(ca - cb, d + sa - sb) + p / 2)
         candidates.append(("LRL", (t, p, _mod(b - a - t + p))))
 
-    # An angle a hair below 2 pi is a zero turn that rounding pushed through _mod.
-    candidates = [(w, tuple(0.0 if v > TWO_PI - _EPS else v for v in params)) for w, params in candidates]
+    # A turn a hair below 2 pi is a zero turn that rounding pushed through _mod.
+    candidates = [
+        (w, tuple(0.0 if kind != "S" and v > TWO_PI - _EPS else v for kind, v in zip(w, params))) for w, params in candidates
+    ]
     word, params = min(candidates, key=lambda c: sum(c[1]))
     segments = tuple((k, v * radius_m) for k, v in zip(word, params))
     return DubinsPath(start, radius_m, segments)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -99,6 +100,28 @@ def _array(value: Any, source: str, field: str, shape_tail: tuple[int, ...]) -> 
     return arr
 
 
+def _number(value: Any, source: str, field: str, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise PlanFileError(source, field, f"must be a finite number, got {value!r}")
+    if positive and not value > 0:
+        raise PlanFileError(source, field, f"must be positive, got {value!r}")
+    return float(value)
+
+
+def _vector(value: Any, source: str, field: str, size: int) -> np.ndarray:
+    arr = _array(value, source, field, ())
+    if len(arr) != size:
+        raise PlanFileError(source, field, f"must be {size} numbers, got {len(arr)}")
+    return arr
+
+
+def _interval(value: Any, source: str, field: str) -> np.ndarray:
+    arr = _vector(value, source, field, 2)
+    if not arr[0] < arr[1]:
+        raise PlanFileError(source, field, f"must be [min, max] with min < max, got {arr.tolist()}")
+    return arr
+
+
 def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     """Validate a plan dict against the contract; raises ``PlanFileError``."""
     if not isinstance(data, dict) or data.get("format") != FORMAT:
@@ -108,13 +131,14 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     if data.get("frame") != "local_ned":
         raise PlanFileError(source, "frame", "must be \"local_ned\"")
     origin = _get(data, "origin", source, "")
-    for key in ("lat_deg", "lon_deg", "alt_m"):
-        _get(origin, key, source, "origin.")
+    origin_values = {k: _number(_get(origin, k, source, "origin."), source, f"origin.{k}") for k in ("lat_deg", "lon_deg", "alt_m")}
     bounds = _get(data, "bounds", source, "")
-    north = _array(_get(bounds, "north", source, "bounds."), source, "bounds.north", ())
-    east = _array(_get(bounds, "east", source, "bounds."), source, "bounds.east", ())
-    down = _array(_get(bounds, "down", source, "bounds."), source, "bounds.down", ())
+    north = _interval(_get(bounds, "north", source, "bounds."), source, "bounds.north")
+    east = _interval(_get(bounds, "east", source, "bounds."), source, "bounds.east")
+    down = _interval(_get(bounds, "down", source, "bounds."), source, "bounds.down")
     seabed_data = data.get("seabed", {"depth_m": float(down[1])})
+    if not isinstance(seabed_data, dict):
+        raise PlanFileError(source, "seabed", f"must be an object, got {seabed_data!r}")
     try:
         if "depths_m" in seabed_data:
             seabed = Seabed(north_m=seabed_data["north_m"], east_m=seabed_data["east_m"], depths_m=seabed_data["depths_m"])
@@ -123,7 +147,10 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     except (KeyError, TypeError, ValueError) as exc:
         raise PlanFileError(source, "seabed", str(exc)) from None
     obstacles = []
-    for i, item in enumerate(_get(data, "obstacles", source, "")):
+    obstacle_list = _get(data, "obstacles", source, "")
+    if not isinstance(obstacle_list, list):
+        raise PlanFileError(source, "obstacles", "must be a list of obstacle objects")
+    for i, item in enumerate(obstacle_list):
         try:
             obstacles.append(obstacle_from_dict(item))
         except (KeyError, TypeError, ValueError) as exc:
@@ -131,17 +158,22 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     world = World(Bounds((float(north[0]), float(north[1])), (float(east[0]), float(east[1])), float(down[1])), seabed, obstacles)
 
     tether = _get(data, "tether", source, "")
-    length = float(_get(tether, "length_m", source, "tether."))
-    if not length > 0:
-        raise PlanFileError(source, "tether.length_m", "must be positive")
+    length = _number(_get(tether, "length_m", source, "tether."), source, "tether.length_m", positive=True)
+    lumped = tether.get("lumped_points", 32)
+    if isinstance(lumped, bool) or not isinstance(lumped, int) or lumped < 2:
+        raise PlanFileError(source, "tether.lumped_points", f"must be an integer >= 2, got {lumped!r}")
     limits = {}
     for v in VEHICLES:
         lim = _get(_get(data, "limits", source, ""), v, source, "limits.")
+        f = f"limits.{v}."
+        radius = _number(lim.get("radius", 0.0), source, f + "radius")
+        if radius < 0:
+            raise PlanFileError(source, f + "radius", f"must not be negative, got {radius}")
         limits[v] = VehicleLimits(
-            max_speed_m_s=float(_get(lim, "max_speed", source, f"limits.{v}.")),
-            max_accel_m_s2=float(_get(lim, "max_accel", source, f"limits.{v}.")),
-            clearance_m=float(_get(lim, "clearance", source, f"limits.{v}.")),
-            radius_m=float(lim.get("radius", 0.0)),
+            max_speed_m_s=_number(_get(lim, "max_speed", source, f), source, f + "max_speed", positive=True),
+            max_accel_m_s2=_number(_get(lim, "max_accel", source, f), source, f + "max_accel", positive=True),
+            clearance_m=_number(_get(lim, "clearance", source, f), source, f + "clearance"),
+            radius_m=radius,
         )
     t = _array(_get(data, "t", source, ""), source, "t", ())
     if len(t) < 2 or abs(t[0]) > 1e-9 or np.any(np.diff(t) <= 0):
@@ -164,6 +196,11 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         wp = {v: np.array([[float(x) for x in w[v]] for w in wps]) for v in VEHICLES}
     except (KeyError, TypeError, ValueError):
         raise PlanFileError(source, "waypoints", "each waypoint needs \"t\", \"asv\" [n,e,d] and \"auv\" [n,e,d]") from None
+    if any(arr.shape != (len(wps), 3) for arr in wp.values()) or not all(np.all(np.isfinite(a)) for a in (wp_t, *wp.values())):
+        raise PlanFileError(source, "waypoints", "each waypoint needs a finite \"t\" and \"asv\" / \"auv\" as 3 finite numbers [n,e,d]")
+    metrics = data.get("metrics", {})
+    if not isinstance(metrics, dict):
+        raise PlanFileError(source, "metrics", "must be an object")
     first = data.get("first_vehicle")
     if first not in VEHICLES:
         raise PlanFileError(source, "first_vehicle", "must be \"asv\" or \"auv\"")
@@ -171,12 +208,12 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         source=source,
         scenario=str(data.get("scenario", "")),
         first_vehicle=first,
-        origin={k: float(origin[k]) for k in ("lat_deg", "lon_deg", "alt_m")},
+        origin=origin_values,
         world=world,
         tether_length_m=length,
-        asv_attach_ned=_array(tether.get("asv_attach", [0, 0, 0]), source, "tether.asv_attach", ()),
-        auv_attach_ned=_array(tether.get("auv_attach", [0, 0, 0]), source, "tether.auv_attach", ()),
-        lumped_points=int(tether.get("lumped_points", 32)),
+        asv_attach_ned=_vector(tether.get("asv_attach", [0, 0, 0]), source, "tether.asv_attach", 3),
+        auv_attach_ned=_vector(tether.get("auv_attach", [0, 0, 0]), source, "tether.auv_attach", 3),
+        lumped_points=lumped,
         limits=limits,
         t_s=t,
         position=position,
@@ -184,7 +221,7 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         yaw=yaw,
         waypoint_t_s=wp_t,
         waypoints=wp,
-        metrics=dict(data.get("metrics", {})),
+        metrics=dict(metrics),
         raw=data,
     )
 
@@ -196,6 +233,8 @@ def load_plan(path: str | Path) -> PlanData:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise PlanFileError(str(p), "(file)", f"cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise PlanFileError(str(p), "(file)", "not UTF-8 text; a plan file is JSON") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -225,8 +264,13 @@ def save_plan(data: dict[str, Any], path: str | Path) -> None:
     """Write a plan dict as JSON (written to a temporary file, then renamed)."""
     p = Path(path)
     tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps(_clean(data), separators=(",", ":")), encoding="utf-8")
-    tmp.replace(p)
+    text = json.dumps(_clean(data), separators=(",", ":"))
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(p)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # never leave a half-written file behind
+        raise
 
 
 def to_json_safe(data: dict[str, Any]) -> dict[str, Any]:

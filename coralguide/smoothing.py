@@ -58,6 +58,8 @@ def round_corners(
     kept exactly.
     """
     pts = np.asarray(points, float)
+    # Repeated points (a vehicle that waited) would hide the corner they sit on.
+    pts = pts[np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])]
     if len(pts) < 3:
         return _densify(pts, step_m)
     out = [pts[0][None]]
@@ -70,6 +72,9 @@ def round_corners(
             continue
         cos_turn = float(din @ dout) / (lin * lout)
         if np.arccos(np.clip(cos_turn, -1.0, 1.0)) < min_angle_rad:
+            # Too gentle to round: kept sharp, as cutting it would leave the checked path.
+            out.append(_densify(np.stack([start, q]), step_m)[1:])
+            start = q
             continue
         # Half of each neighbouring segment at most, so adjacent corners never overlap.
         delta = min(max_delta_m, 0.5 * lin, 0.5 * lout)

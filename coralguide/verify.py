@@ -85,15 +85,16 @@ def _intervals(t: np.ndarray, bad: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), ends.tolist()))
 
 
-def _screened_min(points: np.ndarray, field, spacing_m: float, stride: int = 4) -> np.ndarray:
+def _screened_min(points: np.ndarray, field, spacing_m: np.ndarray | float, stride: int = 4) -> np.ndarray:
     """Per-instant minimum of a 1-Lipschitz ``field`` over the lumped points (N, P, 3).
 
     The field is first read at every ``stride``-th point; each other point is within
     ``stride // 2`` spacings of arc length (so of distance) of one of those, which
-    bounds its value from below. Only instants whose bound is under both zero and the
-    best coarse value are read at every point. The result is exact at every instant
-    where it is negative and at the overall minimum; elsewhere it is the coarse
-    minimum, an upper bound of an instant that is clean and not the closest.
+    bounds its value from below (``spacing_m``: scalar or per instant). Only instants
+    whose bound is under zero or under the best coarse value are read at every point.
+    The result is exact at every instant where it is negative and at the overall
+    minimum; elsewhere it is the coarse minimum, an upper bound of an instant that is
+    clean and not the closest.
     """
     n_pts = points.shape[1]
     coarse_idx = np.unique(np.concatenate([np.arange(0, n_pts, stride), [n_pts - 1]]))
@@ -119,7 +120,8 @@ def inspect(plan: PlanData, dense_dt_s: float = 0.025) -> Inspection:
         body_bed[v] = world.seabed.clearance(pos[v]) - r
     shapes = catenary_batch(pos["asv"] + plan.asv_attach_ned, pos["auv"] + plan.auv_attach_ned, plan.tether_length_m, CHECK_TETHER_POINTS)
     inner = shapes.points[:, 1:-1]
-    spacing = plan.tether_length_m / (CHECK_TETHER_POINTS - 1)
+    # An over-stretched cable is drawn as its chord, whose points lie further apart.
+    spacing = np.maximum(plan.tether_length_m, shapes.chord_m) / (CHECK_TETHER_POINTS - 1)
     tether_obs = _screened_min(inner, world.obstacle_distance, spacing)
     tether_bed = _screened_min(inner, world.seabed.clearance, spacing)
     sep = np.linalg.norm(pos["asv"] - pos["auv"], axis=1) - plan.limits["asv"].radius_m - plan.limits["auv"].radius_m
