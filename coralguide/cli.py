@@ -117,6 +117,21 @@ def cmd_export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_sitl(args: argparse.Namespace) -> int:
+    from coralguide.scenario import load_scenario
+    from sitl.command import parse_current, run_sitl
+
+    scenario = load_scenario(args.scenario)
+    try:
+        current = parse_current(args.current)
+        if args.speedup < 0:
+            raise ValueError(f"--speedup {args.speedup:g}: must be positive, or 0 for as fast as possible")
+        return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current, seed=args.seed, duration_s=args.duration)
+    except ValueError as exc:
+        print(f"coralguide sitl: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="coralguide", description="Tether-aware planning for a BlueBoat + BlueROV2 pair.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -149,6 +164,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("qgc", "waypoints"), required=True, help="qgc: .plan JSON; waypoints: QGC WPL 110 text")
     p.add_argument("-o", "--output", help="output stem (default: the plan file's path without .json)")
     p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("sitl", help="simulated BlueROV2 (ArduSub) and BlueBoat (ArduRover) on MAVLink, until stopped")
+    p.add_argument("scenario", nargs="?", default="bop", help="built-in scenario or .toml file (default: bop)")
+    p.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall second; 0 = as fast as possible (default 1)")
+    p.add_argument("--asv", action="append", metavar="CONN",
+                   help="boat endpoint: tcpin:HOST:PORT, udpin:HOST:PORT or udpout:HOST:PORT (repeatable; default tcpin:127.0.0.1:5770)")
+    p.add_argument("--auv", action="append", metavar="CONN", help="ROV endpoint, as --asv (default tcpin:127.0.0.1:5760)")
+    p.add_argument("--current", metavar="N,E,D", help="uniform water current in m/s, NED (default none)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--duration", type=float, help="stop after this many simulated seconds (default: run until Ctrl-C)")
+    p.set_defaults(func=cmd_sitl)
     return parser
 
 

@@ -45,7 +45,11 @@ class PairingSettings:
     # the region in front of it (bop, ASV first: 771 expansions at 2.0, 126 at 3.0).
     heuristic_weight: float = 3.0
     min_separation_m: float = 1.2  # vehicles' centres never closer (hull + margin)
-    max_expansions: int = 150_000
+    # Budget of the coordinated search: per leader waypoint, with a floor. Feasible
+    # pairings take a few hundred expansions; an exhausted budget means none exists
+    # (the planner then finds out whether the follower's goal is reachable at all).
+    expansions_per_waypoint: int = 100
+    min_expansions: int = 10_000
     progress_tiebreak: float = 0.1
 
 
@@ -181,7 +185,7 @@ def pair_follower(
         is_goal=lambda s: False,
         key=key,
         finish=finish,
-        max_expansions=settings.max_expansions,
+        max_expansions=max(settings.min_expansions, settings.expansions_per_waypoint * len(lead)),
     )
     states = result.states
     leader_index = [s[1] for s in states] + [last]

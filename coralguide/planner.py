@@ -355,6 +355,8 @@ def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, 
                 settings=options.pairing,
             )
         except SearchFailed as exc:
+            # Tell an unreachable goal apart from a tether that cannot follow.
+            _search(setup, follower, None, options)
             other = follower
             raise PlanningError(
                 scenario.source,

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PchipInterpolator
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
 
 from coralguide.timing import VehiclePath
 
@@ -31,7 +31,11 @@ class Progress:
             self._f = spline
             self.kind = "cubic"
         else:
-            self._f = PchipInterpolator(self.knots, values)
+            # PCHIP's slopes, but zero at both ends: the vehicle starts and stops at rest.
+            # A zero end slope stays inside the Fritsch-Carlson monotone region.
+            slopes = PchipInterpolator(self.knots, values).derivative()(self.knots)
+            slopes[0] = slopes[-1] = 0.0
+            self._f = CubicHermiteSpline(self.knots, values, slopes)
             self.kind = "pchip"
         self.total_m = float(values[-1])
 

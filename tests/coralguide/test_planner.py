@@ -84,11 +84,6 @@ def test_plan_holds_every_constraint(case: tuple) -> None:
         np.testing.assert_allclose(data.waypoints[v][-1], scenario.task(v).goal_ned, atol=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG in trajectory.Progress's PCHIP fallback (reported to the lead): a vehicle that waits "
-    "starts or ends its plan moving (up to 0.5 m/s at the goal), and so starts off its start heading",
-)
 def test_plans_start_and_end_at_rest_facing_the_start_heading() -> None:
     wrong = []
     for name, seed, first in CASES + BUILTIN_CASES:
@@ -141,10 +136,13 @@ def test_bad_first_vehicle_is_refused() -> None:
     assert info.value.field == "first_vehicle"
 
 
-def test_unreachable_goal_is_refused_naming_the_goal(tmp_path: Path) -> None:
+@pytest.mark.parametrize("first", ["asv", "auv"])
+def test_unreachable_goal_is_refused_naming_the_goal(tmp_path: Path, first: str) -> None:
+    # With the boat second the coordinated search runs out of budget first; the
+    # planner must still blame the goal, not the tether.
     scenario = load_scenario(str(write_scenario(tmp_path / "ring.toml", ringed_goal_table())))
     with pytest.raises(PlanningError) as info:
-        plan(scenario, PlannerOptions(first_vehicle="asv"))
+        plan(scenario, PlannerOptions(first_vehicle=first))
     err = info.value
     assert err.source == str(tmp_path / "ring.toml")
     assert err.field == "asv.goal_ned" and "unreachable" in err.reason

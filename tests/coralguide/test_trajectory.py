@@ -85,11 +85,6 @@ def test_waiting_vehicle_gets_the_monotone_interpolant() -> None:
     np.testing.assert_allclose(p(t, 1), 0.0, atol=1e-12)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG in trajectory.Progress (reported to the lead): the PCHIP fallback is not clamped, "
-    "so a vehicle that waits starts and/or ends its plan moving (here 0.75 m/s at t=0)",
-)
 def test_monotone_progress_is_at_rest_at_both_ends_too() -> None:
     # The module promises rest at both ends; a real vehicle cannot jump to speed.
     p = Progress(np.array([0.0, 10.0, 20.0, 30.0]), np.array([0.0, 5.0, 5.0, 10.0]))
