@@ -34,7 +34,8 @@ def _speed_std(points: np.ndarray, t: np.ndarray) -> float:
 def plan_metrics(plan: PlanData, report: CheckReport) -> dict[str, Any]:
     """Metrics from a checked plan (the check's dense inspection is reused)."""
     ins = report.inspection
-    assert ins is not None, "run check_plan first"
+    if ins is None:
+        raise ValueError("plan_metrics needs the report of check_plan (it reuses its dense inspection)")
     t = plan.t_s
     mid = ins.tether_points[:, ins.tether_points.shape[1] // 2]
     # Tether midpoint speed on the plan's own sample times, like the vehicles' speeds.
