@@ -1,0 +1,68 @@
+"""``coralguide sitl``: run the simulated pair until stopped, printing where to connect."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from typing import Callable, Sequence
+
+from coralguide.scenario import Scenario
+from sitl.runner import DEFAULT_ENDPOINTS, SimulatorConfig, SimulatorRunner, open_endpoints
+
+
+def parse_current(text: str | None) -> tuple[float, float, float] | None:
+    """"N,E,D" in m/s -> a tuple; ValueError naming the option and the fix otherwise."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"--current {text!r}: expected three numbers N,E,D in m/s, e.g. 0.2,0,0") from None
+    if len(values) != 3:
+        raise ValueError(f"--current {text!r}: expected three numbers N,E,D in m/s, got {len(values)}")
+    if any(abs(v) > 5.0 for v in values):
+        raise ValueError(f"--current {text!r}: more than 5 m/s is beyond any site the vehicles can work")
+    return values  # type: ignore[return-value]
+
+
+def run_sitl(
+    scenario: Scenario,
+    *,
+    speedup: float = 1.0,
+    asv: Sequence[str] | None = None,
+    auv: Sequence[str] | None = None,
+    current: tuple[float, float, float] | None = None,
+    seed: int = 0,
+    duration_s: float | None = None,
+    out: Callable[[str], None] = print,
+    stop: threading.Event | None = None,
+) -> int:
+    """Run the simulator for ``scenario`` until SIGINT/SIGTERM, ``stop`` or ``duration_s``.
+
+    Returns the process exit code (0). Raises ValueError on a bad endpoint.
+    """
+    specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
+    endpoints = open_endpoints(specs)
+    stop = stop or threading.Event()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+    try:
+        with SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=speedup, current_ned=current, seed=seed)) as runner:
+            out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else ""))
+            for line in runner.describe():
+                out("  " + line)
+            out("  e.g. mavproxy.py --master " + runner.endpoints["auv"][0].client_url + "   (Ctrl-C stops the simulator)")
+            stats = runner.run(stop.is_set, duration_s)
+            counters = runner.world.counters
+            out(
+                f"stopped after {stats.sim_s:.1f} s simulated in {stats.wall_s:.1f} s "
+                f"({stats.speed:.1f}x); collisions {counters.collisions}, seabed contacts "
+                f"{counters.seabed_contacts}, tether snags {counters.tether_snags}"
+            )
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0

@@ -1,0 +1,348 @@
+"""ArduRover on a BlueBoat (FRAME_CLASS 2, skid steering, GPS), as seen on MAVLink.
+
+What differs from the common layer (sources: ``Rover/GCS_MAVLink_Rover.cpp``,
+``Rover.cpp``, ``mode.cpp``, ``mode_guided.cpp``, ``mode_auto.cpp``, ``failsafe.cpp``,
+``AP_Arming_Rover.cpp``):
+
+- HEARTBEAT type SURFACE_BOAT while FRAME_CLASS is 2 (GROUND_ROVER otherwise); boot in
+  INITIALISING (16, system_status CALIBRATING) then INITIAL_MODE (MANUAL).
+- The EKF origin comes from the GPS, ``gps_origin_delay_s`` after the first 3D fix
+  ("EKF3 IMU0 is using GPS"); until then position modes fail with "Flight mode change
+  failed" and SET_GPS_GLOBAL_ORIGIN is refused (EKF3 configured for GPS).
+- GUIDED: boats loiter at the entry point; targets per ``targets.rover_local_ned`` /
+  ``rover_global_int``; heading/speed and turn-rate targets lapse after 3 s ("target
+  not received last 3secs, stopping", then loiter); reaching a position target sends
+  MISSION_ITEM_REACHED 0 once.
+- GCS failsafe (FS_GCS_ENABLE, default off) then FS_ACTION after FS_TIMEOUT.
+- MANUAL_CONTROL y steering, z throttle (both -1000..1000), from the GCS system id.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from sitl.interface import ControlKind, Demand
+from sitl.mavlink import autopilot as ap
+from sitl.mavlink import telemetry as tm
+from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverGcsFailsafe
+from sitl.mavlink.frames import Geodetic
+from sitl.mavlink.mission_run import MissionRun
+from sitl.mavlink.modes import (
+    CUSTOM_MODE_ENABLED, GUIDED_ENABLED, MANUAL_INPUT_ENABLED, ROVER_AUTO, ROVER_GUIDED, ROVER_HOLD,
+    ROVER_INITIALISING, ROVER_LOITER, ROVER_MANUAL, ROVER_MODES, ROVER_RTL, SAFETY_ARMED, ModeSpec,
+)  # fmt: skip
+from sitl.mavlink.param_defaults import ardurover_params
+from sitl.mavlink.params import ParamSpec
+from sitl.mavlink.targets import GuidedTarget, rover_global_int, rover_local_ned
+
+MAV_TYPE_GROUND_ROVER = 10
+MAV_TYPE_SURFACE_BOAT = 11
+FRAME_CLASS_BOAT = 2
+GUIDED_TARGET_TIMEOUT_S = 3.0
+SEVERITY_NOTICE = 5
+INT16_MAX = 32767
+_MIS_DONE_MODES = {0: ROVER_HOLD, 1: ROVER_LOITER, 3: ROVER_MANUAL}
+
+
+def _clamp(value: float) -> float:
+    return max(-1.0, min(1.0, value))
+
+
+class ArduRoverAutopilot(ap.SimAutopilot):
+    """BlueBoat on ArduRover. See ``SimAutopilot`` for the constructor and ``update``."""
+
+    FIRMWARE_NAME = "ArduRover"
+    VERSION = (4, 5, 7)
+    MODES = ROVER_MODES
+    BOOT_MODE = ROVER_INITIALISING
+    TELEMETRY_IDS = (
+        ap.MSG_SYS_STATUS, ap.MSG_SYSTEM_TIME, ap.MSG_GPS_RAW_INT, ap.MSG_RAW_IMU, ap.MSG_SCALED_IMU2,
+        ap.MSG_SCALED_PRESSURE, ap.MSG_ATTITUDE, ap.MSG_LOCAL_POSITION_NED, ap.MSG_GLOBAL_POSITION_INT,
+        ap.MSG_MISSION_CURRENT, ap.MSG_VFR_HUD, ap.MSG_POSITION_TARGET_GLOBAL_INT, ap.MSG_POSITION_TARGET_LOCAL_NED,
+        ap.MSG_BATTERY_STATUS, ap.MSG_SIMSTATE, ap.MSG_SIM_STATE, ap.MSG_EKF_STATUS_REPORT,
+    )  # fmt: skip
+
+    # ------------------------------------------------------------------ identity
+
+    def _param_specs(self, system_id: int) -> list[ParamSpec]:
+        return ardurover_params(system_id)
+
+    def is_boat(self) -> bool:
+        """FRAME_CLASS is Boat (read live, as Rover::is_boat does)."""
+        return self.params.get_int("FRAME_CLASS") == FRAME_CLASS_BOAT
+
+    def mav_type(self) -> int:
+        return MAV_TYPE_SURFACE_BOAT if self.is_boat() else MAV_TYPE_GROUND_ROVER
+
+    def base_mode(self) -> int:
+        spec = self.MODES[self._mode]
+        mode = CUSTOM_MODE_ENABLED
+        if spec.manual_input or (self.params.get_int("STICK_MIXING") > 0 and self._mode != ROVER_INITIALISING):
+            mode |= MANUAL_INPUT_ENABLED
+        if spec.autopilot:
+            mode |= GUIDED_ENABLED
+        if self._armed and self._mode != ROVER_INITIALISING:
+            mode |= SAFETY_ARMED
+        return mode
+
+    def system_status(self) -> int:
+        if self._gcs_fs.triggered:
+            return 5  # CRITICAL
+        if self._mode == ROVER_INITIALISING:
+            return 2  # CALIBRATING
+        if self._mode == ROVER_HOLD:
+            return 3  # STANDBY
+        return 4  # ACTIVE, even when disarmed
+
+    def _on_boot(self) -> None:
+        self._gcs_fs = RoverGcsFailsafe()
+        self._first_fix_s: float | None = None
+        self._fix_ok_s: float | None = None
+        self._gps_time_valid = False
+        self._wp_reached_sent = False
+
+    # ------------------------------------------------------------------ navigation
+
+    def _update_navigation(self) -> None:
+        now = self._now or 0.0
+        nav = self.nav
+        if self._mode == ROVER_INITIALISING and self._uptime_s >= self.options.initialising_s:
+            initial = self.params.get_int("INITIAL_MODE")
+            self._mode = initial if initial in self.MODES and self.MODES[initial].simulated else ROVER_MANUAL
+            self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+            self._broadcast(self._heartbeat())
+        nav.started = self._uptime_s >= self.options.ekf_start_s
+        gps = self._sensors.gps
+        has_fix = gps is not None and gps.fix_type >= 3
+        if has_fix:
+            self._gps_time_valid = True
+            self._fix_ok_s = now
+            if self._first_fix_s is None:
+                self._first_fix_s = now
+        if (
+            nav.origin is None and has_fix and nav.started and self._first_fix_s is not None
+            and now - self._first_fix_s >= self.options.gps_origin_delay_s
+        ):  # fmt: skip
+            self.send_text(SEVERITY_INFO, "EKF3 IMU0 is using GPS")
+            self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))  # type: ignore[union-attr]
+        nav.horizontal_ok = (
+            nav.started and nav.origin is not None and self._fix_ok_s is not None
+            and now - self._fix_ok_s <= self.options.dead_reckon_s
+        )  # fmt: skip
+        if nav.home is None and nav.position_ok():
+            where = nav.location(self._truth.position_ned)
+            if where is not None:
+                self._set_home(where)
+
+    def _accepts_external_origin(self) -> bool:
+        return self.params.get_int("EK3_SRC1_POSXY") != 3
+
+    def _unix_time_us(self) -> int:
+        if not self._gps_time_valid:
+            return 0
+        return int((self.options.unix_time_at_zero_s + (self._now or 0.0)) * 1e6)
+
+    def _build_firmware(self, msg_id: int) -> Any:
+        if msg_id == ap.MSG_GPS_RAW_INT:
+            return tm.gps_raw_int(self._unix_time_us(), self._sensors.gps)
+        return None
+
+    def _sensor_masks(self) -> tuple[int, int]:
+        present, healthy = super()._sensor_masks()
+        gps = self._sensors.gps
+        present |= tm.SENSOR_GPS
+        healthy |= tm.SENSOR_GPS if gps is not None and gps.fix_type >= 3 else 0
+        return present, healthy
+
+    # ------------------------------------------------------------------ modes and arming
+
+    def _mode_refusal(self, spec: ModeSpec) -> list[tuple[int, str]] | None:
+        failed = [(SEVERITY_WARNING, "Flight mode change failed")]
+        if self._mode == ROVER_INITIALISING or spec.number == ROVER_INITIALISING:
+            return []
+        if not spec.simulated:
+            return failed
+        if spec.requires_position and not self.nav.position_ok():
+            return failed
+        if spec.number == ROVER_AUTO and len(self.mission.items) <= 1:
+            return [(SEVERITY_NOTICE, "No Mission. Can't set AUTO."), *failed]
+        if spec.number == ROVER_RTL and self.nav.home is None:
+            return failed
+        return None
+
+    def _on_mode_entered(self, spec: ModeSpec) -> None:
+        self._wp_reached_sent = False
+        if spec.number == ROVER_AUTO and self._mission_run.complete:
+            self._mission_run = MissionRun()
+
+    def _in_auto(self) -> bool:
+        return self._mode == ROVER_AUTO
+
+    def _prearm_failures(self) -> list[tuple[int, str]]:
+        failures: list[tuple[int, str]] = []
+        if not self.nav.started:
+            failures.append((ap.CHECK_INS, "AHRS: EKF3 not started"))
+        spec = self.MODES[self._mode]
+        if spec.requires_position and not self.nav.position_ok():
+            failures.append((0, "Need Position Estimate"))  # gps_checks report whatever ARMING_CHECK says
+        if self.params.get("WP_SPEED") <= 0.0:
+            failures.append((ap.CHECK_PARAMETERS, "WP_SPEED too low"))
+        return failures
+
+    def _arm_text(self) -> str:
+        return "Throttle armed"
+
+    def _disarm_text(self) -> str:
+        return "Throttle disarmed"
+
+    def _on_disarmed(self) -> None:
+        if self._mode != ROVER_AUTO:
+            self._mission_run = MissionRun()  # Rover resets the mission on disarm outside AUTO
+
+    def _speed_limit_m_s(self) -> float | None:
+        if self._speed_override_m_s is not None:
+            return self._speed_override_m_s
+        return max(0.05, self.params.get("WP_SPEED"))
+
+    def _mission_reached_radius_m(self) -> float:
+        return max(0.1, self.params.get("WP_RADIUS"))
+
+    def _mission_reached_text(self, seq: int, distance_m: float) -> None:
+        self.send_text(SEVERITY_INFO, f"Reached waypoint #{seq} dist {int(round(distance_m))}m")
+
+    def _mission_done(self) -> None:
+        self._set_mode(_MIS_DONE_MODES.get(self.params.get_int("MIS_DONE_BEHAVE"), ROVER_HOLD))
+
+    def _target_position_ned(self) -> np.ndarray | None:
+        """Rover reports its WP destination and, in a boat's loiter, the loiter point."""
+        if self._armed and self._last_demand.kind is ControlKind.HOLD_POSITION:
+            return self._hold_ned
+        return super()._target_position_ned()
+
+    def _mode_demand(self, spec: ModeSpec) -> Demand:
+        demand = super()._mode_demand(spec)
+        if spec.number == ROVER_RTL and self.nav.home is not None and self.nav.ekf is not None:
+            target = self.nav.ekf.geodetic_to_sim(self.nav.home)
+            target[2] = float(self._truth.position_ned[2])
+            demand.kind, demand.target_position_ned = ControlKind.POSITION, target
+        if spec.number in (ROVER_GUIDED, ROVER_LOITER) and not self.is_boat():
+            demand.kind = ControlKind.STOP  # rovers stop where boats loiter
+        return demand
+
+    # ------------------------------------------------------------------ failsafes
+
+    def _run_failsafes(self) -> None:
+        now = self._now or 0.0
+        rc_timeout = self.params.get("RC_OVERRIDE_TIME")
+        if self._manual_time_s is not None and rc_timeout > 0 and now - self._manual_time_s > rc_timeout:
+            self._manual = (0.0, 0.0, 0.0, 0.0)
+        out = self._gcs_fs.update(
+            now, self._gcs_last_seen_s,
+            enable=self.params.get_int("FS_GCS_ENABLE"), gcs_timeout_s=self.params.get("FS_GCS_TIMEOUT"),
+            fs_timeout_s=self.params.get("FS_TIMEOUT"), fs_action=self.params.get_int("FS_ACTION"),
+            fs_options=self.params.get_int("FS_OPTIONS"), mode=self._mode,
+        )  # fmt: skip
+        for severity, text in out.texts:
+            self.send_text(severity, text)
+        for mode in out.modes:
+            if self._set_mode(mode):
+                break
+
+    # ------------------------------------------------------------------ pilot input
+
+    def _handle_manual_control(self, msg: Any) -> None:
+        """GCS_MAVLINK_Rover::handle_manual_control_axes: y steering, z throttle, -1000..1000."""
+        steering = 0.0 if msg.y == INT16_MAX else _clamp(msg.y / 1000.0)
+        throttle = 0.0 if msg.z == INT16_MAX else _clamp(msg.z / 1000.0)
+        self._manual = (throttle, 0.0, 0.0, steering)
+
+    def _handle_rc_override(self, msg: Any) -> None:
+        """RC_CHANNELS_OVERRIDE: ch1 steering, ch3 throttle (PWM 1000..2000)."""
+
+        def axis(raw: int, current: float) -> float:
+            if raw == 65535:
+                return current
+            if raw == 0:
+                return 0.0
+            return _clamp((raw - 1500) / 500.0)
+
+        throttle, lateral, down, steering = self._manual
+        self._manual = (axis(msg.chan3_raw, throttle), lateral, down, axis(msg.chan1_raw, steering))
+
+    # ------------------------------------------------------------------ GUIDED targets
+
+    def _accept_target(self, result: Any) -> None:
+        if result.statustext:
+            self.send_text(SEVERITY_WARNING, result.statustext)
+        if result.target is not None:
+            self._guided, self._guided_time_s = result.target, self._now or 0.0
+            self._wp_reached_sent = False
+
+    def _handle_target_local(self, msg: Any) -> None:
+        if self._mode != ROVER_GUIDED:
+            return
+        self._accept_target(rover_local_ned(msg, self._pose(), self.nav.ekf, speed_max_m_s=self._speed_limit_m_s() or 2.0))
+
+    def _handle_target_global(self, msg: Any) -> None:
+        if self._mode != ROVER_GUIDED:
+            return
+        self._accept_target(rover_global_int(msg, self._pose(), self.nav.ekf, speed_max_m_s=self._speed_limit_m_s() or 2.0))
+
+    def _update_guidance(self) -> None:
+        g = self._guided
+        if g is None or self._mode != ROVER_GUIDED:
+            return
+        now = self._now or 0.0
+        if g.times_out and now - self._guided_time_s > GUIDED_TARGET_TIMEOUT_S:
+            self.send_text(SEVERITY_WARNING, "target not received last 3secs, stopping")
+            self._guided = None
+            self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+            return
+        if g.kind is ControlKind.POSITION and g.position_ned is not None and not self._wp_reached_sent:
+            here = np.asarray(self._truth.position_ned, dtype=float)
+            if float(np.hypot(*(here[:2] - np.asarray(g.position_ned)[:2]))) <= self._mission_reached_radius_m():
+                self._wp_reached_sent = True
+                self._broadcast(ap.mavlink2.MAVLink_mission_item_reached_message(0))
+
+    # ------------------------------------------------------------------ commands
+
+    def _firmware_command(self, cmd: ap._Command) -> int | None:
+        p = cmd.params
+        c = cmd.command
+        if c == ap.CMD_DO_CHANGE_SPEED:
+            if p[0] in (2.0, 3.0) or not 0.0 <= p[0] <= 3.0:
+                return ap.DENIED
+            if not (math.isfinite(p[1]) and p[1] > 0.0) or not self.MODES[self._mode].autopilot:
+                return ap.FAILED
+            self._speed_override_m_s = p[1]
+            return ap.ACCEPTED
+        if c == ap.CMD_DO_REPOSITION:
+            return self._do_reposition(cmd)
+        if c == ap.CMD_MISSION_START:
+            if p[0] != 0.0 or p[1] != 0.0:
+                return ap.DENIED
+            return ap.ACCEPTED if self._set_mode(ROVER_AUTO) else ap.FAILED
+        if c == ap.CMD_NAV_RETURN_TO_LAUNCH:
+            return ap.ACCEPTED if self._set_mode(ROVER_RTL) else ap.FAILED
+        return None
+
+    def _do_reposition(self, cmd: ap._Command) -> int:
+        change_mode = math.isfinite(cmd.params[1]) and int(cmd.params[1]) & 1
+        if self._mode != ROVER_GUIDED and not change_mode:
+            return ap.DENIED
+        location = cmd.location()
+        if location is None or (location[0] == 0.0 and location[1] == 0.0):
+            return ap.DENIED
+        if self.nav.ekf is None or (self._mode != ROVER_GUIDED and not self._set_mode(ROVER_GUIDED)):
+            return ap.FAILED
+        target = self.nav.ekf.geodetic_to_sim(Geodetic(location[0], location[1], self.nav.ekf.origin.alt_m))
+        target[2] = float(self._truth.position_ned[2])
+        if math.isfinite(cmd.params[0]) and cmd.params[0] > 0.0:
+            self._speed_override_m_s = cmd.params[0]
+        self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
+        self._guided_time_s = self._now or 0.0
+        self._wp_reached_sent = False
+        return ap.ACCEPTED

@@ -1,0 +1,65 @@
+"""One MAVLink channel of a simulated autopilot: an endpoint plus its own encoder and streams.
+
+As in ArduPilot each channel (serial port / network link) has its own sequence numbers,
+its own stream rates (``SR<index>_*``), message-interval overrides and its own queue of
+parameters still to send for a PARAM_REQUEST_LIST.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import deque
+from typing import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from sitl.mavlink.endpoint import MavlinkEndpoint
+from sitl.mavlink.streams import MessageScheduler, StreamGroup
+
+AUTOPILOT_COMPONENT_ID = 1
+
+
+class Channel:
+    """Endpoint ``index`` of a vehicle, sending as (system_id, component 1)."""
+
+    def __init__(
+        self,
+        endpoint: MavlinkEndpoint,
+        index: int,
+        system_id: int,
+        rate_hz: Callable[[StreamGroup], float],
+        default_intervals_s: dict[int, float],
+    ) -> None:
+        self.endpoint = endpoint
+        self.index = index
+        self.scheduler = MessageScheduler(rate_hz, default_intervals_s)
+        self.param_queue: deque[int] = deque()
+        self.dropped_packets = 0
+        self._encoder = mavlink2.MAVLink(None, system_id, AUTOPILOT_COMPONENT_ID)
+
+    def set_system_id(self, system_id: int) -> None:
+        """Send as ``system_id`` from now on."""
+        self._encoder.srcSystem = system_id
+
+    def enable_signing(self, secret_key: bytes, initial_timestamp: int) -> None:
+        """Sign every outgoing packet with ``secret_key`` (link id = channel index)."""
+        signing = self._encoder.signing
+        signing.secret_key = secret_key
+        signing.sign_outgoing = True
+        signing.link_id = self.index & 0xFF
+        signing.timestamp = max(signing.timestamp, initial_timestamp)
+
+    def disable_signing(self) -> None:
+        """Stop signing outgoing packets."""
+        self._encoder.signing.secret_key = None
+        self._encoder.signing.sign_outgoing = False
+
+    def send(self, msg: mavlink2.MAVLink_message) -> None:
+        """Pack ``msg`` with this channel's sequence number and hand it to the endpoint."""
+        try:
+            packet = msg.pack(self._encoder)
+        except (struct.error, ValueError, OverflowError, TypeError):
+            self.dropped_packets += 1
+            return
+        self._encoder.seq = (self._encoder.seq + 1) % 256
+        self.endpoint.send(packet)

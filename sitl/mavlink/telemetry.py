@@ -1,0 +1,284 @@
+"""Builders of the telemetry messages an ArduPilot vehicle sends, from simulator state.
+
+Every builder returns a pymavlink message object with its integer fields clamped to
+their wire ranges (a simulator glitch must not crash the packer). Units on input are
+SI (m, m/s, rad, Pa, A, V); conversions to MAVLink units happen here only.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+from scipy.spatial.transform import Rotation
+
+from sitl.interface import GpsFix, SensorFrame, Truth, Vec3
+from sitl.mavlink.frames import Geodetic
+
+GRAVITY_M_S2 = 9.80665
+UINT16_MAX = 65535
+INT16 = (-32768, 32767)
+INT32 = (-(2**31), 2**31 - 1)
+UINT32 = (0, 2**32 - 1)
+UINT64 = (0, 2**64 - 1)
+
+# MAV_SYS_STATUS_SENSOR bits
+SENSOR_GYRO = 1
+SENSOR_ACCEL = 2
+SENSOR_MAG = 4
+SENSOR_ABS_PRESSURE = 8
+SENSOR_GPS = 32
+SENSOR_ANGULAR_RATE_CONTROL = 1 << 10
+SENSOR_ATTITUDE_STABILIZATION = 1 << 11
+SENSOR_YAW_POSITION = 1 << 12
+SENSOR_Z_ALTITUDE_CONTROL = 1 << 13
+SENSOR_XY_POSITION_CONTROL = 1 << 14
+SENSOR_MOTOR_OUTPUTS = 1 << 15
+SENSOR_GEOFENCE = 1 << 20
+SENSOR_AHRS = 1 << 21
+SENSOR_BATTERY = 1 << 25
+
+
+def clamp_int(value: float, bounds: tuple[int, int]) -> int:
+    """Round ``value`` to an int inside ``bounds``; non-finite becomes 0 (or the low bound if 0 is outside)."""
+    low, high = bounds
+    if not math.isfinite(value):
+        return 0 if low <= 0 <= high else low
+    return int(min(max(round(value), low), high))
+
+
+def _f(value: float) -> float:
+    return float(value) if math.isfinite(value) else 0.0
+
+
+def _yaw_cdeg(yaw_rad: float) -> int:
+    return clamp_int(math.degrees(yaw_rad) % 360.0 * 100.0, (0, 35999))
+
+
+@lru_cache(maxsize=16)
+def _attitude(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, float, float, float], np.ndarray]:
+    """(quaternion x, y, z, w; body-to-NED rotation matrix) of an attitude; cached because
+    SIMSTATE and SIM_STATE of one step share it."""
+    rotation = Rotation.from_euler("ZYX", [yaw, pitch, roll])
+    x, y, z, w = (float(q) for q in rotation.as_quat())
+    return (x, y, z, w), rotation.as_matrix()
+
+
+def _rotation_of(truth: Truth) -> tuple[tuple[float, float, float, float], np.ndarray]:
+    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    return _attitude(roll, pitch, yaw)
+
+
+def heartbeat(mav_type: int, base_mode: int, custom_mode: int, system_status: int) -> mavlink2.MAVLink_message:
+    """HEARTBEAT of an ArduPilot autopilot (MAV_AUTOPILOT_ARDUPILOTMEGA, MAVLink version 3)."""
+    return mavlink2.MAVLink_heartbeat_message(mav_type, 3, base_mode & 0xFF, clamp_int(custom_mode, UINT32), system_status, 3)
+
+
+def statustext(severity: int, text: str, *, message_id: int = 0, chunk_seq: int = 0) -> mavlink2.MAVLink_message:
+    """One STATUSTEXT chunk (``text`` at most 50 characters)."""
+    return mavlink2.MAVLink_statustext_message(severity, text[:50].encode("ascii", errors="replace"), message_id, chunk_seq)
+
+
+def attitude(time_boot_ms: int, truth: Truth) -> mavlink2.MAVLink_message:
+    """ATTITUDE: roll/pitch/yaw (rad, yaw wrapped to +-pi) and body rates (rad/s)."""
+    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    p, q, r = (_f(w) for w in truth.angular_rate_frd_rad_s)
+    return mavlink2.MAVLink_attitude_message(time_boot_ms, roll, pitch, math.atan2(math.sin(yaw), math.cos(yaw)), p, q, r)
+
+
+def local_position_ned(time_boot_ms: int, position_ekf_ned: Vec3, velocity_ned: Vec3) -> mavlink2.MAVLink_message:
+    """LOCAL_POSITION_NED relative to the EKF origin (m, m/s)."""
+    x, y, z = (_f(v) for v in position_ekf_ned)
+    vx, vy, vz = (_f(v) for v in velocity_ned)
+    return mavlink2.MAVLink_local_position_ned_message(time_boot_ms, x, y, z, vx, vy, vz)
+
+
+def global_position_int(
+    time_boot_ms: int, where: Geodetic | None, alt_msl_m: float, relative_alt_m: float, velocity_ned: Vec3, yaw_rad: float
+) -> mavlink2.MAVLink_message:
+    """GLOBAL_POSITION_INT; lat/lon 0 while the EKF has no position (as ArduPilot's stale location)."""
+    lat = clamp_int(where.lat_deg * 1e7, INT32) if where else 0
+    lon = clamp_int(where.lon_deg * 1e7, INT32) if where else 0
+    vx, vy, vz = (clamp_int(v * 100.0, INT16) for v in velocity_ned)
+    return mavlink2.MAVLink_global_position_int_message(
+        time_boot_ms, lat, lon, clamp_int(alt_msl_m * 1000.0, INT32), clamp_int(relative_alt_m * 1000.0, INT32), vx, vy, vz, _yaw_cdeg(yaw_rad)
+    )
+
+
+def gps_raw_int(time_usec: int, gps: GpsFix | None) -> mavlink2.MAVLink_message:
+    """GPS_RAW_INT from the receiver's fix (fix_type 1 = no fix when the antenna has none)."""
+    if gps is None:
+        return mavlink2.MAVLink_gps_raw_int_message(time_usec, 1, 0, 0, 0, UINT16_MAX, UINT16_MAX, 0, UINT16_MAX, 0)
+    vn, ve = _f(gps.velocity_ned[0]), _f(gps.velocity_ned[1])
+    speed = math.hypot(vn, ve)
+    cog = clamp_int(math.degrees(math.atan2(ve, vn)) % 360.0 * 100.0, (0, 35999)) if speed > 0.1 else UINT16_MAX
+    return mavlink2.MAVLink_gps_raw_int_message(
+        time_usec,
+        clamp_int(gps.fix_type, (0, 255)),
+        clamp_int(gps.lat_deg * 1e7, INT32),
+        clamp_int(gps.lon_deg * 1e7, INT32),
+        clamp_int(gps.alt_m * 1000.0, INT32),
+        clamp_int(gps.eph_m * 100.0, (0, UINT16_MAX)),
+        clamp_int(gps.epv_m * 100.0, (0, UINT16_MAX)),
+        clamp_int(speed * 100.0, (0, UINT16_MAX)),
+        cog,
+        clamp_int(gps.satellites, (0, 255)),
+    )
+
+
+def _imu_fields(sensors: SensorFrame) -> list[int]:
+    acc = [clamp_int(a / GRAVITY_M_S2 * 1000.0, INT16) for a in sensors.accel_frd_m_s2]  # mG
+    gyr = [clamp_int(w * 1000.0, INT16) for w in sensors.gyro_frd_rad_s]  # mrad/s
+    mag = [clamp_int(m * 1000.0, INT16) for m in sensors.mag_frd_gauss]  # mGauss
+    return acc + gyr + mag
+
+
+def raw_imu(time_usec: int, sensors: SensorFrame) -> mavlink2.MAVLink_message:
+    """RAW_IMU (ArduPilot fills it with scaled values: mG, mrad/s, mGauss)."""
+    temperature = clamp_int(sensors.temperature_c * 100.0, INT16)
+    return mavlink2.MAVLink_raw_imu_message(time_usec, *_imu_fields(sensors), 0, temperature)
+
+
+def scaled_imu2(time_boot_ms: int, sensors: SensorFrame) -> mavlink2.MAVLink_message:
+    """SCALED_IMU2 (second IMU; same readings)."""
+    temperature = clamp_int(sensors.temperature_c * 100.0, INT16)
+    return mavlink2.MAVLink_scaled_imu2_message(time_boot_ms, *_imu_fields(sensors), temperature)
+
+
+def scaled_pressure(time_boot_ms: int, pressure_pa: float, temperature_c: float, *, instance: int) -> mavlink2.MAVLink_message:
+    """SCALED_PRESSURE (instance 0) or SCALED_PRESSURE2 (instance 1): hPa and cdegC."""
+    cls = mavlink2.MAVLink_scaled_pressure_message if instance == 0 else mavlink2.MAVLink_scaled_pressure2_message
+    return cls(time_boot_ms, _f(pressure_pa) / 100.0, 0.0, clamp_int(temperature_c * 100.0, INT16))
+
+
+def vfr_hud(truth: Truth, alt_msl_m: float, throttle_pct: int) -> mavlink2.MAVLink_message:
+    """VFR_HUD: speeds m/s, heading deg, throttle %, alt m MSL (negative underwater), climb m/s up."""
+    vn, ve, vd = (_f(v) for v in truth.velocity_ned)
+    speed = math.hypot(vn, ve)
+    heading = clamp_int(math.degrees(_f(truth.attitude_rpy_rad[2])) % 360.0, (0, 359))
+    return mavlink2.MAVLink_vfr_hud_message(speed, speed, heading, clamp_int(throttle_pct, (0, 100)), _f(alt_msl_m), -vd)
+
+
+def sys_status(sensors_mask: int, healthy_mask: int, sensors: SensorFrame) -> mavlink2.MAVLink_message:
+    """SYS_STATUS with battery voltage (mV), current (cA) and remaining (%)."""
+    return mavlink2.MAVLink_sys_status_message(
+        sensors_mask,
+        sensors_mask,
+        healthy_mask & 0xFFFFFFFF,
+        100,
+        clamp_int(sensors.battery_voltage_v * 1000.0, (0, UINT16_MAX)),
+        clamp_int(sensors.battery_current_a * 100.0, INT16),
+        clamp_int(sensors.battery_remaining_pct, (-1, 100)),
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
+
+
+def battery_status(sensors: SensorFrame, consumed_mah: float) -> mavlink2.MAVLink_message:
+    """BATTERY_STATUS: total voltage in the first cell slot (cells unknown), as ArduPilot does."""
+    voltages = [clamp_int(sensors.battery_voltage_v * 1000.0, (0, UINT16_MAX - 1))] + [UINT16_MAX] * 9
+    return mavlink2.MAVLink_battery_status_message(
+        0,
+        0,
+        1,
+        INT16[1],
+        voltages,
+        clamp_int(sensors.battery_current_a * 100.0, INT16),
+        clamp_int(consumed_mah, INT32),
+        -1,
+        clamp_int(sensors.battery_remaining_pct, (-1, 100)),
+    )
+
+
+def ekf_status_report(flags: int, variance: float) -> mavlink2.MAVLink_message:
+    """EKF_STATUS_REPORT with the given EKF_STATUS_FLAGS and one variance for all channels."""
+    v = _f(variance)
+    return mavlink2.MAVLink_ekf_status_report_message(flags & 0xFFFF, v, v, v, v, 0.0)
+
+
+def system_time(time_unix_usec: int, time_boot_ms: int) -> mavlink2.MAVLink_message:
+    """SYSTEM_TIME (unix time 0 when the vehicle has no clock source)."""
+    return mavlink2.MAVLink_system_time_message(clamp_int(time_unix_usec, UINT64), clamp_int(time_boot_ms, UINT32))
+
+
+def simstate(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
+    """SIMSTATE (ardupilotmega): ground-truth attitude, body specific force, rates, position."""
+    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    f_body = _specific_force_frd(truth)
+    gyro = [_f(w) for w in truth.angular_rate_frd_rad_s]
+    return mavlink2.MAVLink_simstate_message(
+        roll, pitch, yaw, *f_body, *gyro, clamp_int(where.lat_deg * 1e7, INT32), clamp_int(where.lon_deg * 1e7, INT32)
+    )
+
+
+def sim_state(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
+    """SIM_STATE (common): ground truth with quaternion, velocity NED and altitude."""
+    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    (x, y, z, w), _ = _rotation_of(truth)
+    f_body = _specific_force_frd(truth)
+    gyro = [_f(g) for g in truth.angular_rate_frd_rad_s]
+    vn, ve, vd = (_f(v) for v in truth.velocity_ned)
+    return mavlink2.MAVLink_sim_state_message(
+        float(w), float(x), float(y), float(z), roll, pitch, yaw, *f_body, *gyro,
+        float(where.lat_deg), float(where.lon_deg), float(where.alt_m), 0.0, 0.0, vn, ve, vd,
+        clamp_int(where.lat_deg * 1e7, INT32), clamp_int(where.lon_deg * 1e7, INT32),
+    )  # fmt: skip
+
+
+def _specific_force_frd(truth: Truth) -> list[float]:
+    accel = np.asarray(truth.accel_ned_m_s2, dtype=float)
+    accel = np.where(np.isfinite(accel), accel, 0.0)
+    f_ned = accel - np.array([0.0, 0.0, GRAVITY_M_S2])
+    _, body_to_ned = _rotation_of(truth)
+    return [float(v) for v in body_to_ned.T @ f_ned]
+
+
+def home_position(home: Geodetic, home_ekf_ned: Vec3, time_usec: int) -> mavlink2.MAVLink_message:
+    """HOME_POSITION: geodetic (1e7 deg, mm AMSL) and local NED from the EKF origin (m)."""
+    x, y, z = (_f(v) for v in home_ekf_ned)
+    return mavlink2.MAVLink_home_position_message(
+        clamp_int(home.lat_deg * 1e7, INT32), clamp_int(home.lon_deg * 1e7, INT32), clamp_int(home.alt_m * 1000.0, INT32),
+        x, y, z, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, time_usec,
+    )  # fmt: skip
+
+
+def gps_global_origin(origin: Geodetic, time_usec: int) -> mavlink2.MAVLink_message:
+    """GPS_GLOBAL_ORIGIN: the EKF origin (1e7 deg, mm AMSL)."""
+    return mavlink2.MAVLink_gps_global_origin_message(
+        clamp_int(origin.lat_deg * 1e7, INT32), clamp_int(origin.lon_deg * 1e7, INT32), clamp_int(origin.alt_m * 1000.0, INT32), time_usec
+    )
+
+
+def autopilot_version(capabilities: int, version: tuple[int, int, int], git_hash: bytes) -> mavlink2.MAVLink_message:
+    """AUTOPILOT_VERSION with an official-release firmware version word."""
+    major, minor, patch = version
+    sw = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
+    custom = list(git_hash[:8].ljust(8, b"0"))
+    return mavlink2.MAVLink_autopilot_version_message(capabilities, sw, 0, 0, 0, custom, [0] * 8, [0] * 8, 0, 0, 0)
+
+
+def position_target_local_ned(time_boot_ms: int, type_mask: int, position: Vec3, velocity: Vec3, yaw_rad: float, yaw_rate_rad_s: float) -> mavlink2.MAVLink_message:
+    """POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, EKF-frame metres)."""
+    p = [_f(v) for v in position]
+    v = [_f(c) for c in velocity]
+    return mavlink2.MAVLink_position_target_local_ned_message(time_boot_ms, 1, type_mask, *p, *v, 0.0, 0.0, 0.0, _f(yaw_rad), _f(yaw_rate_rad_s))
+
+
+def position_target_global_int(time_boot_ms: int, target: Geodetic) -> mavlink2.MAVLink_message:
+    """POSITION_TARGET_GLOBAL_INT as ArduPilot reports its destination (frame GLOBAL, position only)."""
+    type_mask = 0b111 << 3 | 0b111 << 6 | 1 << 10 | 1 << 11 | 0xF000
+    return mavlink2.MAVLink_position_target_global_int_message(
+        time_boot_ms, 0, type_mask & 0xFFFF, clamp_int(target.lat_deg * 1e7, INT32), clamp_int(target.lon_deg * 1e7, INT32),
+        _f(target.alt_m), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    )  # fmt: skip
+
+
+def mission_current(seq: int, total: int, mission_state: int) -> mavlink2.MAVLink_message:
+    """MISSION_CURRENT (seq, item count, MISSION_STATE)."""
+    return mavlink2.MAVLink_mission_current_message(clamp_int(seq, (0, UINT16_MAX)), clamp_int(total, (0, UINT16_MAX)), mission_state, 0)

@@ -1,0 +1,348 @@
+"""ArduPilot SITL launcher without ArduPilot: discovery, command lines, parameter files, ports,
+and whole runs against small fake binaries that behave like SITL on its sockets."""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import stat
+import sys
+import time
+from pathlib import Path
+
+import pymap3d
+import pytest
+
+from coralguide.scenario import Origin, load_scenario
+from sitl.ardupilot_launcher import (
+    ArduPilotPair,
+    BlueBoatParams,
+    BlueRov2Params,
+    PairOptions,
+    Physics,
+    SitlHome,
+    SitlInstanceSpec,
+    SitlLaunchError,
+    SitlPorts,
+    build_command,
+    documented_ports,
+    find_binaries,
+    free_ports,
+    home_for_start,
+    start_ardupilot,
+    write_param_file,
+)
+
+pytestmark = pytest.mark.timeout(30)
+
+# A stand-in for ardusub / ardurover: records its argv, listens on --base-port like serial0,
+# and with --model JSON plays SITL's side of the JSON interface (servo packet, wait for the
+# sensor reply, next frame). It stops on SIGTERM, and by itself after 30 s whatever happens.
+_FAKE_SITL = r'''#!{python}
+import json, signal, socket, struct, sys, time
+MODE = "{mode}"
+argv = sys.argv[1:]
+with open("argv.json", "w") as f:
+    json.dump(argv, f)
+def opt(name, default=""):
+    return argv[argv.index(name) + 1] if name in argv else default
+print("fake SITL", MODE, " ".join(argv), flush=True)
+if MODE == "crash":
+    print("Vehicle model not found", flush=True)
+    sys.exit(3)
+stop = False
+def on_term(*_):
+    global stop
+    stop = True
+signal.signal(signal.SIGTERM, signal.SIG_IGN if MODE == "stubborn" else on_term)
+serial0 = socket.socket()
+serial0.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+serial0.bind(("127.0.0.1", int(opt("--base-port"))))
+serial0.listen(8)
+physics = None
+if opt("--model").upper().startswith("JSON"):
+    physics = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    physics.settimeout(0.2)
+    target = ("127.0.0.1", int(opt("--sim-port-out")))
+frame, replies = 0, 0
+started = time.monotonic()
+while not stop and time.monotonic() - started < 30.0:
+    if MODE == "exit_soon" and time.monotonic() - started > 2.0:
+        print("fake SITL giving up", flush=True)
+        sys.exit(5)
+    if physics is not None:
+        physics.sendto(struct.pack("<HHI16H", 18458, 400, frame, *([1500] * 16)), target)
+        try:
+            data = physics.recv(4096)
+        except (socket.timeout, ConnectionRefusedError):
+            continue
+        if data.startswith(b"\n{{") and b'"timestamp"' in data:
+            frame += 1
+            replies += 1
+            with open("replies.txt", "w") as f:
+                f.write(str(replies))
+    time.sleep(0.005)
+sys.exit(0)
+'''
+
+
+def _fake_sitl_dir(root: Path, mode: str = "serve", sub: str = "") -> Path:
+    folder = root / sub if sub else root
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("ardusub", "ardurover"):
+        path = folder / name
+        path.write_text(_FAKE_SITL.format(python=sys.executable, mode=mode))
+        path.chmod(path.stat().st_mode | stat.S_IXUSR)
+    return root
+
+
+def _bindable(port: int, kind: int) -> bool:
+    with socket.socket(socket.AF_INET, kind) as sock:
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+        return True
+
+
+def _argv(workdir: Path) -> list[str]:
+    return json.loads((workdir / "argv.json").read_text())
+
+
+def _value(argv: list[str], flag: str) -> str:
+    return argv[argv.index(flag) + 1]
+
+
+# ----------------------------------------------------------------------------- discovery
+
+
+@pytest.mark.parametrize("sub", ["", "bin", "build/sitl/bin"])
+def test_binaries_are_found_where_waf_puts_them(tmp_path: Path, sub: str) -> None:
+    _fake_sitl_dir(tmp_path, sub=sub)
+    found = find_binaries(tmp_path)
+    assert found.ardusub == (tmp_path / sub / "ardusub").resolve()
+    assert found.ardurover == (tmp_path / sub / "ardurover").resolve()
+
+
+def test_a_missing_binary_is_named_with_the_folder_and_the_paths_tried(tmp_path: Path) -> None:
+    (tmp_path / "bin").mkdir()
+    sub = tmp_path / "bin" / "ardusub"
+    sub.write_text("#!/bin/sh\n")
+    sub.chmod(0o755)
+    with pytest.raises(SitlLaunchError) as err:
+        find_binaries(tmp_path)
+    text = str(err.value)
+    assert "ardurover" in text and str(tmp_path) in text
+    assert str(tmp_path / "build" / "sitl" / "bin" / "ardurover") in text and "waf" in text
+
+
+def test_a_binary_that_is_not_executable_is_reported(tmp_path: Path) -> None:
+    _fake_sitl_dir(tmp_path)
+    (tmp_path / "ardurover").chmod(0o644)
+    with pytest.raises(SitlLaunchError, match="not an executable"):
+        find_binaries(tmp_path)
+
+
+def test_a_folder_that_does_not_exist_is_reported(tmp_path: Path) -> None:
+    with pytest.raises(SitlLaunchError, match="does not exist"):
+        find_binaries(tmp_path / "nowhere")
+
+
+# ----------------------------------------------------------------------------- command lines
+
+
+def _spec(model: str, **kw: object) -> SitlInstanceSpec:
+    base = dict(
+        binary=Path("/opt/ap/ardusub"), instance=1, model=model,
+        home=SitlHome(56.55, 2.25, 0.0, 270.0), defaults=(Path("/w/a.parm"), Path("/w/b.parm")),
+        ports=SitlPorts(40000, 40100, 40200), speedup=5.0,
+    )
+    base.update(kw)
+    return SitlInstanceSpec(**base)  # type: ignore[arg-type]
+
+
+def test_command_for_the_builtin_model() -> None:
+    argv = build_command(_spec("vectored"))
+    assert argv == [
+        "/opt/ap/ardusub", "-I", "1", "--base-port", "40000", "--rc-in-port", "40100",
+        "--model", "vectored", "--speedup", "5", "--home", "56.550000000,2.250000000,0.000,270.00",
+        "--uartA", "tcp:0", "--defaults", "/w/a.parm,/w/b.parm", "-w",
+    ]
+
+
+def test_command_for_json_physics_names_the_physics_port_after_the_instance() -> None:
+    argv = build_command(_spec("JSON:127.0.0.1", wipe_eeprom=False, defaults=()))
+    assert _value(argv, "--model") == "JSON:127.0.0.1"
+    assert _value(argv, "--sim-port-out") == "40200"
+    # -I shifts only ports still at their defaults: the explicit ones must come after it
+    assert argv.index("-I") < min(argv.index(f) for f in ("--base-port", "--rc-in-port", "--sim-port-out"))
+    assert "-w" not in argv and "--defaults" not in argv
+
+
+def test_command_refuses_nonsense() -> None:
+    with pytest.raises(ValueError):
+        build_command(_spec("vectored", speedup=0.0))
+    with pytest.raises(ValueError):
+        build_command(_spec("vectored", instance=-1))
+
+
+# ----------------------------------------------------------------------------- parameters
+
+
+def test_bluerov2_parameters() -> None:
+    values = BlueRov2Params().values()
+    assert values["FRAME_CONFIG"] == 1  # vectored
+    assert values["SYSID_THISMAV"] == values["MAV_SYSID"] == 1
+    assert values["SYSID_MYGCS"] == values["MAV_GCS_SYSID"] == 255
+    assert values["INS_ACCSCAL_X"] == 1.001 and values["COMPASS_OFS_Z"] == -18
+    heavy = BlueRov2Params(sysid=7, frame_config=2, fs_gcs_enable=0, extra={"PILOT_SPEED_UP": 100}).values()
+    assert (heavy["FRAME_CONFIG"], heavy["MAV_SYSID"], heavy["FS_GCS_ENABLE"], heavy["PILOT_SPEED_UP"]) == (2, 7, 0, 100)
+    with pytest.raises(ValueError):
+        BlueRov2Params(sysid=0).values()
+
+
+def test_blueboat_parameters_skid_steer_with_json_physics_only() -> None:
+    json_values = BlueBoatParams().values(Physics.JSON)
+    assert json_values["FRAME_CLASS"] == 2
+    assert (json_values["SERVO1_FUNCTION"], json_values["SERVO3_FUNCTION"]) == (73, 74)
+    assert json_values["SYSID_THISMAV"] == json_values["MAV_SYSID"] == 2
+    assert json_values["SERVO1_TRIM"] == json_values["SERVO3_TRIM"] == 1500
+    builtin = BlueBoatParams().values(Physics.BUILTIN)
+    assert "SERVO1_FUNCTION" not in builtin and builtin["FRAME_CLASS"] == 2
+    assert BlueBoatParams(skid_steering=True).values(Physics.BUILTIN)["SERVO3_FUNCTION"] == 74
+    with pytest.raises(ValueError):
+        BlueBoatParams(gcs_sysid=256).values()
+
+
+def test_param_file_format(tmp_path: Path) -> None:
+    path = write_param_file(tmp_path / "x.parm", {"FRAME_CLASS": 2, "CRUISE_SPEED": 2.5, "INS_ACCOFFS_X": 0.001})
+    assert path.read_text() == "FRAME_CLASS 2\nCRUISE_SPEED 2.5\nINS_ACCOFFS_X 0.001\n"
+    with pytest.raises(ValueError):
+        write_param_file(tmp_path / "y.parm", {"BAD NAME": 1})
+    with pytest.raises(ValueError):
+        write_param_file(tmp_path / "z.parm", {"A_PARAMETER_NAME_TOO_LONG": 1})
+    with pytest.raises(ValueError):
+        write_param_file(tmp_path / "w.parm", {"CRUISE_SPEED": math.nan})
+
+
+# ----------------------------------------------------------------------------- ports and homes
+
+
+def test_documented_ports_are_ardupilots_instance_layout() -> None:
+    assert documented_ports(0) == SitlPorts(5760, 5501, 9002)
+    one = documented_ports(1)
+    assert one == SitlPorts(5770, 5511, 9012) and (one.serial1_tcp, one.serial2_tcp) == (5772, 5773)
+    assert one.mavlink_url() == "tcp:127.0.0.1:5770"
+
+
+def test_free_ports_are_free() -> None:
+    ports = free_ports()
+    for port in (ports.serial0_tcp, ports.serial1_tcp, ports.serial2_tcp):
+        assert _bindable(port, socket.SOCK_STREAM)
+    for port in (ports.rc_in_udp, ports.sim_out_udp):
+        assert _bindable(port, socket.SOCK_DGRAM)
+
+
+def test_home_is_on_the_surface_above_the_start() -> None:
+    origin = Origin(56.55, 2.25, 0.0)
+    home = home_for_start(origin, (30.0, -40.0, 7.5), -math.pi / 2)
+    n, e, d = pymap3d.geodetic2ned(home.lat_deg, home.lon_deg, home.alt_m, origin.lat_deg, origin.lon_deg, origin.alt_m)
+    assert (n, e) == pytest.approx((30.0, -40.0), abs=1e-3) and abs(d) < 0.01
+    assert home.yaw_deg == pytest.approx(270.0)
+    assert home.arg().count(",") == 3
+
+
+# ----------------------------------------------------------------------------- runs with fake binaries
+
+
+def test_pair_with_builtin_physics_starts_talks_tcp_and_stops(tmp_path: Path) -> None:
+    sitl_dir = _fake_sitl_dir(tmp_path / "ap")
+    scenario = load_scenario("bop")
+    pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=tmp_path / "run",
+                                       options=PairOptions(speedup=2.0, ready_timeout_s=15.0))
+    with pair:
+        assert pair.auv.running and pair.asv.running
+        for process in pair.processes:
+            host, port = process.mavlink_url.removeprefix("tcp:").rsplit(":", 1)
+            with socket.create_connection((host, int(port)), timeout=2.0):
+                pass
+        sub, boat = _argv(pair.auv.workdir), _argv(pair.asv.workdir)
+        assert (_value(sub, "-I"), _value(sub, "--model")) == ("0", "vectored")
+        assert (_value(boat, "-I"), _value(boat, "--model")) == ("1", "motorboat")
+        assert "--sim-port-out" not in sub and _value(sub, "--speedup") == "2"
+        assert _value(sub, "--base-port") != _value(boat, "--base-port")
+        sub_params = Path(_value(sub, "--defaults").split(",")[-1]).read_text()
+        boat_params = Path(_value(boat, "--defaults").split(",")[-1]).read_text()
+        assert "FRAME_CONFIG 1\n" in sub_params and "SYSID_THISMAV 1\n" in sub_params
+        assert "FRAME_CLASS 2\n" in boat_params and "SYSID_THISMAV 2\n" in boat_params
+        assert "SERVO1_FUNCTION" not in boat_params  # motorboat: rudder and throttle
+        # built-in models start at their home: on the surface above the scenario's start
+        lat, lon = (float(x) for x in _value(sub, "--home").split(",")[:2])
+        n, e, _ = pymap3d.geodetic2ned(lat, lon, 0.0, scenario.origin.lat_deg, scenario.origin.lon_deg, 0.0)
+        assert (n, e) == pytest.approx(scenario.auv.start_ned[:2], abs=1e-3)
+        assert pair.auv.log_path.read_text().startswith("fake SITL")
+    assert pair.auv.returncode == 0 and pair.asv.returncode == 0
+
+
+def test_a_binary_that_dies_at_boot_is_reported_with_its_log(tmp_path: Path) -> None:
+    pair = ArduPilotPair.from_scenario(_fake_sitl_dir(tmp_path / "ap", mode="crash"), load_scenario("bop"),
+                                       workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=10.0))
+    with pytest.raises(SitlLaunchError) as err:
+        pair.start()
+    assert "exited with code 3" in str(err.value) and "Vehicle model not found" in str(err.value)
+    assert pair.auv.returncode is not None and pair.asv.returncode is not None
+
+
+def test_a_binary_that_ignores_sigterm_is_killed(tmp_path: Path) -> None:
+    pair = ArduPilotPair.from_scenario(_fake_sitl_dir(tmp_path / "ap", mode="stubborn"), load_scenario("bop"),
+                                       workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=10.0, stop_timeout_s=0.3))
+    pair.start()
+    started = time.monotonic()
+    pair.stop()
+    assert time.monotonic() - started < 5.0
+    assert pair.auv.returncode == -9 and pair.asv.returncode == -9
+    pair.stop()  # idempotent
+
+
+def test_session_with_this_projects_physics(tmp_path: Path) -> None:
+    scenario = load_scenario("bop")
+    session = start_ardupilot(_fake_sitl_dir(tmp_path / "ap"), scenario, physics=Physics.JSON, current=(0.1, 0.0, 0.0),
+                              workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=15.0))
+    with session:
+        assert session.bridge is not None and session.world is not None
+        sub, boat = _argv(session.pair.auv.workdir), _argv(session.pair.asv.workdir)
+        assert _value(sub, "--model") == _value(boat, "--model") == "JSON:127.0.0.1"
+        assert int(_value(sub, "--sim-port-out")) == session.bridge.port("auv")
+        assert int(_value(boat, "--sim-port-out")) == session.bridge.port("asv")
+        assert "SERVO1_FUNCTION 73\n" in Path(_value(boat, "--defaults").split(",")[-1]).read_text()
+        # JSON binaries have their home at the scenario origin: the bridge reports NED from it
+        assert _value(sub, "--home").startswith(f"{scenario.origin.lat_deg:.9f},{scenario.origin.lon_deg:.9f},")
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            links = session.bridge.status().links
+            if min(link.counters.frames for link in links.values()) >= 20:
+                break
+            time.sleep(0.05)
+        assert all(link.counters.frames >= 20 and link.present for link in links.values())
+        assert session.bridge.world_time_s > 0.0
+        session.serve(duration_s=0.1)  # both alive: returns
+        text = session.describe()
+        assert session.auv_url in text and session.asv_url in text and "coralguide" in text
+        assert f"JSON physics UDP {session.bridge.port('asv')}" in text and "sysid 2" in text
+    assert session.pair.auv.returncode == 0 and session.pair.asv.returncode == 0
+    assert session.bridge.poll(0.0) == 0  # bridge closed with the session
+
+
+def test_session_with_builtin_physics_and_a_binary_that_exits(tmp_path: Path) -> None:
+    session = start_ardupilot(_fake_sitl_dir(tmp_path / "ap", mode="exit_soon"), load_scenario("bop"),
+                              workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=10.0))
+    with session:
+        assert session.bridge is None and "model vectored" in session.describe()
+        with pytest.raises(SitlLaunchError, match="exited with code 5"):
+            session.serve(duration_s=10.0, poll_s=0.05)
+
+
+def test_a_wrong_folder_fails_before_anything_starts(tmp_path: Path) -> None:
+    with pytest.raises(SitlLaunchError, match="does not exist"):
+        start_ardupilot(tmp_path / "missing", load_scenario("bop"), physics=Physics.JSON)
