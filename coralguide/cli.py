@@ -119,14 +119,22 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
-    from sitl.command import parse_current, run_sitl
+    from sitl.ardupilot_launcher import SitlLaunchError
+    from sitl.command import parse_current, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario)
     try:
         current = parse_current(args.current)
         if args.speedup < 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive, or 0 for as fast as possible")
+        if args.ardupilot:
+            if args.speedup == 0:
+                raise ValueError("--speedup 0 (unpaced) is for the built-in simulator; ArduPilot SITL needs a positive speed-up")
+            return run_ardupilot(scenario, args.ardupilot, physics=args.physics, speedup=args.speedup, current=current, seed=args.seed, duration_s=args.duration)
         return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current, seed=args.seed, duration_s=args.duration)
+    except SitlLaunchError as exc:
+        print(f"coralguide sitl: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except ValueError as exc:
         print(f"coralguide sitl: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -174,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--current", metavar="N,E,D", help="uniform water current in m/s, NED (default none)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--duration", type=float, help="stop after this many simulated seconds (default: run until Ctrl-C)")
+    p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
+    p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
+                   help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")
     p.set_defaults(func=cmd_sitl)
     return parser
 

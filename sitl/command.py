@@ -66,3 +66,42 @@ def run_sitl(
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0
+
+
+def run_ardupilot(
+    scenario: Scenario,
+    sitl_dir: str,
+    *,
+    physics: str = "builtin",
+    speedup: float = 1.0,
+    current: tuple[float, float, float] | None = None,
+    seed: int = 0,
+    duration_s: float | None = None,
+    out: Callable[[str], None] = print,
+) -> int:
+    """Run the user's real ``ardusub`` and ``ardurover`` SITL for ``scenario`` until
+    SIGINT/SIGTERM or ``duration_s`` (wall seconds), with their own physics
+    (``physics="builtin"``) or this project's world and tether (``"coralguide"``).
+
+    Raises ``SitlLaunchError`` (a RuntimeError) naming the folder and what is missing.
+    """
+    from sitl.ardupilot_launcher import PairOptions, Physics, start_ardupilot
+
+    stop = threading.Event()
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+    try:
+        with start_ardupilot(sitl_dir, scenario, physics=Physics(physics), current=current, seed=seed, options=PairOptions(speedup=speedup)) as session:
+            out(session.describe())
+            out("  Ctrl-C stops both binaries")
+            elapsed = 0.0
+            while not stop.is_set() and (duration_s is None or elapsed < duration_s):
+                session.serve(duration_s=0.5)
+                elapsed += 0.5
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
+
