@@ -54,7 +54,10 @@ def run_sitl(
             out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else ""))
             for line in runner.describe():
                 out("  " + line)
-            out("  e.g. mavproxy.py --master " + runner.endpoints["auv"][0].client_url + "   (Ctrl-C stops the simulator)")
+            o = scenario.origin
+            out("  e.g. mavproxy.py --master " + runner.endpoints["auv"][0].client_url
+                + f"  then 'setorigin {o.lat_deg:.7f} {o.lon_deg:.7f} {o.alt_m:g}' (the ROV has no GPS)")
+            out("  Ctrl-C stops the simulator")
             stats = runner.run(stop.is_set, duration_s)
             counters = runner.world.counters
             out(
