@@ -1,0 +1,68 @@
+"""`coralguide sitl` as a user runs it: a process that prints its endpoints and stops cleanly on a signal."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from pymavlink import mavutil
+
+pytestmark = pytest.mark.timeout(60)
+
+
+def _start(*args: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "coralguide.cli", "sitl", *args]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
+def _read_urls(proc: subprocess.Popen) -> dict[str, str]:
+    urls: dict[str, str] = {}
+    deadline = time.monotonic() + 20
+    while len(urls) < 2 and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        found = re.match(r"\s+(AUV|ASV) .*: (tcp:127\.0\.0\.1:\d+)", line)
+        if found:
+            urls[found.group(1).lower()] = found.group(2)
+    return urls
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sitl_prints_where_to_connect_serves_mavlink_and_stops_on_a_signal(sig):
+    proc = _start("tank", "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--speedup", "2")
+    try:
+        urls = _read_urls(proc)
+        assert set(urls) == {"asv", "auv"}, "the endpoints were not printed"
+        for vehicle, sysid in (("auv", 1), ("asv", 2)):
+            conn = mavutil.mavlink_connection(urls[vehicle], source_system=255, autoreconnect=False)
+            hb = conn.wait_heartbeat(timeout=10)
+            assert hb is not None and hb.get_srcSystem() == sysid
+            conn.close()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "stopped after" in out and "collisions 0" in out
+    assert "Traceback" not in err
+
+
+def test_sitl_refuses_a_bad_endpoint_with_exit_code_2():
+    proc = _start("tank", "--auv", "serial:/dev/ttyACM0", "--duration", "1")
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2
+    assert "--auv serial:/dev/ttyACM0" in err and "Traceback" not in err
+
+
+def test_sitl_refuses_an_unknown_scenario_with_exit_code_2():
+    proc = _start("no-such-scenario", "--duration", "1")
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2 and "no-such-scenario" in err and "Traceback" not in err
