@@ -114,5 +114,5 @@ def test_nt_counts_overstretch_events() -> None:
 
 def test_metrics_need_a_checked_plan() -> None:
     data = parse_plan(make_plan())
-    with pytest.raises(AssertionError):
+    with pytest.raises(ValueError, match="check_plan"):
         plan_metrics(data, CheckReport())
