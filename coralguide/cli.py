@@ -120,7 +120,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
     from sitl.ardupilot_launcher import SitlLaunchError
-    from sitl.command import parse_current, run_ardupilot, run_sitl
+    from sitl.command import parse_current, parse_dvl, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario)
     try:
@@ -131,7 +131,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
             if args.speedup == 0:
                 raise ValueError("--speedup 0 (unpaced) is for the built-in simulator; ArduPilot SITL needs a positive speed-up")
             return run_ardupilot(scenario, args.ardupilot, physics=args.physics, speedup=args.speedup, current=current, seed=args.seed, duration_s=args.duration)
-        return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current, seed=args.seed, duration_s=args.duration)
+        return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current, seed=args.seed,
+                        duration_s=args.duration, dvl=parse_dvl(args.dvl))
     except SitlLaunchError as exc:
         print(f"coralguide sitl: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -182,6 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--current", metavar="N,E,D", help="uniform water current in m/s, NED (default none)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--duration", type=float, help="stop after this many simulated seconds (default: run until Ctrl-C)")
+    p.add_argument("--dvl", default="127.0.0.1:16171", metavar="HOST:PORT",
+                   help="serve the ROV's DVL as a Water Linked A50 (TCP JSON) here, or 'off' (default 127.0.0.1:16171)")
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")

@@ -7,6 +7,8 @@ import threading
 from typing import Callable, Sequence
 
 from coralguide.scenario import Scenario
+from sitl.dvl_a50 import DvlA50Server
+from sitl.mavlink import AutopilotOptions
 from sitl.runner import DEFAULT_ENDPOINTS, SimulatorConfig, SimulatorRunner, open_endpoints
 
 
@@ -26,6 +28,16 @@ def parse_current(text: str | None) -> tuple[float, float, float] | None:
     return values  # type: ignore[return-value]
 
 
+def parse_dvl(text: str | None) -> tuple[str, int] | None:
+    """"HOST:PORT" or "off" -> where to serve the DVL A50 JSON API (None: not at all)."""
+    if text is None or text.lower() == "off":
+        return None
+    host, sep, port_text = text.rpartition(":")
+    if not sep or not host or not port_text.isdigit() or int(port_text) > 65535:
+        raise ValueError(f"--dvl {text!r}: expected HOST:PORT (the A50 listens on 16171) or 'off'")
+    return host, int(port_text)
+
+
 def run_sitl(
     scenario: Scenario,
     *,
@@ -35,6 +47,7 @@ def run_sitl(
     current: tuple[float, float, float] | None = None,
     seed: int = 0,
     duration_s: float | None = None,
+    dvl: tuple[str, int] | None = None,
     out: Callable[[str], None] = print,
     stop: threading.Event | None = None,
 ) -> int:
@@ -44,13 +57,22 @@ def run_sitl(
     """
     specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
     endpoints = open_endpoints(specs)
+    server = None
+    if dvl is not None:
+        try:
+            server = DvlA50Server(dvl[0], dvl[1], epoch_offset_s=AutopilotOptions().unix_time_at_zero_s)
+        except OSError as exc:
+            for eps in endpoints.values():
+                for e in eps:
+                    e.close()
+            raise ValueError(f"--dvl {dvl[0]}:{dvl[1]}: cannot listen there ({exc.strerror or exc}); pick another port or 'off'") from None
     stop = stop or threading.Event()
     previous = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, lambda *_: stop.set())
     try:
-        with SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=speedup, current_ned=current, seed=seed)) as runner:
+        with SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=speedup, current_ned=current, seed=seed), dvl=server) as runner:
             out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else ""))
             for line in runner.describe():
                 out("  " + line)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Mapping, Sequence
 
 from coralguide.scenario import Scenario
+from sitl.dvl_a50 import DvlA50Server
 from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
 from sitl.world import SimWorld
@@ -74,6 +75,7 @@ class SimulatorRunner:
         *,
         wall_clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
+        dvl: DvlA50Server | None = None,
     ) -> None:
         if config.speedup < 0:
             raise ValueError("speedup must be positive (or 0 for as fast as possible)")
@@ -96,6 +98,8 @@ class SimulatorRunner:
             ),
         }
         self.endpoints = {v: list(endpoints.get(v, ())) for v in VEHICLES}
+        # The ROV's DVL, also served as a Water Linked A50 speaks it (TCP JSON).
+        self.dvl = dvl
         self.dt_s = 1.0 / config.control_rate_hz
         self._wall_clock = wall_clock
         self._sleep = sleep
@@ -117,6 +121,9 @@ class SimulatorRunner:
         now = self.world.time_s
         for autopilot in self.autopilots.values():
             autopilot.update(now)
+        if self.dvl is not None:
+            auv = self.world.vehicle("auv")
+            self.dvl.update(now, auv.sensors().dvl, auv.truth().attitude_rpy_rad)
         self.stats.ticks += 1
 
     def _report(self, event: SimEvent) -> None:
@@ -154,6 +161,9 @@ class SimulatorRunner:
         for vehicle in VEHICLES:
             urls = ", ".join(e.client_url for e in self.endpoints[vehicle]) or "(no endpoint)"
             lines.append(f"{vehicle.upper()} {FIRMWARE[vehicle]}, system id {SYSTEM_IDS[vehicle]}: {urls}")
+        if self.dvl is not None:
+            host, port = self.dvl.address
+            lines.append(f"AUV DVL (Water Linked A50 JSON over TCP): {host}:{port}")
         return lines
 
     def close(self) -> None:
@@ -163,6 +173,8 @@ class SimulatorRunner:
         self._closed = True
         for autopilot in self.autopilots.values():
             autopilot.close()
+        if self.dvl is not None:
+            self.dvl.close()
 
     def __enter__(self) -> "SimulatorRunner":
         return self

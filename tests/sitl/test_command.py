@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import socket
 import signal
 import subprocess
 import sys
@@ -20,25 +22,33 @@ def _start(*args: str) -> subprocess.Popen:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
-def _read_urls(proc: subprocess.Popen) -> dict[str, str]:
+def _read_urls(proc: subprocess.Popen, expected: int = 3) -> dict[str, str]:
     urls: dict[str, str] = {}
     deadline = time.monotonic() + 20
-    while len(urls) < 2 and time.monotonic() < deadline:
+    while len(urls) < expected and time.monotonic() < deadline:
         line = proc.stdout.readline()
         if not line:
             break
-        found = re.match(r"\s+(AUV|ASV) .*: (tcp:127\.0\.0\.1:\d+)", line)
+        found = re.match(r"\s+(AUV|ASV) (ArduSub|ArduRover).*: (tcp:127\.0\.0\.1:\d+)", line)
         if found:
-            urls[found.group(1).lower()] = found.group(2)
+            urls[found.group(1).lower()] = found.group(3)
+        found = re.match(r"\s+AUV DVL .*: (127\.0\.0\.1):(\d+)", line)
+        if found:
+            urls["dvl"] = f"{found.group(1)}:{found.group(2)}"
     return urls
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_sitl_prints_where_to_connect_serves_mavlink_and_stops_on_a_signal(sig):
-    proc = _start("tank", "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--speedup", "2")
+    proc = _start("tank", "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--dvl", "127.0.0.1:0", "--speedup", "2")
     try:
         urls = _read_urls(proc)
-        assert set(urls) == {"asv", "auv"}, "the endpoints were not printed"
+        assert set(urls) == {"asv", "auv", "dvl"}, "the endpoints were not printed"
+        host, port = urls["dvl"].split(":")
+        with socket.create_connection((host, int(port)), timeout=10) as dvl:
+            reports = (json.loads(line) for line in dvl.makefile("rb"))
+            report = next(r for r in reports if r.get("type") == "velocity")
+            assert "altitude" in report and "velocity_valid" in report
         for vehicle, sysid in (("auv", 1), ("asv", 2)):
             conn = mavutil.mavlink_connection(urls[vehicle], source_system=255, autoreconnect=False)
             hb = conn.wait_heartbeat(timeout=10)
@@ -56,13 +66,13 @@ def test_sitl_prints_where_to_connect_serves_mavlink_and_stops_on_a_signal(sig):
 
 
 def test_sitl_refuses_a_bad_endpoint_with_exit_code_2():
-    proc = _start("tank", "--auv", "serial:/dev/ttyACM0", "--duration", "1")
+    proc = _start("tank", "--auv", "serial:/dev/ttyACM0", "--dvl", "off", "--duration", "1")
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2
     assert "--auv serial:/dev/ttyACM0" in err and "Traceback" not in err
 
 
 def test_sitl_refuses_an_unknown_scenario_with_exit_code_2():
-    proc = _start("no-such-scenario", "--duration", "1")
+    proc = _start("no-such-scenario", "--dvl", "off", "--duration", "1")
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2 and "no-such-scenario" in err and "Traceback" not in err
