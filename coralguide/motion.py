@@ -99,6 +99,7 @@ class GridMotion:
         self._ilo = np.ceil((lo - lattice.origin) / lattice.res - 1e-9).astype(int).tolist()
         self._ihi = np.floor((hi - lattice.origin) / lattice.res + 1e-9).astype(int).tolist()
         self._node_cache: dict[tuple[int, int, int], float | None] = {}
+        self._moves_cache: dict[Any, Moves] = {}
 
     def key(self, state: Any) -> Hashable:
         return state
@@ -120,6 +121,14 @@ class GridMotion:
         return value
 
     def expand(self, state: Any) -> Moves:
+        # The pairing search expands the same follower node once per leader waypoint
+        # it is paired with: the moves themselves do not depend on that, so keep them.
+        moves = self._moves_cache.get(state)
+        if moves is None:
+            moves = self._moves_cache[state] = self._expand(state)
+        return moves
+
+    def _expand(self, state: Any) -> Moves:
         if state == "start":
             if self._start_moves is None:
                 self._start_moves = self._expand_start()
@@ -218,6 +227,7 @@ class ArcMotion:
         self._mids = self._starts + np.array(counts) // 2
         self._turn_yaw = np.array([yaws[-1] for _, yaws in self._local])
         self._turn_pen = weights.turning * np.abs(self.curvatures) * self.radius
+        self._moves_cache: dict[Any, Moves] = {}
 
     def key(self, state: Any) -> Hashable:
         n, e, yaw = state
@@ -228,6 +238,12 @@ class ArcMotion:
         return np.array([state[0], state[1], 0.0])
 
     def expand(self, state: Any) -> Moves:
+        moves = self._moves_cache.get(state)  # see GridMotion.expand
+        if moves is None:
+            moves = self._moves_cache[state] = self._expand(state)
+        return moves
+
+    def _expand(self, state: Any) -> Moves:
         n, e, yaw = state
         cy, sy = math.cos(yaw), math.sin(yaw)
         local = self._stack

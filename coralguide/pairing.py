@@ -13,6 +13,7 @@ the leader waits when the follower cannot keep up, never a tether violation.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,6 +76,7 @@ def pair_follower(
     seg = np.linalg.norm(np.diff(lead, axis=0), axis=1)
     remaining = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
     goal = np.asarray(follower_goal, float)
+    goal_list = goal.tolist()
     v1, v2 = leader_speed_m_s, follower_speed_m_s
     w = settings.path_weight
 
@@ -153,7 +155,7 @@ def pair_follower(
 
     def heuristic(state) -> float:
         s2, k = state
-        d2 = float(np.linalg.norm(follower.position(s2) - goal))
+        d2 = math.dist(follower.position(s2).tolist(), goal_list)
         # The last term breaks the tie between states that differ only in the leader's
         # progress (equal f otherwise whenever the follower is the slower one): without
         # it the search expands every (cell, k) combination of a plateau.

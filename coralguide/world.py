@@ -139,7 +139,8 @@ class World:
         """Indices of obstacles that could be nearer than ``cutoff_m`` to any point."""
         if not self.obstacles:
             return []
-        if not np.isfinite(cutoff_m):
+        if not np.isfinite(cutoff_m) or len(self.obstacles) <= _CULL_MIN_OBSTACLES:
+            # With a handful of obstacles the box test costs more than it saves.
             return list(range(len(self.obstacles)))
         lo = points.min(axis=0) - cutoff_m
         hi = points.max(axis=0) + cutoff_m
