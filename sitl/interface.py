@@ -46,7 +46,9 @@ class Demand:
     ``manual`` holds normalised pilot inputs (forward, lateral, vertical, yaw) in
     -1..1, vertical positive down as in NED (MANUAL_CONTROL z 0..1000 maps 500 -> 0).
     ``speed_limit_m_s`` caps the horizontal speed the controller may command (WPNAV /
-    WP_SPEED); None means the vehicle profile's default.
+    WP_SPEED); None means the vehicle profile's default. ``target_seq`` counts the
+    position targets received: ArduSub starts a new waypoint leg from rest for each
+    position-only target, even a repeated one (so re-sending it fast makes it crawl).
     """
 
     kind: ControlKind = ControlKind.IDLE
@@ -58,6 +60,7 @@ class Demand:
     depth_target_m: float | None = None
     manual: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     speed_limit_m_s: float | None = None
+    target_seq: int = 0
 
 
 @dataclass

@@ -278,6 +278,7 @@ class ArduSubAutopilot(ap.SimAutopilot):
         result = sub_local_ned(msg, self._pose(), self.nav.ekf)
         if result.target is not None:
             self._guided, self._guided_time_s = result.target, self._now or 0.0
+            self._target_seq += 1
 
     def _handle_target_global(self, msg: Any) -> None:
         if self._mode == SUB_ALT_HOLD:
@@ -290,6 +291,7 @@ class ArduSubAutopilot(ap.SimAutopilot):
         result = sub_global_int(msg, self._pose(), self.nav.ekf, self.nav.home, alt_hold=False)
         if result.target is not None:
             self._guided, self._guided_time_s = result.target, self._now or 0.0
+            self._target_seq += 1
 
     def _update_guidance(self) -> None:
         g = self._guided
@@ -366,4 +368,5 @@ class ArduSubAutopilot(ap.SimAutopilot):
         target = self.nav.ekf.geodetic_to_sim(Geodetic(lat, lon, base + alt))
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
         self._guided_time_s = self._now or 0.0
+        self._target_seq += 1
         return ap.ACCEPTED

@@ -410,6 +410,7 @@ class SimAutopilot(ABC):
         self._manual: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._manual_time_s: float | None = None
         self._guided: GuidedTarget | None = None
+        self._target_seq = 0  # GUIDED targets received (see Demand.target_seq)
         self._guided_time_s = now_s
         self._speed_override_m_s: float | None = None
         self._hold_ned: np.ndarray | None = None
@@ -1095,6 +1096,6 @@ class SimAutopilot(ABC):
                 target_position_ned=None if g.position_ned is None else np.asarray(g.position_ned, dtype=float).copy(),
                 target_velocity_ned=None if g.velocity_ned is None else np.asarray(g.velocity_ned, dtype=float).copy(),
                 target_yaw_rad=g.yaw_rad, target_yaw_rate_rad_s=g.yaw_rate_rad_s,
-                manual=self._manual, speed_limit_m_s=speed,
+                manual=self._manual, speed_limit_m_s=speed, target_seq=self._target_seq,
             )  # fmt: skip
         return self._mode_demand(spec)

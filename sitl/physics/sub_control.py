@@ -42,6 +42,7 @@ class SubControlParams:
 
     wpnav_speed_m_s: float = 1.0  # WPNAV_SPEED (BlueROV2-sane; ArduSub ships 5 m/s)
     wpnav_accel_m_s2: float = 1.0  # WPNAV_ACCEL
+    wpnav_jerk_m_s3: float = 1.0  # WPNAV_JERK: a new leg's acceleration builds up at this rate
     wpnav_speed_up_m_s: float = 0.5  # WPNAV_SPEED_UP
     wpnav_speed_down_m_s: float = 0.5  # WPNAV_SPEED_DN
     wpnav_accel_z_m_s2: float = 1.0  # WPNAV_ACCEL_Z / PILOT_ACCEL_Z
@@ -96,6 +97,8 @@ class SubController:
         self._yaw_ff = 0.0
         self._xy_active = False
         self._target: tuple[float, float, float] | None = None
+        self._target_seq = -1
+        self._leg_s = 0.0
 
     # ------------------------------------------------------------------ public
 
@@ -168,6 +171,17 @@ class SubController:
             self._xy_velocity(tvn, tve, accel, dt_s)
             self._z_climb(tvd, dt_s)
         else:  # POSITION or POSVEL
+            if kind is ControlKind.POSITION and demand.target_seq != self._target_seq:
+                # ModeGuided::set_destination -> a new WPNav S-curve leg from the vehicle,
+                # starting at rest with its acceleration ramped by the jerk limit. Re-sent
+                # several times a second, position-only targets thus make ArduSub crawl.
+                self.xy.reset(body.north_m, body.east_m, 0.0, 0.0)
+                self.z.reset(body.down_m, 0.0, 0.0, 0.0)
+                self._leg_s = 0.0
+            self._target_seq = demand.target_seq
+            if kind is ControlKind.POSITION:
+                self._leg_s += dt_s
+                accel = min(accel, self.p.wpnav_jerk_m_s3 * self._leg_s)
             tp = demand.target_position_ned
             if tp is None:
                 tn, te, td = self._hold
@@ -194,6 +208,7 @@ class SubController:
         self.z.reset(body.down_m, 0.0, body.vd, 0.0)
         self._hold = (body.north_m, body.east_m, body.down_m)
         self._target = None
+        self._target_seq = -1
         self._yaw_cmd = body.yaw_rad
         self._yaw_ff = 0.0
         for pid in (self.vel_n, self.vel_e, self.acc_z, self.yaw_rate):

@@ -185,3 +185,22 @@ def test_stop_is_motors_off_for_the_sub_too() -> None:
     w.auv.set_demand(Demand(kind=K.STOP, armed=True, manual=(1.0, 0.0, 0.0, 0.0)))
     w.step(2.0)
     assert w.auv.motor_outputs == (0.0,) * 6
+
+
+@pytest.mark.parametrize(("resend_hz", "lo_m", "hi_m"), [(1.0, 1.9, 2.1), (10.0, 0.05, 0.5)])
+def test_re_sent_position_only_targets_restart_the_leg_as_ardusub_does(resend_hz: float, lo_m: float, hi_m: float) -> None:
+    # Measured on ArduSub SITL (reference section 8): a 2 m target re-sent at 1 Hz is
+    # reached (1.8 m in 8 s); re-sent several times a second the ROV crawls (0.17 m in 40 s).
+    w = _world()
+    start = _pos(w).copy()
+    target = start + np.array([2.0, 0.0, 0.0])
+    seq, t, next_send = 0, 0.0, 0.0
+    while t < 40.0:
+        if t >= next_send:
+            seq += 1
+            next_send += 1.0 / resend_hz
+        w.auv.set_demand(Demand(kind=K.POSITION, armed=True, target_position_ned=target, target_seq=seq))
+        w.step(0.02)
+        t += 0.02
+    moved = float(np.linalg.norm(_pos(w) - start))
+    assert lo_m <= moved <= hi_m
