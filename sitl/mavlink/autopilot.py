@@ -28,7 +28,7 @@ from sitl.interface import ControlKind, Demand, SensorFrame, SimEvent, SimVehicl
 from sitl.mavlink import ftp
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.channel import AUTOPILOT_COMPONENT_ID, Channel
-from sitl.mavlink.endpoint import MavlinkEndpoint
+from sitl.mavlink.endpoint import MavlinkEndpoint, SigningConfig
 from sitl.mavlink.failsafes import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING
 from sitl.mavlink.frames import Geodetic, SimFrame, valid_lat_lon
 from sitl.mavlink.mission import NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT, MissionItem
@@ -650,7 +650,31 @@ class SimAutopilot(ABC):
             m.MAVLINK_MSG_ID_MISSION_CLEAR_ALL: self._on_mission,
             m.MAVLINK_MSG_ID_MISSION_SET_CURRENT: self._on_mission_set_current,
             m.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL: self._on_ftp,
+            m.MAVLINK_MSG_ID_SETUP_SIGNING: self._on_setup_signing,
         }
+
+    def _on_setup_signing(self, _channel: Channel, msg: Any) -> None:
+        """GCS_Signing.cpp handle_setup_signing: the key takes effect at once on every link.
+
+        An all-zero key turns signing off. While a key is set, unsigned packets are
+        dropped except RADIO_STATUS (accept_unsigned_callback), and everything sent is
+        signed (link id = channel index).
+        """
+        key = bytes(bytearray(msg.secret_key))[:32]
+        if len(key) != 32:
+            return
+        enabled = any(key)
+        config = SigningConfig(
+            secret_key=key if enabled else None,
+            initial_timestamp=int(msg.initial_timestamp),
+            accept_unsigned=(lambda _mav, msg_id: msg_id == mavlink2.MAVLINK_MSG_ID_RADIO_STATUS) if enabled else None,
+        )
+        for channel in self._channels:
+            channel.endpoint.set_signing(config)
+            if enabled:
+                channel.enable_signing(key, int(msg.initial_timestamp))
+            else:
+                channel.disable_signing()
 
     def _dispatch(self, channel: Channel, msg: Any) -> None:
         if msg.get_srcSystem() == self._sysid and msg.get_srcComponent() == AUTOPILOT_COMPONENT_ID:
