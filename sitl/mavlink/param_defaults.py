@@ -123,8 +123,9 @@ def ardurover_params(system_id: int = 1) -> list[ParamSpec]:
         ParamSpec("WP_ACCEL", F, 0.0),
         ParamSpec("WP_JERK", F, 0.0),
         ParamSpec("WP_PIVOT_ANGLE", I16, 60),
-        ParamSpec("CRUISE_SPEED", F, 2.0),
-        ParamSpec("CRUISE_THROTTLE", I8, 50),
+        # As the physics' feed-forward (BoatControlParams): this hull needs 19 % at 1 m/s.
+        ParamSpec("CRUISE_SPEED", F, 1.0),
+        ParamSpec("CRUISE_THROTTLE", I8, 19),
         ParamSpec("SPEED_MAX", F, 0.0),
         ParamSpec("TURN_RADIUS", F, 0.9),
         ParamSpec("RTL_SPEED", F, 0.0),
