@@ -135,7 +135,7 @@ class GridMotion:
             return self._start_moves
         here = self.position(state)
         c0 = self.lattice.clearance(state)
-        states, ends, lengths, clear = [], [], [], []
+        states, lengths, clear = [], [], []
         for off, length in zip(self.offsets.tolist(), self.offset_len.tolist()):
             node = (state[0] + off[0], state[1] + off[1], state[2] + off[2])
             c1 = self._node_ok(node)

@@ -1,4 +1,5 @@
-"""ArduPilot's JSON external-physics SITL interface: servo packets in, sensor JSON out, over UDP.
+"""ArduPilot's JSON external-physics SITL interface: the packet codec (servo packets in,
+sensor JSON out, over UDP). ``sitl.ardupilot_bridge`` serves it for both vehicles.
 
 Run a binary with ``--model JSON:127.0.0.1 --sim-port-out <port>`` and it sends a servo
 packet to that UDP port every physics frame, then blocks until a sensor reply arrives
@@ -22,11 +23,9 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 import struct
-import threading
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 SERVO_MAGIC_16 = 18458
 SERVO_MAGIC_32 = 29569
@@ -205,131 +204,3 @@ def _tuple(values: Sequence[float]) -> Any:
 
 def _optional(value: Any) -> float | None:
     return None if value is None else float(value)
-
-
-StepFunction = Callable[[list[int], int, float], JsonSensorState]
-
-
-@dataclass
-class JsonServerCounters:
-    """What the server has seen, for diagnostics and tests."""
-
-    frames_stepped: int = 0
-    duplicates: int = 0
-    resets: int = 0
-    rejected: int = 0
-    last_frame_count: int | None = None
-
-
-class JsonPhysicsServer:
-    """UDP physics endpoint for SITL's JSON model.
-
-    For each new servo packet it calls ``step(pwm_us, frame_rate_hz, dt_s)`` with
-    ``dt_s = 1 / frame_rate_hz`` and sends the returned state back to the sender. A packet
-    whose frame_count equals the last one is a resend: the last reply is sent again and
-    physics does not advance. A frame_count that goes backwards, or a first frame from a new
-    sender address, means SITL restarted: ``on_reset()`` is called before stepping.
-    Malformed datagrams are counted and ignored (SITL would resend).
-
-    Drive it with ``poll(timeout_s)`` from your own loop, or ``start()`` a background thread
-    (``step`` and ``on_reset`` then run on that thread); ``close()`` stops both.
-    """
-
-    def __init__(
-        self,
-        step: StepFunction,
-        *,
-        host: str = "127.0.0.1",
-        port: int = 0,
-        on_reset: Callable[[], None] | None = None,
-    ) -> None:
-        self._step = step
-        self._on_reset = on_reset
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.bind((host, port))
-        self._lock = threading.Lock()
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
-        self._last_reply: bytes | None = None
-        self._last_sender: tuple[str, int] | None = None
-        self.counters = JsonServerCounters()
-        self.failure: Exception | None = None  # what stopped the background thread, if anything
-
-    @property
-    def port(self) -> int:
-        """The UDP port to give SITL as ``--sim-port-out``."""
-        return int(self._sock.getsockname()[1])
-
-    def poll(self, timeout_s: float) -> bool:
-        """Handle at most one datagram, waiting up to ``timeout_s``; True if one was handled."""
-        with self._lock:
-            if self._sock.fileno() < 0:
-                return False
-            self._sock.settimeout(max(timeout_s, 0.0))
-            try:
-                data, sender = self._sock.recvfrom(2048)
-            except (socket.timeout, BlockingIOError):
-                return False
-            except OSError:
-                return False
-            self._handle(data, sender)
-            return True
-
-    def start(self) -> None:
-        """Serve on a background thread until ``close()``."""
-        if self._thread is not None:
-            raise RuntimeError("JsonPhysicsServer already started")
-        self._thread = threading.Thread(target=self._run, name=f"json-physics-{self.port}", daemon=True)
-        self._thread.start()
-
-    def close(self, timeout_s: float = 2.0) -> None:
-        """Stop the thread (bounded wait) and close the socket. Idempotent."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout_s)
-            self._thread = None
-        with self._lock:
-            self._sock.close()
-
-    def __enter__(self) -> "JsonPhysicsServer":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def _run(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.poll(0.05)
-            except Exception as err:  # a failing step() stops serving; SITL then waits and resends
-                self.failure = err
-                return
-
-    def _handle(self, data: bytes, sender: tuple[str, int]) -> None:
-        try:
-            packet = decode_servo_packet(data)
-        except ServoPacketError:
-            self.counters.rejected += 1
-            return
-        if packet.frame_rate_hz == 0:
-            self.counters.rejected += 1
-            return
-        last = self.counters.last_frame_count
-        new_sender = self._last_sender is not None and sender != self._last_sender
-        if last is not None and (packet.frame_count < last or (new_sender and packet.frame_count <= last)):
-            self.counters.resets += 1
-            self._last_reply = None
-            last = None
-            if self._on_reset is not None:
-                self._on_reset()
-        self._last_sender = sender
-        if last is not None and packet.frame_count == last and self._last_reply is not None:
-            self.counters.duplicates += 1
-            self._sock.sendto(self._last_reply, sender)
-            return
-        state = self._step(list(packet.pwm_us), packet.frame_rate_hz, 1.0 / packet.frame_rate_hz)
-        reply = encode_sensor_json(state)
-        self.counters.frames_stepped += 1
-        self.counters.last_frame_count = packet.frame_count
-        self._last_reply = reply
-        self._sock.sendto(reply, sender)

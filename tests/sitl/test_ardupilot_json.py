@@ -5,9 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
-import socket
 import struct
-from typing import Iterator
 
 import pytest
 from hypothesis import given, settings
@@ -16,7 +14,6 @@ from hypothesis import strategies as st
 from sitl.ardupilot_json import (
     SERVO_MAGIC_16,
     SERVO_MAGIC_32,
-    JsonPhysicsServer,
     JsonSensorState,
     ServoPacket,
     ServoPacketError,
@@ -252,157 +249,3 @@ def test_frames_sitl_cannot_use_are_refused(change: dict) -> None:
 
 
 # ----------------------------------------------------------------------------- UDP loopback
-
-
-class ToyPhysics:
-    """Deterministic stand-in physics: servo 1 drives north speed, time advances by dt."""
-
-    def __init__(self) -> None:
-        self.time_s = 0.0
-        self.north_m = 0.0
-        self.steps: list[tuple[list[int], int, float]] = []
-        self.resets = 0
-
-    def step(self, pwm: list[int], frame_rate_hz: int, dt_s: float) -> JsonSensorState:
-        self.steps.append((pwm, frame_rate_hz, dt_s))
-        speed = (pwm[0] - 1500) / 500.0
-        self.time_s += dt_s
-        self.north_m += speed * dt_s
-        return JsonSensorState(self.time_s, (0.0, 0.0, 0.0), (0.0, 0.0, -9.80665), (self.north_m, 0.0, 0.0),
-                               (speed, 0.0, 0.0), attitude_rpy_rad=(0.0, 0.0, 0.0))
-
-    def reset(self) -> None:
-        self.resets += 1
-        self.time_s = 0.0
-        self.north_m = 0.0
-
-
-class FakeSitl:
-    """The SITL side: sends servo packets built with struct, reads the replies."""
-
-    def __init__(self, port: int) -> None:
-        self.port = port
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(2.0)
-
-    def send(self, frame_count: int, pwm1: int = 1500, rate_hz: int = 400, channels: int = 16) -> None:
-        magic = SERVO_MAGIC_16 if channels == 16 else SERVO_MAGIC_32
-        self.sock.sendto(struct.pack(f"<HHI{channels}H", magic, rate_hz, frame_count, pwm1, *[1500] * (channels - 1)),
-                         ("127.0.0.1", self.port))
-
-    def frame(self, frame_count: int, pwm1: int = 1500, **kw: int) -> dict:
-        self.send(frame_count, pwm1, **kw)
-        data, _ = self.sock.recvfrom(65536)
-        assert data.startswith(b"\n") and data.endswith(b"\n")
-        return json.loads(data)
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-@pytest.fixture
-def physics() -> ToyPhysics:
-    return ToyPhysics()
-
-
-@pytest.fixture
-def server(physics: ToyPhysics) -> Iterator[JsonPhysicsServer]:
-    srv = JsonPhysicsServer(physics.step, on_reset=physics.reset)
-    srv.start()
-    yield srv
-    srv.close()
-
-
-@pytest.fixture
-def sitl(server: JsonPhysicsServer) -> Iterator[FakeSitl]:
-    fake = FakeSitl(server.port)
-    yield fake
-    fake.close()
-
-
-def test_each_servo_frame_steps_physics_and_gets_a_reply(sitl: FakeSitl, physics: ToyPhysics) -> None:
-    replies = [sitl.frame(n, pwm1=2000) for n in range(10)]
-    assert [r["timestamp"] for r in replies] == pytest.approx([(n + 1) / 400 for n in range(10)])
-    assert replies[-1]["position"][0] == pytest.approx(10 / 400)
-    assert physics.steps[0] == ([2000] + [1500] * 15, 400, 1 / 400)
-
-
-def test_a_resent_frame_does_not_advance_physics(sitl: FakeSitl, physics: ToyPhysics,
-                                                  server: JsonPhysicsServer) -> None:
-    first = sitl.frame(0, pwm1=2000)
-    again = sitl.frame(0, pwm1=2000)
-    assert again == first and len(physics.steps) == 1
-    assert server.counters.duplicates == 1
-    assert sitl.frame(1, pwm1=2000)["timestamp"] == pytest.approx(2 / 400)
-
-
-def test_frame_count_going_backwards_resets_physics(sitl: FakeSitl, physics: ToyPhysics,
-                                                    server: JsonPhysicsServer) -> None:
-    for n in range(5):
-        sitl.frame(n, pwm1=2000)
-    assert physics.resets == 0
-    restarted = sitl.frame(0, pwm1=1500)
-    assert physics.resets == 1 and server.counters.resets == 1
-    assert restarted["timestamp"] == pytest.approx(1 / 400) and restarted["position"][0] == 0.0
-
-
-def test_a_new_sitl_process_starting_over_resets_physics(server: JsonPhysicsServer, physics: ToyPhysics) -> None:
-    first, second = FakeSitl(server.port), FakeSitl(server.port)
-    try:
-        first.frame(0, pwm1=2000)
-        second.frame(0, pwm1=2000)  # same frame_count from another address: a restarted SITL
-        assert physics.resets == 1 and len(physics.steps) == 2
-    finally:
-        first.close()
-        second.close()
-
-
-def test_replies_go_to_the_sender_and_frame_rate_sets_dt(sitl: FakeSitl, physics: ToyPhysics) -> None:
-    reply = sitl.frame(0, pwm1=1500, rate_hz=50, channels=32)
-    assert reply["timestamp"] == pytest.approx(0.02)
-    assert len(physics.steps[0][0]) == 32 and physics.steps[0][2] == pytest.approx(0.02)
-
-
-def test_malformed_datagrams_are_ignored_and_counted(sitl: FakeSitl, server: JsonPhysicsServer,
-                                                      physics: ToyPhysics) -> None:
-    sitl.sock.sendto(b"hello", ("127.0.0.1", sitl.port))
-    sitl.sock.sendto(struct.pack("<HHI16H", SERVO_MAGIC_16, 0, 0, *[1500] * 16), ("127.0.0.1", sitl.port))
-    sitl.sock.settimeout(0.3)
-    with pytest.raises(socket.timeout):
-        sitl.sock.recvfrom(65536)
-    sitl.sock.settimeout(2.0)
-    assert server.counters.rejected == 2 and not physics.steps
-    assert sitl.frame(0)["timestamp"] == pytest.approx(1 / 400)  # still serving
-
-
-def test_poll_driven_without_a_thread(physics: ToyPhysics) -> None:
-    with JsonPhysicsServer(physics.step) as srv:
-        fake = FakeSitl(srv.port)
-        try:
-            assert srv.poll(0.01) is False
-            fake.send(0, pwm1=1000)
-            assert srv.poll(2.0) is True
-            data, _ = fake.sock.recvfrom(65536)
-            assert json.loads(data)["velocity"][0] == pytest.approx(-1.0)
-        finally:
-            fake.close()
-    assert srv.poll(0.0) is False  # closed
-
-
-def test_a_failing_step_stops_the_thread_and_is_reported() -> None:
-    def broken(pwm: list[int], rate: int, dt: float) -> JsonSensorState:
-        raise RuntimeError("physics exploded")
-
-    srv = JsonPhysicsServer(broken)
-    srv.start()
-    fake = FakeSitl(srv.port)
-    try:
-        fake.send(0)
-        fake.sock.settimeout(0.3)
-        with pytest.raises(socket.timeout):
-            fake.sock.recvfrom(65536)
-        assert isinstance(srv.failure, RuntimeError)
-    finally:
-        fake.close()
-        srv.close()
