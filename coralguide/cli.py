@@ -194,15 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``coralguide`` console script."""
+    from coralguide.errors import SourcedError
     from coralguide.export import PlanError
-    from coralguide.planfile import PlanFileError
-    from coralguide.planner import PlanningError
-    from coralguide.scenario import ScenarioError
 
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (ScenarioError, PlanFileError, PlanningError, PlanError, OSError) as exc:
+    except (SourcedError, PlanError, OSError) as exc:
         print(f"coralguide {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

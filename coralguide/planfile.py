@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from coralguide.errors import SourcedError
 from coralguide.obstacles import obstacle_from_dict
 from coralguide.world import Bounds, Seabed, World
 
@@ -39,14 +40,8 @@ VEHICLES = ("asv", "auv")
 MAX_SAMPLE_SPACING_S = 0.1
 
 
-class PlanFileError(ValueError):
+class PlanFileError(SourcedError, ValueError):
     """A plan file that cannot be used, with where and why."""
-
-    def __init__(self, source: str, field: str, reason: str) -> None:
-        super().__init__(f"{source}: {field}: {reason}")
-        self.source = source
-        self.field = field
-        self.reason = reason
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from typing import Any, Callable
 import numpy as np
 
 from coralguide import __version__
+from coralguide.errors import SourcedError
 from coralguide.astar import SearchFailed
 from coralguide.constraints import TetherConstraint, VehicleConstraint
 from coralguide.grid import ClearanceLattice
@@ -51,14 +52,8 @@ from coralguide.verify import CheckReport, check_plan
 VEHICLES = ("asv", "auv")
 
 
-class PlanningError(RuntimeError):
+class PlanningError(SourcedError, RuntimeError):
     """No acceptable plan, with the scenario field to change and how."""
-
-    def __init__(self, source: str, field: str, reason: str) -> None:
-        super().__init__(f"{source}: {field}: {reason}")
-        self.source = source
-        self.field = field
-        self.reason = reason
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from coralguide.errors import SourcedError
 from coralguide.constraints import TetherConstraint, VehicleConstraint
 from coralguide.obstacles import Obstacle, obstacle_from_dict
 from coralguide.world import Bounds, Seabed, World
@@ -26,14 +27,8 @@ from coralguide.world import Bounds, Seabed, World
 VEHICLES = ("asv", "auv")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(SourcedError, ValueError):
     """A scenario that cannot be planned, with where and why."""
-
-    def __init__(self, source: str, field: str, reason: str) -> None:
-        super().__init__(f"{source}: {field}: {reason}")
-        self.source = source
-        self.field = field
-        self.reason = reason
 
 
 @dataclass(frozen=True)
