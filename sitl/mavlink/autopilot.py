@@ -31,7 +31,7 @@ from sitl.mavlink.channel import AUTOPILOT_COMPONENT_ID, Channel
 from sitl.mavlink.endpoint import MavlinkEndpoint, SigningConfig
 from sitl.mavlink.failsafes import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING
 from sitl.mavlink.frames import Geodetic, SimFrame, valid_lat_lon
-from sitl.mavlink.mission import NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT, MissionItem
+from sitl.mavlink.mission import NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT, MissionItem, MissionResult
 from sitl.mavlink.mission_run import MissionRun, Reached
 from sitl.mavlink.mission_service import MissionService
 from sitl.mavlink.modes import CUSTOM_MODE_ENABLED, ModeSpec
@@ -520,7 +520,14 @@ class SimAutopilot(ABC):
             return tm.vfr_hud(truth, self._alt_msl_m(), self._throttle_pct())
         if msg_id == MSG_SYS_STATUS:
             present, healthy = self._sensor_masks()
-            return tm.sys_status(present, healthy, sensors)
+            # GCS.cpp update_sensor_status_flags: the pre-arm bit is always present, enabled
+            # unless ARMING_CHECK is 0, healthy when armed or when the checks pass
+            # (MAVSDK's health().is_armable reads it).
+            present |= tm.SENSOR_PREARM_CHECK
+            enabled = present if self.params.get_int("ARMING_CHECK") != 0 else present & ~tm.SENSOR_PREARM_CHECK
+            if self._armed or not any(bit == 0 or self._check_enabled(bit) for bit, _ in self._prearm_failures()):
+                healthy |= tm.SENSOR_PREARM_CHECK
+            return tm.sys_status(present, healthy, sensors, enabled_mask=enabled)
         if msg_id == MSG_BATTERY_STATUS:
             return tm.battery_status(sensors, self._consumed_mah)
         if msg_id == MSG_EKF_STATUS_REPORT:
@@ -1027,6 +1034,10 @@ class SimAutopilot(ABC):
         return MissionItem(0, 0, NAV_WAYPOINT, x=lat_e7, y=lon_e7, z=home.alt_m)
 
     def _on_mission(self, channel: Channel, msg: Any) -> None:
+        name = msg.get_type()
+        if name in ("MISSION_ITEM", "MISSION_ITEM_INT") and int(getattr(msg, "mission_type", 0) or 0) == 0 and msg.current in (2, 3):
+            channel.send(self._guided_request(msg))
+            return
         if msg.get_type() == "MISSION_REQUEST":
             self.send_text(SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
         if msg.get_type() == "MISSION_COUNT":
@@ -1036,6 +1047,22 @@ class SimAutopilot(ABC):
         if self.mission.changed:
             self.mission.changed = False
             self._mission_run = MissionRun()
+
+    def _guided_request(self, msg: Any) -> mavlink2.MAVLink_message:
+        """GCS_MAVLINK::handle_mission_item with current 2 (fly here, the old "guided"
+        of Mission Planner and MAVProxy) or 3 (change altitude: acknowledged, ignored).
+
+        A fly-here waypoint is handled as DO_REPOSITION without the mode-change flag,
+        so it needs the vehicle in GUIDED, as both firmwares' handle_guided_request do.
+        """
+        result = MissionResult.ACCEPTED
+        if msg.current == 2:
+            is_int = msg.get_type() == "MISSION_ITEM_INT"
+            params = (-1.0, 0.0, 0.0, math.nan, float(msg.x), float(msg.y), float(msg.z))
+            cmd = _Command(CMD_DO_REPOSITION, params, int(msg.frame), is_int, (msg.get_srcSystem(), msg.get_srcComponent()))
+            ok = int(msg.command) == NAV_WAYPOINT and self._firmware_command(cmd) == ACCEPTED
+            result = MissionResult.ACCEPTED if ok else MissionResult.ERROR
+        return mavlink2.MAVLink_mission_ack_message(msg.get_srcSystem(), msg.get_srcComponent(), int(result), 0)
 
     def _on_mission_set_current(self, _channel: Channel, msg: Any) -> None:
         if 0 < msg.seq < len(self.mission.items):

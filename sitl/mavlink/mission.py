@@ -98,7 +98,8 @@ class MissionUpload:
     def receive(self, sender: tuple[int, int], item: MissionItem, now_s: float) -> UploadReply:
         """Handle MISSION_ITEM_INT / MISSION_ITEM during an upload."""
         if self._incoming is None:
-            return UploadReply()
+            # MissionItemProtocol::handle_mission_item: not receiving -> MAV_MISSION_ERROR
+            return UploadReply(ack=MissionResult.ERROR, to=sender)
         if sender != self._uploader:
             return UploadReply(ack=MissionResult.DENIED, to=sender)
         expected = len(self._incoming)
@@ -134,9 +135,10 @@ class MissionUpload:
         return MissionResult.ACCEPTED
 
     def item(self, seq: int, home: MissionItem | None) -> MissionItem | None:
-        """Stored item ``seq`` for download; item 0 reports the current home when known."""
-        if seq == 0 and home is not None:
-            return replace(home, seq=0)
+        """Stored item ``seq`` for download; item 0 is always home (zeros before it is known,
+        as AP_Mission::read_cmd_from_storage serves it)."""
+        if seq == 0:
+            return replace(home, seq=0) if home is not None else MissionItem(0, 0, NAV_WAYPOINT)
         if 0 <= seq < len(self.items):
             return self.items[seq]
         return None

@@ -39,6 +39,7 @@ SENSOR_MOTOR_OUTPUTS = 1 << 15
 SENSOR_GEOFENCE = 1 << 20
 SENSOR_AHRS = 1 << 21
 SENSOR_BATTERY = 1 << 25
+SENSOR_PREARM_CHECK = 1 << 28
 
 
 def clamp_int(value: float, bounds: tuple[int, int]) -> int:
@@ -161,11 +162,12 @@ def vfr_hud(truth: Truth, alt_msl_m: float, throttle_pct: int) -> mavlink2.MAVLi
     return mavlink2.MAVLink_vfr_hud_message(speed, speed, heading, clamp_int(throttle_pct, (0, 100)), _f(alt_msl_m), -vd)
 
 
-def sys_status(sensors_mask: int, healthy_mask: int, sensors: SensorFrame) -> mavlink2.MAVLink_message:
-    """SYS_STATUS with battery voltage (mV), current (cA) and remaining (%)."""
+def sys_status(sensors_mask: int, healthy_mask: int, sensors: SensorFrame, *, enabled_mask: int | None = None) -> mavlink2.MAVLink_message:
+    """SYS_STATUS with battery voltage (mV), current (cA) and remaining (%); enabled
+    defaults to present."""
     return mavlink2.MAVLink_sys_status_message(
         sensors_mask,
-        sensors_mask,
+        sensors_mask if enabled_mask is None else enabled_mask,
         healthy_mask & 0xFFFFFFFF,
         100,
         clamp_int(sensors.battery_voltage_v * 1000.0, (0, UINT16_MAX)),

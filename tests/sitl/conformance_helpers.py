@@ -14,7 +14,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence, TypeVar
@@ -73,7 +72,6 @@ class MavlinkTap:
         self._lock = threading.Lock()
         self._latest: dict[tuple[int, str], tuple[float, object]] = {}
         self._texts: list[TappedText] = []
-        self._counts: dict[tuple[int, str], int] = defaultdict(int)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="mavlink-tap", daemon=True)
         self._thread.start()
@@ -90,7 +88,6 @@ class MavlinkTap:
             key = (msg.get_srcSystem(), msg.get_type())
             with self._lock:
                 self._latest[key] = (now, msg)
-                self._counts[key] += 1
                 if msg.get_type() == "STATUSTEXT":
                     self._texts.append(TappedText(now, msg.get_srcSystem(), msg.text))
 
@@ -102,17 +99,14 @@ class MavlinkTap:
             return None
         return entry[1]
 
-    def count(self, system_id: int, kind: str) -> int:
-        """How many ``kind`` messages from ``system_id`` arrived so far."""
-        with self._lock:
-            return self._counts[(system_id, kind)]
-
     def texts(self, system_id: int, *, since_s: float = 0.0) -> list[str]:
         """STATUSTEXT texts from ``system_id`` that arrived after wall time ``since_s``."""
         with self._lock:
             return [t.text for t in self._texts if t.system_id == system_id and t.wall_s > since_s]
 
-    def wait_for(self, system_id: int, kind: str, condition: Callable[[object], bool] = lambda _m: True, *, timeout_s: float, newer_than_s: float = 0.0):
+    def wait_for(
+        self, system_id: int, kind: str, condition: Callable[[object], bool] = lambda _m: True, *, timeout_s: float, newer_than_s: float = 0.0
+    ):
         """Wait (bounded) for a fresh ``kind`` from ``system_id`` that meets ``condition``; it or None."""
 
         def probe():
