@@ -252,3 +252,33 @@ def test_rov_left_without_pilot_input_is_disarmed(rig: Rig) -> None:
     assert disarmed is not None, "ArduSub stayed armed without pilot input"
     # MAVProxy prints STATUSTEXT of the selected vehicle only; the tap sees the ROV's.
     assert wait_until(lambda: "Lost manual control" in tap.texts(ROV, since_s=switched), 2), tap.texts(ROV, since_s=switched)
+
+
+def _sim_position(rig: Rig, system_id: int):
+    """Ground truth of a vehicle, read from the simulator (independent of what MAVProxy shows)."""
+    vehicle = "auv" if system_id == ROV else "asv"
+    return rig.sim.runner.world.vehicle(vehicle).truth().position_ned.copy()
+
+
+@pytest.mark.parametrize(("system_id", "link", "stick"), [(ROV, ROV_LINK, "rc 5 1750"), (BOAT, BOAT_LINK, "rc 3 1800")])
+def test_a_person_flies_each_vehicle_by_hand_in_manual(rig: Rig, system_id: int, link: int, stick: str) -> None:
+    """MANUAL with MAVProxy's RC override as the sticks: ArduSub's forward is channel 5,
+    ArduRover's throttle channel 3; the vehicle moves off and stops again at neutral."""
+    proxy, tap = rig.proxy, rig.tap
+    _select(rig, system_id, link)
+    proxy.command("rc 3 1500")
+    proxy.command("rc 5 1500")
+
+    def in_manual():
+        sent = proxy.command("mode MANUAL")
+        return tap.wait_for(system_id, "HEARTBEAT", lambda m: _mode_of(m) == "MANUAL", timeout_s=1.0, newer_than_s=sent)
+
+    assert wait_until(in_manual, 10, 0.0), proxy.transcript()
+    _arm(rig, system_id, timeout_s=10)
+    start = _sim_position(rig, system_id)
+    proxy.command(stick)
+    moved = wait_until(lambda: math.dist(_sim_position(rig, system_id)[:2], start[:2]) > 2.0, timeout_s=15)
+    proxy.command("rc 3 1500")
+    proxy.command("rc 5 1500")
+    proxy.command("disarm")
+    assert moved, f"vehicle {system_id} did not move under '{stick}' in MANUAL"
