@@ -272,6 +272,8 @@ class SimAutopilot(ABC):
         self._poll_mission()
         self._send_param_lists(dt_s)
         self._send_due()
+        for channel in self._channels:
+            channel.flush()
 
     def report_event(self, event: SimEvent) -> None:
         """Report a world event (collision, tether snag...) as STATUSTEXT to every channel."""
@@ -291,8 +293,9 @@ class SimAutopilot(ABC):
             self._broadcast(tm.statustext(severity, chunk, message_id=self._text_id, chunk_seq=seq))
 
     def close(self) -> None:
-        """Close every endpoint."""
+        """Send what is queued, then close every endpoint."""
         for channel in self._channels:
+            channel.flush()
             channel.endpoint.close()
 
     # ------------------------------------------------------------------ firmware hooks

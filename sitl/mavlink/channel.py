@@ -17,6 +17,8 @@ from sitl.mavlink.endpoint import MavlinkEndpoint
 from sitl.mavlink.streams import MessageScheduler, StreamGroup
 
 AUTOPILOT_COMPONENT_ID = 1
+# Packets of one loop are sent together, in datagrams no larger than an Ethernet MTU allows.
+MAX_DATAGRAM_BYTES = 1400
 
 
 class Channel:
@@ -36,6 +38,8 @@ class Channel:
         self.param_queue: deque[int] = deque()
         self.dropped_packets = 0
         self._encoder = mavlink2.MAVLink(None, system_id, AUTOPILOT_COMPONENT_ID)
+        self._queue: list[bytes] = []
+        self._queued_bytes = 0
 
     def set_system_id(self, system_id: int) -> None:
         """Send as ``system_id`` from now on."""
@@ -55,11 +59,27 @@ class Channel:
         self._encoder.signing.sign_outgoing = False
 
     def send(self, msg: mavlink2.MAVLink_message) -> None:
-        """Pack ``msg`` with this channel's sequence number and hand it to the endpoint."""
+        """Pack ``msg`` with this channel's sequence number and queue it for ``flush``."""
         try:
             packet = msg.pack(self._encoder)
         except (struct.error, ValueError, OverflowError, TypeError):
             self.dropped_packets += 1
             return
         self._encoder.seq = (self._encoder.seq + 1) % 256
-        self.endpoint.send(packet)
+        if self._queued_bytes + len(packet) > MAX_DATAGRAM_BYTES:
+            self.flush()
+        self._queue.append(packet)
+        self._queued_bytes += len(packet)
+
+    def flush(self) -> None:
+        """Hand the queued packets to the endpoint as one write (one UDP datagram).
+
+        ArduPilot's network links do the same: a UDP datagram carries whatever the
+        port's buffer holds, often several MAVLink packets, and every MAVLink parser
+        reads them in turn. One send per loop instead of one per message is most of
+        the simulator's speed at high speed-ups.
+        """
+        if self._queue:
+            self.endpoint.send(b"".join(self._queue))
+            self._queue.clear()
+            self._queued_bytes = 0
