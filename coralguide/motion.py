@@ -156,22 +156,23 @@ class GridMotion:
     def _expand_start(self) -> Moves:
         lat = self.lattice
         base = np.floor((self.start - lat.origin) / lat.res).astype(int)
-        states, ends, geoms = [], [], []
-        for a in range(-1, 3):
-            for b in range(-1, 3):
-                for c in range(-1, 3):
-                    node = (int(base[0] + a), int(base[1] + b), int(base[2] + c))
-                    if self._node_ok(node) is None:
-                        continue
-                    end = lat.position(node)
-                    pts = segment_points(self.start, end, self.sample_step)
-                    if self.constraint.ok(pts, extra_m=self.sample_step / 2).all():
-                        states.append(node)
-                        ends.append(end)
-                        geoms.append(pts)
-        if not states:
+        nodes = [
+            (int(base[0] + a), int(base[1] + b), int(base[2] + c))
+            for a in range(-1, 3) for b in range(-1, 3) for c in range(-1, 3)
+        ]  # fmt: skip
+        nodes = [n for n in nodes if self._node_ok(n) is not None]
+        if not nodes:
             return _empty_moves()
-        ends_arr = np.array(ends)
+        # Every candidate's straight segment from the exact start, checked in one query.
+        segments = [segment_points(self.start, lat.position(n), self.sample_step) for n in nodes]
+        flat_ok = self.constraint.ok(np.concatenate(segments), extra_m=self.sample_step / 2)
+        cuts = np.cumsum([len(seg) for seg in segments])[:-1]
+        keep = [i for i, part in enumerate(np.split(flat_ok, cuts)) if part.all()]
+        if not keep:
+            return _empty_moves()
+        states = [nodes[i] for i in keep]
+        geoms = [segments[i] for i in keep]
+        ends_arr = np.array([g[-1] for g in geoms])
         lengths = np.linalg.norm(ends_arr - self.start, axis=1)
         pen = clearance_penalty(np.array([lat.clearance(s) for s in states]), self.required, self.weights)
         return Moves(states, ends_arr, 0.5 * (ends_arr + self.start), lengths, pen, geoms)
