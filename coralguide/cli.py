@@ -120,7 +120,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
     from sitl.ardupilot_launcher import SitlLaunchError
-    from sitl.command import parse_current, parse_dvl, run_ardupilot, run_sitl
+    from sitl.command import parse_current, parse_dvl, parse_variation, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario)
     try:
@@ -131,7 +131,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
             if args.speedup == 0:
                 raise ValueError("--speedup 0 (unpaced) is for the built-in simulator; ArduPilot SITL needs a positive speed-up")
             return run_ardupilot(scenario, args.ardupilot, physics=args.physics, speedup=args.speedup, current=current, seed=args.seed, duration_s=args.duration)
-        return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current, seed=args.seed,
+        return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current,
+                        current_variation=parse_variation(args.current_variation), seed=args.seed,
                         duration_s=args.duration, dvl=parse_dvl(args.dvl))
     except SitlLaunchError as exc:
         print(f"coralguide sitl: error: {exc}", file=sys.stderr)
@@ -181,7 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="boat endpoint: tcpin:HOST:PORT, udpin:HOST:PORT or udpout:HOST:PORT (repeatable; default tcpin:127.0.0.1:5770)")
     p.add_argument("--auv", action="append", metavar="CONN", help="ROV endpoint, as --asv (default tcpin:127.0.0.1:5760)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current in m/s, NED (default none)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--current-variation", metavar="STD,TIME",
+                   help="slow random variation of the current: standard deviation m/s, correlation time s (e.g. 0.05,60)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and the current's variation (default 0)")
     p.add_argument("--duration", type=float, help="stop after this many simulated seconds (default: run until Ctrl-C)")
     p.add_argument("--dvl", default="127.0.0.1:16171", metavar="HOST:PORT",
                    help="serve the ROV's DVL as a Water Linked A50 (TCP JSON) here, or 'off' (default 127.0.0.1:16171)")

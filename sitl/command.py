@@ -28,6 +28,19 @@ def parse_current(text: str | None) -> tuple[float, float, float] | None:
     return values  # type: ignore[return-value]
 
 
+def parse_variation(text: str | None) -> tuple[float, float] | None:
+    """"STD,TIME" (m/s, s) -> the current's slow random variation; ValueError otherwise."""
+    if text is None:
+        return None
+    try:
+        std, tau = (float(p) for p in text.split(","))
+    except ValueError:
+        raise ValueError(f"--current-variation {text!r}: expected STD,TIME, e.g. 0.05,60 (m/s, seconds)") from None
+    if not (0.0 <= std <= 2.0 and tau > 0.0):
+        raise ValueError(f"--current-variation {text!r}: STD must be 0-2 m/s and TIME positive")
+    return std, tau
+
+
 def parse_dvl(text: str | None) -> tuple[str, int] | None:
     """"HOST:PORT" or "off" -> where to serve the DVL A50 JSON API (None: not at all)."""
     if text is None or text.lower() == "off":
@@ -45,6 +58,7 @@ def run_sitl(
     asv: Sequence[str] | None = None,
     auv: Sequence[str] | None = None,
     current: tuple[float, float, float] | None = None,
+    current_variation: tuple[float, float] | None = None,
     seed: int = 0,
     duration_s: float | None = None,
     dvl: tuple[str, int] | None = None,
@@ -72,8 +86,9 @@ def run_sitl(
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, lambda *_: stop.set())
     try:
-        with SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=speedup, current_ned=current, seed=seed), dvl=server) as runner:
-            out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else ""))
+        with SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=speedup, current_ned=current, current_variation=current_variation, seed=seed), dvl=server) as runner:
+            drift = f", varying by {current_variation[0]:g} m/s over ~{current_variation[1]:g} s" if current_variation else ""
+            out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else "") + drift)
             for line in runner.describe():
                 out("  " + line)
             o = scenario.origin

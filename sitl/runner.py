@@ -20,6 +20,7 @@ from coralguide.scenario import Scenario
 from sitl.dvl_a50 import DvlA50Server
 from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
+from sitl.physics.current import OrnsteinUhlenbeckCurrent
 from sitl.world import SimWorld
 
 VEHICLES = ("auv", "asv")
@@ -43,6 +44,9 @@ class SimulatorConfig:
 
     speedup: float = 1.0
     current_ned: tuple[float, float, float] | None = None
+    # Slow random variation of the current around ``current_ned``: (std m/s,
+    # correlation time s), an Ornstein-Uhlenbeck process per horizontal axis.
+    current_variation: tuple[float, float] | None = None
     seed: int = 0
     control_rate_hz: float = 50.0
     params: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
@@ -86,7 +90,11 @@ class SimulatorRunner:
             raise ValueError(f"params for unknown vehicles {sorted(unknown)}; use 'asv' or 'auv'")
         self.scenario = scenario
         self.config = config
-        self.world = SimWorld(scenario, current=config.current_ned, seed=config.seed)
+        current: tuple[float, float, float] | OrnsteinUhlenbeckCurrent | None = config.current_ned
+        if config.current_variation is not None:
+            std, tau = config.current_variation
+            current = OrnsteinUhlenbeckCurrent(config.current_ned or (0.0, 0.0, 0.0), std, tau, seed=config.seed)
+        self.world = SimWorld(scenario, current=current, seed=config.seed)
         origin = scenario.origin
         common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=config.autopilot_options)
         self.autopilots: dict[str, SimAutopilot] = {

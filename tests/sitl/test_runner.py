@@ -8,7 +8,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from sitl.command import parse_current
+from sitl.command import parse_current, parse_variation
 from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 from coralguide.scenario import load_scenario
 
@@ -147,3 +147,16 @@ def test_bad_options_are_refused_with_the_option_named():
             open_endpoints({"auv": [f"tcpin:127.0.0.1:{port}"]})
     finally:
         taken["auv"][0].close()
+
+
+def test_the_current_wanders_around_its_mean_when_asked_to():
+    endpoints = open_endpoints({"asv": ["udpin:127.0.0.1:0"], "auv": ["udpin:127.0.0.1:0"]})
+    config = SimulatorConfig(speedup=0, current_ned=(0.3, 0.0, 0.0), current_variation=(0.05, 20.0), seed=4)
+    with SimulatorRunner(load_scenario("open"), endpoints, config) as runner:
+        samples = [runner.world.current.velocity_ned(t) for t in range(0, 600, 5)]
+    north = [s[0] for s in samples]
+    assert abs(sum(north) / len(north) - 0.3) < 0.03
+    assert 0.02 < (max(north) - min(north)) < 0.5
+    assert parse_variation("0.05,60") == (0.05, 60.0)
+    with pytest.raises(ValueError, match="--current-variation"):
+        parse_variation("0.05")
