@@ -185,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--current-variation", metavar="STD,TIME",
                    help="slow random variation of the current: standard deviation m/s, correlation time s (e.g. 0.05,60)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and the current's variation (default 0)")
-    p.add_argument("--duration", type=float, help="stop after this many simulated seconds (default: run until Ctrl-C)")
+    p.add_argument("--duration", type=float, help="stop after this many simulated seconds (with --ardupilot: wall seconds; default: run until Ctrl-C)")
     p.add_argument("--dvl", default="127.0.0.1:16171", metavar="HOST:PORT",
                    help="serve the ROV's DVL as a Water Linked A50 (TCP JSON) here, or 'off' (default 127.0.0.1:16171)")
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")

@@ -346,3 +346,23 @@ def test_session_with_builtin_physics_and_a_binary_that_exits(tmp_path: Path) ->
 def test_a_wrong_folder_fails_before_anything_starts(tmp_path: Path) -> None:
     with pytest.raises(SitlLaunchError, match="does not exist"):
         start_ardupilot(tmp_path / "missing", load_scenario("bop"), physics=Physics.JSON)
+
+
+# ----------------------------------------------------------------------------- the command
+
+
+def test_coralguide_sitl_ardupilot_runs_the_pair_and_stops(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from coralguide.cli import main
+
+    code = main(["sitl", "tank", "--ardupilot", str(_fake_sitl_dir(tmp_path / "ap")), "--duration", "1"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "ardusub -I 0, sysid 1" in out and "ardurover -I 1, sysid 2" in out
+
+
+def test_coralguide_sitl_ardupilot_reports_a_binary_that_exits(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from coralguide.cli import main
+
+    code = main(["sitl", "tank", "--ardupilot", str(_fake_sitl_dir(tmp_path / "ap", mode="exit_soon")), "--duration", "10"])
+    err = capsys.readouterr().err
+    assert code == 2 and "exited with code 5" in err and "Traceback" not in err
