@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from typing import Any
+
 import numpy as np
 
 from coralguide.scenario import Origin
@@ -47,6 +49,8 @@ class _SimVehicleBase:
 
     name: str
     body: RigidBody
+    dynamics: Any  # RovDynamics or BoatDynamics
+    controller: Any  # SubController or BoatController
 
     def __init__(self, name: str, radius_m: float, attach_offset_ned: Triple, battery: BatteryParams,
                  sensors: SensorConfig, origin: Origin, seed: int, range_down: RangeDown) -> None:
@@ -59,6 +63,20 @@ class _SimVehicleBase:
         self._time_s = 0.0
         self._sensors = SensorSuite(sensors, origin, seed, range_down)
         self._sensors.sample(0.0, self.body, self.battery)
+
+    @property
+    def motor_outputs(self) -> tuple[float, ...]:
+        """Motor outputs in -1..1: the ROV's motors 1-6 (PWM = 1500 + 400 * output on
+        ArduSub), the boat's (left, right) = SERVO1 ThrottleLeft, SERVO3 ThrottleRight."""
+        return self.dynamics.outputs
+
+    @property
+    def position_target_ned(self) -> Triple | None:
+        """The controller's current (shaped) position command, if it flies to one."""
+        return self.controller.position_target_ned
+
+    def target_reached(self) -> bool:
+        return self.controller.target_reached(self.body)
 
     # ---------------------------------------------------------------- SimVehicle protocol
 
@@ -141,19 +159,6 @@ class SimAuv(_SimVehicleBase):
         super().__init__(name, radius_m, attach_offset_ned, battery or BatteryParams(),
                          sensors or SensorConfig.auv(), origin, seed, range_down)
 
-    @property
-    def motor_outputs(self) -> tuple[float, ...]:
-        """Motor 1-6 outputs in -1..1 (PWM = 1500 + 400 * output on ArduSub)."""
-        return self.dynamics.outputs
-
-    @property
-    def position_target_ned(self) -> Triple | None:
-        """The controller's current (shaped) position command, if it flies to one."""
-        return self.controller.position_target_ned
-
-    def target_reached(self) -> bool:
-        return self.controller.target_reached(self.body)
-
     def step(self, dt_s: float, time_after_s: float, external_ned_n: Triple, current_ned_m_s: Triple) -> None:
         """One physics step: controller (or override), mixer, dynamics, battery."""
         if self._override is not None:
@@ -193,18 +198,6 @@ class SimAsv(_SimVehicleBase):
         self.controller = BoatController(control)
         super().__init__(name, radius_m, attach_offset_ned, battery or BatteryParams(),
                          sensors or SensorConfig.asv(), origin, seed, range_down)
-
-    @property
-    def motor_outputs(self) -> tuple[float, ...]:
-        """(left, right) outputs in -1..1 (SERVO1 ThrottleLeft, SERVO3 ThrottleRight)."""
-        return self.dynamics.outputs
-
-    @property
-    def position_target_ned(self) -> Triple | None:
-        return self.controller.position_target_ned
-
-    def target_reached(self) -> bool:
-        return self.controller.target_reached(self.body)
 
     def step(self, dt_s: float, time_after_s: float, external_ned_n: Triple, current_ned_m_s: Triple) -> None:
         """One physics step: controller (or override), skid mixer, dynamics, battery."""
