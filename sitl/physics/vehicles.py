@@ -10,7 +10,6 @@ the controller with raw motor outputs (ArduPilot JSON SITL, motor tests).
 from __future__ import annotations
 
 from dataclasses import replace
-
 from typing import Any
 
 import numpy as np
