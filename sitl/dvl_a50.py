@@ -39,6 +39,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from sitl.interface import DvlReading
+from sitl.tcp import accept_pending
 
 DEVICE_PORT = 16171  # the real device's TCP port
 FORMATS = ("json_v3.1", "json_v3.2")
@@ -474,18 +475,7 @@ class DvlA50Server:
                 self._read(key.data, now_s)
 
     def _accept(self) -> None:
-        while True:
-            try:
-                sock, address = self._listener.accept()
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            if len(self._clients) >= self._max_clients:
-                sock.close()
-                continue
-            sock.setblocking(False)
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        for sock, address in accept_pending(self._listener, self._max_clients - len(self._clients)):
             client = _Client(sock, address)
             self._clients[sock] = client
             self._selector.register(sock, selectors.EVENT_READ, client)

@@ -26,6 +26,8 @@ from typing import Callable, Protocol
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from sitl.tcp import accept_pending
+
 _MAX_DATAGRAM = 65535
 _MAX_READS_PER_POLL = 256
 
@@ -294,20 +296,8 @@ class TcpServerEndpoint:
         self._server.close()
 
     def _accept(self) -> None:
-        while True:
-            try:
-                sock, address = self._server.accept()
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            if len(self._clients) >= self._max_clients:
-                sock.close()
-                continue
-            sock.setblocking(False)
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            peer = Peer("tcp", (str(address[0]), int(address[1])))
-            self._clients.append(_TcpClient(sock, peer, _new_parser(self._signing), bytearray()))
+        for sock, address in accept_pending(self._server, self._max_clients - len(self._clients)):
+            self._clients.append(_TcpClient(sock, Peer("tcp", address), _new_parser(self._signing), bytearray()))
 
     def _flush(self, client: _TcpClient) -> bool:
         """Write pending bytes; False if the client was dropped."""
