@@ -203,6 +203,10 @@ class BoatController:
         else:
             if demand.target_yaw_rad is not None:
                 self._desired_yaw = float(demand.target_yaw_rad)
+                # heading and speed: a velocity pointing astern of the heading is ArduRover's
+                # reverse (set_desired_heading_and_speed with a negative speed)
+                if vn * math.cos(self._desired_yaw) + ve * math.sin(self._desired_yaw) < 0:
+                    speed = -speed
             elif speed > 1e-3:
                 self._desired_yaw = math.atan2(ve, vn)
             err = wrap_pi(self._desired_yaw - body.yaw_rad)

@@ -1,0 +1,111 @@
+"""Getting both vehicles to where the plan wants them before (or back into) the plan.
+
+A real BlueROV2 boots at the surface and floats up whenever it is disarmed; a boat drifts
+while its EKF waits for GPS. So before the plan clock starts, and again when a mission
+resumes after a hold, each vehicle flies a straight leg from where it is to the plan's
+position at the plan time the mission (re)starts from, with a trapezoidal speed profile
+at a fraction of its limits, both legs starting together. ``ApproachTrack`` offers the same
+``at(vehicle, t)`` as ``PlanTrack``, so the executor streams it the same way.
+
+A leg that would pass through an obstacle or the seabed is refused (``ApproachError``):
+the operator moves the vehicle, or the executor replans from where it is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from coralguide.planfile import PlanData
+from mission.plan_track import PlanPoint
+
+
+class ApproachError(RuntimeError):
+    """A straight approach leg is blocked; the message says which vehicle and by what."""
+
+
+@dataclass(frozen=True)
+class _Leg:
+    start: np.ndarray
+    end: np.ndarray
+    speed_m_s: float
+    accel_m_s2: float
+    yaw_rad: float
+    end_yaw_rad: float
+
+    @property
+    def length_m(self) -> float:
+        return float(np.linalg.norm(self.end - self.start))
+
+    @property
+    def duration_s(self) -> float:
+        length, v, a = self.length_m, self.speed_m_s, self.accel_m_s2
+        if length <= 1e-9:
+            return 0.0
+        if length < v * v / a:  # triangular: never reaches v
+            return 2.0 * math.sqrt(length / a)
+        return length / v + v / a
+
+    def at(self, t_s: float) -> PlanPoint:
+        length, v, a = self.length_m, self.speed_m_s, self.accel_m_s2
+        total = self.duration_s
+        if length <= 1e-9 or t_s >= total:
+            return PlanPoint(self.end.copy(), np.zeros(3), self.end_yaw_rad)
+        t = max(0.0, t_s)
+        peak = min(v, math.sqrt(length * a))
+        ramp = peak / a
+        if t < ramp:
+            s, speed = 0.5 * a * t * t, a * t
+        elif t < total - ramp:
+            s, speed = 0.5 * a * ramp * ramp + peak * (t - ramp), peak
+        else:
+            rest = total - t
+            s, speed = length - 0.5 * a * rest * rest, a * rest
+        direction = (self.end - self.start) / length
+        return PlanPoint(self.start + direction * s, direction * speed, self.yaw_rad)
+
+
+class ApproachTrack:
+    """Straight legs for both vehicles from ``here`` to ``there`` (plan-frame NED)."""
+
+    def __init__(self, plan: PlanData, here: dict[str, np.ndarray], there: dict[str, np.ndarray],
+                 yaw_there: dict[str, float], *, speed_fraction: float = 0.6, check_clear: bool = True) -> None:
+        self._legs: dict[str, _Leg] = {}
+        for vehicle, start in here.items():
+            start = np.asarray(start, dtype=float)
+            end = np.asarray(there[vehicle], dtype=float)
+            limits = plan.limits[vehicle]
+            delta = end - start
+            heading = math.atan2(delta[1], delta[0]) if np.linalg.norm(delta[:2]) > 0.3 else yaw_there[vehicle]
+            leg = _Leg(start, end, speed_fraction * limits.max_speed_m_s, speed_fraction * limits.max_accel_m_s2,
+                       heading if vehicle == "asv" else yaw_there[vehicle], yaw_there[vehicle])
+            if check_clear:
+                self._check(plan, vehicle, leg)
+            self._legs[vehicle] = leg
+
+    @staticmethod
+    def _check(plan: PlanData, vehicle: str, leg: _Leg) -> None:
+        n = max(2, int(leg.length_m / 0.1) + 1)
+        points = leg.start + np.linspace(0.0, 1.0, n)[:, None] * (leg.end - leg.start)
+        if vehicle == "asv":
+            points[:, 2] = 0.0
+        limits = plan.limits[vehicle]
+        clearance = plan.world.clearance(points)
+        need = limits.radius_m
+        bad = np.flatnonzero(clearance < need)
+        if len(bad):
+            where = np.round(points[bad[0]], 2).tolist()
+            raise ApproachError(f"{vehicle}: the straight way to the plan passes within {max(0.0, float(clearance[bad[0]])):.2f} m "
+                                f"of an obstacle or the seabed at {where}; move the vehicle clear or replan from where it is")
+
+    @property
+    def duration_s(self) -> float:
+        return max((leg.duration_s for leg in self._legs.values()), default=0.0)
+
+    def at(self, vehicle: str, t_s: float) -> PlanPoint:
+        return self._legs[vehicle].at(t_s)
+
+    def distance_m(self, vehicle: str) -> float:
+        return self._legs[vehicle].length_m

@@ -1,0 +1,276 @@
+"""Preflight: everything checked before anything moves, each item pass/fail with its reason.
+
+Items, in order (each reported the moment it is decided, so a checklist fills in live):
+links up; two distinct vehicles; firmware and frame as the plan needs them (ArduRover boat,
+ArduSub submarine); the ROV's EKF origin (set to the plan's origin by CoralGuide only if
+nobody set one) and its registration in the plan frame; the estimators ready (GUIDED needs
+a position: real SITL takes 20-45 s after boot, so this waits, bounded, in vehicle time);
+the boat's GPS fix; batteries; the failsafe and speed parameters; the plan itself re-checked
+as ``coralguide check`` does, with its speeds against the vehicles' profile limits; and each
+vehicle's distance to its plan start (within ``start_tolerance_m``, or within
+``approach_range_m`` for the executor to fly it there first).
+
+Blocking items stop the mission; warnings are reported and the operator decides.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from coralguide.planfile import PlanData
+from coralguide.verify import check_plan
+from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
+from hardware.frames import FrameMap, GeoPoint
+from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
+from hardware.vehicle import VehicleAdapter
+from mission.plan_track import PlanTrack
+
+
+@dataclass(frozen=True)
+class PreflightItem:
+    name: str
+    vehicle: str | None
+    passed: bool
+    reason: str
+    blocking: bool = True
+
+    def __str__(self) -> str:
+        mark = "PASS" if self.passed else ("FAIL" if self.blocking else "WARN")
+        who = f"{self.vehicle}: " if self.vehicle else ""
+        return f"[{mark}] {self.name:16s} {who}{self.reason}"
+
+
+@dataclass
+class PreflightReport:
+    items: list[PreflightItem] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(item.passed or not item.blocking for item in self.items)
+
+    @property
+    def failures(self) -> list[PreflightItem]:
+        return [item for item in self.items if not item.passed and item.blocking]
+
+    @property
+    def warnings(self) -> list[PreflightItem]:
+        return [item for item in self.items if not item.passed and not item.blocking]
+
+    def summary(self) -> str:
+        return "\n".join(str(item) for item in self.items)
+
+
+@dataclass(frozen=True)
+class PreflightOptions:
+    """``auv_registration``: "start" (the ROV is at its plan start now, horizontally), "origin"
+    (trust its EKF origin), or "N,E" (it is at that plan-frame position now)."""
+
+    link_timeout_s: float = 15.0  # wall
+    ekf_timeout_s: float = 120.0  # vehicle seconds: real SITL needs 20-45 s after boot
+    min_battery_pct: float = 30.0
+    start_tolerance_m: float = 0.5
+    approach_range_m: float = 15.0
+    auv_registration: str = "start"
+    set_rov_origin: bool = True
+    apply_param_suggestions: bool = False
+    gcs_system_id: int = 255
+
+
+class Preflight:
+    """Runs the checklist on both vehicles; ``report(item)`` is called for each item as decided."""
+
+    def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, options: PreflightOptions,
+                 report: Callable[[PreflightItem], None], *, sleep: Callable[[float], None] = time.sleep) -> None:
+        self.adapters = adapters
+        self.plan = plan
+        self.track = PlanTrack(plan)
+        self.options = options
+        self._report_cb = report
+        self._sleep = sleep
+        self.result = PreflightReport()
+        self.plan_origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
+        self.parameters: dict[str, dict[str, float]] = {}
+
+    def _add(self, name: str, vehicle: str | None, passed: bool, reason: str, *, blocking: bool = True) -> bool:
+        item = PreflightItem(name, vehicle, passed, reason, blocking)
+        self.result.items.append(item)
+        self._report_cb(item)
+        return passed
+
+    def run(self) -> PreflightReport:
+        """The whole checklist; stops early only when a later item cannot be judged."""
+        if not self._links():
+            return self.result
+        self._types()
+        for adapter in self.adapters.values():
+            adapter.streams.request()
+        rov = self.adapters["auv"]
+        if isinstance(rov, ArduSubAdapter):
+            rov.start_pilot_input()
+        self._rov_origin()
+        ready = self._estimators()
+        if ready.get("auv"):
+            self._registration()
+        self._gps()
+        self._battery()
+        self._params()
+        self._plan()
+        if all(ready.values()):
+            self._starts()
+        return self.result
+
+    # ------------------------------------------------------------------ items
+
+    def _links(self) -> bool:
+        deadline = time.monotonic() + self.options.link_timeout_s
+        up = {}
+        for vehicle, adapter in self.adapters.items():
+            state = adapter.wait_heartbeat(max(0.1, deadline - time.monotonic()))
+            up[vehicle] = state is not None
+            self._add("link", vehicle, up[vehicle],
+                      f"system {state.system_id}, {adapter.link.spec.text}" if state else
+                      f"no HEARTBEAT from an autopilot on {adapter.link.spec.text} within {self.options.link_timeout_s:g} s")
+        if not all(up.values()):
+            return False
+        ids = {v: a.link.system_id for v, a in self.adapters.items()}
+        if ids["asv"] == ids["auv"]:
+            return self._add("distinct_ids", None, False,
+                             f"both vehicles report system id {ids['asv']}: give one another id (MAV_SYSID, or SYSID_THISMAV "
+                             f"before ArduPilot 4.7) and reboot it")
+        foreign = {v: a.link.foreign_autopilots for v, a in self.adapters.items() if a.link.foreign_autopilots}
+        text = f"boat {ids['asv']}, ROV {ids['auv']}" + (f"; other autopilots heard: {foreign}" if foreign else "")
+        return self._add("distinct_ids", None, True, text)
+
+    def _types(self) -> None:
+        for vehicle, adapter in self.adapters.items():
+            problem = adapter.check_type(adapter.state())
+            self._add("firmware", vehicle, problem is None, problem or f"{adapter.firmware}, MAV_TYPE {adapter.state().mav_type}")
+
+    def _rov_origin(self) -> None:
+        rov = self.adapters["auv"]
+        origin = rov.read_origin(timeout_s=2.0)
+        if origin is not None:
+            self._add("rov_origin", "auv", True, f"EKF origin {origin.lat_deg:.7f}, {origin.lon_deg:.7f}, {origin.alt_m:.1f} m (set by the vehicle or another tool)")
+            return
+        if not self.options.set_rov_origin:
+            self._add("rov_origin", "auv", False, "no EKF origin and --no-set-origin given: set one (e.g. BlueOS's DVL extension or QGC)")
+            return
+        origin = rov.set_origin(self.plan_origin)
+        self._add("rov_origin", "auv", origin is not None,
+                  f"EKF origin set to the plan's origin {self.plan_origin.lat_deg:.7f}, {self.plan_origin.lon_deg:.7f}" if origin
+                  else "SET_GPS_GLOBAL_ORIGIN sent but no GPS_GLOBAL_ORIGIN came back")
+
+    def _wait_vehicle_s(self, adapter: VehicleAdapter, seconds: float, predicate) -> bool:
+        """Wait up to ``seconds`` of the vehicle's time (bounded in wall time too)."""
+        clock = adapter.link.clock
+        start_v = clock.now_s()
+        wall_limit = time.monotonic() + max(seconds / max(clock.rate, 1e-3), 5.0) + 5.0
+        while time.monotonic() < wall_limit:
+            if predicate(adapter.state()):
+                return True
+            now_v = clock.now_s()
+            if start_v is not None and now_v is not None and now_v - start_v > seconds:
+                return False
+            self._sleep(0.02)
+        return predicate(adapter.state())
+
+    def _estimators(self) -> dict[str, bool]:
+        ready = {}
+        for vehicle in ("auv", "asv"):
+            adapter = self.adapters[vehicle]
+            def has_position(s, vehicle=vehicle):
+                usable = s.ekf is not None and s.ekf.has_absolute_position
+                return usable and (s.local_position_ned is not None if vehicle == "auv" else s.global_position is not None)
+            ok = self._wait_vehicle_s(adapter, self.options.ekf_timeout_s, has_position)
+            state = adapter.state()
+            flags = ", ".join(state.ekf.flag_names()) if state.ekf else "no EKF_STATUS_REPORT"
+            ready[vehicle] = ok
+            self._add("estimator", vehicle, ok, f"EKF has a position ({flags})" if ok else
+                      f"no absolute position after {self.options.ekf_timeout_s:g} s of vehicle time ({flags}); GUIDED would be refused")
+        return ready
+
+    def _registration(self) -> None:
+        rov = self.adapters["auv"]
+        state = rov.state()
+        origin = state.ekf_origin or self.plan_origin
+        by_origin = FrameMap.from_origins(origin, self.plan_origin)
+        how = self.options.auv_registration
+        if how == "origin":
+            frame_map, text = by_origin, "by its EKF origin"
+        else:
+            if how == "start":
+                here_plan = self.track.start("auv")
+                what = "at its plan start"
+            else:
+                try:
+                    n, e = (float(x) for x in how.split(","))
+                except ValueError:
+                    self._add("registration", "auv", False, f"--auv-registration {how!r}: use start, origin or N,E (plan metres)")
+                    return
+                here_plan = np.array([n, e, 0.0])
+                what = f"at plan ({n:g}, {e:g})"
+            frame_map = by_origin.registered(state.local_position_ned, here_plan, axes="ne")
+            text = f"{what} now (horizontally; depth from its pressure sensor): {frame_map.shift_m(by_origin):.2f} m from its origin's map"
+        rov.set_frame_map(frame_map)
+        self._add("registration", "auv", True, text)
+
+    def _gps(self) -> None:
+        state = self.adapters["asv"].state()
+        fix = state.gps_fix_type
+        ok = fix is not None and fix >= 3
+        self._add("gps_fix", "asv", ok, f"GPS fix type {fix}, {state.gps_satellites} satellites" if fix is not None else "no GPS_RAW_INT from the boat")
+
+    def _battery(self) -> None:
+        for vehicle, adapter in self.adapters.items():
+            s = adapter.state()
+            if s.battery_remaining_pct is None:
+                self._add("battery", vehicle, False, "battery level unknown (no SYS_STATUS)", blocking=False)
+                continue
+            ok = s.battery_remaining_pct >= self.options.min_battery_pct
+            volts = f", {s.battery_voltage_v:.1f} V" if s.battery_voltage_v else ""
+            self._add("battery", vehicle, ok, f"{s.battery_remaining_pct:.0f} %{volts} (need {self.options.min_battery_pct:g} %)")
+
+    def _params(self) -> None:
+        o = self.options
+        for vehicle, adapter in self.adapters.items():
+            speed = self.track.max_speed_m_s(vehicle)
+            if vehicle == "auv":
+                rules = ardusub_rules(gcs_system_id=o.gcs_system_id, pilot_input_period_s=PILOT_INPUT_PERIOD_S, plan_speed_m_s=speed)
+            else:
+                rules = ardurover_rules(gcs_system_id=o.gcs_system_id, plan_speed_m_s=speed)
+            findings = check_params(adapter.params, rules, apply=o.apply_param_suggestions)
+            self.parameters[vehicle] = {f.name: f.value for f in findings if f.value is not None}
+            for finding in findings:
+                self._add(f"param {finding.name}", vehicle, finding.level == "ok", str(finding), blocking=finding.blocking)
+
+    def _plan(self) -> None:
+        report = check_plan(self.plan)
+        if report.ok:
+            self._add("plan_check", None, True, f"{self.plan.source}: clean ({len(self.plan.t_s)} samples, {self.track.duration_s:.1f} s)")
+        else:
+            first = "; ".join(str(v) for v in report.violations[:3])
+            self._add("plan_check", None, False, f"{self.plan.source}: {len(report.violations)} violations ({first}); run coralguide check")
+
+    def _starts(self) -> None:
+        o = self.options
+        for vehicle, adapter in self.adapters.items():
+            here = adapter.state().position_plan_ned
+            if here is None:
+                self._add("start_position", vehicle, False, "no position to compare with the plan start")
+                continue
+            start = self.track.start(vehicle)
+            delta = np.asarray(here, dtype=float) - start
+            if vehicle == "asv":
+                delta[2] = 0.0
+            distance = float(np.linalg.norm(delta))
+            if distance <= o.start_tolerance_m:
+                self._add("start_position", vehicle, True, f"{distance:.2f} m from its plan start")
+            elif distance <= o.approach_range_m:
+                self._add("start_position", vehicle, True, f"{distance:.2f} m from its plan start: CoralGuide flies it there first")
+            else:
+                self._add("start_position", vehicle, False, f"{distance:.1f} m from its plan start, beyond the {o.approach_range_m:g} m "
+                          "CoralGuide will approach on its own: bring it closer")

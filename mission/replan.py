@@ -1,0 +1,88 @@
+"""Replanning during a mission: the planning core, run again from where the vehicles are.
+
+A plan file holds everything the planner needs but the starts: the world (bounds, seabed,
+obstacles), the tether, each vehicle's limits and which vehicle leads. ``replan`` turns it
+back into a ``coralguide`` scenario whose starts are the vehicles' current estimates and
+whose goals are the plan's goals (or the plan's starts, to return), plans it with the same
+method, and returns the new, verified plan. An obstacle reported during the mission is added
+to the world first. Starts are nudged inside the bounds; the boat's is put on the surface.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable
+
+import numpy as np
+
+from coralguide.obstacles import Obstacle
+from coralguide.planfile import PlanData, parse_plan
+from coralguide.planner import PlannerOptions, plan
+from coralguide.scenario import Origin, Scenario, TetherSpec, VehicleTask
+from coralguide.world import World
+
+_DEFAULT_RESOLUTION_M = 0.5
+_DEFAULT_TETHER_CLEARANCE_M = 0.1
+_DEFAULT_TURN_RADIUS_M = 1.0
+
+
+def _inside(world: World, point: np.ndarray, margin_m: float) -> np.ndarray:
+    b = world.bounds
+    p = np.array(point, dtype=float)
+    p[0] = min(max(p[0], b.north_m[0] + margin_m), b.north_m[1] - margin_m)
+    p[1] = min(max(p[1], b.east_m[0] + margin_m), b.east_m[1] - margin_m)
+    return p
+
+
+def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_rad: dict[str, float],
+                       goals: dict[str, np.ndarray] | None = None, extra_obstacles: Iterable[Obstacle] = ()) -> Scenario:
+    """The scenario that replans ``data`` from ``starts`` to ``goals`` (default: the plan's goals)."""
+    raw: dict[str, Any] = data.raw
+    world = data.world
+    obstacles = list(extra_obstacles)
+    if obstacles:
+        world = World(world.bounds, world.seabed, list(world.obstacles) + obstacles)
+    goals = goals or {v: data.position[v][-1] for v in ("asv", "auv")}
+    tasks = {}
+    for vehicle in ("asv", "auv"):
+        limits = data.limits[vehicle]
+        raw_limits = raw.get("limits", {}).get(vehicle, {})
+        margin = limits.radius_m + limits.clearance_m
+        start = _inside(world, starts[vehicle], margin)
+        goal = np.array(goals[vehicle], dtype=float)
+        if vehicle == "asv":
+            start[2] = goal[2] = float(data.position["asv"][0][2])
+        tasks[vehicle] = VehicleTask(
+            start_ned=tuple(float(x) for x in start), goal_ned=tuple(float(x) for x in goal),
+            start_yaw_rad=float(start_yaw_rad.get(vehicle, 0.0)), goal_yaw_rad=None,
+            max_speed_m_s=limits.max_speed_m_s, max_accel_m_s2=limits.max_accel_m_s2,
+            clearance_m=limits.clearance_m, radius_m=limits.radius_m,
+            min_turn_radius_m=float(raw_limits.get("min_turn_radius", _DEFAULT_TURN_RADIUS_M if vehicle == "asv" else 0.0)),
+        )
+    tether_raw = raw.get("tether", {})
+    tether = TetherSpec(
+        length_m=data.tether_length_m,
+        asv_attach_ned=tuple(float(x) for x in data.asv_attach_ned),
+        auv_attach_ned=tuple(float(x) for x in data.auv_attach_ned),
+        clearance_m=float(tether_raw.get("clearance_m", _DEFAULT_TETHER_CLEARANCE_M)),
+        lumped_points=int(data.lumped_points),
+    )
+    origin = Origin(data.origin["lat_deg"], data.origin["lon_deg"], data.origin["alt_m"])
+    resolution = float(raw.get("resolution_m", raw.get("planner", {}).get("resolution_m", _DEFAULT_RESOLUTION_M)))
+    return Scenario(
+        name=f"{data.scenario or 'plan'}-replan", source=f"replan of {data.source}", origin=origin, world=world,
+        resolution_m=resolution, tether=tether, asv=tasks["asv"], auv=tasks["auv"], first_vehicle=data.first_vehicle,
+    )
+
+
+def replan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_rad: dict[str, float], *,
+           goals: dict[str, np.ndarray] | None = None, extra_obstacles: Iterable[Obstacle] = (), plan_id: int = 1) -> PlanData:
+    """A new verified plan from ``starts``; raises the planner's ``PlanningError`` (a SourcedError) if none exists."""
+    scenario = scenario_from_plan(data, starts, start_yaw_rad, goals, extra_obstacles)
+    result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle))
+    result.plan["replan"] = {"plan_id": plan_id, "from": data.source}
+    return parse_plan(result.plan, f"{data.source} (replan {plan_id})")
+
+
+def yaw_or(value: float | None, fallback: float) -> float:
+    return fallback if value is None or not math.isfinite(value) else float(value)

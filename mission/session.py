@@ -1,0 +1,79 @@
+"""Both vehicles' links and adapters, opened from connection strings and closed together.
+
+``VehicleSession`` is what ``coralguide run``, ``demo`` and ``tui`` share: it opens one link
+per vehicle (``hardware.link``), wraps them in the ArduRover and ArduSub adapters, and
+optionally sets up MAVLink2 signing on both once they are heard. Listening on all
+interfaces (``udpin:0.0.0.0:...``) is allowed, since that is how a topside hears BlueOS,
+but it is said out loud.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from hardware.ardurover import ArduRoverAdapter
+from hardware.ardusub import ArduSubAdapter
+from hardware.frames import GeoPoint
+from hardware.link import LinkOptions, MavlinkLink
+from hardware.signing import SigningKey
+from hardware.transport import parse_connection
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SessionOptions:
+    asv: str
+    auv: str
+    gcs_system_id: int = 255
+    signing_key: SigningKey | None = None
+    boat_hold_mode: str = "HOLD"
+
+
+class VehicleSession:
+    """The boat and the ROV, connected."""
+
+    def __init__(self, options: SessionOptions, plan_origin: GeoPoint, *, warn: Callable[[str], None] = log.warning,
+                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+        self.options = options
+        specs = {"asv": parse_connection(options.asv), "auv": parse_connection(options.auv)}
+        for vehicle, spec in specs.items():
+            if spec.listens_on_all_interfaces:
+                warn(f"--{vehicle} {spec.text} listens on every network interface: anyone on the network can reach it")
+        link_options = LinkOptions(gcs_system_id=options.gcs_system_id)
+        self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in ("asv", "auv")}
+        self.adapters = {
+            "asv": ArduRoverAdapter(self.links["asv"], plan_origin=plan_origin, name="asv", hold_mode=options.boat_hold_mode),
+            "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv"),
+        }
+
+    def start(self) -> "VehicleSession":
+        for link in self.links.values():
+            link.start()
+        return self
+
+    def setup_signing(self, timeout_s: float = 10.0) -> list[str]:
+        """Give both vehicles the key once they are heard; the problems, if any."""
+        key = self.options.signing_key
+        if key is None:
+            return []
+        problems = []
+        for vehicle, adapter in self.adapters.items():
+            if adapter.wait_heartbeat(timeout_s) is None:
+                problems.append(f"{vehicle}: not heard, signing not set up")
+                continue
+            adapter.setup_signing(key)
+        return problems
+
+    def close(self) -> None:
+        for link in self.links.values():
+            link.close()
+
+    def __enter__(self) -> "VehicleSession":
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

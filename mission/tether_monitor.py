@@ -1,0 +1,58 @@
+"""Watching the tether from the two vehicles' estimates.
+
+The chord between the attachment points over the tether's length says how stretched it
+is; the length-constrained catenary (``coralguide.tether``) says where it hangs, and the
+plan's world how clear of obstacles and the seabed it is. Levels: ``ok``; ``near`` from
+``near_ratio`` (the leader waits: the plan clock stops until the follower closes up);
+``limit`` from ``limit_ratio`` (a failsafe); ``over`` beyond the length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from coralguide.constraints import TetherConstraint
+from coralguide.planfile import PlanData
+from mission.events import TetherSnapshot
+
+
+@dataclass(frozen=True)
+class TetherLimits:
+    near_ratio: float = 0.96
+    limit_ratio: float = 0.99
+    min_clearance_m: float = 0.05
+
+
+class TetherMonitor:
+    """Evaluates the tether for a pair of plan-frame vehicle positions."""
+
+    def __init__(self, plan: PlanData, limits: TetherLimits = TetherLimits(), n_points: int | None = None) -> None:
+        self.limits = limits
+        self.length_m = float(plan.tether_length_m)
+        self._constraint = TetherConstraint(
+            plan.world, self.length_m, tuple(plan.asv_attach_ned), tuple(plan.auv_attach_ned),
+            clearance_m=0.0, n_points=n_points or int(plan.lumped_points), max_chord_ratio=1.0,
+        )
+        self._world = plan.world
+
+    def evaluate(self, asv_ned: np.ndarray, auv_ned: np.ndarray) -> TetherSnapshot:
+        asv = np.asarray(asv_ned, dtype=float)
+        auv = np.asarray(auv_ned, dtype=float)
+        shape = self._constraint.shapes(asv, auv)
+        points = shape.points[0]
+        a = asv + np.asarray(self._constraint.asv_attach_ned)
+        b = auv + np.asarray(self._constraint.auv_attach_ned)
+        distance = float(np.linalg.norm(b - a))
+        ratio = distance / self.length_m
+        clearance = float(self._world.clearance(points[1:-1]).min()) if len(points) > 2 else None
+        if ratio > 1.0:
+            level = "over"
+        elif ratio >= self.limits.limit_ratio:
+            level = "limit"
+        elif ratio >= self.limits.near_ratio:
+            level = "near"
+        else:
+            level = "ok"
+        return TetherSnapshot(distance, self.length_m, ratio, self.length_m - distance, clearance, points, level)
