@@ -192,18 +192,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")
     p.set_defaults(func=cmd_sitl)
+
+    from mission.cli import add_demo_parser, add_parsers
+
+    add_parsers(sub)
+    add_demo_parser(sub, _start_simulator_child)
     return parser
+
+
+def _start_simulator_child(scenario: str, seed: int | None, config: dict):
+    """The built-in simulator in a child process (``coralguide demo``); mission never imports sitl."""
+    from sitl.child import SimulatorChild, SimulatorSpec
+
+    return SimulatorChild(SimulatorSpec(scenario, seed, config))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``coralguide`` console script."""
     from coralguide.errors import SourcedError
     from coralguide.export import PlanError
+    from hardware.signing import SigningKeyError
+    from hardware.transport import ConnectionStringError
 
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (SourcedError, PlanError, OSError) as exc:
+    except (SourcedError, PlanError, SigningKeyError, ConnectionStringError, OSError) as exc:
         print(f"coralguide {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -190,7 +190,7 @@ class MissionExecutor:
 
     def _event(self, kind: str, text: str, level: str = "info", vehicle: str | None = None, **data) -> None:
         event = MissionEvent(self._unix(), kind, text, level, vehicle, self._vehicle_now(), data)
-        log.log(logging.WARNING if level in ("warning", "error", "critical") else logging.INFO, "%s", event)
+        log.debug("%s", event)  # the bus is the channel; logging only for debugging
         self.bus.publish_event(event)
 
     def _set_state(self, state: MissionState, reason: str = "") -> None:
@@ -544,7 +544,7 @@ class MissionExecutor:
         self._safe_hold(trigger.text, surface_rov=trigger.action is Action.SURFACE)
         return HOLD
 
-    def _safe_hold(self, reason: str, *, surface_rov: bool = False) -> None:
+    def _safe_hold(self, reason: str, *, surface_rov: bool = False, level: str = "warning") -> None:
         """Both vehicles into their hold modes at once (each reachable one), in parallel."""
         started = self._wall()
         results: dict[str, str] = {}
@@ -565,8 +565,8 @@ class MissionExecutor:
             thread.join(timeout=5.0)
         self._paused = False
         took = self._wall() - started
-        self._event("failsafe", f"both hold ({reason}) in {took:.2f} s: " + "; ".join(f"{v}: {r}" for v, r in results.items()),
-                    "warning", None, reason=reason, wall_s=took)
+        self._event("hold", f"both hold ({reason}) in {took:.2f} s: " + "; ".join(f"{v}: {r}" for v, r in results.items()),
+                    level, None, reason=reason, wall_s=took)
         self._set_state(MissionState.HOLDING, reason)
 
     def _wait_in_hold(self) -> str:
@@ -604,7 +604,7 @@ class MissionExecutor:
     def _done(self) -> MissionResult:
         what = "returned to the start" if self._returning else "mission complete"
         self._event("info", f"plan flown ({self._track.duration_s:.1f} s of plan, {self.replans} replans)")
-        self._safe_hold(what)
+        self._safe_hold(what, level="info")
         if self.options.on_done == "disarm":
             self._disarm_all()
         return self._finish(MissionState.DONE, what + (", both disarmed" if self.options.on_done == "disarm" else ", both holding"))

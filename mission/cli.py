@@ -1,0 +1,198 @@
+"""``coralguide run``, ``demo`` and ``upload``: their options and what they do.
+
+``coralguide/cli.py`` (the composition root) registers these parsers and, for ``demo``,
+hands in the function that starts the built-in simulator, which ``mission`` never imports.
+Exit codes: 0 the mission completed (demo: and no collision, no tether over-stretch), 1 it
+did not, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from coralguide.planfile import PlanData, load_plan, parse_plan
+from hardware.signing import SigningKey, SigningKeyError
+from mission.executor import ExecutorOptions
+from mission.flight import FlightOutcome, fly
+from mission.guidance import BoatGuidanceOptions
+from mission.preflight import PreflightOptions
+from mission.session import SessionOptions
+
+EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _common_flight_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="setpoint rate in vehicle time, 1-50 Hz (default 10)")
+    p.add_argument("--yes", action="store_true", help="confirm everything (CI): no prompts; Ctrl-C then aborts and disarms")
+    p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id, as MAV_GCS_SYSID / SYSID_MYGCS expect (default 255)")
+    p.add_argument("--signing-key", metavar="FILE", help="MAVLink2 signing key file (32 bytes or 64 hex digits): set up on both, required of both")
+    p.add_argument("--signing-passphrase", metavar="TEXT", help="MAVLink2 signing key as SHA-256 of a passphrase (as MAVProxy)")
+    p.add_argument("--boat-guidance", choices=("velocity", "position"), default="velocity",
+                   help="fly the boat by heading and speed with position feedback (default) or by streamed positions")
+    p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
+
+
+def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
+    """Register ``run``, ``demo`` and ``upload`` on an argparse subparsers object."""
+    p = sub.add_parser("run", help="fly a plan on both vehicles in GUIDED, synchronized, with the tether watched")
+    p.add_argument("plan", help="plan file (JSON) from `coralguide plan`")
+    p.add_argument("--asv", required=True, metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200")
+    p.add_argument("--auv", required=True, metavar="CONN", help="ROV, as --asv")
+    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/run-<time>.mcap)")
+    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
+                   help="where the ROV is now: at its plan start (default), by its EKF origin, or at plan N,E metres")
+    p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
+    p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
+    p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
+    _common_flight_options(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("upload", help="upload each vehicle's part of a plan as its own AUTO mission (MAVSDK); not synchronized")
+    p.add_argument("plan", help="plan file (JSON)")
+    p.add_argument("--asv", required=True, metavar="CONN", help="boat connection")
+    p.add_argument("--auv", required=True, metavar="CONN", help="ROV connection")
+    p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id (default 255)")
+    p.set_defaults(func=cmd_upload)
+
+
+def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
+    p = sub.add_parser("demo", help="plan a scenario and fly it headless on the built-in simulator; prints the deviation table")
+    p.add_argument("scenario", nargs="?", default="bop", help="built-in scenario or .toml file (default bop)")
+    p.add_argument("--first", choices=("asv", "auv"), help="vehicle planned first (default: the scenario's)")
+    p.add_argument("--seed", type=int, help="randomise starts and goals, as `coralguide plan --seed`")
+    p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
+    p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
+    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/demo-<scenario>-<time>.mcap)")
+    _common_flight_options(p)
+    p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
+
+
+def _signing_key(args: argparse.Namespace) -> SigningKey | None:
+    if getattr(args, "signing_key", None) and getattr(args, "signing_passphrase", None):
+        raise SigningKeyError("give --signing-key or --signing-passphrase, not both")
+    if getattr(args, "signing_key", None):
+        return SigningKey.from_file(args.signing_key)
+    if getattr(args, "signing_passphrase", None):
+        return SigningKey.from_passphrase(args.signing_passphrase)
+    return None
+
+
+def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
+                      force_arm: bool = False) -> ExecutorOptions:
+    preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
+    return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
+                           force_arm=force_arm, on_done=on_done)
+
+
+def _report(outcome: FlightOutcome, out: Callable[[str], None]) -> None:
+    r = outcome.result
+    out(f"mission {r.state.value}: {r.reason}")
+    if r.failsafes:
+        out("failsafes: " + "; ".join(dict.fromkeys(r.failsafes)))
+    out(f"replans (RFRQ): {r.replans}")
+
+
+def deviation_table(outcome: FlightOutcome) -> list[str]:
+    """Table II from the simulator's ground truth: mean and max |deviation| per axis, mm."""
+    lines = ["deviation from the plan, by the simulator's ground truth (SIM_STATE), mm:",
+             "  vehicle   mean N   mean E   mean D    max N    max E    max D  samples"]
+    for vehicle in ("asv", "auv"):
+        stats = outcome.judge.stats(vehicle)
+        if stats is None:
+            lines.append(f"  {vehicle:7s}  no ground truth received")
+            continue
+        mean, worst = stats.mean_abs_m * 1000, stats.max_abs_m * 1000
+        lines.append(f"  {vehicle:7s} " + " ".join(f"{x:8.0f}" for x in (*mean, *worst)) + f"  {stats.samples:7d}")
+    return lines
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    plan = load_plan(args.plan)
+    try:
+        options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
+                                    apply_params=args.apply_params, force_arm=args.force_arm)
+        session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
+                                 boat_hold_mode=args.boat_hold)
+    except (ValueError, SigningKeyError) as exc:
+        print(f"coralguide run: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    outcome = fly(plan, session, options, yes=args.yes, warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+    _report(outcome, print)
+    return EXIT_OK if outcome.result.completed else EXIT_INCOMPLETE
+
+
+def cmd_upload(args: argparse.Namespace) -> int:
+    from mission.upload import WARNING, UploadError, upload
+
+    plan = load_plan(args.plan)
+    print(f"warning: {WARNING}", file=sys.stderr)
+    try:
+        reports = upload(plan, {"asv": args.asv, "auv": args.auv}, gcs_system_id=args.gcs_sysid)
+    except UploadError as exc:
+        print(f"coralguide upload: error: {exc}", file=sys.stderr)
+        return EXIT_INCOMPLETE
+    for report in reports:
+        print(f"{report.vehicle} (system {report.system_id}): {report.items} mission items uploaded")
+    return EXIT_OK
+
+
+def _parse_current(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise ValueError(f"--current {text!r}: expected three numbers N,E,D in m/s, e.g. 0.2,0,0")
+    return values  # type: ignore[return-value]
+
+
+def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> int:
+    """Plan, start the simulator as a child process, fly headless, print Table II."""
+    from coralguide.planner import PlannerOptions, plan as make_plan
+    from coralguide.planfile import save_plan
+    from coralguide.scenario import load_scenario, randomized
+
+    try:
+        current = _parse_current(args.current)
+        if args.speedup <= 0:
+            raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
+        options = _executor_options(args, registration="origin", on_done="disarm")
+    except ValueError as exc:
+        print(f"coralguide demo: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    scenario = load_scenario(args.scenario)
+    if args.seed is not None:
+        scenario = randomized(scenario, args.seed)
+    result = make_plan(scenario, PlannerOptions(first_vehicle=args.first))
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    log_path = Path(args.log) if args.log else Path("runs") / f"demo-{scenario.name}-{stamp}.mcap"
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    plan_path = log_path.with_suffix(".plan.json")
+    save_plan(result.plan, plan_path)
+    plan: PlanData = parse_plan(result.plan, str(plan_path))
+    print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
+          f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
+    config = {"speedup": args.speedup, "current_ned": current}
+    with start_simulator(args.scenario, args.seed, config) as sim:
+        endpoints = sim.endpoints
+        print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
+        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold)
+        outcome = fly(plan, session, options, yes=True, warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+    summary = sim.summary or {}
+    _report(outcome, print)
+    for line in deviation_table(outcome):
+        print(line)
+    worst = outcome.judge.max_tether_ratio(plan.tether_length_m, plan.asv_attach_ned, plan.auv_attach_ned)
+    contacts = int(summary.get("collisions", 0) + summary.get("seabed_contacts", 0))
+    snags = int(summary.get("tether_snags", 0))
+    over = worst is not None and worst > 1.0
+    print(f"tether: at most {100 * worst:.0f}% of its length (truth)" if worst is not None else "tether: no ground truth")
+    print(f"simulator: {summary.get('sim_s', float('nan')):.0f} s simulated, collisions {contacts}, tether snags {snags}")
+    ok = outcome.result.completed and contacts == 0 and snags == 0 and not over
+    return EXIT_OK if ok else EXIT_INCOMPLETE

@@ -1,0 +1,92 @@
+"""One flight from the command line: connect, run the executor, show progress, handle Ctrl-C.
+
+``fly`` is what ``coralguide run`` and ``coralguide demo`` share. The executor runs on its own
+thread; the main thread waits for it and owns the terminal: Ctrl-C makes both vehicles hold,
+then asks the operator what next (resume, return to the start, abort and disarm, or quit
+leaving both holding). With ``--yes`` nobody is asked: confirmations are yes and Ctrl-C
+aborts (both hold, then disarm).
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from typing import Callable
+
+from coralguide.planfile import PlanData
+from hardware.frames import GeoPoint
+from mission.events import EventBus
+from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
+from mission.progress import ProgressDisplay
+from mission.session import SessionOptions, VehicleSession
+from mission.truth import TruthJudge
+
+Ask = Callable[[str], str]
+
+
+@dataclass
+class FlightOutcome:
+    result: MissionResult
+    judge: TruthJudge
+    executor: MissionExecutor
+
+
+def prompt_confirm(ask: Ask) -> Callable[[str], bool]:
+    """A yes/no confirmation at the terminal (anything but y/yes is no)."""
+    def confirm(question: str) -> bool:
+        try:
+            return ask(f"{question} [y/N] ").strip().lower() in ("y", "yes")
+        except EOFError:
+            return False
+    return confirm
+
+
+def plan_origin(plan: PlanData) -> GeoPoint:
+    return GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
+
+
+def fly(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *, yes: bool,
+        ask: Ask = input, progress: bool = True, bus: EventBus | None = None,
+        on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
+        warn: Callable[[str], None] = print) -> FlightOutcome:
+    """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends."""
+    bus = bus or EventBus()
+    confirm = (lambda _q: True) if yes else prompt_confirm(ask)
+    origin = plan_origin(plan)
+    judge = TruthJudge(bus, origin)
+    if progress:
+        ProgressDisplay(bus)
+    with VehicleSession(session_options, origin, warn=warn) as session:
+        for problem in session.setup_signing():
+            warn(problem)
+        executor = MissionExecutor(session.adapters, plan, options=executor_options, bus=bus, confirm=confirm)
+        judge.add_track(executor.track)
+        bus.subscribe("plans", on_event=lambda e: judge.add_track(executor.track) if e.kind == "replan" else None)
+        executor.attach_frames()
+        if on_executor is not None:
+            on_executor(executor, session)
+        worker = threading.Thread(target=executor.run, name="coralguide-executor", daemon=True)
+        worker.start()
+        interrupted = False
+        while worker.is_alive():
+            try:
+                worker.join(timeout=0.2)
+            except KeyboardInterrupt:
+                executor.interrupt()
+                if interrupted or yes:
+                    executor.abort()
+                    continue
+                interrupted = True
+                choice = _ask_after_interrupt(ask)
+                {"r": executor.resume, "b": executor.return_to_start, "a": executor.abort}.get(choice, executor.stop)()
+        bus.close()
+    assert executor.result is not None
+    return FlightOutcome(executor.result, judge, executor)
+
+
+def _ask_after_interrupt(ask: Ask) -> str:
+    try:
+        answer = ask("\nBoth vehicles hold. [r]esume, [b]ack to the start, [a]bort and disarm, [q]uit leaving them holding? ")
+    except (EOFError, KeyboardInterrupt):
+        return "q"
+    return answer.strip().lower()[:1]

@@ -1,0 +1,125 @@
+"""The built-in simulator in a child process, for ``coralguide demo`` and end-to-end tests.
+
+The ground station (the executor) and the simulator each get a Python interpreter of their
+own, as they would on two machines, so neither's work slows the other's clock. The child
+opens TCP servers on free loopback ports (as SITL's 5760/5770), reports their URLs through a
+pipe, and runs until told to stop, until ``max_wall_s`` has passed, or until its parent goes
+away (it never outlives the process that started it).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+_READY_TIMEOUT_S = 30.0
+
+
+@dataclass(frozen=True)
+class SimulatorSpec:
+    """What to simulate: a scenario (built-in name or TOML path, optionally randomised with
+    ``scenario_seed``) and the ``SimulatorConfig`` fields to set (speedup, current_ned, ...)."""
+
+    scenario: str
+    scenario_seed: int | None = None
+    config: dict[str, Any] = field(default_factory=dict)
+    dvl: bool = True
+    max_wall_s: float = 3600.0
+
+
+@dataclass(frozen=True)
+class SimulatorEndpoints:
+    asv: str
+    auv: str
+    dvl: tuple[str, int] | None
+
+
+def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
+    from coralguide.scenario import load_scenario, randomized
+    from sitl.dvl_a50 import DvlA50Server
+    from sitl.mavlink import AutopilotOptions
+    from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
+
+    try:
+        scenario = load_scenario(spec.scenario)
+        if spec.scenario_seed is not None:
+            scenario = randomized(scenario, spec.scenario_seed)
+        endpoints = open_endpoints({"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
+        dvl = DvlA50Server("127.0.0.1", 0, epoch_offset_s=AutopilotOptions().unix_time_at_zero_s) if spec.dvl else None
+        runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(**spec.config), dvl=dvl)
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", SimulatorEndpoints(endpoints["asv"][0].client_url, endpoints["auv"][0].client_url,
+                                           dvl.address if dvl is not None else None)))
+    parent = os.getppid()
+    deadline = time.monotonic() + spec.max_wall_s
+    checks = [0]
+
+    def should_stop() -> bool:
+        checks[0] += 1
+        if checks[0] % 50:
+            return False
+        return stop.is_set() or os.getppid() != parent or time.monotonic() > deadline
+
+    try:
+        stats = runner.run(should_stop)
+        counters = runner.world.counters
+        conn.send(("stopped", {"sim_s": stats.sim_s, "wall_s": stats.wall_s, "collisions": counters.collisions,
+                               "seabed_contacts": counters.seabed_contacts, "tether_snags": counters.tether_snags}))
+    finally:
+        runner.close()
+
+
+class SimulatorChild:
+    """A running simulator child process; a context manager that always stops it."""
+
+    def __init__(self, spec: SimulatorSpec) -> None:
+        ctx = mp.get_context("spawn")
+        self._parent_conn, child_conn = ctx.Pipe()
+        self._stop = ctx.Event()
+        self._process = ctx.Process(target=_child_main, args=(spec, child_conn, self._stop), name="coralguide-sim", daemon=True)
+        self.endpoints: SimulatorEndpoints | None = None
+        self.summary: dict[str, float] | None = None
+
+    def start(self) -> SimulatorEndpoints:
+        self._process.start()
+        if not self._parent_conn.poll(_READY_TIMEOUT_S):
+            self.stop()
+            raise RuntimeError("the simulator did not start within 30 s")
+        kind, payload = self._parent_conn.recv()
+        if kind != "ready":
+            self.stop()
+            raise RuntimeError(f"the simulator could not start: {payload}")
+        self.endpoints = payload
+        return payload
+
+    def stop(self, timeout_s: float = 10.0) -> dict[str, float] | None:
+        """Stop the child; its summary (simulated seconds, collisions, snags) if it sent one."""
+        self._stop.set()
+        if self._parent_conn.poll(timeout_s if self._process.is_alive() else 0.1):
+            try:
+                kind, payload = self._parent_conn.recv()
+                if kind == "stopped":
+                    self.summary = payload
+            except EOFError:
+                pass
+        self._process.join(timeout=timeout_s)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join(timeout=timeout_s)
+        return self.summary
+
+    @property
+    def pid(self) -> int | None:
+        return self._process.pid
+
+    def __enter__(self) -> "SimulatorChild":
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
