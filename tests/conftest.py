@@ -1,0 +1,9 @@
+"""Test-wide set-up: the simulator fixtures of tests/sitl and the loopback helpers of tests/
+are shared with the hardware and mission tests, which fly the same built-in simulator."""
+
+import sys
+from pathlib import Path
+
+for folder in (Path(__file__).parent / "sitl", Path(__file__).parent):
+    if str(folder) not in sys.path:
+        sys.path.insert(0, str(folder))
