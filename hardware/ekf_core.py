@@ -171,9 +171,10 @@ class GatedEkf:
         table[key] = table.get(key, 0) + 1
 
     def _measure(self, kind: str, t_s: float, z: np.ndarray, H: np.ndarray, R: np.ndarray,
-                 angle_rows: Sequence[int] = ()) -> bool:
+                 angle_rows: Sequence[int] = (), gated: bool = True) -> bool:
         """Predict to ``t_s`` and apply the linear(ised) measurement z = H x + v, v ~ N(0, R),
-        gated. ``angle_rows``: rows of z that are angles (their residual is wrapped)."""
+        gated unless ``gated`` is False (the NIS is still recorded). ``angle_rows``: rows of z
+        that are angles (their residual is wrapped)."""
         z = np.asarray(z, dtype=float).reshape(-1, 1)
         if not (np.all(np.isfinite(z)) and np.all(np.isfinite(R)) and math.isfinite(float(t_s))):
             self._count(self.ignored, f"{kind}_invalid")
@@ -197,7 +198,7 @@ class GatedEkf:
         threshold = chi2_threshold(self.gate_probability, z.shape[0])
         time_s = float(self.time_s) if self.time_s is not None else float(t_s)
         reset = False
-        if not (nis <= threshold):
+        if gated and not (nis <= threshold):
             streak = self._consecutive.get(kind, 0) + 1
             self._consecutive[kind] = streak
             if streak < self.reset_after_rejections:

@@ -53,11 +53,14 @@ class RovEkfConfig:
     std grows as sqrt(psd * t) without measurements. ``yaw_accel_psd_rad2_s3`` likewise.
     ``dvl_min_std_m_s``: floor under the DVL's fom (a report claiming 0.1 mm/s is not trusted
     that far). ``gate_probability``: a correct measurement passes the gate this often.
+    ``gate_attitude``: gate the AHRS yaw too. Off by default: the AHRS is the filter's heading
+    reference, and a constant-yaw-rate model would vote out real turns (ArduSub slews at up
+    to 60 deg/s).
     """
 
     horizontal_accel_psd_m2_s3: float = 0.01
     vertical_accel_psd_m2_s3: float = 0.005
-    yaw_accel_psd_rad2_s3: float = 0.01
+    yaw_accel_psd_rad2_s3: float = 0.2  # ArduSub slews yaw at up to 60 deg/s
     dvl_min_std_m_s: float = 0.005
     dvl_attitude_std_rad: float = 0.01
     yaw_std_rad: float = 0.02
@@ -68,6 +71,7 @@ class RovEkfConfig:
     initial_yaw_std_rad: float = math.pi
     initial_yaw_rate_std_rad_s: float = 0.2
     gate_probability: float = 0.999
+    gate_attitude: bool = False
     max_lag_s: float = 0.25
     reset_after_rejections: int = 5
 
@@ -200,12 +204,14 @@ class RovEkf(GatedEkf):
         if yaw_rate_rad_s is None:
             H = np.zeros((1, DIM_X))
             H[0, YAW] = 1.0
-            return self._measure("attitude", t_s, np.array([yaw_rad]), H, np.array([[c.yaw_std_rad**2]]), angle_rows=(0,))
+            return self._measure("attitude", t_s, np.array([yaw_rad]), H, np.array([[c.yaw_std_rad**2]]), angle_rows=(0,),
+                                 gated=c.gate_attitude)
         H = np.zeros((2, DIM_X))
         H[0, YAW] = 1.0
         H[1, YAW_RATE] = 1.0
         R = np.diag([c.yaw_std_rad**2, c.yaw_rate_std_rad_s**2])
-        return self._measure("attitude", t_s, np.array([yaw_rad, yaw_rate_rad_s]), H, R, angle_rows=(0,))
+        return self._measure("attitude", t_s, np.array([yaw_rad, yaw_rate_rad_s]), H, R, angle_rows=(0,),
+                             gated=c.gate_attitude)
 
     def update_depth(self, t_s: float, depth_m: float) -> bool:
         """Depth (m, down positive) from the pressure sensor."""

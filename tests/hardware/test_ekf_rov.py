@@ -154,3 +154,13 @@ def test_depth_from_pressure() -> None:
 def test_config_is_checked() -> None:
     with pytest.raises(ValueError, match="gate_probability must be between 0 and 1"):
         RovEkf(RovEkfConfig(gate_probability=1.5), position_ned=(0, 0, 0), time_s=0.0)
+
+
+def test_the_ahrs_is_the_heading_reference_unless_told_to_gate_it() -> None:
+    for gate, expected in ((False, True), (True, False)):
+        ekf = RovEkf(RovEkfConfig(gate_attitude=gate), position_ned=(0.0, 0.0, 0.0), time_s=0.0)
+        for k in range(1, 11):
+            ekf.update_attitude(0.1 * k, 0.0, 0.0, 0.3, 0.0)
+        # a fast turn the constant-yaw-rate model does not expect
+        assert ekf.update_attitude(1.1, 0.0, 0.0, 0.8, 1.0) is expected
+        assert ekf.innovations["attitude"].nis > ekf.innovations["attitude"].threshold
