@@ -11,6 +11,7 @@ wire whatever their type.
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -38,8 +39,9 @@ class ParamValue:
 class ParamClient:
     """Parameter reads and writes for one vehicle. Waits never run on the link's thread."""
 
-    def __init__(self, link: MavlinkLink, *, timeout_s: float = 0.7, retries: int = 1) -> None:
+    def __init__(self, link: MavlinkLink, *, timeout_s: float = 0.7, retries: int = 1, settle_s: float = 0.25) -> None:
         self._link = link
+        self._settle_s = settle_s
         self._timeout_s = timeout_s
         self._retries = retries
         self._values: dict[str, ParamValue] = {}
@@ -106,10 +108,26 @@ class ParamClient:
                 break
             for name in missing:
                 self._link.send(mavlink2.MAVLink_param_request_read_message(target, AUTOPILOT_COMPONENT_ID, name.encode("ascii"), -1))
-            with self._cond:
-                self._cond.wait_for(lambda: all(n in self._values for n in missing), timeout=wait)
+            self._wait_answers(missing, wait)
         with self._cond:
             return {name: self._values.get(name) for name in wanted}
+
+    def _wait_answers(self, names: list[str], timeout_s: float) -> None:
+        """Until all of ``names`` are answered, or ``timeout_s``; once some have been answered and
+        nothing more came for ``settle_s``, the rest are taken as absent (ArduPilot answers the
+        names it has, queued in order, and ignores the others)."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            count = sum(n in self._values for n in names)
+            quiet_since = time.monotonic()
+            while count < len(names):
+                now = time.monotonic()
+                if now >= deadline or (count > 0 and now - quiet_since >= self._settle_s):
+                    return
+                self._cond.wait(timeout=min(deadline - now, self._settle_s))
+                new_count = sum(n in self._values for n in names)
+                if new_count != count:
+                    count, quiet_since = new_count, time.monotonic()
 
     def set(self, name: str, value: float, *, param_type: int = mavlink2.MAV_PARAM_TYPE_REAL32, tolerance: float = 1e-4) -> bool:
         """Set a parameter and wait for the vehicle's echo of the new value; False if none came."""

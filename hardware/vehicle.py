@@ -182,7 +182,9 @@ class VehicleAdapter(ABC):
         current = self.state().ekf_origin
         if current is not None:
             return current
-        self.request_message(mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, timeout_s=min(1.0, timeout_s))
+        outcome = self.request_message(mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, timeout_s=min(1.0, timeout_s))
+        if outcome.result not in (None, mavlink2.MAV_RESULT_ACCEPTED):
+            return None  # ArduPilot refuses to send an origin it does not have
         state = self.wait_until(lambda s: s.ekf_origin is not None, timeout_s)
         return state.ekf_origin if state else None
 

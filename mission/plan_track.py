@@ -84,12 +84,13 @@ class PlanTrack:
         return int(np.searchsorted(self.waypoint_t_s, t_s + 1e-9, side="left"))
 
     def progress_s(self, vehicle: str, t_s: float, position_ned: np.ndarray, *, back_s: float = 6.0, ahead_s: float = 3.0,
-                   tie_m: float = 0.02) -> float:
-        """The plan time near ``t_s`` whose position is closest to ``position_ned``.
+                   time_weight_m_s: float = 0.1) -> float:
+        """The plan time near ``t_s`` whose position best explains ``position_ned``.
 
-        Searched over the plan's samples in [t - back_s, t + ahead_s]; among samples within
-        ``tie_m`` of the best (a wait, where the plan stands still) the one nearest ``t_s``
-        wins, so a vehicle waiting where it should is not counted as behind.
+        Searched over the plan's samples in [t - back_s, t + ahead_s], minimising the distance
+        plus ``time_weight_m_s`` times the time from ``t_s``: where the path passes near itself
+        (a loop, a wait) the nearer time wins, so a vehicle a little off its path is not taken
+        for one far behind or ahead.
         """
         t = self.t_s
         lo = int(np.searchsorted(t, t_s - back_s, side="left"))
@@ -97,9 +98,8 @@ class PlanTrack:
         if hi - lo < 1:
             return float(min(max(t_s, t[0]), t[-1]))
         distance = np.linalg.norm(self._pos[vehicle][lo:hi] - np.asarray(position_ned, dtype=float), axis=1)
-        near = np.flatnonzero(distance <= distance.min() + tie_m)
-        best = near[np.argmin(np.abs(t[lo:hi][near] - t_s))]
-        return float(t[lo + best])
+        cost = distance + time_weight_m_s * np.abs(t[lo:hi] - t_s)
+        return float(t[lo + int(np.argmin(cost))])
 
     def max_speed_m_s(self, vehicle: str) -> float:
         return float(np.linalg.norm(self._vel[vehicle], axis=1).max())

@@ -15,6 +15,7 @@ Blocking items stop the mission; warnings are reported and the operator decides.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -236,13 +237,22 @@ class Preflight:
 
     def _params(self) -> None:
         o = self.options
-        for vehicle, adapter in self.adapters.items():
+        found: dict[str, list] = {}
+
+        def check(vehicle: str) -> None:
             speed = self.track.max_speed_m_s(vehicle)
             if vehicle == "auv":
                 rules = ardusub_rules(gcs_system_id=o.gcs_system_id, pilot_input_period_s=PILOT_INPUT_PERIOD_S, plan_speed_m_s=speed)
             else:
                 rules = ardurover_rules(gcs_system_id=o.gcs_system_id, plan_speed_m_s=speed)
-            findings = check_params(adapter.params, rules, apply=o.apply_param_suggestions)
+            found[vehicle] = check_params(self.adapters[vehicle].params, rules, apply=o.apply_param_suggestions)
+
+        threads = [threading.Thread(target=check, args=(v,), daemon=True) for v in self.adapters]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(timeout=30.0)
+        for vehicle, findings in found.items():
             self.parameters[vehicle] = {f.name: f.value for f in findings if f.value is not None}
             for finding in findings:
                 self._add(f"param {finding.name}", vehicle, finding.level == "ok", str(finding), blocking=finding.blocking)

@@ -47,7 +47,7 @@ class TruthJudge:
         self._origin = plan_origin
         self._lock = threading.Lock()
         self.truth: dict[str, list[tuple[float, np.ndarray]]] = {v: [] for v in VEHICLES}
-        self._clock: list[tuple[float, int, float, str]] = []  # (log_time_s, plan_id, plan_time_s, state)
+        self._clock: list[tuple[float, int, float, str, float | None]] = []  # (log_time_s, plan_id, plan_time_s, state, vehicle_time_s)
         self._tracks: dict[int, PlanTrack] = {}
         bus.subscribe("truth", on_frame=self._on_frame, on_snapshot=self._on_snapshot)
 
@@ -65,7 +65,7 @@ class TruthJudge:
 
     def _on_snapshot(self, snapshot: MissionSnapshot) -> None:
         with self._lock:
-            self._clock.append((snapshot.log_time_s, snapshot.plan_id, snapshot.plan_time_s, snapshot.state.value))
+            self._clock.append((snapshot.log_time_s, snapshot.plan_id, snapshot.plan_time_s, snapshot.state.value, snapshot.vehicle_time_s))
 
     def deviations(self, vehicle: str, *, states: tuple[str, ...] = (MissionState.RUNNING.value,)) -> np.ndarray:
         """(M, 3) true position minus plan, for each truth sample taken in ``states``."""
@@ -79,7 +79,7 @@ class TruthJudge:
             i = bisect.bisect_right(times, log_time) - 1
             if i < 0 or i + 1 >= len(clock):
                 continue
-            (t0, plan0, p0, state0), (t1, plan1, p1, _) = clock[i], clock[i + 1]
+            (t0, plan0, p0, state0, _), (t1, plan1, p1, _, _) = clock[i], clock[i + 1]
             if state0 not in states or plan0 != plan1 or plan0 not in tracks:
                 continue
             plan_time = p0 + (p1 - p0) * (log_time - t0) / (t1 - t0) if t1 > t0 else p0
@@ -88,6 +88,42 @@ class TruthJudge:
         if vehicle == "asv":
             deviation[:, 2] = 0.0  # a boat's "down" is the GPS altitude's noise, not a tracking error
         return deviation
+
+    def _running(self, plan_id: int) -> list[tuple[float, float, float]]:
+        """(log_time_s, plan_time_s, vehicle_time_s) of the snapshots that ran plan ``plan_id``."""
+        with self._lock:
+            return [(c[0], c[2], c[4]) for c in self._clock if c[1] == plan_id and c[3] == MissionState.RUNNING.value and c[4] is not None]
+
+    def arrival_skews(self, plan_id: int = 0) -> list[tuple[int, float]]:
+        """Per synchronized waypoint k of plan ``plan_id``: |arrival time of the boat - of the
+        ROV| in vehicle seconds, each arrival being when the vehicle's *true* position first
+        reached that waypoint's place along its trajectory (the first waypoint, the start, is left out)."""
+        with self._lock:
+            track = self._tracks.get(plan_id)
+        running = self._running(plan_id)
+        if track is None or len(running) < 2:
+            return []
+        log_times = np.array([r[0] for r in running])
+        plan_times = np.array([r[1] for r in running])
+        vehicle_times = np.array([r[2] for r in running])
+        arrivals: dict[str, np.ndarray] = {}
+        for vehicle in VEHICLES:
+            with self._lock:
+                samples = [(t, p) for t, p in self.truth[vehicle] if log_times[0] <= t <= log_times[-1]]
+            first = np.full(track.waypoint_count, np.nan)
+            for t, position in samples:
+                plan_now = float(np.interp(t, log_times, plan_times))
+                reached = track.progress_s(vehicle, plan_now, position)
+                v_time = float(np.interp(t, log_times, vehicle_times))
+                for k in np.flatnonzero(np.isnan(first) & (track.waypoint_t_s <= reached + 1e-6)):
+                    first[k] = v_time
+            arrivals[vehicle] = first
+        skews = []
+        for k in range(1, track.waypoint_count):
+            a, b = arrivals["asv"][k], arrivals["auv"][k]
+            if np.isfinite(a) and np.isfinite(b):
+                skews.append((k, abs(float(a - b))))
+        return skews
 
     def stats(self, vehicle: str) -> AxisStats | None:
         deviation = self.deviations(vehicle)

@@ -90,7 +90,10 @@ class SimulatorChild:
         if not self._parent_conn.poll(_READY_TIMEOUT_S):
             self.stop()
             raise RuntimeError("the simulator did not start within 30 s")
-        kind, payload = self._parent_conn.recv()
+        try:
+            kind, payload = self._parent_conn.recv()
+        except EOFError:
+            kind, payload = "error", f"the child process ended (exit code {self._process.exitcode})"
         if kind != "ready":
             self.stop()
             raise RuntimeError(f"the simulator could not start: {payload}")

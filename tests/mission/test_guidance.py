@@ -1,0 +1,61 @@
+"""What the vehicles are sent: the ROV's moving target, the boat's heading and speed."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mission.events import Kinematics
+from mission.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint
+from mission.plan_track import PlanPoint
+
+EAST = PlanPoint(np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.3, 0.0]), math.pi / 2)
+
+
+def at(n, e):
+    return Kinematics(np.array([n, e, 0.0]), np.zeros(3), math.pi / 2)
+
+
+def test_rov_velocity_is_scaled_by_the_clock_rate():
+    sp = rov_setpoint(PlanPoint(np.array([1.0, 2.0, 7.0]), np.array([0.2, 0.0, 0.1]), 0.3), 0.5)
+    assert np.allclose(sp.position_ned, [1, 2, 7]) and np.allclose(sp.velocity_ned, [0.1, 0, 0.05]) and sp.yaw_rad == 0.3
+
+
+def test_boat_on_its_path_sails_the_plan():
+    cmd = BoatGuidance().command(EAST, 1.0, at(0.0, 0.0), 0.1)
+    assert cmd.heading_rad == pytest.approx(math.pi / 2) and cmd.speed_m_s == pytest.approx(0.3)
+
+
+def test_boat_behind_speeds_up_ahead_backs_off():
+    behind = BoatGuidance().command(EAST, 1.0, at(0.0, -0.5), 0.1)
+    ahead = BoatGuidance().command(EAST, 1.0, at(0.0, 1.0), 0.1)
+    assert behind.speed_m_s > 0.3
+    assert ahead.speed_m_s < 0.0, "well ahead of a slow plan point: astern"
+    assert ahead.heading_rad == pytest.approx(math.pi / 2, abs=0.01), "reversing keeps the bow on the path's heading"
+
+
+def test_boat_beside_its_path_turns_toward_it():
+    left = BoatGuidance().command(EAST, 1.0, at(0.5, 0.0), 0.1)  # north of an eastward path: turn right (south)
+    assert math.pi / 2 < left.heading_rad < math.pi / 2 + math.radians(50.01)
+
+
+def test_boat_at_rest_on_its_point_keeps_its_heading():
+    rest = PlanPoint(np.zeros(3), np.zeros(3), 1.0)
+    cmd = BoatGuidance().command(rest, 1.0, at(0.0, 0.0), 0.1)
+    assert cmd.speed_m_s == 0.0 and cmd.heading_rad == 1.0
+
+
+def test_integral_removes_a_steady_offset():
+    guidance = BoatGuidance(BoatGuidanceOptions(integral_gain_per_s2=0.2, max_integral_m_s=0.25))
+    first = guidance.command(EAST, 1.0, at(0.0, -0.2), 0.1).speed_m_s
+    for _ in range(100):
+        later = guidance.command(EAST, 1.0, at(0.0, -0.2), 0.1).speed_m_s
+    assert later > first
+    guidance.reset()
+    assert guidance.command(EAST, 1.0, at(0.0, -0.2), 0.1).speed_m_s == pytest.approx(first)
+
+
+def test_position_mode_streams_the_lead_point():
+    lead = PlanPoint(np.array([0.0, 0.3, 0.0]), np.array([0.0, 0.3, 0.0]), 0.0)
+    cmd = BoatGuidance(BoatGuidanceOptions(mode="position")).command(EAST, 1.0, at(0, 0), 0.1, lead_point=lead)
+    assert np.allclose(cmd.position_ned, [0, 0.3, 0])
