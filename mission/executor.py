@@ -544,21 +544,32 @@ class MissionExecutor:
         self._safe_hold(trigger.text, surface_rov=trigger.action is Action.SURFACE)
         return HOLD
 
+    def _reachable(self, vehicle: str) -> bool:
+        link = self.adapters[vehicle].link
+        silence = link.silence_vehicle_s()
+        return link.connected and silence is not None and silence <= self.options.failsafes.link_loss_s
+
     def _safe_hold(self, reason: str, *, surface_rov: bool = False, level: str = "warning") -> None:
-        """Both vehicles into their hold modes at once (each reachable one), in parallel."""
+        """Both vehicles into their hold modes at once (each reachable one), in parallel; each
+        vehicle's result is an event the moment it is known."""
         started = self._wall()
         results: dict[str, str] = {}
 
         def hold(vehicle: str) -> None:
             adapter = self.adapters[vehicle]
-            self._expect[vehicle]["guided"] = False
-            if not adapter.link.connected:
-                results[vehicle] = "unreachable (its own failsafes act)"
-                return
             result = adapter.surface() if surface_rov and isinstance(adapter, ArduSubAdapter) else adapter.hold()
             results[vehicle] = str(result)
+            self._event("hold", f"{result} ({reason})", level if result.ok else "error", vehicle, ok=result.ok, reason=reason)
 
-        threads = [threading.Thread(target=hold, args=(v,), daemon=True) for v in VEHICLES]
+        threads = []
+        for vehicle in VEHICLES:
+            self._expect[vehicle]["guided"] = False
+            if self._reachable(vehicle):
+                threads.append(threading.Thread(target=hold, args=(vehicle,), daemon=True))
+            else:
+                results[vehicle] = "unreachable: its own failsafes act"
+                self._event("hold", f"{vehicle} unreachable ({reason}): it keeps its last target until its own failsafes act",
+                            "warning", vehicle, ok=False, reason=reason)
         for thread in threads:
             thread.start()
         for thread in threads:
