@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 
 _MIN_RATE, _MAX_RATE = 0.01, 1000.0
+_REFIT_EVERY = 16  # timestamps between least-squares fits of the rate (a fit per message costs more than the parse)
 
 
 class VehicleClock:
@@ -44,6 +45,7 @@ class VehicleClock:
         self._offset: float | None = None
         self._last_vehicle_s: float | None = None
         self._lock = threading.Lock()
+        self._since_fit = 0
         self.reboots = 0
 
     @property
@@ -77,7 +79,12 @@ class VehicleClock:
             self._samples.append((wall_s, vehicle_s))
             while self._samples and self._samples[0][0] < wall_s - self._window_s:
                 self._samples.popleft()
-            self._refit()
+            self._since_fit += 1
+            if self._offset is None or self._since_fit >= _REFIT_EVERY:
+                self._refit()
+                self._since_fit = 0
+            else:  # between fits, only the offset's lower envelope moves (cheap)
+                self._offset = max(self._offset, vehicle_s - self._rate * wall_s)
             return rebooted
 
     def _refit(self) -> None:

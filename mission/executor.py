@@ -379,6 +379,7 @@ class MissionExecutor:
             outcome = self._fly(approach, approach=True)
             if outcome is not COMPLETE:
                 return outcome
+        self.failsafes.reset({"geofence", "tether"})  # judged afresh now that the vehicles are on the plan
         self._set_state(MissionState.RUNNING, f"plan {self._track.plan_id} from t = {self._t_plan:.1f} s")
         return self._fly(self._track, approach=False)
 
@@ -418,7 +419,7 @@ class MissionExecutor:
             last_v = now_v
             states, estimates = self._estimates()
             tether = self._tether(estimates)
-            trigger = self._check_failsafes(states, estimates, tether, now_v)
+            trigger = self._check_failsafes(states, estimates, tether, now_v, approach=approach)
             if trigger is not None:
                 return self._on_failsafe(trigger)
             command = self._next_command()
@@ -443,7 +444,7 @@ class MissionExecutor:
                 if estimates[v] is not None and estimates[v].position_ned is not None:
                     position = np.asarray(estimates[v].position_ned)
                     lags[v] = t - track.progress_s(v, t, position) if isinstance(track, PlanTrack) else lag_s(track.at(v, t), position)
-            near = tether is not None and tether.level == "near"
+            near = tether is not None and tether.level == "near" and not approach  # the approach is what closes it up
             rate = self.governor.update(lags, dt, tether_near=near, paused=self._paused)
             t = min(t + rate * dt, track.duration_s)
             points = {v: track.at(v, t) for v in VEHICLES}
@@ -521,13 +522,18 @@ class MissionExecutor:
 
     # ------------------------------------------------------------------ failsafes and holds
 
-    def _check_failsafes(self, states, estimates, tether, now_v: float) -> Trigger | None:
+    def _check_failsafes(self, states, estimates, tether, now_v: float, *, approach: bool = False) -> Trigger | None:
+        """The failsafes that just fired (each an event); the first that acts. On the approach the
+        geofence and the tether are not judged: the vehicles are on their way back from wherever
+        they drifted, on legs already checked clear."""
         watches = {}
         for v in VEHICLES:
             link = self.adapters[v].link
             watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"], self._expect[v]["armed"])
         first_acting = None
         for trigger in self.failsafes.check(watches, tether, now_v):
+            if approach and trigger.kind in ("geofence", "tether"):
+                continue
             self._triggered.append(trigger.text)
             self._event("failsafe", f"{trigger.text}: {trigger.action.value}", "warning" if trigger.action is Action.WARN else "critical",
                         trigger.vehicle, failsafe=trigger.kind, action=trigger.action.value)
