@@ -32,12 +32,16 @@ class AxisStats:
 
 
 def sim_state_point(msg) -> GeoPoint:
-    """SIM_STATE's position: the 1e7 integer fields when sent (a float32 of degrees is
-    only good to ~0.5 m at these latitudes), else the float degrees."""
+    """SIM_STATE's position: the 1e7 integer fields when sent (a float32 of degrees is only
+    good to ~0.5 m at these latitudes), else the float fields, which ArduPilot SITL fills with
+    degrees times 1e7 and others with degrees."""
     lat_int, lon_int = getattr(msg, "lat_int", 0), getattr(msg, "lon_int", 0)
     if lat_int or lon_int:
         return GeoPoint(lat_int * 1e-7, lon_int * 1e-7, float(msg.alt))
-    return GeoPoint(float(msg.lat), float(msg.lon), float(msg.alt))
+    lat, lon = float(msg.lat), float(msg.lon)
+    if abs(lat) > 90.0 or abs(lon) > 180.0:
+        lat, lon = lat * 1e-7, lon * 1e-7
+    return GeoPoint(lat, lon, float(msg.alt))
 
 
 class TruthJudge:
