@@ -7,7 +7,9 @@ its output captured to a log file there, a parameter file written there and load
 ``--defaults``, and its MAVLink on serial0 TCP. The physics is either the binary's own
 (``vectored`` for ArduSub, ``motorboat`` for ArduRover) or this project's ``SimWorld``
 with the tether and current, through ArduPilot's JSON interface (``sitl.ardupilot_bridge``).
-``start_ardupilot`` does all of it; ``ArduPilotPair`` is the binaries alone.
+This module launches the binaries (``ArduPilotPair``); ``sitl.ardupilot_session.start_ardupilot``
+adds the world and bridge and returns the running session; the parameter sets are in
+``sitl.ardupilot_params``.
 
 Facts used (ArduPilot ``libraries/AP_HAL_SITL/SITL_cmdline.cpp``, reference section 4.1):
 serial0 is TCP ``base_port``, serial1/serial2 ``base_port + 2/3``; ``-I n`` adds ``10 * n`` to
@@ -15,9 +17,7 @@ every port still at its compiled-in default when ``-I`` is parsed (5760, RC in U
 physics UDP 9002), so explicit ``--base-port``, ``--rc-in-port``, ``--sim-port-out`` are given
 after ``-I`` and always win. Free ports are picked by default so that runs never collide;
 ``documented_ports(instance)`` gives the classic 5760 + 10 * instance layout. Serial0 is
-``tcp:0`` without ``:wait`` so the boot does not block until a GCS connects. Unknown names
-in a defaults file are ignored by ArduPilot, so both the pre-4.7 and 4.7 parameter names are
-written (SYSID_THISMAV and MAV_SYSID, SYSID_MYGCS and MAV_GCS_SYSID).
+``tcp:0`` without ``:wait`` so the boot does not block until a GCS connects.
 """
 
 from __future__ import annotations
@@ -28,17 +28,14 @@ import socket
 import subprocess
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
-from enum import Enum
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Callable, Mapping, Sequence
+from typing import IO, Callable, Sequence
 
 import pymap3d
 
 from coralguide.scenario import Origin, Scenario
-from sitl.ardupilot_bridge import JsonBridge, documented_json_port
-from sitl.physics.current import CurrentModel
-from sitl.world import SimWorld
+from sitl.ardupilot_params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
 
 SUB_BINARY = "ardusub"
 ROVER_BINARY = "ardurover"
@@ -60,26 +57,9 @@ SKIP_REASON = (
     "(or bin/ or build/sitl/bin/ holding them, as waf builds them)"
 )
 
-# Sensor calibration values sim_vehicle.py loads from Tools/autotest/default_params (sub.parm,
-# rover.parm): without them the simulated IMU counts as uncalibrated and arming is refused.
-_SITL_INS_CALIBRATION: dict[str, float] = {
-    **{f"INS_ACC{n}OFFS_{axis}": 0.001 for n in ("", "2") for axis in "XYZ"},
-    **{f"INS_ACC{n}SCAL_{axis}": 1.001 for n in ("", "2") for axis in "XYZ"},
-}
-# sub.parm's compass offsets: they cancel SITL's default simulated offsets (SIM_MAG1_OFS 5, 13, -18)
-_SITL_COMPASS = {f"COMPASS_OFS{n}_{axis}": v for n in ("", "2", "3") for axis, v in zip("XYZ", (5, 13, -18))}
-
 
 class SitlLaunchError(RuntimeError):
     """A binary that could not be found, started or reached, with what to check."""
-
-
-class Physics(Enum):
-    """Which physics drives the binaries: their own built-in models, or this project's
-    ``SimWorld`` (tether, current, obstacles) through the JSON interface."""
-
-    BUILTIN = "builtin"
-    JSON = "coralguide"
 
 
 @dataclass(frozen=True)
@@ -194,99 +174,6 @@ def _port_is_free(port: int, kind: int) -> bool:
             return False
         return True
 
-
-@dataclass(frozen=True)
-class BlueRov2Params:
-    """The BlueROV2 parameter set for ArduSub. ``frame_config`` 1 = vectored (BlueROV2),
-    2 = vectored 6DOF (Heavy). ``fs_pilot_input``: 0 off, 1 warn, 2 disarm (the firmware
-    default; SITL's own RC input at 50 Hz keeps it quiet). ``fs_gcs_enable`` None keeps the
-    firmware default (2, disarm 5 s after the last GCS heartbeat). ``extra`` wins."""
-
-    sysid: int = 1
-    gcs_sysid: int = 255
-    frame_config: int = 1
-    fs_pilot_input: int = 2
-    fs_gcs_enable: int | None = None
-    extra: Mapping[str, float] = field(default_factory=dict)
-
-    def values(self) -> dict[str, float]:
-        values: dict[str, float] = {
-            **_SITL_INS_CALIBRATION,
-            **_SITL_COMPASS,
-            "BATT_MONITOR": 4,
-            "FRAME_CONFIG": self.frame_config,
-            **_sysid_params(self.sysid, self.gcs_sysid),
-            "FS_PILOT_INPUT": self.fs_pilot_input,
-        }
-        if self.fs_gcs_enable is not None:
-            values["FS_GCS_ENABLE"] = self.fs_gcs_enable
-        values.update(self.extra)
-        return values
-
-
-@dataclass(frozen=True)
-class BlueBoatParams:
-    """The BlueBoat parameter set for ArduRover (FRAME_CLASS 2 = boat: heartbeat SURFACE_BOAT).
-
-    ``skid_steering`` None means: port/starboard thrusters on SERVO1/SERVO3 (ThrottleLeft 73,
-    ThrottleRight 74, 1000..1500..2000 us) with JSON physics, as the real BlueBoat; but
-    ArduRover's default rudder-and-throttle outputs with the built-in ``motorboat`` model,
-    whose physics reads servo 1 as a rudder and servo 3 as throttle. Speeds as ArduPilot's
-    BlueBoat model uses them (SITL_Models Gazebo/docs/BlueBoat.md). ``extra`` wins.
-    """
-
-    sysid: int = 2
-    gcs_sysid: int = 255
-    cruise_speed_m_s: float = 2.0
-    cruise_throttle_pct: float = 50.0
-    wp_speed_m_s: float = 2.0
-    skid_steering: bool | None = None
-    extra: Mapping[str, float] = field(default_factory=dict)
-
-    def values(self, physics: Physics = Physics.JSON) -> dict[str, float]:
-        skid = self.skid_steering if self.skid_steering is not None else physics is Physics.JSON
-        values: dict[str, float] = {
-            **_SITL_INS_CALIBRATION,
-            **_SITL_COMPASS,
-            "BATT_MONITOR": 4,
-            "FRAME_CLASS": 2,
-            **_sysid_params(self.sysid, self.gcs_sysid),
-            "CRUISE_SPEED": self.cruise_speed_m_s,
-            "CRUISE_THROTTLE": self.cruise_throttle_pct,
-            "WP_SPEED": self.wp_speed_m_s,
-            "SERVO1_MIN": 1000, "SERVO1_TRIM": 1500, "SERVO1_MAX": 2000,
-            "SERVO3_MIN": 1000, "SERVO3_TRIM": 1500, "SERVO3_MAX": 2000,
-            "RC1_MIN": 1000, "RC1_MAX": 2000, "RC1_TRIM": 1500,
-            "RC3_MIN": 1000, "RC3_MAX": 2000, "RC3_TRIM": 1500,
-        }
-        if skid:
-            values["SERVO1_FUNCTION"] = 73  # throttle left (port thruster)
-            values["SERVO3_FUNCTION"] = 74  # throttle right (starboard thruster)
-        values.update(self.extra)
-        return values
-
-
-def _sysid_params(sysid: int, gcs_sysid: int) -> dict[str, float]:
-    for name, value in (("sysid", sysid), ("gcs_sysid", gcs_sysid)):
-        if not 1 <= value <= 255:
-            raise ValueError(f"{name} must be 1..255, got {value}")
-    # pre-4.7 and 4.7 names; the binary ignores the ones it does not know
-    return {"SYSID_THISMAV": sysid, "MAV_SYSID": sysid, "SYSID_MYGCS": gcs_sysid, "MAV_GCS_SYSID": gcs_sysid}
-
-
-def write_param_file(path: str | os.PathLike[str], values: Mapping[str, float]) -> Path:
-    """Write ``NAME VALUE`` lines (ArduPilot's defaults-file format) and return the path."""
-    out = Path(path)
-    lines = []
-    for name, value in values.items():
-        if not name or " " in name or len(name) > 16:
-            raise ValueError(f"not an ArduPilot parameter name: {name!r}")
-        if not math.isfinite(float(value)):
-            raise ValueError(f"{name} must be finite, got {value}")
-        text = str(int(value)) if float(value).is_integer() else repr(float(value))
-        lines.append(f"{name} {text}\n")
-    out.write_text("".join(lines), encoding="ascii")
-    return out
 
 
 @dataclass(frozen=True)
@@ -545,123 +432,3 @@ class ArduPilotPair:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
-
-
-class ArduPilotSession:
-    """Both binaries running, with this project's world and JSON bridge behind them when
-    the physics is ``Physics.JSON``. Made by ``start_ardupilot``; stop with ``stop()`` or
-    use it as a context manager."""
-
-    def __init__(self, pair: ArduPilotPair, physics: Physics, bridge: JsonBridge | None = None,
-                 world: SimWorld | None = None) -> None:
-        self.pair = pair
-        self.physics = physics
-        self.bridge = bridge  # None with built-in physics
-        self.world = world  # None with built-in physics
-
-    @property
-    def auv_url(self) -> str:
-        """MAVLink connection string of the ArduSub (BlueROV2) binary."""
-        return self.pair.auv.mavlink_url
-
-    @property
-    def asv_url(self) -> str:
-        """MAVLink connection string of the ArduRover (BlueBoat) binary."""
-        return self.pair.asv.mavlink_url
-
-    def describe(self) -> str:
-        """Human-readable lines: physics, and per vehicle its binary, instance, system id,
-        MAVLink URL, JSON port (if any) and log file."""
-        opt = self.pair.options
-        lines = [f"ArduPilot SITL, physics: {self.physics.value}, speedup {opt.speedup:g}, folder {self.pair.workdir}"]
-        for process, sysid, kind in (
-            (self.pair.auv, opt.sub_params.sysid, "BlueROV2"),
-            (self.pair.asv, opt.boat_params.sysid, "BlueBoat"),
-        ):
-            spec = process.spec
-            json_part = f", JSON physics UDP {spec.ports.sim_out_udp}" if spec.uses_json else f", model {spec.model}"
-            lines.append(
-                f"  {process.name} ({kind}, {spec.binary.name} -I {spec.instance}, sysid {sysid}): "
-                f"{process.mavlink_url}{json_part}, log {process.log_path}"
-            )
-        return "\n".join(lines)
-
-    def check(self) -> None:
-        """Raise ``SitlLaunchError`` if a binary has exited or the bridge thread failed."""
-        for process in self.pair.processes:
-            code = process.returncode
-            if code is not None:
-                raise SitlLaunchError(
-                    f"{process.spec.binary.name} ({process.name}) exited with code {code}; "
-                    f"see its log {process.log_path}:\n{process.log_tail()}"
-                )
-        failure = None if self.bridge is None else self.bridge.failure
-        if failure is not None:
-            raise SitlLaunchError(f"the JSON physics bridge stopped: {failure!r}")
-
-    def serve(self, duration_s: float | None = None, poll_s: float = 0.5) -> None:
-        """Block while both run: return after ``duration_s`` (None: until interrupted), raise
-        ``SitlLaunchError`` as soon as a binary exits or the bridge fails."""
-        deadline = None if duration_s is None else time.monotonic() + duration_s
-        while deadline is None or time.monotonic() < deadline:
-            self.check()
-            time.sleep(poll_s if deadline is None else max(0.0, min(poll_s, deadline - time.monotonic())))
-        self.check()
-
-    def stop(self) -> None:
-        """Stop both binaries, then the bridge. Idempotent."""
-        try:
-            self.pair.stop()
-        finally:
-            if self.bridge is not None:
-                self.bridge.close()
-
-    def __enter__(self) -> "ArduPilotSession":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
-
-def start_ardupilot(
-    sitl_dir: str | os.PathLike[str],
-    scenario: Scenario,
-    *,
-    physics: Physics = Physics.BUILTIN,
-    current: tuple[float, float, float] | CurrentModel | None = None,
-    seed: int = 0,
-    physics_rate_hz: float = 400.0,
-    workdir: str | os.PathLike[str] | None = None,
-    options: PairOptions | None = None,
-) -> ArduPilotSession:
-    """Start ArduSub and ArduRover SITL for ``scenario`` and return the running session.
-
-    With ``Physics.JSON`` the ``SimWorld`` (``current``: NED m/s or a ``CurrentModel``;
-    ``seed``; ``physics_rate_hz``, 400 = ArduSub's loop rate) and its ``JsonBridge`` start
-    first, on ArduPilot's documented JSON ports 9002/9012 when ``options.documented_ports``
-    and on free ports otherwise, and the binaries are pointed at them. ``current``, ``seed``
-    and ``physics_rate_hz`` are unused with ``Physics.BUILTIN``. Blocks until both binaries accept MAVLink (``options.ready_timeout_s``); on any
-    failure everything started is stopped and ``SitlLaunchError`` (or ``OSError`` for a
-    JSON port in use) is raised.
-    """
-    opt = options or PairOptions()
-    if physics is Physics.BUILTIN:
-        pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=workdir,
-                                           options=replace(opt, auv_json_port=None, asv_json_port=None))
-        pair.start()
-        return ArduPilotSession(pair, physics)
-    find_binaries(sitl_dir)  # fail on a wrong folder before binding anything
-    world = SimWorld(scenario, current=current, seed=seed, physics_rate_hz=physics_rate_hz)
-    ports = ({"auv": documented_json_port(AUV_INSTANCE), "asv": documented_json_port(ASV_INSTANCE)}
-             if opt.documented_ports else {"auv": 0, "asv": 0})
-    bridge = JsonBridge(world, ports=ports)
-    try:
-        bridge.start()
-        pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=workdir, options=replace(
-            opt, auv_json_port=bridge.port("auv"), asv_json_port=bridge.port("asv")))
-        session = ArduPilotSession(pair, physics, bridge, world)
-        pair.start()
-    except BaseException:
-        bridge.close()
-        raise
-    return session

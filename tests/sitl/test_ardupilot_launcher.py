@@ -17,10 +17,7 @@ import pytest
 from coralguide.scenario import Origin, load_scenario
 from sitl.ardupilot_launcher import (
     ArduPilotPair,
-    BlueBoatParams,
-    BlueRov2Params,
     PairOptions,
-    Physics,
     SitlHome,
     SitlInstanceSpec,
     SitlLaunchError,
@@ -30,9 +27,9 @@ from sitl.ardupilot_launcher import (
     find_binaries,
     free_ports,
     home_for_start,
-    start_ardupilot,
-    write_param_file,
 )
+from sitl.ardupilot_params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
+from sitl.ardupilot_session import start_ardupilot
 
 pytestmark = pytest.mark.timeout(30)
 

@@ -15,7 +15,9 @@ import pytest
 from pymavlink import mavutil
 
 from coralguide.scenario import load_scenario
-from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions, Physics, start_ardupilot
+from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
+from sitl.ardupilot_params import Physics
+from sitl.ardupilot_session import start_ardupilot
 
 pytestmark = pytest.mark.timeout(120)
 

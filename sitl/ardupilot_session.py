@@ -1,0 +1,137 @@
+"""A running ArduPilot SITL pair and how it is started: ``start_ardupilot`` returns an
+``ArduPilotSession`` (the two binaries, and with ``Physics.JSON`` this project's world and
+its JSON bridge behind them).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+from coralguide.scenario import Scenario
+from sitl.ardupilot_bridge import JsonBridge, documented_json_port
+from sitl.ardupilot_launcher import AUV_INSTANCE, ASV_INSTANCE, ArduPilotPair, PairOptions, SitlLaunchError, find_binaries
+from sitl.ardupilot_params import Physics
+from sitl.physics.current import CurrentModel
+from sitl.world import SimWorld
+
+
+class ArduPilotSession:
+    """Both binaries running, with this project's world and JSON bridge behind them when
+    the physics is ``Physics.JSON``. Made by ``start_ardupilot``; stop with ``stop()`` or
+    use it as a context manager."""
+
+    def __init__(self, pair: ArduPilotPair, physics: Physics, bridge: JsonBridge | None = None,
+                 world: SimWorld | None = None) -> None:
+        self.pair = pair
+        self.physics = physics
+        self.bridge = bridge  # None with built-in physics
+        self.world = world  # None with built-in physics
+
+    @property
+    def auv_url(self) -> str:
+        """MAVLink connection string of the ArduSub (BlueROV2) binary."""
+        return self.pair.auv.mavlink_url
+
+    @property
+    def asv_url(self) -> str:
+        """MAVLink connection string of the ArduRover (BlueBoat) binary."""
+        return self.pair.asv.mavlink_url
+
+    def describe(self) -> str:
+        """Human-readable lines: physics, and per vehicle its binary, instance, system id,
+        MAVLink URL, JSON port (if any) and log file."""
+        opt = self.pair.options
+        lines = [f"ArduPilot SITL, physics: {self.physics.value}, speedup {opt.speedup:g}, folder {self.pair.workdir}"]
+        for process, sysid, kind in (
+            (self.pair.auv, opt.sub_params.sysid, "BlueROV2"),
+            (self.pair.asv, opt.boat_params.sysid, "BlueBoat"),
+        ):
+            spec = process.spec
+            json_part = f", JSON physics UDP {spec.ports.sim_out_udp}" if spec.uses_json else f", model {spec.model}"
+            lines.append(
+                f"  {process.name} ({kind}, {spec.binary.name} -I {spec.instance}, sysid {sysid}): "
+                f"{process.mavlink_url}{json_part}, log {process.log_path}"
+            )
+        return "\n".join(lines)
+
+    def check(self) -> None:
+        """Raise ``SitlLaunchError`` if a binary has exited or the bridge thread failed."""
+        for process in self.pair.processes:
+            code = process.returncode
+            if code is not None:
+                raise SitlLaunchError(
+                    f"{process.spec.binary.name} ({process.name}) exited with code {code}; "
+                    f"see its log {process.log_path}:\n{process.log_tail()}"
+                )
+        failure = None if self.bridge is None else self.bridge.failure
+        if failure is not None:
+            raise SitlLaunchError(f"the JSON physics bridge stopped: {failure!r}")
+
+    def serve(self, duration_s: float | None = None, poll_s: float = 0.5) -> None:
+        """Block while both run: return after ``duration_s`` (None: until interrupted), raise
+        ``SitlLaunchError`` as soon as a binary exits or the bridge fails."""
+        deadline = None if duration_s is None else time.monotonic() + duration_s
+        while deadline is None or time.monotonic() < deadline:
+            self.check()
+            time.sleep(poll_s if deadline is None else max(0.0, min(poll_s, deadline - time.monotonic())))
+        self.check()
+
+    def stop(self) -> None:
+        """Stop both binaries, then the bridge. Idempotent."""
+        try:
+            self.pair.stop()
+        finally:
+            if self.bridge is not None:
+                self.bridge.close()
+
+    def __enter__(self) -> "ArduPilotSession":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def start_ardupilot(
+    sitl_dir: str | os.PathLike[str],
+    scenario: Scenario,
+    *,
+    physics: Physics = Physics.BUILTIN,
+    current: tuple[float, float, float] | CurrentModel | None = None,
+    seed: int = 0,
+    physics_rate_hz: float = 400.0,
+    workdir: str | os.PathLike[str] | None = None,
+    options: PairOptions | None = None,
+) -> ArduPilotSession:
+    """Start ArduSub and ArduRover SITL for ``scenario`` and return the running session.
+
+    With ``Physics.JSON`` the ``SimWorld`` (``current``: NED m/s or a ``CurrentModel``;
+    ``seed``; ``physics_rate_hz``, 400 = ArduSub's loop rate) and its ``JsonBridge`` start
+    first, on ArduPilot's documented JSON ports 9002/9012 when ``options.documented_ports``
+    and on free ports otherwise, and the binaries are pointed at them. ``current``, ``seed``
+    and ``physics_rate_hz`` are unused with ``Physics.BUILTIN``. Blocks until both binaries accept MAVLink (``options.ready_timeout_s``); on any
+    failure everything started is stopped and ``SitlLaunchError`` (or ``OSError`` for a
+    JSON port in use) is raised.
+    """
+    opt = options or PairOptions()
+    if physics is Physics.BUILTIN:
+        pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=workdir,
+                                           options=replace(opt, auv_json_port=None, asv_json_port=None))
+        pair.start()
+        return ArduPilotSession(pair, physics)
+    find_binaries(sitl_dir)  # fail on a wrong folder before binding anything
+    world = SimWorld(scenario, current=current, seed=seed, physics_rate_hz=physics_rate_hz)
+    ports = ({"auv": documented_json_port(AUV_INSTANCE), "asv": documented_json_port(ASV_INSTANCE)}
+             if opt.documented_ports else {"auv": 0, "asv": 0})
+    bridge = JsonBridge(world, ports=ports)
+    try:
+        bridge.start()
+        pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=workdir, options=replace(
+            opt, auv_json_port=bridge.port("auv"), asv_json_port=bridge.port("asv")))
+        session = ArduPilotSession(pair, physics, bridge, world)
+        pair.start()
+    except BaseException:
+        bridge.close()
+        raise
+    return session
