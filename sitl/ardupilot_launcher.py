@@ -367,7 +367,7 @@ class ArduPilotPair:
         self.workdir = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="coralguide-sitl-"))
         self.auv = self._process(
             "auv", self.binaries.ardusub, AUV_INSTANCE, opt.auv_json_port, origin, auv_start_ned, auv_start_yaw_rad,
-            lambda physics: opt.sub_params.values(), opt.extra_defaults_auv, "bluerov2.parm", SUB_MODEL,
+            opt.sub_params.values, opt.extra_defaults_auv, "bluerov2.parm", SUB_MODEL,
         )
         self.asv = self._process(
             "asv", self.binaries.ardurover, ASV_INSTANCE, opt.asv_json_port, origin, asv_start_ned, asv_start_yaw_rad,

@@ -1,13 +1,10 @@
 """ArduPilot SITL launcher without ArduPilot: discovery, command lines, parameter files, ports,
-and whole runs against small fake binaries that behave like SITL on its sockets."""
+and runs of the pair against small fake binaries that behave like SITL on its sockets."""
 
 from __future__ import annotations
 
-import json
 import math
 import socket
-import stat
-import sys
 import time
 from pathlib import Path
 
@@ -29,86 +26,10 @@ from sitl.ardupilot_launcher import (
     home_for_start,
 )
 from sitl.ardupilot_params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
-from sitl.ardupilot_session import start_ardupilot
+
+from fake_sitl import argv_of, bindable, fake_sitl_dir, flag_value
 
 pytestmark = pytest.mark.timeout(30)
-
-# A stand-in for ardusub / ardurover: records its argv, listens on --base-port like serial0,
-# and with --model JSON plays SITL's side of the JSON interface (servo packet, wait for the
-# sensor reply, next frame). It stops on SIGTERM, and by itself after 30 s whatever happens.
-_FAKE_SITL = r'''#!{python}
-import json, signal, socket, struct, sys, time
-MODE = "{mode}"
-argv = sys.argv[1:]
-with open("argv.json", "w") as f:
-    json.dump(argv, f)
-def opt(name, default=""):
-    return argv[argv.index(name) + 1] if name in argv else default
-print("fake SITL", MODE, " ".join(argv), flush=True)
-if MODE == "crash":
-    print("Vehicle model not found", flush=True)
-    sys.exit(3)
-stop = False
-def on_term(*_):
-    global stop
-    stop = True
-signal.signal(signal.SIGTERM, signal.SIG_IGN if MODE == "stubborn" else on_term)
-serial0 = socket.socket()
-serial0.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-serial0.bind(("127.0.0.1", int(opt("--base-port"))))
-serial0.listen(8)
-physics = None
-if opt("--model").upper().startswith("JSON"):
-    physics = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    physics.settimeout(0.2)
-    target = ("127.0.0.1", int(opt("--sim-port-out")))
-frame, replies = 0, 0
-started = time.monotonic()
-while not stop and time.monotonic() - started < 30.0:
-    if MODE == "exit_soon" and time.monotonic() - started > 2.0:
-        print("fake SITL giving up", flush=True)
-        sys.exit(5)
-    if physics is not None:
-        physics.sendto(struct.pack("<HHI16H", 18458, 400, frame, *([1500] * 16)), target)
-        try:
-            data = physics.recv(4096)
-        except (socket.timeout, ConnectionRefusedError):
-            continue
-        if data.startswith(b"\n{{") and b'"timestamp"' in data:
-            frame += 1
-            replies += 1
-            with open("replies.txt", "w") as f:
-                f.write(str(replies))
-    time.sleep(0.005)
-sys.exit(0)
-'''
-
-
-def _fake_sitl_dir(root: Path, mode: str = "serve", sub: str = "") -> Path:
-    folder = root / sub if sub else root
-    folder.mkdir(parents=True, exist_ok=True)
-    for name in ("ardusub", "ardurover"):
-        path = folder / name
-        path.write_text(_FAKE_SITL.format(python=sys.executable, mode=mode))
-        path.chmod(path.stat().st_mode | stat.S_IXUSR)
-    return root
-
-
-def _bindable(port: int, kind: int) -> bool:
-    with socket.socket(socket.AF_INET, kind) as sock:
-        try:
-            sock.bind(("127.0.0.1", port))
-        except OSError:
-            return False
-        return True
-
-
-def _argv(workdir: Path) -> list[str]:
-    return json.loads((workdir / "argv.json").read_text())
-
-
-def _value(argv: list[str], flag: str) -> str:
-    return argv[argv.index(flag) + 1]
 
 
 # ----------------------------------------------------------------------------- discovery
@@ -116,7 +37,7 @@ def _value(argv: list[str], flag: str) -> str:
 
 @pytest.mark.parametrize("sub", ["", "bin", "build/sitl/bin"])
 def test_binaries_are_found_where_waf_puts_them(tmp_path: Path, sub: str) -> None:
-    _fake_sitl_dir(tmp_path, sub=sub)
+    fake_sitl_dir(tmp_path, sub=sub)
     found = find_binaries(tmp_path)
     assert found.ardusub == (tmp_path / sub / "ardusub").resolve()
     assert found.ardurover == (tmp_path / sub / "ardurover").resolve()
@@ -135,7 +56,7 @@ def test_a_missing_binary_is_named_with_the_folder_and_the_paths_tried(tmp_path:
 
 
 def test_a_binary_that_is_not_executable_is_reported(tmp_path: Path) -> None:
-    _fake_sitl_dir(tmp_path)
+    fake_sitl_dir(tmp_path)
     (tmp_path / "ardurover").chmod(0o644)
     with pytest.raises(SitlLaunchError, match="not an executable"):
         find_binaries(tmp_path)
@@ -170,8 +91,8 @@ def test_command_for_the_builtin_model() -> None:
 
 def test_command_for_json_physics_names_the_physics_port_after_the_instance() -> None:
     argv = build_command(_spec("JSON:127.0.0.1", wipe_eeprom=False, defaults=()))
-    assert _value(argv, "--model") == "JSON:127.0.0.1"
-    assert _value(argv, "--sim-port-out") == "40200"
+    assert flag_value(argv, "--model") == "JSON:127.0.0.1"
+    assert flag_value(argv, "--sim-port-out") == "40200"
     # -I shifts only ports still at their defaults: the explicit ones must come after it
     assert argv.index("-I") < min(argv.index(f) for f in ("--base-port", "--rc-in-port", "--sim-port-out"))
     assert "-w" not in argv and "--defaults" not in argv
@@ -199,6 +120,19 @@ def test_bluerov2_parameters() -> None:
         BlueRov2Params(sysid=0).values()
 
 
+def test_bluerov2_depth_sensor_reads_sitls_sea_water_with_a_bar30s_noise() -> None:
+    for physics in Physics:
+        values = BlueRov2Params().values(physics)
+        # SITL's water is 1024 kg/m^3; ArduSub divides by 9800 Pa/m * BARO_SPEC_GRAV
+        assert 1024 * 9.80665 / (9800 * values["BARO_SPEC_GRAV"]) == pytest.approx(1.0, abs=1e-3)
+        # uniform +-a has a standard deviation of a / sqrt(3): the built-in simulator's 2 mm Bar30
+        assert values["SIM_BARO_RND"] == values["SIM_BAR2_RND"]
+        assert values["SIM_BARO_RND"] / math.sqrt(3) == pytest.approx(20.0 / (1000 * 9.80665), rel=0.01)
+    # one physics frame per ArduSub loop, with JSON physics only (the built-in models keep SITL's rate)
+    assert BlueRov2Params().values(Physics.JSON)["SIM_RATE_HZ"] == 400
+    assert "SIM_RATE_HZ" not in BlueRov2Params().values(Physics.BUILTIN)
+
+
 def test_blueboat_parameters_skid_steer_with_json_physics_only() -> None:
     json_values = BlueBoatParams().values(Physics.JSON)
     assert json_values["FRAME_CLASS"] == 2
@@ -210,6 +144,23 @@ def test_blueboat_parameters_skid_steer_with_json_physics_only() -> None:
     assert BlueBoatParams(skid_steering=True).values(Physics.BUILTIN)["SERVO3_FUNCTION"] == 74
     with pytest.raises(ValueError):
         BlueBoatParams(gcs_sysid=256).values()
+
+
+def test_blueboat_speed_and_steering_tuning_fit_the_hull_being_driven() -> None:
+    from sitl.physics.boat_control import BoatControlParams
+
+    hull = BoatControlParams()  # what the built-in simulator's ArduRover uses on this project's hull
+    ours = BlueBoatParams().values(Physics.JSON)
+    assert (ours["CRUISE_SPEED"], ours["CRUISE_THROTTLE"]) == (hull.cruise_speed_m_s, round(100 * hull.cruise_throttle))
+    assert ours["ATC_STR_RAT_FF"] == hull.steer_rate_ff
+    assert ours["ATC_STR_RAT_MAX"] == pytest.approx(math.degrees(hull.steer_rate_max_rad_s))
+    assert ours["SIM_RATE_HZ"] == 400
+    # ArduPilot's motorboat: (pwm - 1500) * 0.1 N against 0.5 v^2 N, i.e. 10 * sqrt(throttle) m/s
+    motorboat = BlueBoatParams().values(Physics.BUILTIN)
+    assert 10 * math.sqrt(motorboat["CRUISE_THROTTLE"] / 100) == pytest.approx(motorboat["CRUISE_SPEED"], rel=0.15)
+    assert "SIM_RATE_HZ" not in motorboat
+    mine = BlueBoatParams(cruise_speed_m_s=2.0, cruise_throttle_pct=50).values(Physics.JSON)
+    assert (mine["CRUISE_SPEED"], mine["CRUISE_THROTTLE"]) == (2.0, 50)
 
 
 def test_param_file_format(tmp_path: Path) -> None:
@@ -236,9 +187,9 @@ def test_documented_ports_are_ardupilots_instance_layout() -> None:
 def test_free_ports_are_free() -> None:
     ports = free_ports()
     for port in (ports.serial0_tcp, ports.serial1_tcp, ports.serial2_tcp):
-        assert _bindable(port, socket.SOCK_STREAM)
+        assert bindable(port, socket.SOCK_STREAM)
     for port in (ports.rc_in_udp, ports.sim_out_udp):
-        assert _bindable(port, socket.SOCK_DGRAM)
+        assert bindable(port, socket.SOCK_DGRAM)
 
 
 def test_home_is_on_the_surface_above_the_start() -> None:
@@ -254,7 +205,7 @@ def test_home_is_on_the_surface_above_the_start() -> None:
 
 
 def test_pair_with_builtin_physics_starts_talks_tcp_and_stops(tmp_path: Path) -> None:
-    sitl_dir = _fake_sitl_dir(tmp_path / "ap")
+    sitl_dir = fake_sitl_dir(tmp_path / "ap")
     scenario = load_scenario("bop")
     pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=tmp_path / "run",
                                        options=PairOptions(speedup=2.0, ready_timeout_s=15.0))
@@ -264,18 +215,18 @@ def test_pair_with_builtin_physics_starts_talks_tcp_and_stops(tmp_path: Path) ->
             host, port = process.mavlink_url.removeprefix("tcp:").rsplit(":", 1)
             with socket.create_connection((host, int(port)), timeout=2.0):
                 pass
-        sub, boat = _argv(pair.auv.workdir), _argv(pair.asv.workdir)
-        assert (_value(sub, "-I"), _value(sub, "--model")) == ("0", "vectored")
-        assert (_value(boat, "-I"), _value(boat, "--model")) == ("1", "motorboat")
-        assert "--sim-port-out" not in sub and _value(sub, "--speedup") == "2"
-        assert _value(sub, "--base-port") != _value(boat, "--base-port")
-        sub_params = Path(_value(sub, "--defaults").split(",")[-1]).read_text()
-        boat_params = Path(_value(boat, "--defaults").split(",")[-1]).read_text()
+        sub, boat = argv_of(pair.auv.workdir), argv_of(pair.asv.workdir)
+        assert (flag_value(sub, "-I"), flag_value(sub, "--model")) == ("0", "vectored")
+        assert (flag_value(boat, "-I"), flag_value(boat, "--model")) == ("1", "motorboat")
+        assert "--sim-port-out" not in sub and flag_value(sub, "--speedup") == "2"
+        assert flag_value(sub, "--base-port") != flag_value(boat, "--base-port")
+        sub_params = Path(flag_value(sub, "--defaults").split(",")[-1]).read_text()
+        boat_params = Path(flag_value(boat, "--defaults").split(",")[-1]).read_text()
         assert "FRAME_CONFIG 1\n" in sub_params and "SYSID_THISMAV 1\n" in sub_params
         assert "FRAME_CLASS 2\n" in boat_params and "SYSID_THISMAV 2\n" in boat_params
         assert "SERVO1_FUNCTION" not in boat_params  # motorboat: rudder and throttle
         # built-in models start at their home: on the surface above the scenario's start
-        lat, lon = (float(x) for x in _value(sub, "--home").split(",")[:2])
+        lat, lon = (float(x) for x in flag_value(sub, "--home").split(",")[:2])
         n, e, _ = pymap3d.geodetic2ned(lat, lon, 0.0, scenario.origin.lat_deg, scenario.origin.lon_deg, 0.0)
         assert (n, e) == pytest.approx(scenario.auv.start_ned[:2], abs=1e-3)
         assert pair.auv.log_path.read_text().startswith("fake SITL")
@@ -283,7 +234,7 @@ def test_pair_with_builtin_physics_starts_talks_tcp_and_stops(tmp_path: Path) ->
 
 
 def test_a_binary_that_dies_at_boot_is_reported_with_its_log(tmp_path: Path) -> None:
-    pair = ArduPilotPair.from_scenario(_fake_sitl_dir(tmp_path / "ap", mode="crash"), load_scenario("bop"),
+    pair = ArduPilotPair.from_scenario(fake_sitl_dir(tmp_path / "ap", mode="crash"), load_scenario("bop"),
                                        workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=10.0))
     with pytest.raises(SitlLaunchError) as err:
         pair.start()
@@ -292,7 +243,7 @@ def test_a_binary_that_dies_at_boot_is_reported_with_its_log(tmp_path: Path) -> 
 
 
 def test_a_binary_that_ignores_sigterm_is_killed(tmp_path: Path) -> None:
-    pair = ArduPilotPair.from_scenario(_fake_sitl_dir(tmp_path / "ap", mode="stubborn"), load_scenario("bop"),
+    pair = ArduPilotPair.from_scenario(fake_sitl_dir(tmp_path / "ap", mode="stubborn"), load_scenario("bop"),
                                        workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=10.0, stop_timeout_s=0.3))
     pair.start()
     started = time.monotonic()
@@ -300,66 +251,3 @@ def test_a_binary_that_ignores_sigterm_is_killed(tmp_path: Path) -> None:
     assert time.monotonic() - started < 5.0
     assert pair.auv.returncode == -9 and pair.asv.returncode == -9
     pair.stop()  # idempotent
-
-
-def test_session_with_this_projects_physics(tmp_path: Path) -> None:
-    scenario = load_scenario("bop")
-    session = start_ardupilot(_fake_sitl_dir(tmp_path / "ap"), scenario, physics=Physics.JSON, current=(0.1, 0.0, 0.0),
-                              workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=15.0))
-    with session:
-        assert session.bridge is not None and session.world is not None
-        sub, boat = _argv(session.pair.auv.workdir), _argv(session.pair.asv.workdir)
-        assert _value(sub, "--model") == _value(boat, "--model") == "JSON:127.0.0.1"
-        assert int(_value(sub, "--sim-port-out")) == session.bridge.port("auv")
-        assert int(_value(boat, "--sim-port-out")) == session.bridge.port("asv")
-        assert "SERVO1_FUNCTION 73\n" in Path(_value(boat, "--defaults").split(",")[-1]).read_text()
-        # JSON binaries have their home at the scenario origin: the bridge reports NED from it
-        assert _value(sub, "--home").startswith(f"{scenario.origin.lat_deg:.9f},{scenario.origin.lon_deg:.9f},")
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline:
-            links = session.bridge.status().links
-            if min(link.counters.frames for link in links.values()) >= 20:
-                break
-            time.sleep(0.05)
-        assert all(link.counters.frames >= 20 and link.present for link in links.values())
-        assert session.bridge.world_time_s > 0.0
-        session.serve(duration_s=0.1)  # both alive: returns
-        text = session.describe()
-        assert session.auv_url in text and session.asv_url in text and "coralguide" in text
-        assert f"JSON physics UDP {session.bridge.port('asv')}" in text and "sysid 2" in text
-    assert session.pair.auv.returncode == 0 and session.pair.asv.returncode == 0
-    assert session.bridge.poll(0.0) == 0  # bridge closed with the session
-
-
-def test_session_with_builtin_physics_and_a_binary_that_exits(tmp_path: Path) -> None:
-    session = start_ardupilot(_fake_sitl_dir(tmp_path / "ap", mode="exit_soon"), load_scenario("bop"),
-                              workdir=tmp_path / "run", options=PairOptions(ready_timeout_s=10.0))
-    with session:
-        assert session.bridge is None and "model vectored" in session.describe()
-        with pytest.raises(SitlLaunchError, match="exited with code 5"):
-            session.serve(duration_s=10.0, poll_s=0.05)
-
-
-def test_a_wrong_folder_fails_before_anything_starts(tmp_path: Path) -> None:
-    with pytest.raises(SitlLaunchError, match="does not exist"):
-        start_ardupilot(tmp_path / "missing", load_scenario("bop"), physics=Physics.JSON)
-
-
-# ----------------------------------------------------------------------------- the command
-
-
-def test_coralguide_sitl_ardupilot_runs_the_pair_and_stops(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from coralguide.cli import main
-
-    code = main(["sitl", "tank", "--ardupilot", str(_fake_sitl_dir(tmp_path / "ap")), "--duration", "1"])
-    out = capsys.readouterr().out
-    assert code == 0
-    assert "ardusub -I 0, sysid 1" in out and "ardurover -I 1, sysid 2" in out
-
-
-def test_coralguide_sitl_ardupilot_reports_a_binary_that_exits(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from coralguide.cli import main
-
-    code = main(["sitl", "tank", "--ardupilot", str(_fake_sitl_dir(tmp_path / "ap", mode="exit_soon")), "--duration", "10"])
-    err = capsys.readouterr().err
-    assert code == 2 and "exited with code 5" in err and "Traceback" not in err

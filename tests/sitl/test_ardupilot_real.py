@@ -78,6 +78,9 @@ def test_json_physics_runs_both_binaries_on_this_projects_world(sitl_dir: Path, 
         links = bridge.status().links
         assert bridge.world_time_s >= 2.0, f"the world only reached {bridge.world_time_s:.3f} s: {links}"
         assert all(link.counters.frames > 100 and link.present for link in links.values()), links
+        # one physics frame per ArduSub loop (SIM_RATE_HZ 400), the world's own step
+        assert all(link.frame_rate_hz == 400 for link in links.values()), links
+        assert session.world.physics_dt_s == pytest.approx(1 / 400)  # type: ignore[union-attr]
         # the sub's simulated position in the firmware is the one this project's world gave it
         sub = conns[0]
         sub.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0,
