@@ -71,6 +71,7 @@ class GcsLink:
         self.armed = False
         self.home_alt_m: float | None = None
         self.reported_ned: np.ndarray | None = None
+        self.reported_yaw_rad: float | None = None  # GLOBAL_POSITION_INT.hdg (None: unknown)
         self.truth: Truth | None = None
         self.events: list[tuple[float, str]] = []  # (vehicle time, mode/arming change or STATUSTEXT)
         self.last_texts: list[str] = []
@@ -116,6 +117,7 @@ class GcsLink:
             self.mode, self.armed = msg.custom_mode, armed
         elif kind == "GLOBAL_POSITION_INT" and (msg.lat or msg.lon):
             self.reported_ned = self.to_plan(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt / 1000.0)
+            self.reported_yaw_rad = None if msg.hdg == 65535 else math.radians(msg.hdg / 100.0)
             for callback in self.on_report:
                 callback(self.reported_ned)
         elif kind == "HOME_POSITION":

@@ -42,7 +42,7 @@ POS_VEL_MASK = 0x0DC0  # position and velocity; ignore acceleration, yaw, yaw ra
 SETPOINT_PERIOD_S = 0.1  # of the vehicle's clock
 STREAMS_HZ = {MSG_SIM_STATE: 25.0, MSG_ATTITUDE: 25.0, MSG_GLOBAL_POSITION_INT: 10.0}
 
-__all__ = ["FlightError", "PlanFlier", "PlanTrack", "SETPOINT_PERIOD_S", "VehicleFlight", "tracks_from_plan"]
+__all__ = ["FlightError", "PlanFlier", "PlanTrack", "Report", "SETPOINT_PERIOD_S", "VehicleFlight", "tracks_from_plan"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,18 @@ class PlanTrack:
         return pos, (np.zeros(3) if t_s >= self.duration_s else vel)
 
 
+@dataclass(frozen=True)
+class Report:
+    """One GLOBAL_POSITION_INT against the latest SIM_STATE: vehicle time, position (plan frame)
+    and yaw (rad; None if the autopilot sent none) as reported and as they were."""
+
+    time_s: float
+    reported_ned: np.ndarray
+    truth_ned: np.ndarray
+    reported_yaw_rad: float | None
+    truth_yaw_rad: float
+
+
 @dataclass
 class VehicleFlight:
     """What one vehicle did: the judged samples (plan time, truth and plan positions, plan
@@ -79,9 +91,8 @@ class VehicleFlight:
     plan_ned: list[np.ndarray] = field(default_factory=list)
     phase_end_s: dict[str, float] = field(default_factory=dict)
     events: list[tuple[float, str]] = field(default_factory=list)  # (vehicle time, mode/arming change or STATUSTEXT)
-    # (vehicle time, position in GLOBAL_POSITION_INT, truth from the latest SIM_STATE) for every
-    # report from the first one with a position to the end
-    reported_vs_truth: list[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=list)
+    # every report from the first one with a position to the end
+    reported_vs_truth: list[Report] = field(default_factory=list)
     end_truth_ned: np.ndarray | None = None
     goal_ned: np.ndarray | None = None
 
@@ -122,8 +133,10 @@ class _Pilot:
             self.flight.plan_ned.append(self.track.at(t)[0])
 
     def _record(self, reported_ned: np.ndarray) -> None:
-        if self.link.truth is not None:
-            self.flight.reported_vs_truth.append((self.link.time_s, reported_ned, self.link.truth.position_ned.copy()))
+        truth = self.link.truth
+        if truth is not None:
+            self.flight.reported_vs_truth.append(Report(self.link.time_s, reported_ned, truth.position_ned.copy(),
+                                                        self.link.reported_yaw_rad, truth.yaw_rad))
 
     def _send_target(self, ned: np.ndarray, vel: np.ndarray) -> None:
         link = self.link

@@ -12,6 +12,7 @@ Runs only when ARDUPILOT_SITL_DIR points at the binaries; skipped otherwise, say
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -72,10 +73,10 @@ def _floor_m(bop_plan, vehicle: str) -> float:  # type: ignore[no-untyped-def]
 
 def test_arduSub_reports_the_true_depth_through_boot_arming_a_dive_and_the_plan(bridge_flights) -> None:  # type: ignore[no-untyped-def]
     rov = bridge_flights["auv"]
-    samples = rov.reported_vs_truth
-    t = np.array([s[0] for s in samples])
-    reported_d = np.array([s[1][2] for s in samples])
-    true_d = np.array([s[2][2] for s in samples])
+    reports = rov.reported_vs_truth
+    t = np.array([r.time_s for r in reports])
+    reported_d = np.array([r.reported_ned[2] for r in reports])
+    true_d = np.array([r.truth_ned[2] for r in reports])
     armed_at = rov.phase_end_s["arm"]
     # the record covers the boot on the surface, the arming and the dive to 7.5 m
     assert t.min() < armed_at - 5.0 and true_d[t < armed_at].max() < 0.05, "the ROV did not boot on the surface"
@@ -86,15 +87,19 @@ def test_arduSub_reports_the_true_depth_through_boot_arming_a_dive_and_the_plan(
         f"{true_d[error_m.argmax()]:.2f} m); the mean error is {error_m.mean():.3f} m"
     )
     assert error_m.mean() < 0.05
-    # and horizontally the EKF's position is where the world has the ROV (SITL's GPS, the origin at boot)
-    horizontal_m = np.array([np.linalg.norm(s[1][:2] - s[2][:2]) for s in samples])
-    assert np.median(horizontal_m) < 0.1
 
 
-def test_the_boat_reports_where_it_is_from_its_first_fix(bridge_flights) -> None:  # type: ignore[no-untyped-def]
-    samples = bridge_flights["asv"].reported_vs_truth
-    horizontal_m = np.array([np.linalg.norm(s[1][:2] - s[2][:2]) for s in samples])
-    assert len(samples) > 100 and np.median(horizontal_m) < 0.2, np.percentile(horizontal_m, [50, 90, 100])
+@pytest.mark.parametrize("vehicle", ["asv", "auv"])
+def test_position_and_heading_reported_are_the_truth_from_boot_on(bridge_flights, vehicle: str) -> None:  # type: ignore[no-untyped-def]
+    """What the firmware sets up at boot (its EKF origin from SITL's GPS, the boat's home at its
+    first fix, the compass, the gyros) leaves no offset: reports agree with the world's truth."""
+    reports = bridge_flights[vehicle].reported_vs_truth
+    assert len(reports) > 100
+    horizontal_m = np.array([np.linalg.norm(r.reported_ned[:2] - r.truth_ned[:2]) for r in reports])
+    assert np.median(horizontal_m) < 0.1, np.percentile(horizontal_m, [50, 90, 100])
+    yaw_error = np.array([abs(math.remainder(r.reported_yaw_rad - r.truth_yaw_rad, 2 * math.pi))
+                          for r in reports if r.reported_yaw_rad is not None])
+    assert len(yaw_error) > 100 and math.degrees(np.median(yaw_error)) < 2.0, np.degrees(np.percentile(yaw_error, [50, 90, 100]))
 
 
 @pytest.mark.parametrize("vehicle", ["asv", "auv"])
