@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -52,7 +53,9 @@ def _fly(where: object, scenario_name: str, sitl_dir: str, speedup: float) -> tu
         with running_simulator(scenario_name, speedup=speedup, max_wall_s=600.0) as sim:
             flights = PlanFlier(sim.urls, tracks, boot_timeout_s=300.0).fly(timeout_s=580.0)
     else:
-        with start_ardupilot(sitl_dir, scenario, physics=where, options=PairOptions(speedup=speedup)) as session:  # type: ignore[arg-type]
+        with tempfile.TemporaryDirectory(prefix="coralguide-fidelity-") as work, \
+                start_ardupilot(sitl_dir, scenario, physics=where, workdir=work,  # type: ignore[arg-type]
+                                options=PairOptions(speedup=speedup)) as session:
             flights = PlanFlier({"auv": session.auv_url, "asv": session.asv_url}, tracks,
                                 boot_timeout_s=300.0).fly(timeout_s=580.0)
     return flights, time.monotonic() - started
@@ -81,7 +84,8 @@ def step_table(sitl_dir: str, speedup: float) -> None:
     o = scenario.origin
     results = {}
     for physics in (Physics.JSON, Physics.BUILTIN):
-        with start_ardupilot(sitl_dir, scenario, physics=physics, options=PairOptions(speedup=speedup)) as session:
+        with tempfile.TemporaryDirectory(prefix="coralguide-fidelity-") as work, \
+                start_ardupilot(sitl_dir, scenario, physics=physics, workdir=work, options=PairOptions(speedup=speedup)) as session:
             results[physics] = run_both({"auv": session.auv_url, "asv": session.asv_url}, (o.lat_deg, o.lon_deg, o.alt_m),
                                         rest_s=4.0, hold_s=10.0)
     print("MANUAL steps held 10 s: steady speed (m/s; yaw rad/s) and 10-90 % rise time (s), "
