@@ -64,7 +64,7 @@ def measure(rate_hz: float, seconds: float, data) -> dict[str, float]:
             bus = EventBus()
             running = threading.Event()
             bus.subscribe("bench", on_snapshot=lambda s: running.set() if s.state.value == "running" else None)
-            executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=lambda q: True)
+            executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=lambda gate, q: True)
 
             def tap(direction, raw, msg, _ns):
                 if direction == "tx" and running.is_set() and msg is not None and msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":

@@ -43,7 +43,10 @@ from mission.tether_monitor import TetherLimits, TetherMonitor
 
 log = logging.getLogger(__name__)
 VEHICLES = ("asv", "auv")
-Confirm = Callable[[str], bool]
+# confirm(gate, question) -> yes? Gates: "arm" (after preflight), "start" (both armed: fly to the
+# plan and run it), "rearm" (a vehicle its own failsafe disarmed, to resume), "disarm" (after an abort).
+Confirm = Callable[[str, str], bool]
+GATES = ("arm", "start", "rearm", "disarm")
 
 
 @dataclass(frozen=True)
@@ -100,7 +103,7 @@ class MissionExecutor:
     """Flies one plan on a boat (ArduRover) and a ROV (ArduSub)."""
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, *, options: ExecutorOptions = ExecutorOptions(),
-                 bus: EventBus | None = None, confirm: Confirm = lambda _question: False,
+                 bus: EventBus | None = None, confirm: Confirm = lambda _gate, _question: False,
                  wall_clock: Callable[[], float] = time.monotonic, unix_clock: Callable[[], float] = time.time,
                  sleep: Callable[[float], None] = time.sleep) -> None:
         if not isinstance(adapters.get("asv"), ArduRoverAdapter) or not isinstance(adapters.get("auv"), ArduSubAdapter):
@@ -237,12 +240,15 @@ class MissionExecutor:
             return self._finish(MissionState.FAILED, f"preflight failed: {reasons}")
         self._set_state(MissionState.READY, "preflight passed")
         warnings = len(self.preflight_report.warnings)
-        question = f"Preflight passed ({warnings} warning{'s' if warnings != 1 else ''}). Arm both vehicles and fly {self.original_plan.source}?"
-        if not self._confirm(question):
-            return self._finish(MissionState.ABORTED, "the operator did not confirm")
+        question = f"Preflight passed ({warnings} warning{'s' if warnings != 1 else ''}). Arm both vehicles for {self.original_plan.source}?"
+        if not self._ask("arm", question):
+            return self._finish(MissionState.ABORTED, "the operator did not confirm arming")
         arming = self._arm_both()
         if arming is not None:
             return self._finish(MissionState.FAILED, arming)
+        if not self._ask("start", "Both vehicles armed and holding. Fly them to the plan's start and run the plan?"):
+            self._disarm_all()
+            return self._finish(MissionState.ABORTED, "the operator did not start: both disarmed")
         while True:
             outcome = self._approach_and_fly()
             if outcome is COMPLETE:
@@ -285,6 +291,13 @@ class MissionExecutor:
     def _starts(self) -> dict[str, np.ndarray]:
         self._returning = True
         return {v: np.asarray(self.original_plan.position[v][0], dtype=float) for v in VEHICLES}
+
+    def _ask(self, gate: str, question: str) -> bool:
+        """The operator's decision at ``gate`` (the executor waits for it; nothing moves meanwhile)."""
+        self._event("command", f"waiting for the operator: {question}", "info", gate=gate, question=question)
+        answer = bool(self._confirm(gate, question))
+        self._event("command", f"operator {'confirmed' if answer else 'declined'}: {gate}", "info", gate=gate, answer=answer)
+        return answer
 
     def _preflight_item(self, item: PreflightItem) -> None:
         level = "info" if item.passed else ("error" if item.blocking else "warning")
@@ -340,7 +353,7 @@ class MissionExecutor:
         for vehicle in ("auv", "asv"):
             adapter = self.adapters[vehicle]
             if not adapter.state().armed:
-                if not self._confirm(f"{vehicle} is disarmed. Arm it again to resume?"):
+                if not self._ask("rearm", f"{vehicle} is disarmed. Arm it again to resume?"):
                     return f"{vehicle} stays disarmed (not confirmed)"
                 result = adapter.arm(force=self.options.force_arm)
                 self._event("arming", str(result), "info" if result.ok else "error", vehicle)
@@ -613,7 +626,7 @@ class MissionExecutor:
     def _abort(self) -> MissionResult:
         if self._state is not MissionState.HOLDING:
             self._safe_hold("abort")
-        if self._confirm("Both vehicles hold. Disarm both and end the mission?"):
+        if self._ask("disarm", "Both vehicles hold. Disarm both and end the mission?"):
             self._disarm_all()
             return self._finish(MissionState.ABORTED, "aborted: both disarmed")
         return self._finish(MissionState.ABORTED, "aborted: both left holding")

@@ -31,9 +31,9 @@ class FlightOutcome:
     executor: MissionExecutor
 
 
-def prompt_confirm(ask: Ask) -> Callable[[str], bool]:
+def prompt_confirm(ask: Ask) -> Callable[[str, str], bool]:
     """A yes/no confirmation at the terminal (anything but y/yes is no)."""
-    def confirm(question: str) -> bool:
+    def confirm(_gate: str, question: str) -> bool:
         try:
             return ask(f"{question} [y/N] ").strip().lower() in ("y", "yes")
         except EOFError:
@@ -51,7 +51,7 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         warn: Callable[[str], None] = print) -> FlightOutcome:
     """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends."""
     bus = bus or EventBus()
-    confirm = (lambda _q: True) if yes else prompt_confirm(ask)
+    confirm = (lambda _gate, _q: True) if yes else prompt_confirm(ask)
     origin = plan_origin(plan)
     judge = TruthJudge(bus, origin)
     if progress:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.planfile import PlanData
 from coralguide.verify import check_plan
@@ -187,12 +188,24 @@ class Preflight:
                 usable = s.ekf is not None and s.ekf.has_absolute_position
                 return usable and (s.local_position_ned is not None if vehicle == "auv" else s.global_position is not None)
             ok = self._wait_vehicle_s(adapter, self.options.ekf_timeout_s, has_position)
+            if ok and vehicle == "asv":
+                # ArduRover drops GUIDED again while "AHRS: waiting for home": wait for its home too
+                ok = self._wait_for_home(adapter)
             state = adapter.state()
             flags = ", ".join(state.ekf.flag_names()) if state.ekf else "no EKF_STATUS_REPORT"
             ready[vehicle] = ok
             self._add("estimator", vehicle, ok, f"EKF has a position ({flags})" if ok else
                       f"no absolute position after {self.options.ekf_timeout_s:g} s of vehicle time ({flags}); GUIDED would be refused")
         return ready
+
+    def _wait_for_home(self, adapter: VehicleAdapter) -> bool:
+        for _ in range(10):
+            if adapter.state().home is not None:
+                return True
+            adapter.request_message(mavlink2.MAVLINK_MSG_ID_HOME_POSITION, timeout_s=0.5)
+            if self._wait_vehicle_s(adapter, 2.0, lambda s: s.home is not None):
+                return True
+        return adapter.state().home is not None
 
     def _registration(self) -> None:
         rov = self.adapters["auv"]

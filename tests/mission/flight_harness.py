@@ -64,7 +64,7 @@ def simulator(scenario: str, *, speedup: float, current=None, params=None, max_w
 def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | None = None, speedup: float = 20.0,
                  current=None, params=None, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
                  during: Callable[[MissionExecutor, dict[str, LoopbackProxy], list[MissionSnapshot]], None] | None = None,
-                 confirm: Callable[[str], bool] = lambda q: True, timeout_s: float = 200.0) -> Flight:
+                 confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0) -> Flight:
     """Plan (unless ``data`` is given), simulate, fly, judge. ``during`` runs on its own thread
     while the mission flies (to cut a link, send operator commands)."""
     data = data or planned(scenario, first)

@@ -56,7 +56,9 @@ def test_link_cut_for_5_s_both_hold_then_resume_and_complete():
 
 
 def test_a_vehicle_that_refuses_to_arm_is_a_clear_error_and_nothing_moves():
-    def another_gcs_breaks_the_boat(question):
+    def another_gcs_breaks_the_boat(gate, question):
+        if gate != "arm":
+            return True
         # between preflight and arming, someone at another station sets WP_SPEED to 0
         link = MavlinkLink(flight_urls["asv"], name="other-gcs", options=LinkOptions(gcs_system_id=254)).start()
         try:
