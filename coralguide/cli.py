@@ -142,6 +142,12 @@ def cmd_sitl(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from logs.cli import cmd_analyze as analyze
+
+    return analyze(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="coralguide", description="Tether-aware planning for a BlueBoat + BlueROV2 pair.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -192,6 +198,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")
     p.set_defaults(func=cmd_sitl)
+
+    p = sub.add_parser("analyze", help="deviation from the plan, tether, arrival skew and Table I of a run log (.mcap) or telemetry log (.tlog)")
+    p.add_argument("log", help="run log (.mcap from `coralguide run`/`demo`) or MAVLink telemetry log (.tlog, with --plan)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--plot", metavar="DIR", help="write paths.png, deviation.png and tether.png into DIR")
+    p.add_argument("--compare", metavar="OTHER", help="a second log (.mcap or .tlog) to put side by side")
+    p.add_argument("--plan", metavar="PLAN.json", help="the plan flown: required for a .tlog; for a .mcap it replaces the recorded plan 0")
+    p.add_argument("--plan-start", type=float, metavar="UNIX_S", help="when the plan's clock started, for logs without the executor's state (default: from the motion)")
+    p.add_argument("--asv-sysid", type=int, default=2, help="MAVLink system id of the boat in a .tlog (default 2)")
+    p.add_argument("--auv-sysid", type=int, default=1, help="MAVLink system id of the ROV in a .tlog (default 1)")
+    p.set_defaults(func=cmd_analyze)
     return parser
 
 

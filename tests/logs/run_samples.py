@@ -180,9 +180,11 @@ def sim_state(model: FlightModel, vehicle: str, mission_s: float) -> Any:
 def global_position(model: FlightModel, vehicle: str, mission_s: float) -> Any:
     origin = model.plan["origin"]
     n, e, d = model.estimate(vehicle, np.array([mission_s]))[0]
+    vn, ve, vd = model.truth_velocity(vehicle, np.array([mission_s]))[0]
     lat, lon, alt = pymap3d.ned2geodetic(n, e, d, origin["lat_deg"], origin["lon_deg"], origin["alt_m"])
+    cm_s = [int(np.clip(round(100 * x), -32767, 32767)) for x in (vn, ve, vd)]
     return mavlink2.MAVLink_global_position_int_message(int(mission_s * 1000), int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                                        int(round(alt * 1000)), int(round(-d * 1000)), 0, 0, 0, 65535)  # fmt: skip
+                                                        int(round(alt * 1000)), int(round(-d * 1000)), *cm_s, 65535)  # fmt: skip
 
 
 def snapshot(model: FlightModel, mission_s: float, replans: int) -> dict[str, Any]:
@@ -264,3 +266,23 @@ def write_run(path: Path, model: FlightModel, *, recorder_kwargs: dict[str, Any]
                 rec.write_mavlink(v, kind, raw, log_ns, msg=msg)
                 counts["mavlink"] += 1
     return counts
+
+
+def write_tlog(path: Path, model: FlightModel, *, sysids: dict[str, int] | None = None) -> None:
+    """The model's SIM_STATE and GLOBAL_POSITION_INT as a .tlog (8-byte big-endian UNIX µs, then the frame),
+    with a ground station's heartbeats (system 255) among them."""
+    ids = sysids or SYSID
+    records: list[tuple[int, bytes]] = []
+    for v in ids:
+        mav = mavlink2.MAVLink(None, srcSystem=ids[v], srcComponent=1)
+        for m in model.truth_times():
+            records.append((int(model.log_ns(m)), bytes(sim_state(model, v, float(m)).pack(mav))))
+        for m in MISSION0_S + np.arange(0.0, model.end_s - MISSION0_S, 0.2):
+            records.append((int(model.log_ns(m)) + 7, bytes(global_position(model, v, float(m)).pack(mav))))
+    gcs = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    for m in MISSION0_S + np.arange(0.0, model.end_s - MISSION0_S, 1.0):
+        records.append((int(model.log_ns(m)) + 3, bytes(mavlink2.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(gcs))))
+    records.sort(key=lambda r: r[0])
+    with open(path, "wb") as f:
+        for log_ns, frame in records:
+            f.write(int(log_ns // 1000).to_bytes(8, "big") + frame)

@@ -1,0 +1,88 @@
+"""Arrival times at the synchronized waypoints and the skew between the two vehicles.
+
+A vehicle arrives at waypoint ``i`` when it crosses the plane through the waypoint
+perpendicular to its planned direction there (the planned velocity at the waypoint,
+or the direction it comes from when the plan stops there), first upward crossing among
+its samples whose plan time lies within the neighbouring waypoints' times (at most
+``WINDOW_S`` either side; no limit after the last waypoint). The crossing instant is
+interpolated between the two samples around it, on the mission clock and the plan
+clock. A vehicle that stops short of a final waypoint "arrives" at its closest
+approach (the first sample within ``CLOSE_M`` of its closest distance). The first
+waypoint (the start) is not an arrival.
+
+Skew is ``arrival(ASV) - arrival(AUV)`` in mission seconds (positive: the AUV was
+first); lateness is the plan time of the arrival minus the waypoint's time.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from logs.deviation import MOVING_M_S, PlanCurves, Samples
+
+WINDOW_S = 10.0
+CLOSE_M = 0.02
+_BACK_S = 1.0
+
+
+def _direction(curves: PlanCurves, vehicle: str, t_s: float) -> np.ndarray | None:
+    v = curves.velocity(vehicle, np.array([t_s]))[0]
+    if np.linalg.norm(v) > MOVING_M_S:
+        return v / np.linalg.norm(v)
+    back = curves.position(vehicle, np.array([t_s])) - curves.position(vehicle, np.array([max(t_s - _BACK_S, 0.0)]))
+    length = float(np.linalg.norm(back))
+    return back[0] / length if length > 1e-3 else None
+
+
+def _arrival(samples: Samples, sel: np.ndarray, waypoint: np.ndarray, direction: np.ndarray, last: bool) -> tuple[float, float] | None:
+    idx = np.flatnonzero(sel)
+    if idx.size == 0:
+        return None
+    s = (samples.position_ned[idx] - waypoint) @ direction
+    up = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    if up.size:
+        k = up[0]
+        a, b = idx[k], idx[k + 1]
+        f = -s[k] / (s[k + 1] - s[k])
+        mission = samples.mission_s[a] + f * (samples.mission_s[b] - samples.mission_s[a])
+        tau = samples.plan_time_s[a] + f * (samples.plan_time_s[b] - samples.plan_time_s[a])
+        return float(mission), float(tau)
+    if not last:
+        return None
+    dist = np.linalg.norm(samples.position_ned[idx] - waypoint, axis=1)
+    k = idx[int(np.flatnonzero(dist <= dist.min() + CLOSE_M)[0])]
+    return float(samples.mission_s[k]), float(samples.plan_time_s[k])
+
+
+def arrivals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict[str, Any]:
+    """Per waypoint arrivals and skew, with a summary (mean and largest |skew|)."""
+    rows: list[dict[str, Any]] = []
+    for pid, c in sorted(curves.items()):
+        wt = c.plan.waypoint_t_s
+        for i in range(1, len(wt)):
+            row: dict[str, Any] = {"plan_id": pid, "index": i, "t_s": round(float(wt[i]), 3)}
+            last = i == len(wt) - 1
+            lo = wt[i] - min(wt[i] - wt[i - 1], WINDOW_S)
+            hi = np.inf if last else wt[i] + min(wt[i + 1] - wt[i], WINDOW_S)
+            got = {}
+            for v, s in samples.items():
+                direction = _direction(c, v, float(wt[i]))
+                if direction is None:
+                    continue
+                sel = (s.plan_id == pid) & (s.plan_time_s >= lo) & (s.plan_time_s <= hi)
+                hit = _arrival(s, sel, c.plan.waypoints[v][i], direction, last)
+                if hit is not None:
+                    got[v] = hit
+                    row[f"{v}_late_s"] = round(hit[1] - float(wt[i]), 3)
+            if "asv" in got and "auv" in got:
+                row["skew_s"] = round(got["asv"][0] - got["auv"][0], 3)
+            rows.append(row)
+    skews = np.array([r["skew_s"] for r in rows if "skew_s" in r])
+    summary: dict[str, Any] = {"waypoints": len(rows), "with_both": int(skews.size)}
+    if skews.size:
+        worst = max((r for r in rows if "skew_s" in r), key=lambda r: abs(r["skew_s"]))
+        summary.update({"mean_skew_s": round(float(skews.mean()), 3), "mean_abs_skew_s": round(float(np.abs(skews).mean()), 3),
+                        "max_abs_skew_s": round(abs(worst["skew_s"]), 3), "worst": {"plan_id": worst["plan_id"], "index": worst["index"]}})  # fmt: skip
+    return {"summary": summary, "waypoints": rows}

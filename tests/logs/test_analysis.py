@@ -1,0 +1,168 @@
+"""`coralguide analyze` numbers against values the tests compute on their own from the
+flight model of run_samples.py (ground truth goes through SIM_STATE's 1e-7 degree
+integers, so positions are good to ~6 mm)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from run_samples import MISSION0_S, FlightModel, write_run
+
+from coralguide.metrics import plan_metrics
+from coralguide.planfile import parse_plan
+from coralguide.tether import catenary_batch
+from coralguide.verify import check_plan
+from logs.analysis import analyze
+from logs.rundata import load_mcap
+
+QUANT_MM = 6.5  # half a 1e-7 degree step of latitude is 5.6 mm; of longitude here 3.1 mm
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    model = FlightModel()
+    path = tmp_path_factory.mktemp("an") / "run.mcap"
+    write_run(path, model)
+    return model, analyze(load_mcap(path))
+
+
+def _running_window(model: FlightModel) -> tuple[float, float]:
+    m = model.state_times()
+    running = m[np.array(model.states(m)) == "running"]
+    return float(running[0]), float(running[-1])
+
+
+def _expected_deviation(model: FlightModel, vehicle: str, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pid, tau = model.plan_clock(m)
+    return model.truth(vehicle, m) - model.plan_position(vehicle, pid, tau), model.plan_velocity(vehicle, pid, tau)
+
+
+def test_deviation_per_axis_against_the_plan_clock(flown) -> None:
+    model, analysis = flown
+    lo, hi = _running_window(model)
+    m = model.truth_times()
+    m = m[(m >= lo) & (m <= hi)]
+    for v in ("asv", "auv"):
+        got = analysis.summary["sources"]["truth"]["deviation"][v]
+        dev, _ = _expected_deviation(model, v, m)
+        assert got["samples"] == len(m)
+        np.testing.assert_allclose(got["mean_abs_mm"], 1000 * np.abs(dev).mean(axis=0), atol=QUANT_MM / 2)
+        np.testing.assert_allclose(got["max_abs_mm"], 1000 * np.abs(dev).max(axis=0), atol=QUANT_MM)
+        assert got["mean_3d_mm"] == pytest.approx(1000 * np.linalg.norm(dev, axis=1).mean(), abs=QUANT_MM / 2)
+
+
+def test_along_and_cross_track(flown) -> None:
+    model, analysis = flown
+    lo, hi = _running_window(model)
+    m = model.truth_times()
+    m = m[(m >= lo) & (m <= hi)]
+    for v in ("asv", "auv"):
+        dev, vel = _expected_deviation(model, v, m)
+        speed = np.linalg.norm(vel, axis=1)
+        moving = speed > 0.05
+        u = vel[moving] / speed[moving, None]
+        along = np.einsum("ij,ij->i", dev[moving], u)
+        cross = np.linalg.norm(dev[moving] - along[:, None] * u, axis=1)
+        got = analysis.summary["sources"]["truth"]["deviation"][v]
+        assert got["along_mean_mm"] == pytest.approx(1000 * along.mean(), abs=QUANT_MM / 2)
+        assert got["cross_mean_mm"] == pytest.approx(1000 * cross.mean(), abs=QUANT_MM / 2)
+    auv = analysis.summary["sources"]["truth"]["deviation"]["auv"]
+    assert auv["along_mean_mm"] < -50  # the AUV lags: behind the plan, not beside it
+    assert analysis.summary["sources"]["truth"]["deviation"]["asv"]["cross_mean_mm"] == pytest.approx(1000 * np.hypot(0.3, 0.05 / np.sqrt(2)), abs=8)
+
+
+def test_arrival_skew_is_in_mission_seconds(flown) -> None:
+    """The AUV is 0.5 plan-seconds late; the simulator runs twice as fast as the wall
+    clock, so a wall-clock analysis would see 0.25 s."""
+    model, analysis = flown
+    rows = analysis.summary["sources"]["truth"]["arrivals"]["waypoints"]
+    interior = [r for r in rows[:-1] if "skew_s" in r]
+    assert len(interior) >= len(rows) - 3
+    skews = np.array([r["skew_s"] for r in interior])
+    assert skews.mean() == pytest.approx(-model.auv_lag_s, abs=0.03)
+    assert np.all(np.abs(skews + model.auv_lag_s) < 0.1)
+    assert np.allclose([r["asv_late_s"] for r in interior], 0.0, atol=0.1)
+    assert np.allclose([r["auv_late_s"] for r in interior], model.auv_lag_s, atol=0.1)
+
+
+def test_estimate_against_ground_truth(flown) -> None:
+    model, analysis = flown
+    evt = analysis.summary["estimate_vs_truth"]
+    for v in ("asv", "auv"):
+        np.testing.assert_allclose(evt[v]["mean_abs_mm"], 1000 * np.abs(model.estimate_error[v]), atol=QUANT_MM / 2)
+    est = analysis.summary["sources"]["estimate"]["deviation"]["auv"]
+    lo, hi = _running_window(model)
+    m = model.state_times()
+    m = m[(m >= lo) & (m <= hi)]
+    dev, _ = _expected_deviation(model, "auv", m)
+    np.testing.assert_allclose(est["mean_abs_mm"], 1000 * np.abs(dev + np.asarray(model.estimate_error["auv"])).mean(axis=0), atol=0.5)
+
+
+def test_tether_and_clearance(flown) -> None:
+    model, analysis = flown
+    lo, hi = _running_window(model)
+    m = np.arange(lo, hi, 0.02)
+    plan = model.data[0]
+    a = model.truth("asv", m) + plan.asv_attach_ned
+    b = model.truth("auv", m) + plan.auv_attach_ned
+    dist = np.linalg.norm(a - b, axis=1)
+    got = analysis.summary["sources"]["truth"]["tether"]
+    assert got["distance_mean_m"] == pytest.approx(dist.mean(), abs=0.005)
+    assert got["distance_max_m"] == pytest.approx(dist.max(), abs=0.01)
+    assert got["slack_min_m"] == pytest.approx(plan.tether_length_m - dist.max(), abs=0.01)
+    assert got["time_above_90pct_s"] == pytest.approx(0.02 * np.sum(dist / plan.tether_length_m > 0.9), abs=0.3)
+    shapes = catenary_batch(a, b, plan.tether_length_m, 64)
+    assert got["tether_obstacle_min_m"] == pytest.approx(plan.world.obstacle_distance(shapes.points[:, 1:-1]).min(), abs=0.02)
+    assert got["tether_seabed_min_m"] == pytest.approx(plan.world.seabed.clearance(shapes.points[:, 1:-1]).min(), abs=0.02)
+    auv_body = plan.world.obstacle_distance(model.truth("auv", m)) - plan.limits["auv"].radius_m
+    assert got["auv_obstacle_min_m"] == pytest.approx(auv_body.min(), abs=0.02)
+
+
+def test_flown_table1_of_a_perfect_flight_is_the_plans(tmp_path) -> None:
+    """Flown exactly as planned, the flown Table I equals coralguide.metrics of the plan."""
+    model = FlightModel(asv_cross_m=0.0, asv_heave_m=0.0, auv_lag_s=0.0, speedup=1.0,
+                        estimate_error={"asv": (0.0, 0.0, 0.0), "auv": (0.0, 0.0, 0.0)})  # fmt: skip
+    path = tmp_path / "perfect.mcap"
+    write_run(path, model, other_telemetry=False)
+    analysis = analyze(load_mcap(path))
+    data = parse_plan(model.plan)
+    want = plan_metrics(data, check_plan(data))
+    got = analysis.summary["sources"]["estimate"]["table1"]
+    for key in ("LASV", "LAUV", "AVGD"):
+        assert got[key] == pytest.approx(want[key], rel=0.01), key
+    for key in ("STDS", "STDU", "STDT"):
+        assert got[key] == pytest.approx(want[key], abs=0.01), key
+    assert got["DOBS"] == pytest.approx(want["DOBS"], abs=0.02)
+    assert got["NC"] == want["NC"] == 0 and got["NT"] == want["NT"] == 0
+    assert got["DURATION"] == pytest.approx(want["DURATION"], abs=0.15)
+    dev = analysis.summary["sources"]["estimate"]["deviation"]
+    assert dev["asv"]["max_3d_mm"] < 1.0 and dev["auv"]["max_3d_mm"] < 1.0
+
+
+def test_replans_judge_each_sample_against_the_plan_in_force(tmp_path) -> None:
+    model = FlightModel(replan_at_s=20.0)
+    path = tmp_path / "replan.mcap"
+    write_run(path, model)
+    analysis = analyze(load_mcap(path))
+    s = analysis.summary
+    assert s["replans"]["RFRQ"] == 1 and len(s["replans"]["events"]) == 1
+    # Plan 1 is plan 0 moved 0.5 m north: judged against plan 0, the ASV would be ~0.5 m off.
+    asv = s["sources"]["truth"]["deviation"]["asv"]
+    assert asv["max_3d_mm"] < 1000 * np.hypot(0.3, 0.05) + QUANT_MM
+    rows = s["sources"]["truth"]["arrivals"]["waypoints"]
+    assert any(r["plan_id"] == 1 and "skew_s" in r for r in rows)
+
+
+def test_a_run_without_ground_truth_is_judged_by_its_estimate(tmp_path) -> None:
+    from logs.recorder import RunRecorder
+    from run_samples import snapshot
+
+    model = FlightModel()
+    path = tmp_path / "no-truth.mcap"
+    with RunRecorder.open(path) as rec:
+        rec.write_plan(model.plan, int(model.log_ns(MISSION0_S)) - 1)
+        for m in model.state_times():
+            rec.write_state(snapshot(model, float(m), 0), int(model.log_ns(m)))
+    s = analyze(load_mcap(path)).summary
+    assert set(s["sources"]) == {"estimate"} and s["estimate_vs_truth"] is None
+    assert s["sources"]["estimate"]["deviation"]["auv"]["samples"] > 400
