@@ -117,7 +117,7 @@ def analyze(run: RunData, *, plan_start_unix_s: float | None = None) -> Analysis
         "flown_s": round(flown_s, 3),
         "states": dict(Counter(run.states.state.tolist())) if run.states is not None else None,
         "replans": _replans(run),
-        "planned_table1": {k: first.metrics.get(k) for k in ("LASV", "LAUV", "NC", "NT", "AVGD", "STDS", "STDU", "STDT", "DOBS", "DURATION")},
+        "planned_table1": {k: (round(first.metrics[k], 3) if isinstance(first.metrics.get(k), float) else first.metrics.get(k)) for k in ("LASV", "LAUV", "NC", "NT", "AVGD", "STDS", "STDU", "STDT", "DOBS", "DURATION")},
         "sources": {name: src.summary for name, src in result.sources.items()},
         "estimate_vs_truth": evt or None,
     }  # fmt: skip

@@ -3,11 +3,12 @@
 A vehicle arrives at waypoint ``i`` when it crosses the plane through the waypoint
 perpendicular to its planned direction there (the planned velocity at the waypoint,
 or the direction it comes from when the plan stops there), first upward crossing among
-its samples whose plan time lies within the neighbouring waypoints' times (at most
-``WINDOW_S`` either side; no limit after the last waypoint). The crossing instant is
+its samples whose plan time lies from the previous waypoint's time (at most ``WINDOW_S``
+before) to ``WINDOW_S`` after (no limit after the last waypoint). The crossing instant is
 interpolated between the two samples around it, on the mission clock and the plan
 clock. A vehicle that stops short of a final waypoint "arrives" at its closest
-approach (the first sample within ``CLOSE_M`` of its closest distance). The first
+approach (the first sample within ``CLOSE_M`` of its closest distance); one still
+closing in when the plan's samples end has not arrived. The first
 waypoint (the start) is not an arrival.
 
 Skew is ``arrival(ASV) - arrival(AUV)`` in mission seconds (positive: the AUV was
@@ -36,8 +37,7 @@ def _direction(curves: PlanCurves, vehicle: str, t_s: float) -> np.ndarray | Non
     return back[0] / length if length > 1e-3 else None
 
 
-def _arrival(samples: Samples, sel: np.ndarray, waypoint: np.ndarray, direction: np.ndarray, last: bool) -> tuple[float, float] | None:
-    idx = np.flatnonzero(sel)
+def _arrival(samples: Samples, idx: np.ndarray, waypoint: np.ndarray, direction: np.ndarray, last: bool) -> tuple[float, float] | None:
     if idx.size == 0:
         return None
     s = (samples.position_ned[idx] - waypoint) @ direction
@@ -52,27 +52,43 @@ def _arrival(samples: Samples, sel: np.ndarray, waypoint: np.ndarray, direction:
     if not last:
         return None
     dist = np.linalg.norm(samples.position_ned[idx] - waypoint, axis=1)
+    if int(np.argmin(dist)) == len(dist) - 1 and len(dist) > 1 and dist[-1] < dist[-2] - 1e-4:
+        return None  # still closing in when the samples end: it did not arrive while flying the plan
     k = idx[int(np.flatnonzero(dist <= dist.min() + CLOSE_M)[0])]
     return float(samples.mission_s[k]), float(samples.plan_time_s[k])
+
+
+def _by_plan(s: Samples) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per plan id: sample indices in time order, and their plan times made non-decreasing
+    (for window look-ups by bisection)."""
+    out = {}
+    for pid in np.unique(s.plan_id).tolist():
+        idx = np.flatnonzero(s.plan_id == pid)
+        out[int(pid)] = (idx, np.maximum.accumulate(s.plan_time_s[idx]))
+    return out
 
 
 def arrivals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict[str, Any]:
     """Per waypoint arrivals and skew, with a summary (mean and largest |skew|)."""
     rows: list[dict[str, Any]] = []
+    lookup = {v: _by_plan(s) for v, s in samples.items()}
     for pid, c in sorted(curves.items()):
         wt = c.plan.waypoint_t_s
         for i in range(1, len(wt)):
             row: dict[str, Any] = {"plan_id": pid, "index": i, "t_s": round(float(wt[i]), 3)}
             last = i == len(wt) - 1
             lo = wt[i] - min(wt[i] - wt[i - 1], WINDOW_S)
-            hi = np.inf if last else wt[i] + min(wt[i + 1] - wt[i], WINDOW_S)
+            hi = np.inf if last else wt[i] + WINDOW_S
             got = {}
             for v, s in samples.items():
+                if pid not in lookup[v]:
+                    continue
                 direction = _direction(c, v, float(wt[i]))
                 if direction is None:
                     continue
-                sel = (s.plan_id == pid) & (s.plan_time_s >= lo) & (s.plan_time_s <= hi)
-                hit = _arrival(s, sel, c.plan.waypoints[v][i], direction, last)
+                idx, tau = lookup[v][pid]
+                window = idx[np.searchsorted(tau, lo, side="left") : np.searchsorted(tau, hi, side="right")]
+                hit = _arrival(s, window, c.plan.waypoints[v][i], direction, last)
                 if hit is not None:
                     got[v] = hit
                     row[f"{v}_late_s"] = round(hit[1] - float(wt[i]), 3)

@@ -5,9 +5,9 @@ Decoding uses pymavlink's ArduPilot dialect (a superset of common, MAVLink 1 and
 
 from __future__ import annotations
 
-import json
-import math
 from typing import Any
+
+import orjson
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -37,14 +37,13 @@ def is_decoded(msg: Any) -> bool:
     return msg is not None and not msg.get_type().startswith(_UNDECODABLE)
 
 
-def _clean(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
+def _bytes_to_list(value: Any) -> Any:
     if isinstance(value, (bytes, bytearray)):
         return list(value)
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    return value
+    tolist = getattr(value, "tolist", None)  # numpy values a caller put into a message
+    if tolist is not None:
+        return tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON-able")
 
 
 def message_dict(msg: Any) -> dict[str, Any]:
@@ -58,11 +57,7 @@ def message_dict(msg: Any) -> dict[str, Any]:
 
 def message_json(msg: Any) -> bytes:
     """Strict JSON of a decoded message (NaN and infinities as null, byte arrays as lists)."""
-    data = message_dict(msg)
-    try:
-        return json.dumps(data, allow_nan=False, separators=(",", ":")).encode()
-    except (ValueError, TypeError):
-        return json.dumps({k: _clean(v) for k, v in data.items()}, allow_nan=False, separators=(",", ":")).encode()
+    return orjson.dumps(message_dict(msg), default=_bytes_to_list, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
 def vehicle_time_ns(msg: Any) -> int | None:

@@ -24,13 +24,14 @@ given: its owner does.
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import threading
 import time
 from pathlib import Path
 from typing import IO, Any, Callable
+
+import orjson
 
 from logs import mavlink_codec, scene
 from logs.channels import ChannelSpec, SchemaSpec, Sink
@@ -69,29 +70,19 @@ class RecorderError(RuntimeError):
 
 
 def _json_default(value: Any) -> Any:
-    tolist = getattr(value, "tolist", None)  # numpy arrays and scalars
+    tolist = getattr(value, "tolist", None)  # numpy arrays (non-contiguous ones too) and scalars
     if tolist is not None:
         return tolist()
+    if isinstance(value, (bytes, bytearray)):
+        return list(value)
+    if isinstance(value, (set, frozenset)):
+        return sorted(value)
     raise TypeError(f"{type(value).__name__} is not JSON-able")
 
 
-def _nan_to_null(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _nan_to_null(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_nan_to_null(v) for v in value]
-    tolist = getattr(value, "tolist", None)
-    return _nan_to_null(tolist()) if tolist is not None else value
-
-
 def to_json_bytes(data: Any) -> bytes:
-    """Strict JSON (NaN and infinities become null; numpy arrays become lists)."""
-    try:
-        return json.dumps(data, allow_nan=False, separators=(",", ":"), default=_json_default).encode()
-    except ValueError:
-        return json.dumps(_nan_to_null(data), allow_nan=False, separators=(",", ":"), default=_json_default).encode()
+    """Strict JSON with orjson (NaN and infinities become null; numpy arrays become lists)."""
+    return orjson.dumps(data, default=_json_default, option=orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS)
 
 
 def _finite(value: Any) -> bool:

@@ -9,13 +9,13 @@ plan-frame NED metres; geodetic positions are mapped with pymap3d from plan 0's 
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 import pymap3d
 
 from coralguide.planfile import PlanData, parse_plan
@@ -67,10 +67,12 @@ class RunData:
         return self.plans[min(self.plans)].scenario if self.plans else ""
 
 
+_NUMBERS = (int, float)
+
+
 def _num(value: Any) -> float:
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
-        return float(value)
-    return math.nan
+    """A JSON number as a float; NaN for null, booleans, strings and the like."""
+    return float(value) if value.__class__ in _NUMBERS else math.nan
 
 
 def _vec(value: Any) -> tuple[float, float, float]:
@@ -88,63 +90,64 @@ def geodetic_to_plan(lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray
     return np.column_stack([n, e, d])
 
 
-def _sorted_track(log_ns: list[int], positions: list, velocities: list | None) -> Track:
-    t = np.asarray(log_ns, dtype=np.int64)
+def sim_state_row(log_ns: int, f: dict[str, Any]) -> tuple[float, ...]:
+    """(log_ns, lat_deg, lon_deg, alt_m, vn, ve, vd) of a decoded SIM_STATE (1e-7 degree
+    integers when the sender filled them: float32 degrees alone are good to ~0.5 m)."""
+    la, lo = f.get("lat_int") or 0, f.get("lon_int") or 0
+    if isinstance(la, int) and isinstance(lo, int) and (la or lo):
+        lat, lon = la * 1e-7, lo * 1e-7
+    else:
+        lat, lon = _num(f.get("lat")), _num(f.get("lon"))
+    return (log_ns, lat, lon, _num(f.get("alt")), _num(f.get("vn")), _num(f.get("ve")), _num(f.get("vd")))
+
+
+def global_position_row(log_ns: int, f: dict[str, Any]) -> tuple[float, ...]:
+    """(log_ns, lat_deg, lon_deg, alt_m, vn, ve, vd) of a GLOBAL_POSITION_INT (1e-7 deg, mm, cm/s)."""
+    return (log_ns, _num(f.get("lat")) * 1e-7, _num(f.get("lon")) * 1e-7, _num(f.get("alt")) * 1e-3,
+            _num(f.get("vx")) / 100, _num(f.get("vy")) / 100, _num(f.get("vz")) / 100)  # fmt: skip
+
+
+def geodetic_track(rows: list[tuple[float, ...]], origin: dict[str, float]) -> Track:
+    """A track from (log_ns, lat, lon, alt, vn, ve, vd) rows, in the plan frame; rows without a position dropped."""
+    if not rows:
+        return Track(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
+    t = np.array([r[0] for r in rows], dtype=np.int64)
+    a = np.array([r[1:] for r in rows], float)
     order = np.argsort(t, kind="stable")
-    p = np.asarray(positions, float).reshape(-1, 3)[order]
-    v = np.asarray(velocities, float).reshape(-1, 3)[order] if velocities is not None else None
-    return Track(t[order], p, v)
+    t, a = t[order], a[order]
+    pos = geodetic_to_plan(a[:, 0], a[:, 1], a[:, 2], origin)
+    ok = np.all(np.isfinite(pos), axis=1)
+    return Track(t[ok], pos[ok], a[ok, 3:6])
 
 
-def truth_track(rows: list[tuple[int, dict[str, Any]]], origin: dict[str, float]) -> Track:
-    """Ground truth from decoded SIM_STATE dicts (1e-7 degree integers when present)."""
-    t, lat, lon, alt, vel = [], [], [], [], []
-    for log_ns, f in rows:
-        la, lo = f.get("lat_int") or 0, f.get("lon_int") or 0
-        if la or lo:
-            la, lo = la * 1e-7, lo * 1e-7
-        else:
-            la, lo = _num(f.get("lat")), _num(f.get("lon"))
-        t.append(log_ns)
-        lat.append(la)
-        lon.append(lo)
-        alt.append(_num(f.get("alt")))
-        vel.append((_num(f.get("vn")), _num(f.get("ve")), _num(f.get("vd"))))
-    track = _sorted_track(t, geodetic_to_plan(np.array(lat), np.array(lon), np.array(alt), origin), vel)
-    ok = np.all(np.isfinite(track.position_ned), axis=1)
-    return Track(track.log_ns[ok], track.position_ned[ok], track.velocity_ned[ok] if track.velocity_ned is not None else None)
-
-
-def autopilot_track(rows: list[tuple[int, dict[str, Any]]], origin: dict[str, float]) -> Track:
-    """The autopilot's position (GLOBAL_POSITION_INT: 1e-7 degrees, mm AMSL, cm/s)."""
-    t = [r[0] for r in rows]
-    lat = np.array([_num(f.get("lat")) * 1e-7 for _, f in rows])
-    lon = np.array([_num(f.get("lon")) * 1e-7 for _, f in rows])
-    alt = np.array([_num(f.get("alt")) * 1e-3 for _, f in rows])
-    vel = [(_num(f.get("vx")) / 100, _num(f.get("vy")) / 100, _num(f.get("vz")) / 100) for _, f in rows]
-    track = _sorted_track(t, geodetic_to_plan(lat, lon, alt, origin), vel)
-    ok = np.all(np.isfinite(track.position_ned), axis=1)
-    return Track(track.log_ns[ok], track.position_ned[ok], track.velocity_ned[ok])  # type: ignore[index]
-
-
-def _states(rows: list[tuple[int, dict[str, Any]]]) -> StateSeries:
-    rows.sort(key=lambda r: r[0])
-    n = len(rows)
-    log_ns = np.array([r[0] for r in rows], dtype=np.int64)
-    vt = np.array([_num(s.get("vehicle_time_s")) for _, s in rows])
-    pid = np.array([int(s["plan_id"]) if isinstance(s.get("plan_id"), int) and not isinstance(s.get("plan_id"), bool) else -1 for _, s in rows], dtype=np.int64)
-    tau = np.array([_num(s.get("plan_time_s")) for _, s in rows])
-    state = np.array([str(s.get("state") or "") for _, s in rows], dtype=object)
-    replans = np.array([int(s["replans"]) if isinstance(s.get("replans"), int) else -1 for _, s in rows], dtype=np.int64)
-    estimate = {}
+def state_row(log_ns: int, s: dict[str, Any]) -> tuple[Any, ...]:
+    """The fields the analysis reads from one snapshot, compactly (the dict is not kept)."""
+    pid, replans = s.get("plan_id"), s.get("replans")
+    row: list[Any] = [log_ns, _num(s.get("vehicle_time_s")), pid if isinstance(pid, int) and not isinstance(pid, bool) else -1,
+                      _num(s.get("plan_time_s")), str(s.get("state") or ""), replans if isinstance(replans, int) and not isinstance(replans, bool) else -1]  # fmt: skip
+    vehicles = s.get("vehicles") if isinstance(s.get("vehicles"), dict) else {}
     for v in VEHICLES:
-        pos = np.full((n, 3), np.nan)
-        vel = np.full((n, 3), np.nan)
-        for i, (_, s) in enumerate(rows):
-            entry = (s.get("vehicles") or {}).get(v)
-            if isinstance(entry, dict) and isinstance(entry.get("estimate"), dict):
-                pos[i] = _vec(entry["estimate"].get("position_ned"))
-                vel[i] = _vec(entry["estimate"].get("velocity_ned"))
+        entry = vehicles.get(v)
+        est = entry.get("estimate") if isinstance(entry, dict) else None
+        if isinstance(est, dict):
+            row += [*_vec(est.get("position_ned")), *_vec(est.get("velocity_ned"))]
+        else:
+            row += [math.nan] * 6
+    return tuple(row)
+
+
+def _states(rows: list[tuple[Any, ...]]) -> StateSeries:
+    rows.sort(key=lambda r: r[0])
+    log_ns = np.array([r[0] for r in rows], dtype=np.int64)
+    vt = np.array([r[1] for r in rows], float)
+    pid = np.array([r[2] for r in rows], dtype=np.int64)
+    tau = np.array([r[3] for r in rows], float)
+    state = np.array([r[4] for r in rows], dtype=object)
+    replans = np.array([r[5] for r in rows], dtype=np.int64)
+    est = np.array([r[6:] for r in rows], float).reshape(len(rows), 12)
+    estimate = {}
+    for k, v in enumerate(VEHICLES):
+        pos, vel = est[:, 6 * k : 6 * k + 3], est[:, 6 * k + 3 : 6 * k + 6]
         ok = np.all(np.isfinite(pos), axis=1)
         estimate[v] = Track(log_ns[ok], pos[ok], vel[ok])
     return StateSeries(log_ns, vt, pid, tau, state, replans, estimate)
@@ -157,35 +160,43 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
     sim_topics = {decoded_topic(v, "rx", "SIM_STATE"): v for v in VEHICLES}
     gpi_topics = {decoded_topic(v, "rx", "GLOBAL_POSITION_INT"): v for v in VEHICLES}
     plans_raw: dict[int, tuple[int, dict[str, Any]]] = {}
-    state_rows: list[tuple[int, dict[str, Any]]] = []
+    state_rows: list[tuple[Any, ...]] = []
     events: list[dict[str, Any]] = []
     sim_rows: dict[str, list] = {v: [] for v in VEHICLES}
     gpi_rows: dict[str, list] = {v: [] for v in VEHICLES}
     bad_json = 0
     with LogReader(path) as reader:
-        wanted = [PLAN_TOPIC, STATE_TOPIC, EVENTS_TOPIC, *sim_topics, *gpi_topics]
-        for message in reader.messages(wanted):
-            try:
-                data = json.loads(message.data)
-            except ValueError:
-                bad_json += 1
-                continue
-            if not isinstance(data, dict):
-                bad_json += 1
-                continue
-            topic = message.topic
-            if topic == STATE_TOPIC:
-                state_rows.append((message.log_time_ns, data))
-            elif topic in sim_topics:
-                sim_rows[sim_topics[topic]].append((message.log_time_ns, data))
-            elif topic in gpi_topics:
-                gpi_rows[gpi_topics[topic]].append((message.log_time_ns, data))
-            elif topic == PLAN_TOPIC:
-                pid = data.get("plan_id")
-                if isinstance(pid, int) and isinstance(data.get("plan"), dict):
-                    plans_raw[pid] = (message.log_time_ns, data["plan"])
-            elif topic == EVENTS_TOPIC:
-                events.append({**data, "_log_ns": message.log_time_ns})
+
+        def read(topics: list[str]) -> None:
+            nonlocal bad_json
+            for message in reader.messages(topics):
+                try:
+                    data = orjson.loads(message.data)
+                except orjson.JSONDecodeError:
+                    bad_json += 1
+                    continue
+                if not isinstance(data, dict):
+                    bad_json += 1
+                    continue
+                topic = message.topic
+                if topic == STATE_TOPIC:
+                    state_rows.append(state_row(message.log_time_ns, data))
+                elif topic in sim_topics:
+                    sim_rows[sim_topics[topic]].append(sim_state_row(message.log_time_ns, data))
+                elif topic in gpi_topics:
+                    gpi_rows[gpi_topics[topic]].append(global_position_row(message.log_time_ns, data))
+                elif topic == PLAN_TOPIC:
+                    pid = data.get("plan_id")
+                    if isinstance(pid, int) and isinstance(data.get("plan"), dict):
+                        plans_raw[pid] = (message.log_time_ns, data["plan"])
+                elif topic == EVENTS_TOPIC:
+                    events.append({**data, "_log_ns": message.log_time_ns})
+
+        # The mission chunks first; the autopilots' positions only when the executor's estimates are missing.
+        read([PLAN_TOPIC, STATE_TOPIC, EVENTS_TOPIC])
+        states = _states(state_rows) if state_rows else None
+        has_estimates = states is not None and all(len(states.estimate[v]) for v in VEHICLES)
+        read([*sim_topics] + ([] if has_estimates else [*gpi_topics]))
         warnings = list(reader.warnings)
         metadata = dict(reader.metadata)
         topics_seen = reader.topics()
@@ -206,8 +217,8 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
     events.sort(key=lambda e: e["_log_ns"])
     return RunData(
         source=source, kind="mcap", plans=plans, plan_log_ns=plan_log_ns,
-        states=_states(state_rows) if state_rows else None,
-        truth={v: truth_track(rows, origin) for v, rows in sim_rows.items() if rows},
-        autopilot={v: autopilot_track(rows, origin) for v, rows in gpi_rows.items() if rows},
+        states=states,
+        truth={v: geodetic_track(rows, origin) for v, rows in sim_rows.items() if rows},
+        autopilot={v: geodetic_track(rows, origin) for v, rows in gpi_rows.items() if rows},
         events=events, metadata=metadata, warnings=warnings,
     )  # fmt: skip

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from coralguide.planfile import PlanData
 from logs.reader import LogFileError
-from logs.rundata import RunData, autopilot_track, truth_track
+from logs.rundata import RunData, geodetic_track, global_position_row, sim_state_row
 
 DEFAULT_SYSIDS = {"auv": 1, "asv": 2}
 _PLAUSIBLE_US = (946_684_800 * 10**6, 4_102_444_800 * 10**6)  # years 2000 to 2100
@@ -65,7 +65,8 @@ def load_tlog(path: str | Path, plan: PlanData, sysids: dict[str, int] | None = 
                 others[sysid] = others.get(sysid, 0) + 1
                 continue
             if kind in rows:
-                rows[kind][vehicle].append((int(round(msg._timestamp * 1e9)), msg.to_dict()))
+                make_row = sim_state_row if kind == "SIM_STATE" else global_position_row
+                rows[kind][vehicle].append(make_row(int(round(msg._timestamp * 1e9)), msg.to_dict()))
         leftover = conn.mav.buf_len()
     finally:
         conn.close()
@@ -83,7 +84,7 @@ def load_tlog(path: str | Path, plan: PlanData, sysids: dict[str, int] | None = 
         warnings.append(f"{source}: no position of the {' and '.join(m.upper() for m in missing)} "
                         f"(system id {', '.join(str(ids[m]) for m in missing)}); {hint}")  # fmt: skip
     origin = plan.origin
-    truth = {v: truth_track(r, origin) for v, r in rows["SIM_STATE"].items() if r}
-    autopilot = {v: autopilot_track(r, origin) for v, r in rows["GLOBAL_POSITION_INT"].items() if r}
+    truth = {v: geodetic_track(r, origin) for v, r in rows["SIM_STATE"].items() if r}
+    autopilot = {v: geodetic_track(r, origin) for v, r in rows["GLOBAL_POSITION_INT"].items() if r}
     return RunData(source=source, kind="tlog", plans={0: plan}, plan_log_ns={0: 0}, states=None, truth=truth,
                    autopilot=autopilot, warnings=warnings)  # fmt: skip

@@ -130,11 +130,23 @@ class FlightModel:
         vel = self.plan_velocity("asv", pid, tau)
         speed = np.hypot(vel[:, 0], vel[:, 1])
         right = np.zeros((len(tau), 2))
-        last = np.array([0.0, 1.0])
-        for i in range(len(tau)):
-            if speed[i] > 1e-3:
-                last = np.array([-vel[i, 1], vel[i, 0]]) / speed[i]
-            right[i] = last
+        for k, d in self.data.items():
+            sel = pid == k
+            # Where the plan stands still: the direction of its nearest moving sample before
+            # (or, before it first moves, after); a function of the plan time alone.
+            pv = d.velocity["asv"]
+            ps = np.hypot(pv[:, 0], pv[:, 1])
+            normals = np.where(ps[:, None] > 1e-3, np.column_stack([-pv[:, 1], pv[:, 0]]) / np.maximum(ps, 1e-12)[:, None], np.nan)
+            moving = np.flatnonzero(ps > 1e-3)
+            filled = normals.copy()
+            filled[: moving[0]] = normals[moving[0]]
+            for i in range(moving[0] + 1, len(filled)):
+                if not np.isfinite(filled[i, 0]):
+                    filled[i] = filled[i - 1]
+            idx = np.clip(np.searchsorted(d.t_s, tau[sel], side="right") - 1, 0, len(filled) - 1)
+            right[sel] = filled[idx]
+        live = speed > 1e-3
+        right[live] = np.column_stack([-vel[live, 1], vel[live, 0]]) / speed[live, None]
         heave = self.asv_heave_m * np.sin(2 * math.pi * tau / self.heave_period_s)
         return np.column_stack([self.asv_cross_m * right, heave])
 
