@@ -10,17 +10,22 @@ recorder tees into it::
 It binds to 127.0.0.1 unless told otherwise. Every channel is served except the raw
 MAVLink bytes (schemaless, which no Foxglove panel can show; their decoded form is
 served). Sending never blocks the recorder: each client has a bounded backlog and the
-oldest messages are dropped for a slow client.
+oldest messages are dropped for a slow client. Topics written once per plan (the plan,
+the world's and the plan's scenes) are latched: a client that subscribes later gets
+the last message at once.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from logs.channels import ChannelSpec
+from logs.topics import PLAN_TOPIC, SCENE_PLAN_TOPIC, SCENE_WORLD_TOPIC
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
+LATCHED_TOPICS = frozenset({PLAN_TOPIC, SCENE_WORLD_TOPIC, SCENE_PLAN_TOPIC})
 
 
 class LiveServerError(RuntimeError):
@@ -50,12 +55,21 @@ class LiveServer:
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, *, name: str = "CoralGuide",
                  backlog_messages: int = 1024) -> None:  # fmt: skip
         import foxglove
+        from foxglove.websocket import ServerListener
 
         self._foxglove = foxglove
         self._context = foxglove.Context()
+        self._latched: dict[str, tuple[Any, bytes, int]] = {}  # topic -> (channel, last message, its log time)
+        self._lock = threading.Lock()
+        server = self
+
+        class _Listener(ServerListener):
+            def on_subscribe(self, client: Any, channel: Any) -> None:
+                server._replay(channel.topic)
+
         try:
             self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
-                                                 message_backlog_size=backlog_messages)  # fmt: skip
+                                                 message_backlog_size=backlog_messages, server_listener=_Listener())  # fmt: skip
         except Exception as exc:  # the SDK raises its own RuntimeError types
             raise LiveServerError(f"cannot serve the live view on {host}:{port} ({exc}); pick another --foxglove HOST:PORT") from None
         self.host = host
@@ -84,8 +98,21 @@ class LiveServer:
         return channel
 
     def write(self, handle: Any, log_time_ns: int, publish_time_ns: int, data: bytes) -> None:
-        if not self._closed:
-            handle.log(data, log_time=log_time_ns)
+        if self._closed:
+            return
+        topic = handle.topic()
+        if topic in LATCHED_TOPICS:
+            with self._lock:
+                self._latched[topic] = (handle, data, log_time_ns)
+        handle.log(data, log_time=log_time_ns)
+
+    def _replay(self, topic: str) -> None:
+        """A client subscribed: send it (and the others, harmlessly) the last latched message."""
+        with self._lock:
+            latched = self._latched.get(topic)
+        if latched is not None and not self._closed:
+            channel, data, log_time_ns = latched
+            channel.log(data, log_time=log_time_ns)
 
     def close(self) -> None:
         """Stop serving; idempotent."""

@@ -73,6 +73,29 @@ def test_a_websocket_client_receives_poses_live(tmp_path: Path) -> None:
     assert "/mavlink/auv/rx/HEARTBEAT" in advertised and "/mavlink/auv/rx" not in advertised  # raw bytes are not served
 
 
+async def _late_subscriber(url: str) -> bytes:
+    async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=TIMEOUT_S) as ws:
+        advertised = {c["topic"]: c for c in (await _next_json(ws, "advertise"))["channels"]}
+        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 3, "channelId": advertised["/scene/world"]["id"]}]}))
+        while True:
+            message = await asyncio.wait_for(ws.recv(), TIMEOUT_S)
+            if isinstance(message, bytes) and message[0] == 0x01:
+                return message[13:]
+
+
+def test_a_client_that_connects_later_gets_the_world_and_plan(tmp_path: Path) -> None:
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+    from run_samples import planned
+
+    plan = planned("bop")
+    with LiveServer(port=0) as live, RunRecorder.open(tmp_path / "late.mcap", live=live) as rec:
+        rec.write_plan(plan, T0)  # written once, before anyone watches
+        data = asyncio.run(asyncio.wait_for(_late_subscriber(live.url), 4 * TIMEOUT_S))
+    scene = SceneUpdate.FromString(data)
+    obstacles = next(e for e in scene.entities if e.id == "world/obstacles")
+    assert len(obstacles.cubes) + len(obstacles.cylinders) + len(obstacles.spheres) == len(plan["obstacles"])
+
+
 def test_endpoint_parsing_defaults_to_loopback() -> None:
     assert parse_endpoint(None) == ("127.0.0.1", 8765)
     assert parse_endpoint("9000") == ("127.0.0.1", 9000)
