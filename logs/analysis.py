@@ -16,7 +16,6 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
 
 from coralguide.planfile import VEHICLES
 from logs.align import plan_start_ns
@@ -28,6 +27,11 @@ from logs.reader import LogFileError
 from logs.rundata import RunData, Track
 
 SOURCES = ("truth", "estimate")
+TABLE1_KEYS = ("LASV", "LAUV", "NC", "NT", "AVGD", "STDS", "STDU", "STDT", "DOBS", "DURATION")
+
+
+def _rounded(value: Any) -> Any:
+    return round(value, 3) if isinstance(value, float) else value
 
 
 @dataclass
@@ -113,11 +117,12 @@ def analyze(run: RunData, *, plan_start_unix_s: float | None = None) -> Analysis
         "warnings": list(run.warnings),
         "plan_clock": clock_source,
         "plan_start_unix_s": round(float(clock.log_ns[0]) / 1e9, 3) if run.states is None or plan_start_unix_s is not None else None,
-        "plans": [{"plan_id": pid, "duration_s": round(float(p.t_s[-1]), 3), "waypoints": int(len(p.waypoint_t_s))} for pid, p in sorted(run.plans.items())],
+        "plans": [{"plan_id": pid, "duration_s": round(float(p.t_s[-1]), 3), "waypoints": int(len(p.waypoint_t_s))}
+                  for pid, p in sorted(run.plans.items())],
         "flown_s": round(flown_s, 3),
         "states": dict(Counter(run.states.state.tolist())) if run.states is not None else None,
         "replans": _replans(run),
-        "planned_table1": {k: (round(first.metrics[k], 3) if isinstance(first.metrics.get(k), float) else first.metrics.get(k)) for k in ("LASV", "LAUV", "NC", "NT", "AVGD", "STDS", "STDU", "STDT", "DOBS", "DURATION")},
+        "planned_table1": {k: _rounded(first.metrics.get(k)) for k in TABLE1_KEYS},
         "sources": {name: src.summary for name, src in result.sources.items()},
         "estimate_vs_truth": evt or None,
     }  # fmt: skip

@@ -19,7 +19,7 @@ from typing import IO
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from logs.channels import ChannelSpec
+from logs.channels import ChannelSpec, SchemaSpec
 from logs.topics import ChunkGroup
 
 PROFILE = "coralguide"

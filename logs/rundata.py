@@ -123,8 +123,8 @@ def geodetic_track(rows: list[tuple[float, ...]], origin: dict[str, float]) -> T
 def state_row(log_ns: int, s: dict[str, Any]) -> tuple[Any, ...]:
     """The fields the analysis reads from one snapshot, compactly (the dict is not kept)."""
     pid, replans = s.get("plan_id"), s.get("replans")
-    row: list[Any] = [log_ns, _num(s.get("vehicle_time_s")), pid if isinstance(pid, int) and not isinstance(pid, bool) else -1,
-                      _num(s.get("plan_time_s")), str(s.get("state") or ""), replans if isinstance(replans, int) and not isinstance(replans, bool) else -1]  # fmt: skip
+    row: list[Any] = [log_ns, _num(s.get("vehicle_time_s")), pid if pid.__class__ is int else -1,
+                      _num(s.get("plan_time_s")), str(s.get("state") or ""), replans if replans.__class__ is int else -1]
     vehicles = s.get("vehicles") if isinstance(s.get("vehicles"), dict) else {}
     for v in VEHICLES:
         entry = vehicles.get(v)
