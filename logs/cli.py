@@ -55,7 +55,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
         except Exception as exc:  # a damaged file must not end in a traceback
             print(f"coralguide analyze: error: {path}: cannot be analysed ({type(exc).__name__}: {exc}); "
-                  "the file may be damaged: check it with `mcap doctor` or re-record it", file=sys.stderr)  # fmt: skip
+                  "the file may be damaged", file=sys.stderr)  # fmt: skip
             return EXIT_BAD_INPUT
     summaries = [r.summary for r in results]
     if args.json:  # the table shows its warnings; JSON output gets them on stderr too

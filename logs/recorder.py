@@ -154,11 +154,20 @@ class RunRecorder:
             stream.close()
             raise
         record = {**_versions(), "command_line": " ".join(sys.argv), "started_unix_s": f"{time.time():.3f}"}
-        for key, value in (metadata or {}).items():
-            record[str(key)] = value if isinstance(value, str) else to_json_bytes(value).decode()
-        with rec._lock:
-            rec._writer.add_metadata("coralguide", record)
-            rec._writer.flush()  # the header is on disk from the start
+        try:
+            for key, value in (metadata or {}).items():
+                record[str(key)] = value if isinstance(value, str) else to_json_bytes(value).decode()
+            with rec._lock:
+                rec._writer.add_metadata("coralguide", record)
+                rec._writer.flush()  # the header is on disk from the start
+        except OSError as exc:
+            rec._error = exc
+            rec.close()
+            raise RecorderError(f"{p}: cannot write the run log ({exc.strerror or exc}); choose another place with free space") from None
+        except BaseException:
+            rec._error = RecorderError("metadata")
+            rec.close()
+            raise
         return rec
 
     # -- channels -------------------------------------------------------------------
@@ -346,11 +355,20 @@ class RunRecorder:
             if self._closed:
                 return
             self._closed = True
+            failed = self._error
             try:
-                if self._error is None:
+                if failed is None:
                     self._writer.finish()
+            except OSError as exc:
+                failed = exc
+                raise RecorderError(f"{self.path}: the log could not be finished ({exc.strerror or exc}); "
+                                    "what was flushed before is readable") from None  # fmt: skip
             finally:
-                self._stream.close()
+                try:
+                    self._stream.close()
+                except OSError:
+                    if failed is None:
+                        raise
 
     def __enter__(self) -> RunRecorder:
         return self

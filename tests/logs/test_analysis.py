@@ -166,3 +166,23 @@ def test_a_run_without_ground_truth_is_judged_by_its_estimate(tmp_path) -> None:
     s = analyze(load_mcap(path)).summary
     assert set(s["sources"]) == {"estimate"} and s["estimate_vs_truth"] is None
     assert s["sources"]["estimate"]["deviation"]["auv"]["samples"] > 400
+
+
+def test_a_run_that_never_flew_its_plan_says_so(tmp_path) -> None:
+    from logs.recorder import RunRecorder
+    from logs.report import format_report
+    from run_samples import snapshot
+
+    model = FlightModel()
+    path = tmp_path / "preflight.mcap"
+    with RunRecorder.open(path) as rec:
+        rec.write_plan(model.plan, int(model.log_ns(MISSION0_S)) - 1)
+        for m in model.state_times()[:30]:
+            s = snapshot(model, float(m), 0)
+            s["state"] = "preflight"
+            rec.write_state(s, int(model.log_ns(m)))
+    s = analyze(load_mcap(path)).summary
+    assert s["flown_s"] == 0.0 and any("never flown" in w for w in s["warnings"])
+    assert s["sources"]["estimate"]["deviation"]["auv"] is None and s["sources"]["estimate"]["tether"] is None
+    text = format_report(s)
+    assert "never flown" in text and "  AUV north mean / max" in text

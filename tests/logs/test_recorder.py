@@ -234,3 +234,11 @@ def test_a_planner_plan_is_recorded_as_the_plan_file_dict(tmp_path: Path) -> Non
     (_, _, msg), = _messages(path, ["/plan"])
     data = parse_plan(json.loads(msg.data)["plan"], "from the log")
     assert data.scenario == "bop" and len(data.t_s) == len(planned("bop")["t"])
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_a_full_disk_is_a_clear_error_and_leaves_no_thread() -> None:
+    before = threading.active_count()
+    with pytest.raises(RecorderError, match="/dev/full: cannot write the run log"):
+        RunRecorder.open("/dev/full")
+    assert threading.active_count() == before
