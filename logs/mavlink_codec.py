@@ -5,6 +5,8 @@ Decoding uses pymavlink's ArduPilot dialect (a superset of common, MAVLink 1 and
 
 from __future__ import annotations
 
+from functools import lru_cache
+from operator import attrgetter
 from typing import Any
 
 import orjson
@@ -46,13 +48,17 @@ def _bytes_to_list(value: Any) -> Any:
     raise TypeError(f"{type(value).__name__} is not JSON-able")
 
 
+@lru_cache(maxsize=None)
+def _fields_of(msg_class: type) -> tuple[tuple[str, ...], Any]:
+    names = tuple(msg_class.fieldnames)
+    return ("mavpackettype", "_sysid", "_compid", *names), attrgetter(*names) if len(names) > 1 else (lambda m, n=names[0]: (getattr(m, n),))
+
+
 def message_dict(msg: Any) -> dict[str, Any]:
     """The message's fields, with ``mavpackettype`` and the sender's ``_sysid`` / ``_compid``."""
+    keys, getter = _fields_of(type(msg))
     header = msg.get_header()
-    out: dict[str, Any] = {"mavpackettype": msg.get_type(), "_sysid": header.srcSystem, "_compid": header.srcComponent}
-    for name in msg._fieldnames:
-        out[name] = getattr(msg, name)
-    return out
+    return dict(zip(keys, (msg.get_type(), header.srcSystem, header.srcComponent, *getter(msg))))
 
 
 def message_json(msg: Any) -> bytes:

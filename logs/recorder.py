@@ -63,6 +63,7 @@ from logs.topics import (
 
 DEFAULT_FLUSH_INTERVAL_S = 0.5
 _SIM_STATE = "SIM_STATE"
+_DERIVED = frozenset({_SIM_STATE, "GLOBAL_POSITION_INT"})
 
 
 class RecorderError(RuntimeError):
@@ -119,6 +120,8 @@ class RunRecorder:
         self._writer = GroupedMcapWriter(stream, chunk_size=chunk_size)
         self._sinks: list[Sink] = [live] if live is not None else []
         self._channels: dict[str, tuple[int, list[Any]]] = {}
+        self._raw_channels: dict[tuple[str, str], tuple[int, list[Any]]] = {}
+        self._decoded_channels: dict[tuple[tuple[str, str], str], tuple[int, list[Any]]] = {}
         self._decoders = {(v, d): mavlink_codec.FrameDecoder() for v in VEHICLES for d in ("rx", "tx")}
         self._origin: tuple[float, float, float] | None = None
         self._lock = threading.Lock()
@@ -225,22 +228,23 @@ class RunRecorder:
         publish = mavlink_codec.vehicle_time_ns(msg) if msg is not None else None
         with self._lock:
             self._check()
-            raw_channel = self._channels.get(raw_topic(vehicle, direction))
+            raw_channel = self._raw_channels.get(key)
             if raw_channel is None:
-                raw_channel = self._channel(raw_topic(vehicle, direction), RAW_ENCODING, None, ChunkGroup.RAW,
-                                            {"vehicle": vehicle, "direction": direction, "content": "MAVLink frames as on the wire"})  # fmt: skip
-            self._emit(raw_channel, log_time_ns, publish or log_time_ns, bytes(raw))
+                raw_channel = self._raw_channels[key] = self._channel(
+                    raw_topic(vehicle, direction), RAW_ENCODING, None, ChunkGroup.RAW,
+                    {"vehicle": vehicle, "direction": direction, "content": "MAVLink frames as on the wire"})  # fmt: skip
+            self._emit(raw_channel, log_time_ns, publish or log_time_ns, raw if type(raw) is bytes else bytes(raw))
             if msg is None:
                 self.undecodable_frames += 1
             else:
                 msg_type = msg.get_type()
-                topic = decoded_topic(vehicle, direction, msg_type)
-                channel = self._channels.get(topic)
+                channel = self._decoded_channels.get((key, msg_type))
                 if channel is None:
-                    channel = self._channel(topic, "json", mavlink_schema(type(msg)), group_of_decoded(msg_type),
-                                            {"vehicle": vehicle, "direction": direction, "msgid": str(msg.get_msgId())})  # fmt: skip
+                    channel = self._decoded_channels[(key, msg_type)] = self._channel(
+                        decoded_topic(vehicle, direction, msg_type), "json", mavlink_schema(type(msg)), group_of_decoded(msg_type),
+                        {"vehicle": vehicle, "direction": direction, "msgid": str(msg.get_msgId())})  # fmt: skip
                 self._emit(channel, log_time_ns, publish or log_time_ns, mavlink_codec.message_json(msg))
-                if direction == "rx":
+                if direction == "rx" and msg_type in _DERIVED:
                     self._derived(vehicle, msg_type, msg, log_time_ns)
             self._after_write()
 
