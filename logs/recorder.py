@@ -100,7 +100,7 @@ def _versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
     out = {"python": sys.version.split()[0]}
-    for package in ("coralguide", "pymavlink", "mcap", "foxglove-sdk"):
+    for package in ("coralguide", "pymavlink", "mcap", "foxglove-sdk", "orjson"):
         try:
             out[package.replace("-", "_")] = version(package)
         except PackageNotFoundError:

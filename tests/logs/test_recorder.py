@@ -242,3 +242,19 @@ def test_a_full_disk_is_a_clear_error_and_leaves_no_thread() -> None:
     with pytest.raises(RecorderError, match="/dev/full: cannot write the run log"):
         RunRecorder.open("/dev/full")
     assert threading.active_count() == before
+
+
+def test_foxglove_messages_decode_from_the_schemas_in_the_file(run_file) -> None:
+    """A reader that knows nothing of foxglove-schemas-protobuf (only the file's
+    FileDescriptorSets) decodes the 3-D scene, as Foxglove does."""
+    from mcap_protobuf.decoder import DecoderFactory
+
+    path, model, _ = run_file
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        seen = {}
+        for _schema, channel, _message, decoded in reader.iter_decoded_messages(topics=["/scene/world", "/auv/pose", "/tf", "/asv/location"]):
+            seen.setdefault(channel.topic, decoded)
+    assert set(seen) == {"/scene/world", "/auv/pose", "/tf", "/asv/location"}
+    assert type(seen["/scene/world"]).DESCRIPTOR.full_name == "foxglove.SceneUpdate"
+    assert seen["/asv/location"].latitude == pytest.approx(model.plan["origin"]["lat_deg"], abs=1e-3)
