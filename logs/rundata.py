@@ -10,9 +10,11 @@ plan-frame NED metres; geodetic positions are mapped with pymap3d from plan 0's 
 from __future__ import annotations
 
 import math
+import sys
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import orjson
@@ -107,24 +109,49 @@ def global_position_row(log_ns: int, f: dict[str, Any]) -> tuple[float, ...]:
             _num(f.get("vx")) / 100, _num(f.get("vy")) / 100, _num(f.get("vz")) / 100)  # fmt: skip
 
 
-def geodetic_track(rows: list[tuple[float, ...]], origin: dict[str, float]) -> Track:
+class Columns:
+    """Rows kept column by column, 8 bytes a value (log time as an exact int64, the rest
+    float64), so that memory stays small however many rows a long log has."""
+
+    def __init__(self, width: int) -> None:
+        self._log_ns = array("q")
+        self._cols = [array("d") for _ in range(width - 1)]
+
+    def append(self, row: Sequence[Any]) -> None:
+        self._log_ns.append(row[0])
+        for col, value in zip(self._cols, row[1:]):
+            col.append(value)
+
+    def __len__(self) -> int:
+        return len(self._log_ns)
+
+    def sort_order(self) -> np.ndarray:
+        """Indices that put the rows in log time order (stable)."""
+        return np.argsort(np.frombuffer(self._log_ns, dtype=np.int64), kind="stable")
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(log_ns (N,), values (N, width - 1)), sorted by log time."""
+        t = np.frombuffer(self._log_ns, dtype=np.int64)
+        values = np.column_stack([np.frombuffer(c, dtype=float) for c in self._cols]) if self._cols else np.zeros((len(t), 0))
+        order = self.sort_order()
+        return t[order], values[order]
+
+
+def geodetic_track(rows: Columns, origin: dict[str, float]) -> Track:
     """A track from (log_ns, lat, lon, alt, vn, ve, vd) rows, in the plan frame; rows without a position dropped."""
-    if not rows:
+    if not len(rows):
         return Track(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
-    t = np.array([r[0] for r in rows], dtype=np.int64)
-    a = np.array([r[1:] for r in rows], float)
-    order = np.argsort(t, kind="stable")
-    t, a = t[order], a[order]
+    t, a = rows.arrays()
     pos = geodetic_to_plan(a[:, 0], a[:, 1], a[:, 2], origin)
     ok = np.all(np.isfinite(pos), axis=1)
     return Track(t[ok], pos[ok], a[ok, 3:6])
 
 
-def state_row(log_ns: int, s: dict[str, Any]) -> tuple[Any, ...]:
-    """The fields the analysis reads from one snapshot, compactly (the dict is not kept)."""
+def state_row(log_ns: int, s: dict[str, Any]) -> tuple[list[Any], str]:
+    """The numbers the analysis reads from one snapshot (a :data:`STATE_WIDTH` row), and its state."""
     pid, replans = s.get("plan_id"), s.get("replans")
     row: list[Any] = [log_ns, _num(s.get("vehicle_time_s")), pid if pid.__class__ is int else -1,
-                      _num(s.get("plan_time_s")), str(s.get("state") or ""), replans if replans.__class__ is int else -1]
+                      _num(s.get("plan_time_s")), replans if replans.__class__ is int else -1]  # fmt: skip
     vehicles = s.get("vehicles") if isinstance(s.get("vehicles"), dict) else {}
     for v in VEHICLES:
         entry = vehicles.get(v)
@@ -133,24 +160,22 @@ def state_row(log_ns: int, s: dict[str, Any]) -> tuple[Any, ...]:
             row += [*_vec(est.get("position_ned")), *_vec(est.get("velocity_ned"))]
         else:
             row += [math.nan] * 6
-    return tuple(row)
+    return row, sys.intern(str(s.get("state") or ""))
 
 
-def _states(rows: list[tuple[Any, ...]]) -> StateSeries:
-    rows.sort(key=lambda r: r[0])
-    log_ns = np.array([r[0] for r in rows], dtype=np.int64)
-    vt = np.array([r[1] for r in rows], float)
-    pid = np.array([r[2] for r in rows], dtype=np.int64)
-    tau = np.array([r[3] for r in rows], float)
-    state = np.array([r[4] for r in rows], dtype=object)
-    replans = np.array([r[5] for r in rows], dtype=np.int64)
-    est = np.array([r[6:] for r in rows], float).reshape(len(rows), 12)
+STATE_WIDTH = 17  # log_ns, vehicle_time_s, plan_id, plan_time_s, replans, 2 x (position, velocity)
+
+
+def _states(rows: Columns, states: list[str]) -> StateSeries:
+    t, a = rows.arrays()
+    state = np.array(states, dtype=object)[rows.sort_order()]
+    est = a[:, 4:16]
     estimate = {}
     for k, v in enumerate(VEHICLES):
         pos, vel = est[:, 6 * k : 6 * k + 3], est[:, 6 * k + 3 : 6 * k + 6]
         ok = np.all(np.isfinite(pos), axis=1)
-        estimate[v] = Track(log_ns[ok], pos[ok], vel[ok])
-    return StateSeries(log_ns, vt, pid, tau, state, replans, estimate)
+        estimate[v] = Track(t[ok], pos[ok], vel[ok])
+    return StateSeries(t, a[:, 0], a[:, 1].astype(np.int64), a[:, 2], state, a[:, 3].astype(np.int64), estimate)
 
 
 def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunData:
@@ -159,11 +184,13 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
     source = str(path)
     sim_topics = {decoded_topic(v, "rx", "SIM_STATE"): v for v in VEHICLES}
     gpi_topics = {decoded_topic(v, "rx", "GLOBAL_POSITION_INT"): v for v in VEHICLES}
-    plans_raw: dict[int, tuple[int, dict[str, Any]]] = {}
-    state_rows: list[tuple[Any, ...]] = []
+    plans: dict[int, PlanData] = {}
+    plan_log_ns: dict[int, int] = {}
+    state_rows = Columns(STATE_WIDTH)
+    state_names: list[str] = []
     events: list[dict[str, Any]] = []
-    sim_rows: dict[str, list] = {v: [] for v in VEHICLES}
-    gpi_rows: dict[str, list] = {v: [] for v in VEHICLES}
+    sim_rows = {v: Columns(7) for v in VEHICLES}
+    gpi_rows = {v: Columns(7) for v in VEHICLES}
     bad_json = 0
     with LogReader(path) as reader:
 
@@ -180,7 +207,9 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
                     continue
                 topic = message.topic
                 if topic == STATE_TOPIC:
-                    state_rows.append(state_row(message.log_time_ns, data))
+                    row, name = state_row(message.log_time_ns, data)
+                    state_rows.append(row)
+                    state_names.append(name)
                 elif topic in sim_topics:
                     sim_rows[sim_topics[topic]].append(sim_state_row(message.log_time_ns, data))
                 elif topic in gpi_topics:
@@ -188,13 +217,20 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
                 elif topic == PLAN_TOPIC:
                     pid = data.get("plan_id")
                     if isinstance(pid, int) and isinstance(data.get("plan"), dict):
-                        plans_raw[pid] = (message.log_time_ns, data["plan"])
+                        plan = parse_plan(data["plan"], f"{source} {PLAN_TOPIC} plan_id {pid}")
+                        # Only the first plan's dict is kept (the plots draw it): a long run may hold many plans.
+                        if plans and pid > min(plans):
+                            plan.raw = {}
+                        elif plans:
+                            plans[min(plans)].raw = {}
+                        plans[pid] = plan
+                        plan_log_ns[pid] = message.log_time_ns
                 elif topic == EVENTS_TOPIC:
                     events.append({**data, "_log_ns": message.log_time_ns})
 
         # The mission chunks first; the autopilots' positions only when the executor's estimates are missing.
         read([PLAN_TOPIC, STATE_TOPIC, EVENTS_TOPIC])
-        states = _states(state_rows) if state_rows else None
+        states = _states(state_rows, state_names) if len(state_rows) else None
         has_estimates = states is not None and all(len(states.estimate[v]) for v in VEHICLES)
         read([*sim_topics] + ([] if has_estimates else [*gpi_topics]))
         warnings = list(reader.warnings)
@@ -202,8 +238,7 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
         topics_seen = reader.topics()
     if bad_json:
         warnings.append(f"{source}: {bad_json} messages of the analysed topics are not JSON objects; skipped")
-    plans = {pid: parse_plan(raw, f"{source} {PLAN_TOPIC} plan_id {pid}") for pid, (_, raw) in sorted(plans_raw.items())}
-    plan_log_ns = {pid: log_ns for pid, (log_ns, _) in plans_raw.items()}
+    plans = dict(sorted(plans.items()))
     if plan_override is not None:
         plans[0] = plan_override
         plan_log_ns.setdefault(0, 0)
@@ -218,7 +253,7 @@ def load_mcap(path: str | Path, plan_override: PlanData | None = None) -> RunDat
     return RunData(
         source=source, kind="mcap", plans=plans, plan_log_ns=plan_log_ns,
         states=states,
-        truth={v: geodetic_track(rows, origin) for v, rows in sim_rows.items() if rows},
-        autopilot={v: geodetic_track(rows, origin) for v, rows in gpi_rows.items() if rows},
+        truth={v: geodetic_track(rows, origin) for v, rows in sim_rows.items() if len(rows)},
+        autopilot={v: geodetic_track(rows, origin) for v, rows in gpi_rows.items() if len(rows)},
         events=events, metadata=metadata, warnings=warnings,
     )  # fmt: skip

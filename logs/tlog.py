@@ -15,7 +15,7 @@ from pathlib import Path
 
 from coralguide.planfile import PlanData
 from logs.reader import LogFileError
-from logs.rundata import RunData, geodetic_track, global_position_row, sim_state_row
+from logs.rundata import Columns, RunData, geodetic_track, global_position_row, sim_state_row
 
 DEFAULT_SYSIDS = {"auv": 1, "asv": 2}
 _PLAUSIBLE_US = (946_684_800 * 10**6, 4_102_444_800 * 10**6)  # years 2000 to 2100
@@ -45,7 +45,7 @@ def load_tlog(path: str | Path, plan: PlanData, sysids: dict[str, int] | None = 
     if not looks_like_tlog(p):
         raise LogFileError(source, "(file)", "not a MAVLink telemetry log (.tlog: 8-byte big-endian UNIX microseconds before "
                            "each frame) nor an MCAP run log; give a .mcap from `coralguide run` or a .tlog from QGC/MAVProxy")  # fmt: skip
-    rows: dict[str, dict[str, list]] = {t: {v: [] for v in ids} for t in _TYPES}
+    rows = {t: {v: Columns(7) for v in ids} for t in _TYPES}
     others: dict[int, int] = {}
     frames = bad = 0
     conn = mavutil.mavlink_connection(str(p), dialect="ardupilotmega", robust_parsing=True)
@@ -77,14 +77,14 @@ def load_tlog(path: str | Path, plan: PlanData, sysids: dict[str, int] | None = 
         warnings.append(f"{source}: {bad} stretches of bytes are not MAVLink frames (a damaged log?); skipped")
     if leftover:
         warnings.append(f"{source}: the last {leftover} bytes are an incomplete frame (the log is cut short); analysed what is before")
-    missing = [v for v in ids if not rows["SIM_STATE"][v] and not rows["GLOBAL_POSITION_INT"][v]]
+    missing = [v for v in ids if not len(rows["SIM_STATE"][v]) and not len(rows["GLOBAL_POSITION_INT"][v])]
     if missing:
         seen = ", ".join(f"{s} ({n} frames)" for s, n in sorted(others.items())) or "none"
         hint = f"system ids of other senders: {seen}; map them with --asv-sysid / --auv-sysid"
         warnings.append(f"{source}: no position of the {' and '.join(m.upper() for m in missing)} "
                         f"(system id {', '.join(str(ids[m]) for m in missing)}); {hint}")  # fmt: skip
     origin = plan.origin
-    truth = {v: geodetic_track(r, origin) for v, r in rows["SIM_STATE"].items() if r}
-    autopilot = {v: geodetic_track(r, origin) for v, r in rows["GLOBAL_POSITION_INT"].items() if r}
+    truth = {v: geodetic_track(r, origin) for v, r in rows["SIM_STATE"].items() if len(r)}
+    autopilot = {v: geodetic_track(r, origin) for v, r in rows["GLOBAL_POSITION_INT"].items() if len(r)}
     return RunData(source=source, kind="tlog", plans={0: plan}, plan_log_ns={0: 0}, states=None, truth=truth,
                    autopilot=autopilot, warnings=warnings)  # fmt: skip
