@@ -257,9 +257,9 @@ def main() -> None:
             path = folder / f"run-{minutes:g}min.mcap"
             info = write_long_run(path, minutes)
             elapsed, peak_mb, replans, samples = _in_child(_analyse_child, str(path))
+            target = f" = {elapsed / TARGET_ANALYSE_S:.2f} x the {TARGET_ANALYSE_S:g} s target" if minutes >= 60 else ""
             print(f"{minutes:g}-minute run: {info['messages']:,} messages, {info['mb']:.0f} MB, written in {info['write_s']:.1f} s "
-                  f"({info['messages'] / info['write_s']:,.0f} messages/s); analysed in {elapsed:.2f} s "
-                  f"({TARGET_ANALYSE_S / elapsed:.1f} x faster than the {TARGET_ANALYSE_S:g} s target for an hour), "
+                  f"({info['messages'] / info['write_s']:,.0f} messages/s with the synthesis); analysed in {elapsed:.2f} s{target}, "
                   f"peak memory {peak_mb:.0f} MB (RFRQ {replans}, {samples:,} AUV truth samples)")  # fmt: skip
             if not baseline_done:
                 base_s, n = _in_child(_iterate_child, str(path))
