@@ -142,6 +142,12 @@ def cmd_sitl(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from logs.cli import cmd_analyze as analyze
+
+    return analyze(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="coralguide", description="Tether-aware planning for a BlueBoat + BlueROV2 pair.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -197,6 +203,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_parsers(sub)
     add_demo_parser(sub, _start_simulator_child)
+    p = sub.add_parser("analyze", help="deviation from the plan, tether, arrival skew and Table I of a run log (.mcap) or telemetry log (.tlog)")
+    p.add_argument("log", help="run log (.mcap from `coralguide run`/`demo`) or MAVLink telemetry log (.tlog, with --plan)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--plot", metavar="DIR", help="write paths.png, deviation.png and tether.png into DIR")
+    p.add_argument("--compare", metavar="OTHER", help="a second log (.mcap or .tlog) to put side by side")
+    p.add_argument("--plan", metavar="PLAN.json", help="the plan flown: required for a .tlog; for a .mcap it replaces the recorded plan 0")
+    p.add_argument("--plan-start", type=float, metavar="UNIX_S", help="when the plan's clock started, for logs without the executor's state (default: from the motion)")
+    p.add_argument("--asv-sysid", type=int, default=2, help="MAVLink system id of the boat in a .tlog (default 2)")
+    p.add_argument("--auv-sysid", type=int, default=1, help="MAVLink system id of the ROV in a .tlog (default 1)")
+    p.set_defaults(func=cmd_analyze)
     return parser
 
 
@@ -211,13 +227,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``coralguide`` console script."""
     from coralguide.errors import SourcedError
     from coralguide.export import PlanError
-    from hardware.signing import SigningKeyError
-    from hardware.transport import ConnectionStringError
 
     args = build_parser().parse_args(argv)
+    handled: tuple[type[BaseException], ...] = (SourcedError, PlanError, OSError)
+    if args.command in ("run", "demo", "upload", "tui"):  # only the flight commands load hardware/
+        from hardware.signing import SigningKeyError
+        from hardware.transport import ConnectionStringError
+
+        handled += (SigningKeyError, ConnectionStringError)
     try:
         return int(args.func(args))
-    except (SourcedError, PlanError, SigningKeyError, ConnectionStringError, OSError) as exc:
+    except handled as exc:
         print(f"coralguide {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -12,15 +12,13 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-from coralguide.planfile import PlanData, load_plan, parse_plan
-from hardware.signing import SigningKey, SigningKeyError
-from mission.executor import ExecutorOptions
-from mission.flight import FlightOutcome, fly
-from mission.guidance import BoatGuidanceOptions
-from mission.preflight import PreflightOptions
-from mission.session import SessionOptions
+# Only argparse at import time: `coralguide plan` builds these parsers too and must stay light.
+if TYPE_CHECKING:
+    from hardware.signing import SigningKey
+    from mission.executor import ExecutorOptions
+    from mission.flight import FlightOutcome
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -71,7 +69,9 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
 
 
-def _signing_key(args: argparse.Namespace) -> SigningKey | None:
+def _signing_key(args: argparse.Namespace) -> "SigningKey | None":
+    from hardware.signing import SigningKey, SigningKeyError
+
     if getattr(args, "signing_key", None) and getattr(args, "signing_passphrase", None):
         raise SigningKeyError("give --signing-key or --signing-passphrase, not both")
     if getattr(args, "signing_key", None):
@@ -82,13 +82,17 @@ def _signing_key(args: argparse.Namespace) -> SigningKey | None:
 
 
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
-                      force_arm: bool = False) -> ExecutorOptions:
+                      force_arm: bool = False) -> "ExecutorOptions":
+    from mission.executor import ExecutorOptions
+    from mission.guidance import BoatGuidanceOptions
+    from mission.preflight import PreflightOptions
+
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
                            force_arm=force_arm, on_done=on_done)
 
 
-def _report(outcome: FlightOutcome, out: Callable[[str], None]) -> None:
+def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
     r = outcome.result
     out(f"mission {r.state.value}: {r.reason}")
     if r.failsafes:
@@ -96,7 +100,7 @@ def _report(outcome: FlightOutcome, out: Callable[[str], None]) -> None:
     out(f"replans (RFRQ): {r.replans}")
 
 
-def deviation_table(outcome: FlightOutcome) -> list[str]:
+def deviation_table(outcome: "FlightOutcome") -> list[str]:
     """Table II from the simulator's ground truth: mean and max |deviation| per axis, mm."""
     lines = ["deviation from the plan, by the simulator's ground truth (SIM_STATE), mm:",
              "  vehicle   mean N   mean E   mean D    max N    max E    max D  samples"]
@@ -111,6 +115,11 @@ def deviation_table(outcome: FlightOutcome) -> list[str]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from coralguide.planfile import load_plan
+    from hardware.signing import SigningKeyError
+    from mission.flight import fly
+    from mission.session import SessionOptions
+
     plan = load_plan(args.plan)
     try:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
@@ -126,6 +135,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_upload(args: argparse.Namespace) -> int:
+    from coralguide.planfile import load_plan
     from mission.upload import WARNING, UploadError, upload
 
     plan = load_plan(args.plan)
@@ -154,9 +164,11 @@ def _parse_current(text: str | None) -> tuple[float, float, float] | None:
 
 def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> int:
     """Plan, start the simulator as a child process, fly headless, print Table II."""
+    from coralguide.planfile import parse_plan, save_plan
     from coralguide.planner import PlannerOptions, plan as make_plan
-    from coralguide.planfile import save_plan
     from coralguide.scenario import load_scenario, randomized
+    from mission.flight import fly
+    from mission.session import SessionOptions
 
     try:
         current = _parse_current(args.current)
@@ -175,7 +187,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     log_path.parent.mkdir(parents=True, exist_ok=True)
     plan_path = log_path.with_suffix(".plan.json")
     save_plan(result.plan, plan_path)
-    plan: PlanData = parse_plan(result.plan, str(plan_path))
+    plan = parse_plan(result.plan, str(plan_path))
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
           f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
     config = {"speedup": args.speedup, "current_ned": current}
