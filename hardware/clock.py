@@ -22,6 +22,7 @@ import numpy as np
 
 _MIN_RATE, _MAX_RATE = 0.01, 1000.0
 _REFIT_EVERY = 16  # timestamps between least-squares fits of the rate (a fit per message costs more than the parse)
+_EAGER_SAMPLES = 64  # ... but every timestamp is fitted at first, so the rate is known quickly after connecting
 
 
 class VehicleClock:
@@ -46,6 +47,7 @@ class VehicleClock:
         self._last_vehicle_s: float | None = None
         self._lock = threading.Lock()
         self._since_fit = 0
+        self._seen = 0
         self.reboots = 0
 
     @property
@@ -73,6 +75,7 @@ class VehicleClock:
                 self._samples.clear()
                 self._offset = None
                 self._rate = self._rate_hint
+                self._seen = 0
             if self._last_vehicle_s is not None and not rebooted and vehicle_s < self._last_vehicle_s:
                 return False  # a reordered old sample: it says nothing new
             self._last_vehicle_s = vehicle_s
@@ -80,7 +83,8 @@ class VehicleClock:
             while self._samples and self._samples[0][0] < wall_s - self._window_s:
                 self._samples.popleft()
             self._since_fit += 1
-            if self._offset is None or self._since_fit >= _REFIT_EVERY:
+            self._seen += 1
+            if self._offset is None or self._since_fit >= (_REFIT_EVERY if self._seen > _EAGER_SAMPLES else 1):
                 self._refit()
                 self._since_fit = 0
             else:  # between fits, only the offset's lower envelope moves (cheap)

@@ -55,7 +55,8 @@ class LinkOptions:
     gcs_component_id: int = DEFAULT_GCS_COMPONENT_ID
     expected_system_id: int | None = None
     heartbeat_period_s: float = 1.0  # vehicle
-    silence_timeout_s: float = 3.0  # vehicle: nothing heard this long -> the link is lost
+    silence_timeout_s: float = 3.0  # vehicle: nothing heard this long -> the link is lost ...
+    silence_min_wall_s: float = 0.5  # ... and this long in wall time (a simulator at 20x is not lost in 0.15 s)
     reconnect_period_s: float = 0.5  # wall
     timesync_period_s: float = 2.0  # wall
     poll_s: float = 0.005  # wall: longest a read waits before the periodic work runs
@@ -239,9 +240,14 @@ class MavlinkLink:
 
     def silence_vehicle_s(self) -> float | None:
         """How long (vehicle seconds, at the clock's rate) nothing has come from the vehicle."""
+        wall = self.silence_wall_s()
+        return None if wall is None else wall * self.clock.rate
+
+    def silence_wall_s(self) -> float | None:
+        """How long (wall seconds) nothing has come from the vehicle."""
         if self._last_rx_wall_s is None:
             return None
-        return (self._wall() - self._last_rx_wall_s) * self.clock.rate
+        return self._wall() - self._last_rx_wall_s
 
     def stats_snapshot(self) -> LinkStatsSnapshot:
         with self._subs_lock:
@@ -526,8 +532,9 @@ class MavlinkLink:
             self._next_timesync_wall_s = wall_s + self.options.timesync_period_s
             self._timesync_pending_ns = time.monotonic_ns()
             self.send(mavlink2.MAVLink_timesync_message(0, self._timesync_pending_ns))
-        silence = self.silence_vehicle_s()
-        if silence is not None and not self._silent and silence > self.options.silence_timeout_s:
+        silence, silence_wall = self.silence_vehicle_s(), self.silence_wall_s()
+        if (silence is not None and not self._silent and silence > self.options.silence_timeout_s
+                and silence_wall > self.options.silence_min_wall_s):
             self._silent = True
             self._emit("lost", f"{self.name}: nothing heard for {silence:.1f} s", self._system_id)
         for ticker in list(self._tickers):

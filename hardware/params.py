@@ -13,7 +13,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -39,8 +39,12 @@ class ParamValue:
 class ParamClient:
     """Parameter reads and writes for one vehicle. Waits never run on the link's thread."""
 
-    def __init__(self, link: MavlinkLink, *, timeout_s: float = 0.7, retries: int = 1, settle_s: float = 0.25) -> None:
+    def __init__(self, link: MavlinkLink, *, timeout_s: float = 0.7, retries: int = 1, settle_s: float = 0.25,
+                 wall_seconds: Callable[[float], float] = lambda s: s) -> None:
+        """Waits are in vehicle seconds, turned into wall seconds by ``wall_seconds`` (a
+        simulator at a speed-up answers that much sooner)."""
         self._link = link
+        self._wall_seconds = wall_seconds
         self._settle_s = settle_s
         self._timeout_s = timeout_s
         self._retries = retries
@@ -77,7 +81,7 @@ class ParamClient:
             self._values.pop(name, None)
         for _ in range((self._retries if retries is None else retries) + 1):
             self._link.send(mavlink2.MAVLink_param_request_read_message(target, AUTOPILOT_COMPONENT_ID, name.encode("ascii"), -1))
-            value = self._wait(name, lambda _v: True, self._timeout_s if timeout_s is None else timeout_s)
+            value = self._wait(name, lambda _v: True, self._wall_seconds(self._timeout_s if timeout_s is None else timeout_s))
             if value is not None:
                 return value
         return None
@@ -100,7 +104,7 @@ class ParamClient:
         with self._cond:
             for name in wanted:
                 self._values.pop(name, None)
-        wait = self._timeout_s if timeout_s is None else timeout_s
+        wait = self._wall_seconds(self._timeout_s if timeout_s is None else timeout_s)
         for _ in range(self._retries + 1):
             with self._cond:
                 missing = [n for n in wanted if n not in self._values]
@@ -117,14 +121,15 @@ class ParamClient:
         nothing more came for ``settle_s``, the rest are taken as absent (ArduPilot answers the
         names it has, queued in order, and ignores the others)."""
         deadline = time.monotonic() + timeout_s
+        settle = self._wall_seconds(self._settle_s)
         with self._cond:
             count = sum(n in self._values for n in names)
             quiet_since = time.monotonic()
             while count < len(names):
                 now = time.monotonic()
-                if now >= deadline or (count > 0 and now - quiet_since >= self._settle_s):
+                if now >= deadline or (count > 0 and now - quiet_since >= settle):
                     return
-                self._cond.wait(timeout=min(deadline - now, self._settle_s))
+                self._cond.wait(timeout=min(deadline - now, settle))
                 new_count = sum(n in self._values for n in names)
                 if new_count != count:
                     count, quiet_since = new_count, time.monotonic()
@@ -138,7 +143,7 @@ class ParamClient:
             self._values.pop(name, None)
         for _ in range(self._retries + 1):
             self._link.send(mavlink2.MAVLink_param_set_message(target, AUTOPILOT_COMPONENT_ID, name.encode("ascii"), float(value), param_type))
-            echoed = self._wait(name, lambda v: abs(v.value - value) <= tolerance * max(1.0, abs(value)), self._timeout_s)
+            echoed = self._wait(name, lambda v: abs(v.value - value) <= tolerance * max(1.0, abs(value)), self._wall_seconds(self._timeout_s))
             if echoed is not None:
                 return True
         return False

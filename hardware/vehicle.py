@@ -72,7 +72,7 @@ class VehicleAdapter(ABC):
         self.name = name or link.name
         self.plan_origin = plan_origin
         self.commands = CommandClient(link)
-        self.params = ParamClient(link)
+        self.params = ParamClient(link, wall_seconds=self.vehicle_wait_s)
         self._texts: deque[StatusText] = deque(maxlen=200)
         self._text_listeners: list[Callable[[StatusText], None]] = []
         self._texts_lock = threading.Lock()
@@ -119,6 +119,12 @@ class VehicleAdapter(ABC):
 
     # ------------------------------------------------------------------ waiting
 
+    def vehicle_wait_s(self, vehicle_seconds: float, *, floor_s: float = 0.15) -> float:
+        """Wall seconds to wait for ``vehicle_seconds`` of the vehicle's time: shorter against a
+        simulator at a speed-up, never below ``floor_s`` (a network's round trip)."""
+        rate = self.link.clock.rate if self.link.clock.known else 1.0
+        return max(floor_s, vehicle_seconds / max(rate, 1e-3))
+
     def wait_until(self, predicate: Callable[[VehicleState], bool], timeout_s: float, poll_s: float = 0.02) -> VehicleState | None:
         """Poll the telemetry until ``predicate(state)`` holds; None after ``timeout_s`` (wall)."""
         wall = self.link.wall_clock
@@ -128,6 +134,25 @@ class VehicleAdapter(ABC):
             if predicate(state):
                 return state
             if wall() >= deadline:
+                return None
+            time.sleep(poll_s)
+
+    def wait_vehicle_s(self, predicate: Callable[[VehicleState], bool], vehicle_seconds: float, *,
+                       floor_s: float = 0.2, poll_s: float = 0.01) -> VehicleState | None:
+        """Like ``wait_until``, for ``vehicle_seconds`` of the vehicle's own time (its clock may run
+        at a simulator's speed-up): at least ``floor_s`` and at most ``vehicle_seconds + 5`` wall seconds."""
+        wall, clock = self.link.wall_clock, self.link.clock
+        started_wall, started_v = wall(), clock.now_s()
+        cap = started_wall + vehicle_seconds + 5.0
+        while True:
+            state = self.state()
+            if predicate(state):
+                return state
+            now_wall, now_v = wall(), clock.now_s()
+            if started_v is None:
+                started_v = now_v
+            elapsed_v = now_v - started_v if now_v is not None and started_v is not None else now_wall - started_wall
+            if (elapsed_v >= vehicle_seconds and now_wall - started_wall >= floor_s) or now_wall >= cap:
                 return None
             time.sleep(poll_s)
 
@@ -149,7 +174,7 @@ class VehicleAdapter(ABC):
         what = f"{self.name}: mode {mode.upper()}"
         if not outcome.accepted:
             return ActionResult(False, what, outcome, self._texts_since(started, "mode", "Mode"))
-        confirmed = self.wait_until(lambda s: s.mode == number, timeout_s)
+        confirmed = self.wait_vehicle_s(lambda s: s.mode == number, timeout_s, floor_s=0.5)
         return ActionResult(confirmed is not None, what, outcome, () if confirmed else ("no HEARTBEAT in the new mode",))
 
     def arm(self, *, force: bool = False, timeout_s: float = 3.0) -> ActionResult:
@@ -160,7 +185,7 @@ class VehicleAdapter(ABC):
         what = f"{self.name}: arm" + (" (forced)" if force else "")
         if not outcome.accepted:
             return ActionResult(False, what, outcome, self._texts_since(started, "PreArm", "Arm", "arm"))
-        confirmed = self.wait_until(lambda s: s.armed, timeout_s)
+        confirmed = self.wait_vehicle_s(lambda s: s.armed, timeout_s, floor_s=0.5)
         return ActionResult(confirmed is not None, what, outcome, () if confirmed else ("HEARTBEAT still disarmed",))
 
     def disarm(self, *, force: bool = False, timeout_s: float = 3.0) -> ActionResult:
@@ -170,7 +195,7 @@ class VehicleAdapter(ABC):
         what = f"{self.name}: disarm" + (" (forced)" if force else "")
         if not outcome.accepted:
             return ActionResult(False, what, outcome, self._texts_since(started, "Disarm", "disarm"))
-        confirmed = self.wait_until(lambda s: not s.armed, timeout_s)
+        confirmed = self.wait_vehicle_s(lambda s: not s.armed, timeout_s, floor_s=0.5)
         return ActionResult(confirmed is not None, what, outcome)
 
     def request_message(self, msg_id: int, *, timeout_s: float = 1.0) -> CommandOutcome:
@@ -185,7 +210,7 @@ class VehicleAdapter(ABC):
         outcome = self.request_message(mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, timeout_s=min(1.0, timeout_s))
         if outcome.result not in (None, mavlink2.MAV_RESULT_ACCEPTED):
             return None  # ArduPilot refuses to send an origin it does not have
-        state = self.wait_until(lambda s: s.ekf_origin is not None, timeout_s)
+        state = self.wait_vehicle_s(lambda s: s.ekf_origin is not None, timeout_s, floor_s=0.3)
         return state.ekf_origin if state else None
 
     def set_origin(self, origin: GeoPoint, *, timeout_s: float = 3.0) -> GeoPoint | None:

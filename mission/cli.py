@@ -32,6 +32,9 @@ def _common_flight_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--boat-guidance", choices=("velocity", "position"), default="velocity",
                    help="fly the boat by heading and speed with position feedback (default) or by streamed positions")
     p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
+    p.add_argument("--no-log", action="store_true", help="do not write a run log")
+    p.add_argument("--foxglove", nargs="?", const="", metavar="HOST:PORT",
+                   help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
 
 
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
@@ -40,7 +43,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("plan", help="plan file (JSON) from `coralguide plan`")
     p.add_argument("--asv", required=True, metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200")
     p.add_argument("--auv", required=True, metavar="CONN", help="ROV, as --asv")
-    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/run-<time>.mcap)")
+    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
                    help="where the ROV is now: at its plan start (default), by its EKF origin, or at plan N,E metres")
     p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
@@ -64,7 +67,7 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--seed", type=int, help="randomise starts and goals, as `coralguide plan --seed`")
     p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
-    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/demo-<scenario>-<time>.mcap)")
+    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     _common_flight_options(p)
     p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
 
@@ -100,18 +103,29 @@ def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
     out(f"replans (RFRQ): {r.replans}")
 
 
-def deviation_table(outcome: "FlightOutcome") -> list[str]:
-    """Table II from the simulator's ground truth: mean and max |deviation| per axis, mm."""
-    lines = ["deviation from the plan, by the simulator's ground truth (SIM_STATE), mm:",
-             "  vehicle   mean N   mean E   mean D    max N    max E    max D  samples"]
-    for vehicle in ("asv", "auv"):
-        stats = outcome.judge.stats(vehicle)
-        if stats is None:
-            lines.append(f"  {vehicle:7s}  no ground truth received")
-            continue
-        mean, worst = stats.mean_abs_m * 1000, stats.max_abs_m * 1000
-        lines.append(f"  {vehicle:7s} " + " ".join(f"{x:8.0f}" for x in (*mean, *worst)) + f"  {stats.samples:7d}")
-    return lines
+def _log_target(args: argparse.Namespace, scenario: str) -> "Path | None":
+    if args.no_log:
+        return None
+    if args.log:
+        path = Path(args.log)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return path
+    from logs.paths import default_run_path
+
+    return default_run_path(scenario or None)
+
+
+def _live_server(args: argparse.Namespace):
+    if args.foxglove is None:
+        return None
+    from logs.live import LiveServer, parse_endpoint
+
+    host, port = parse_endpoint(args.foxglove)
+    if host in ("0.0.0.0", "::"):
+        print(f"warning: --foxglove {host}:{port} serves the run to every network interface", file=sys.stderr)
+    server = LiveServer(host, port)
+    print(f"live view for Foxglove: ws://{host}:{server.port}")
+    return server
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -129,8 +143,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    outcome = fly(plan, session, options, yes=args.yes, warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+    log_path = _log_target(args, plan.scenario)
+    if log_path is not None:
+        print(f"run log: {log_path}")
+    live = _live_server(args)
+    try:
+        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live,
+                      warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+    finally:
+        if live is not None:
+            live.close()
     _report(outcome, print)
+    if log_path is not None:
+        print(f"run log: {log_path} (coralguide analyze {log_path})")
     return EXIT_OK if outcome.result.completed else EXIT_INCOMPLETE
 
 
@@ -162,6 +187,20 @@ def _parse_current(text: str | None) -> tuple[float, float, float] | None:
     return values  # type: ignore[return-value]
 
 
+def _analysis(log_path: Path) -> dict:
+    """What `coralguide analyze --json` gives for the run just flown (Table II and more)."""
+    from logs.analysis import analyze
+    from logs.rundata import load_mcap
+
+    return analyze(load_mcap(log_path)).summary
+
+
+def _format(summary: dict) -> str:
+    from logs.report import format_report
+
+    return format_report(summary)
+
+
 def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> int:
     """Plan, start the simulator as a child process, fly headless, print Table II."""
     from coralguide.planfile import parse_plan, save_plan
@@ -182,10 +221,10 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     if args.seed is not None:
         scenario = randomized(scenario, args.seed)
     result = make_plan(scenario, PlannerOptions(first_vehicle=args.first))
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    log_path = Path(args.log) if args.log else Path("runs") / f"demo-{scenario.name}-{stamp}.mcap"
-    log_path.parent.mkdir(parents=True, exist_ok=True)
-    plan_path = log_path.with_suffix(".plan.json")
+    log_path = _log_target(args, scenario.name)
+    plan_path = (log_path.with_suffix(".plan.json") if log_path is not None
+                 else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{scenario.name}.plan.json")
+    plan_path.parent.mkdir(parents=True, exist_ok=True)
     save_plan(result.plan, plan_path)
     plan = parse_plan(result.plan, str(plan_path))
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
@@ -195,16 +234,29 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         endpoints = sim.endpoints
         print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
         session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold)
-        outcome = fly(plan, session, options, yes=True, warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+        if log_path is not None:
+            print(f"run log: {log_path}")
+        live = _live_server(args)
+        try:
+            outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live,
+                          log_metadata={"simulator": f"built-in, speed-up {args.speedup:g}", "current_ned": str(current)},
+                          warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+        finally:
+            if live is not None:
+                live.close()
     summary = sim.summary or {}
     _report(outcome, print)
-    for line in deviation_table(outcome):
-        print(line)
-    worst = outcome.judge.max_tether_ratio(plan.tether_length_m, plan.asv_attach_ned, plan.auv_attach_ned)
+    tether_ok = True
+    if log_path is not None:
+        analysis = _analysis(log_path)
+        print(_format(analysis))
+        print(f"run log: {log_path} (coralguide analyze {log_path} --plot DIR draws it)")
+        ratio = analysis["sources"].get("truth", {}).get("tether", {}).get("ratio_max")
+        tether_ok = ratio is not None and ratio <= 1.0
+    else:
+        print("no run log (--no-log): no deviation table")
     contacts = int(summary.get("collisions", 0) + summary.get("seabed_contacts", 0))
     snags = int(summary.get("tether_snags", 0))
-    over = worst is not None and worst > 1.0
-    print(f"tether: at most {100 * worst:.0f}% of its length (truth)" if worst is not None else "tether: no ground truth")
     print(f"simulator: {summary.get('sim_s', float('nan')):.0f} s simulated, collisions {contacts}, tether snags {snags}")
-    ok = outcome.result.completed and contacts == 0 and snags == 0 and not over
+    ok = outcome.result.completed and contacts == 0 and snags == 0 and tether_ok
     return EXIT_OK if ok else EXIT_INCOMPLETE

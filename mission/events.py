@@ -299,9 +299,9 @@ class EventBus:
         with self._lock:
             return any(s.on_frame is not None for s in self._subscribers)
 
-    def close(self) -> None:
-        """Drain and stop every subscriber."""
+    def close(self, timeout_s: float = 30.0) -> None:
+        """Drain and stop every subscriber (each given up to ``timeout_s`` to finish its queue)."""
         with self._lock:
             subscribers, self._subscribers = self._subscribers, []
         for sub in subscribers:
-            sub.close()
+            sub.close(timeout_s)

@@ -130,7 +130,12 @@ class MissionExecutor:
         self.boat_guidance = BoatGuidance(options.boat)
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
         self._expect = {v: {"guided": False, "armed": False} for v in VEHICLES}
-        self._clock_last: dict[str, float | None] = {v: None for v in VEHICLES}
+        self._clock_lock = threading.Lock()
+        self._mission_v: float | None = None
+        self._clock_ref: str | None = None
+        self._clock_reading: float | None = None
+        self._clock_rate = 1.0
+        self._clock_wall = 0.0
         self._last_snapshot_v = -1e9
         self._triggered: list[str] = []
         self.preflight_report: PreflightReport | None = None
@@ -181,15 +186,29 @@ class MissionExecutor:
     # ------------------------------------------------------------------ events and state
 
     def _vehicle_now(self) -> float | None:
-        for vehicle in ("auv", "asv"):
-            link = self.adapters[vehicle].link
-            if link.connected and link.clock.known:
-                return link.clock.now_s()
-        for vehicle in ("auv", "asv"):
-            now = self.adapters[vehicle].link.clock.now_s()
-            if now is not None:
-                return now
-        return None
+        """The mission's vehicle time [s]: continuous and never going back, advanced by the ROV's
+        clock (the boat's when the ROV is not heard; the wall clock at the last rate when neither is)."""
+        with self._clock_lock:
+            wall = self._wall()
+            readings = {}
+            for vehicle in ("auv", "asv"):
+                link = self.adapters[vehicle].link
+                readings[vehicle] = link.clock.now_s() if link.connected and link.clock.known else None
+            ref = "auv" if readings["auv"] is not None else ("asv" if readings["asv"] is not None else None)
+            if self._mission_v is None:
+                if ref is None:
+                    return None
+                self._mission_v = readings[ref]
+            elif ref is not None and ref == self._clock_ref and self._clock_reading is not None:
+                self._mission_v += max(0.0, readings[ref] - self._clock_reading)
+            else:  # switching clocks, or none heard: carry on at the last rate
+                self._mission_v += max(0.0, (wall - self._clock_wall) * self._clock_rate)
+            self._clock_ref = ref
+            self._clock_reading = readings[ref] if ref is not None else None
+            if ref is not None:
+                self._clock_rate = self.adapters[ref].link.clock.rate
+            self._clock_wall = wall
+            return self._mission_v
 
     def _event(self, kind: str, text: str, level: str = "info", vehicle: str | None = None, **data) -> None:
         event = MissionEvent(self._unix(), kind, text, level, vehicle, self._vehicle_now(), data)
@@ -491,9 +510,8 @@ class MissionExecutor:
 
     def _wait_tick(self, next_v: float) -> None:
         """Sleep until the vehicle clock reaches ``next_v`` (bounded, in wall time)."""
-        link = self.adapters["auv"].link if self.adapters["auv"].link.connected else self.adapters["asv"].link
-        rate = max(link.clock.rate, 1e-3)
         now_v = self._vehicle_now()
+        rate = max(self._clock_rate, 1e-3)
         if now_v is None:
             self._sleep(0.01)
             return
@@ -542,7 +560,8 @@ class MissionExecutor:
         watches = {}
         for v in VEHICLES:
             link = self.adapters[v].link
-            watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"], self._expect[v]["armed"])
+            watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"], self._expect[v]["armed"],
+                                      link.silence_wall_s())
         first_acting = None
         for trigger in self.failsafes.check(watches, tether, now_v):
             if approach and trigger.kind in ("geofence", "tether"):
@@ -565,8 +584,9 @@ class MissionExecutor:
 
     def _reachable(self, vehicle: str) -> bool:
         link = self.adapters[vehicle].link
-        silence = link.silence_vehicle_s()
-        return link.connected and silence is not None and silence <= self.options.failsafes.link_loss_s
+        silence, silence_wall = link.silence_vehicle_s(), link.silence_wall_s()
+        o = self.options.failsafes
+        return link.connected and silence is not None and (silence <= o.link_loss_s or silence_wall <= o.link_loss_min_wall_s)
 
     def _safe_hold(self, reason: str, *, surface_rov: bool = False, level: str = "warning") -> None:
         """Both vehicles into their hold modes at once (each reachable one), in parallel; each
@@ -610,8 +630,8 @@ class MissionExecutor:
             now_v = self._vehicle_now()
             tether = self._tether(estimates)
             if now_v is not None:
-                watches = {v: VehicleWatch(states[v], estimates[v], self.adapters[v].link.silence_vehicle_s(), False, self._expect[v]["armed"])
-                           for v in VEHICLES}
+                watches = {v: VehicleWatch(states[v], estimates[v], self.adapters[v].link.silence_vehicle_s(), False, self._expect[v]["armed"],
+                                           self.adapters[v].link.silence_wall_s()) for v in VEHICLES}
                 for trigger in self.failsafes.check(watches, tether, now_v):
                     self._triggered.append(trigger.text)
                     self._event("failsafe", f"{trigger.text} (while holding)", "warning", trigger.vehicle, failsafe=trigger.kind)

@@ -36,7 +36,8 @@ class Action(str, Enum):
 
 @dataclass(frozen=True)
 class FailsafeOptions:
-    link_loss_s: float = 1.5
+    link_loss_s: float = 1.5  # vehicle seconds of silence, and at least ...
+    link_loss_min_wall_s: float = 0.4  # ... this many wall seconds (a simulator far faster than real time)
     estimator_s: float = 2.0
     geofence_margin_m: float = 1.0
     low_battery_pct: float = 20.0
@@ -66,6 +67,7 @@ class VehicleWatch:
     silence_s: float | None  # vehicle seconds since anything was heard
     expect_guided: bool
     expect_armed: bool
+    silence_wall_s: float | None = None  # wall seconds since anything was heard
 
 
 class FailsafeMonitor:
@@ -98,7 +100,8 @@ class FailsafeMonitor:
         now_true: dict[tuple[str, str | None], str] = {}
         o = self.options
         for name, w in vehicles.items():
-            if w.silence_s is None or w.silence_s > o.link_loss_s:
+            wall_ok = w.silence_wall_s is None or w.silence_wall_s > o.link_loss_min_wall_s
+            if w.silence_s is None or (w.silence_s > o.link_loss_s and wall_ok):
                 silent = "never heard" if w.silence_s is None else f"nothing heard for {w.silence_s:.1f} s"
                 now_true[("link", name)] = f"link to {name} lost ({silent})"
                 continue  # the rest of its state is stale

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 from coralguide.planfile import PlanData
@@ -18,8 +19,8 @@ from hardware.frames import GeoPoint
 from mission.events import EventBus
 from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
 from mission.progress import ProgressDisplay
+from mission.recording import record_run, run_metadata
 from mission.session import SessionOptions, VehicleSession
-from mission.truth import TruthJudge
 
 Ask = Callable[[str], str]
 
@@ -27,8 +28,9 @@ Ask = Callable[[str], str]
 @dataclass
 class FlightOutcome:
     result: MissionResult
-    judge: TruthJudge
     executor: MissionExecutor
+    log_path: Path | None = None
+    log_dropped: int = 0
 
 
 def prompt_confirm(ask: Ask) -> Callable[[str, str], bool]:
@@ -46,22 +48,26 @@ def plan_origin(plan: PlanData) -> GeoPoint:
 
 
 def fly(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *, yes: bool,
-        ask: Ask = input, progress: bool = True, bus: EventBus | None = None,
+        ask: Ask = input, progress: bool = True, bus: EventBus | None = None, log_path: Path | None = None,
+        log_metadata: dict | None = None, live=None,
         on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
         warn: Callable[[str], None] = print) -> FlightOutcome:
-    """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends."""
+    """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
+    With ``log_path`` every frame, snapshot and event goes to that MCAP run log."""
     bus = bus or EventBus()
     confirm = (lambda _gate, _q: True) if yes else prompt_confirm(ask)
     origin = plan_origin(plan)
-    judge = TruthJudge(bus, origin)
     if progress:
         ProgressDisplay(bus)
     with VehicleSession(session_options, origin, warn=warn) as session:
         for problem in session.setup_signing():
             warn(problem)
         executor = MissionExecutor(session.adapters, plan, options=executor_options, bus=bus, confirm=confirm)
-        judge.add_track(executor.track)
-        bus.subscribe("plans", on_event=lambda e: judge.add_track(executor.track) if e.kind == "replan" else None)
+        recorder_feed = None
+        if log_path is not None:
+            metadata = run_metadata(plan, asv=session_options.asv, auv=session_options.auv, **(log_metadata or {}))
+            _, recorder_feed = record_run(bus, log_path, plan, metadata=metadata, live=live,
+                                          parameters=lambda: executor.preflight_parameters)
         executor.attach_frames()
         if on_executor is not None:
             on_executor(executor, session)
@@ -81,7 +87,8 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
                 {"r": executor.resume, "b": executor.return_to_start, "a": executor.abort}.get(choice, executor.stop)()
         bus.close()
     assert executor.result is not None
-    return FlightOutcome(executor.result, judge, executor)
+    dropped = recorder_feed.dropped if recorder_feed is not None else 0
+    return FlightOutcome(executor.result, executor, log_path, dropped)
 
 
 def _ask_after_interrupt(ask: Ask) -> str:

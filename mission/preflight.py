@@ -168,17 +168,7 @@ class Preflight:
 
     def _wait_vehicle_s(self, adapter: VehicleAdapter, seconds: float, predicate) -> bool:
         """Wait up to ``seconds`` of the vehicle's time (bounded in wall time too)."""
-        clock = adapter.link.clock
-        start_v = clock.now_s()
-        wall_limit = time.monotonic() + max(seconds / max(clock.rate, 1e-3), 5.0) + 5.0
-        while time.monotonic() < wall_limit:
-            if predicate(adapter.state()):
-                return True
-            now_v = clock.now_s()
-            if start_v is not None and now_v is not None and now_v - start_v > seconds:
-                return False
-            self._sleep(0.02)
-        return predicate(adapter.state())
+        return adapter.wait_vehicle_s(predicate, seconds, poll_s=0.02) is not None
 
     def _estimators(self) -> dict[str, bool]:
         ready = {}

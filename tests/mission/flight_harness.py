@@ -2,14 +2,17 @@
 
 The simulator runs in a child process (as ``coralguide demo`` runs it) on free loopback
 ports; optional ``LoopbackProxy`` links between the executor and each vehicle let a test cut
-one. The flight is judged by the simulator's ground truth (SIM_STATE, through ``TruthJudge``)
-and its own collision counters, never by what the executor believes.
+one. The flight is recorded (``mission.recording``) and judged by ``coralguide analyze``'s
+analysis of that run log, from the simulator's ground truth (SIM_STATE), and by the
+simulator's own collision counters, never by what the executor believes.
 """
 
 from __future__ import annotations
 
+import tempfile
 import threading
 from contextlib import contextmanager
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
@@ -22,7 +25,9 @@ from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
 from mission.flight import plan_origin
 from mission.preflight import PreflightOptions
 from mission.session import SessionOptions, VehicleSession
-from mission.truth import TruthJudge
+from logs.analysis import analyze
+from logs.rundata import load_mcap
+from mission.recording import record_run, run_metadata
 from sitl.child import SimulatorChild, SimulatorSpec
 
 DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
@@ -37,12 +42,17 @@ def planned(scenario: str, first: str | None = None) -> PlanData:
 class Flight:
     plan: PlanData
     result: MissionResult
-    judge: TruthJudge
+    analysis: dict
     events: list[MissionEvent]
     snapshots: list[MissionSnapshot]
     sim_summary: dict
     executor: MissionExecutor
     proxies: dict[str, LoopbackProxy] = field(default_factory=dict)
+
+    @property
+    def truth(self) -> dict:
+        """The analysis by the simulator's ground truth (``coralguide analyze --json``'s sources.truth)."""
+        return self.analysis["sources"]["truth"]
 
     def texts(self, kind: str | None = None) -> list[str]:
         return [e.text for e in self.events if kind is None or e.kind == kind]
@@ -64,15 +74,25 @@ def simulator(scenario: str, *, speedup: float, current=None, params=None, max_w
 def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | None = None, speedup: float = 20.0,
                  current=None, params=None, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
                  during: Callable[[MissionExecutor, dict[str, LoopbackProxy], list[MissionSnapshot]], None] | None = None,
-                 confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0) -> Flight:
-    """Plan (unless ``data`` is given), simulate, fly, judge. ``during`` runs on its own thread
-    while the mission flies (to cut a link, send operator commands)."""
+                 confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
+                 log_path: Path | None = None, stop_on_hold: bool = False) -> Flight:
+    """Plan (unless ``data`` is given), simulate, fly, record, analyse. ``during`` runs on its
+    own thread while the mission flies (to cut a link, send operator commands). With
+    ``stop_on_hold`` a hold before the plan's end stops the executor at once (the test fails
+    on the result, with the reason, instead of waiting for an operator who will not come)."""
     data = data or planned(scenario, first)
+    if stop_on_hold and during is None:
+        during = _stop_on_hold
+    with tempfile.TemporaryDirectory() as scratch:
+        path = log_path or Path(scratch) / "run.mcap"
+        return _fly(scenario, data, speedup, current, params, options, proxied, during, confirm, timeout_s, path)
+
+
+def _fly(scenario, data, speedup, current, params, options, proxied, during, confirm, timeout_s, log_path) -> Flight:
     events: list[MissionEvent] = []
     snapshots: list[MissionSnapshot] = []
     bus = EventBus()
     bus.subscribe("test", on_event=events.append, on_snapshot=snapshots.append)
-    judge = TruthJudge(bus, plan_origin(data))
     with simulator(scenario, speedup=speedup, current=current, params=params) as sim:
         urls = {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}
         proxies = {v: LoopbackProxy(int(urls[v].rsplit(":", 1)[1])) for v in proxied}
@@ -81,8 +101,8 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
         try:
             with VehicleSession(SessionOptions(asv=urls["asv"], auv=urls["auv"]), plan_origin(data)) as session:
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)
-                judge.add_track(executor.track)
-                bus.subscribe("plans", on_event=lambda e: judge.add_track(executor.track) if e.kind == "replan" else None)
+                record_run(bus, log_path, data, metadata=run_metadata(data, command_line=["tests"]),
+                           parameters=lambda: executor.preflight_parameters)
                 executor.attach_frames()
                 helper = None
                 if during is not None:
@@ -101,7 +121,18 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
                 proxy.stop()
     bus.close()
     assert executor.result is not None, "the executor did not finish"
-    return Flight(data, executor.result, judge, events, snapshots, sim.summary or {}, executor, proxies)
+    analysis = analyze(load_mcap(log_path)).summary
+    return Flight(data, executor.result, analysis, events, snapshots, sim.summary or {}, executor, proxies)
+
+
+def _stop_on_hold(executor: MissionExecutor, _proxies, snapshots: list[MissionSnapshot]) -> None:
+    import time
+
+    while executor.result is None:
+        if snapshots and snapshots[-1].state.value == "holding" and snapshots[-1].plan_time_s < snapshots[-1].plan_duration_s - 1e-6:
+            executor.stop()
+            return
+        time.sleep(0.05)
 
 
 def wait_for_state(snapshots: list[MissionSnapshot], state: str, timeout_s: float, *, after_plan_s: float = 0.0) -> bool:

@@ -7,7 +7,6 @@ vehicles (the paper's field figures: ASV 246/345/75 mm, AUV 446/827/951 mm) and 
 collides - all by the simulator's own truth.
 """
 
-import numpy as np
 import pytest
 
 from flight_harness import fly_scenario
@@ -18,19 +17,19 @@ CASES = [(s, f) for s in ("open", "bop", "turbine", "bop_turbine") for f in ("as
 
 @pytest.mark.parametrize("scenario, first", CASES)
 def test_plan_flown_in_step_within_20_cm(scenario, first):
-    flight = fly_scenario(scenario, first=first, current=(0.2, 0.0, 0.0))
+    flight = fly_scenario(scenario, first=first, current=(0.2, 0.0, 0.0), speedup=10.0, stop_on_hold=True)
     assert flight.result.completed, f"{flight.result.state}: {flight.result.reason}"
     summary = flight.sim_summary
     assert summary["collisions"] == 0 and summary["seabed_contacts"] == 0 and summary["tether_snags"] == 0, summary
-    worst_ratio = flight.judge.max_tether_ratio(flight.plan.tether_length_m, flight.plan.asv_attach_ned, flight.plan.auv_attach_ned)
-    assert worst_ratio is not None and worst_ratio <= 1.0, f"true tether chord {worst_ratio:.3f} of its length"
-    skews = flight.judge.arrival_skews(0)
-    assert len(skews) >= len(flight.plan.waypoint_t_s) - 2, "arrivals at the synchronized waypoints not all seen"
-    worst_skew = max(s for _, s in skews)
-    assert worst_skew <= 1.0, f"waypoint {max(skews, key=lambda s: s[1])}: arrival skew above 1 s"
+    truth = flight.truth
+    assert truth["tether"]["ratio_max"] <= 1.0, f"true tether chord {truth['tether']['ratio_max']:.3f} of its length"
+    arrivals = truth["arrivals"]
+    assert arrivals["summary"]["with_both"] >= len(flight.plan.waypoint_t_s) - 2, "arrivals at the synchronized waypoints not all seen"
+    worst = max(arrivals["waypoints"], key=lambda w: abs(w["skew_s"]) if w["skew_s"] is not None else -1)
+    print(f"{scenario}/{first}: worst skew {worst['skew_s']:.2f} s at waypoint {worst['index']}; tether {truth['tether']['ratio_max']:.2f}")
+    assert arrivals["summary"]["max_abs_skew_s"] <= 1.0, f"waypoint {worst['index']}: arrival skew {worst['skew_s']:.2f} s"
     for vehicle in ("asv", "auv"):
-        stats = flight.judge.stats(vehicle)
-        assert stats is not None and stats.samples > 100
-        print(f"{scenario}/{first} {vehicle}: mean |dev| N/E/D {np.round(stats.mean_abs_m * 1000)} mm, "
-              f"max {np.round(stats.max_abs_m * 1000)} mm; worst skew {worst_skew:.2f} s; tether {worst_ratio:.2f}")
-        assert np.all(stats.mean_abs_m <= 0.20), f"{vehicle} mean deviation {np.round(stats.mean_abs_m, 3)} m"
+        stats = truth["deviation"][vehicle]
+        print(f"  {vehicle}: mean |dev| N/E/D {stats['mean_abs_mm']} mm, max {stats['max_abs_mm']} mm")
+        assert stats["samples"] > 100
+        assert max(stats["mean_abs_mm"]) <= 200.0, f"{vehicle} mean deviation {stats['mean_abs_mm']} mm"

@@ -80,8 +80,7 @@ def test_a_vehicle_that_refuses_to_arm_is_a_clear_error_and_nothing_moves():
     assert "asv refused to arm" in flight.result.reason and "WP_SPEED too low" in flight.result.reason
     assert "nothing was moved" in flight.result.reason
     assert not any(s.vehicles["asv"].armed for s in flight.snapshots[-3:]) and not any(s.vehicles["auv"].armed for s in flight.snapshots[-3:])
-    for vehicle in ("asv", "auv"):
-        assert len(flight.judge.deviations(vehicle)) == 0, "no sample of a running mission: nothing flew"
+    assert flight.analysis["states"].get("running", 0) == 0 and flight.analysis["states"].get("approach", 0) == 0, "something flew"
 
 
 def test_rov_disarmed_mid_mission_the_boat_holds():
