@@ -20,8 +20,8 @@ from mission.events import TetherSnapshot
 
 @dataclass(frozen=True)
 class TetherLimits:
-    near_ratio: float = 0.96
-    limit_ratio: float = 0.99
+    near_ratio: float = 0.96  # the plan clock waits: the leader stops until the follower closes up
+    limit_ratio: float = 1.0  # the tether at its length: a failsafe (the cable would pull on both)
     min_clearance_m: float = 0.05
 
 

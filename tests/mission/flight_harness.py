@@ -81,20 +81,35 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
     ``stop_on_hold`` a hold before the plan's end stops the executor at once (the test fails
     on the result, with the reason, instead of waiting for an operator who will not come)."""
     data = data or planned(scenario, first)
+
+    @contextmanager
+    def vehicles():
+        with simulator(scenario, speedup=speedup, current=current, params=params) as sim:
+            yield {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}, lambda: sim.summary or {}
+
+    return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
+                  log_path=log_path, stop_on_hold=stop_on_hold)
+
+
+def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
+           during=None, confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
+           log_path: Path | None = None, stop_on_hold: bool = False) -> Flight:
+    """Fly ``data`` on whatever ``vehicles()`` starts: a context manager yielding the two
+    connection URLs and a function giving the simulator's summary once it stopped."""
     if stop_on_hold and during is None:
         during = _stop_on_hold
     with tempfile.TemporaryDirectory() as scratch:
         path = log_path or Path(scratch) / "run.mcap"
-        return _fly(scenario, data, speedup, current, params, options, proxied, during, confirm, timeout_s, path)
+        return _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path)
 
 
-def _fly(scenario, data, speedup, current, params, options, proxied, during, confirm, timeout_s, log_path) -> Flight:
+def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path) -> Flight:
     events: list[MissionEvent] = []
     snapshots: list[MissionSnapshot] = []
     bus = EventBus()
     bus.subscribe("test", on_event=events.append, on_snapshot=snapshots.append)
-    with simulator(scenario, speedup=speedup, current=current, params=params) as sim:
-        urls = {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}
+    with vehicles() as (endpoints, summary_of):
+        urls = dict(endpoints)
         proxies = {v: LoopbackProxy(int(urls[v].rsplit(":", 1)[1])) for v in proxied}
         for v, proxy in proxies.items():
             urls[v] = proxy.url
@@ -122,7 +137,7 @@ def _fly(scenario, data, speedup, current, params, options, proxied, during, con
     bus.close()
     assert executor.result is not None, "the executor did not finish"
     analysis = analyze(load_mcap(log_path)).summary
-    return Flight(data, executor.result, analysis, events, snapshots, sim.summary or {}, executor, proxies)
+    return Flight(data, executor.result, analysis, events, snapshots, summary_of(), executor, proxies)
 
 
 def _stop_on_hold(executor: MissionExecutor, _proxies, snapshots: list[MissionSnapshot]) -> None:

@@ -1,0 +1,66 @@
+"""The executor on real ArduSub and ArduRover SITL (`coralguide sitl --ardupilot`), judged by truth.
+
+A tank plan on the firmware's own physics (its vectored sub and motorboat) and a paper
+plan (bop) through the JSON bridge on this project's world, each also flown on the built-in
+simulator: both complete, and each vehicle's mean deviation per axis (by SIM_STATE) is within
+2x of the built-in simulator's (deviations below 50 mm, a fraction of one 10 Hz setpoint step
+at these speeds, count as equal). Real SITL's ROV boots on the surface: the executor's
+approach dives it to the plan's start; its EKF origin comes from SITL's simulated GPS, so
+the ROV is registered by its origin (the other frame path, origin set by this tool, is the
+built-in simulator's).
+
+Runs only when ARDUPILOT_SITL_DIR points at the binaries; skipped otherwise, saying so.
+"""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+import pytest
+
+from coralguide.scenario import load_scenario
+from flight_harness import fly_on, fly_scenario, planned
+from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
+from sitl.ardupilot_params import Physics
+from sitl.ardupilot_session import start_ardupilot
+
+pytestmark = pytest.mark.timeout(400)
+SPEEDUP = 5.0
+FLOOR_MM = 50.0
+
+
+@pytest.fixture(scope="module")
+def sitl_dir() -> str:
+    folder = os.environ.get(SITL_DIR_ENV)
+    if not folder:
+        pytest.skip(SKIP_REASON)
+    return folder
+
+
+def _on_ardupilot(sitl_dir: str, scenario: str, physics: Physics, workdir):
+    @contextmanager
+    def vehicles():
+        with start_ardupilot(sitl_dir, load_scenario(scenario), physics=physics, workdir=workdir,
+                             options=PairOptions(speedup=SPEEDUP)) as session:
+            yield {"asv": session.asv_url, "auv": session.auv_url}, lambda: {}
+            session.check()
+    return vehicles
+
+
+@pytest.mark.parametrize("scenario, physics", [("tank", Physics.BUILTIN), ("bop", Physics.JSON)])
+def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, scenario, physics, tmp_path):
+    data = planned(scenario)
+    real = fly_on(_on_ardupilot(sitl_dir, scenario, physics, tmp_path), data, timeout_s=300.0, stop_on_hold=True)
+    assert real.result.completed, f"{real.result.state}: {real.result.reason}"
+    assert real.truth["tether"]["ratio_max"] <= 1.0 or physics is Physics.BUILTIN  # SITL's own physics has no tether
+    reference = fly_scenario(scenario, data=data, speedup=SPEEDUP, stop_on_hold=True)
+    assert reference.result.completed, reference.result.reason
+    for vehicle in ("asv", "auv"):
+        got = real.truth["deviation"][vehicle]["mean_abs_mm"]
+        ref = reference.truth["deviation"][vehicle]["mean_abs_mm"]
+        print(f"{scenario} {physics.value} {vehicle}: real SITL {got} mm, built-in {ref} mm")
+        for axis, a, b in zip("NED", got, ref):
+            if max(a, b) <= FLOOR_MM:
+                continue
+            assert a <= 2.0 * max(b, FLOOR_MM) and b <= 2.0 * max(a, FLOOR_MM), f"{vehicle} {axis}: {a} vs {b} mm"
