@@ -109,6 +109,10 @@ class VehicleState:
     gps_fix_type: int | None = None
     gps_satellites: int | None = None
     gps_eph_m: float | None = None
+    gps_position: GeoPoint | None = None  # the receiver's own fix (GPS_RAW_INT), not the EKF's
+    gps_speed_m_s: float | None = None
+    gps_course_rad: float | None = None
+    gps_time_s: float | None = None
     ekf: Ekf | None = None
     ekf_origin: GeoPoint | None = None
     home: GeoPoint | None = None
@@ -255,6 +259,11 @@ class TelemetryDecoder:
         s["gps_fix_type"] = int(msg.fix_type)
         s["gps_satellites"] = int(msg.satellites_visible)
         s["gps_eph_m"] = None if msg.eph == _UNKNOWN_U16 else msg.eph / 100.0
+        if msg.fix_type >= 2:
+            s["gps_position"] = GeoPoint.from_e7(msg.lat, msg.lon, msg.alt)
+            s["gps_speed_m_s"] = None if msg.vel == _UNKNOWN_U16 else msg.vel / 100.0
+            s["gps_course_rad"] = None if msg.cog == _UNKNOWN_U16 else math.radians(msg.cog / 100.0)
+            s["gps_time_s"] = s.get("vehicle_time_s")
 
     def _on_ekf_status_report(self, msg, s: dict, _t) -> None:
         s["ekf"] = Ekf(int(msg.flags), float(msg.velocity_variance), float(msg.pos_horiz_variance),

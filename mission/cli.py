@@ -49,6 +49,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
     p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
     p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
+    p.add_argument("--dvl", metavar="HOST:PORT", help="the ROV's Water Linked A50 (e.g. 192.168.2.95:16171): an independent dead reckoning to check its autopilot by")
     _common_flight_options(p)
     p.set_defaults(func=cmd_run)
 
@@ -139,7 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold)
+                                 boat_hold_mode=args.boat_hold, dvl=args.dvl)
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -233,7 +234,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     with start_simulator(args.scenario, args.seed, config) as sim:
         endpoints = sim.endpoints
         print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
-        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold)
+        dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
+        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl)
         if log_path is not None:
             print(f"run log: {log_path}")
         live = _live_server(args)

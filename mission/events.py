@@ -99,6 +99,7 @@ class VehicleSnapshot:
     dvl_lock: bool | None = None
     depth_m: float | None = None
     ekf_ok: bool = False
+    check: dict[str, Any] | None = None  # the independent filter beside the autopilot (mission.estimation)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -117,6 +118,7 @@ class VehicleSnapshot:
             "dvl_lock": self.dvl_lock,
             "depth_m": None if self.depth_m is None else round(float(self.depth_m), 3),
             "ekf_ok": self.ekf_ok,
+            "check": self.check,
         }
 
 

@@ -30,7 +30,7 @@ from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.approach import ApproachError, ApproachTrack
-from mission.estimation import AutopilotEstimator
+from mission.estimation import AutopilotEstimator, BoatCrossCheck, CrossCheck, CrossCheckResult, RovCrossCheck
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
 from mission.failsafes import Action, FailsafeMonitor, FailsafeOptions, Trigger, VehicleWatch
 from mission.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint, stationary_setpoint
@@ -127,6 +127,10 @@ class MissionExecutor:
         self.tether = TetherMonitor(plan, options.tether)
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
         self.estimators = {"asv": AutopilotEstimator(surface_down_m=float(plan.position["asv"][0][2])), "auv": AutopilotEstimator()}
+        origin = (plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
+        self.cross_checks: dict[str, CrossCheck] = {"asv": BoatCrossCheck(origin)}
+        self._checks: dict[str, CrossCheckResult | None] = {v: None for v in VEHICLES}
+        self._dvl = None
         self.boat_guidance = BoatGuidance(options.boat)
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
         self._expect = {v: {"guided": False, "armed": False} for v in VEHICLES}
@@ -226,6 +230,23 @@ class MissionExecutor:
         self.failsafes.note_text(vehicle, text.text)
         level = "error" if text.severity <= 3 else ("warning" if text.severity == 4 else "info")
         self._event("statustext", text.text, level, vehicle, severity=text.severity)
+
+    def attach_dvl(self, client) -> None:
+        """Use a DVL (``hardware.dvl_a50.DvlA50Client``) for the ROV's independent dead reckoning;
+        it starts at the ROV's position when the vehicles are armed."""
+        self._dvl = client
+
+    def _start_rov_check(self) -> None:
+        if self._dvl is None:
+            return
+        state = self.adapters["auv"].state()
+        now = self.adapters["auv"].link.clock.now_s()
+        if state.position_plan_ned is None or now is None:
+            return
+        check = RovCrossCheck(np.asarray(state.position_plan_ned, dtype=float), now)
+        clock = self.adapters["auv"].link.clock
+        self._dvl.subscribe(lambda report: check.on_dvl(clock.now_s(), report), kinds=("velocity",))
+        self.cross_checks["auv"] = check
 
     def attach_frames(self) -> None:
         """Publish every MAVLink frame of both links on the bus (for the run log)."""
@@ -344,6 +365,7 @@ class MissionExecutor:
                 return f"{vehicle} refused to arm: {result}; nothing was moved"
             self._expect[vehicle]["armed"] = True
             self._hold_here(vehicle)
+        self._start_rov_check()
         return None
 
     def _hold_here(self, vehicle: str) -> None:
@@ -387,7 +409,15 @@ class MissionExecutor:
     def _estimates(self) -> tuple[dict, dict]:
         states = {v: self.adapters[v].state() for v in VEHICLES}
         estimates = {v: self.estimators[v].update(states[v]) for v in VEHICLES}
+        for v, check in self.cross_checks.items():
+            self._checks[v] = check.update(states[v], estimates[v])
         return states, estimates
+
+    def _divergence(self, vehicle: str) -> str | None:
+        check = self._checks.get(vehicle)
+        if check is None or not check.divergent:
+            return None
+        return f"autopilot {check.gap_m:.1f} m ({check.gap_sigmas:.0f} sigma) from the independent filter"
 
     def _approach_and_fly(self) -> _Outcome:
         states, estimates = self._estimates()
@@ -561,7 +591,7 @@ class MissionExecutor:
         for v in VEHICLES:
             link = self.adapters[v].link
             watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"], self._expect[v]["armed"],
-                                      link.silence_wall_s())
+                                      link.silence_wall_s(), self._divergence(v))
         first_acting = None
         for trigger in self.failsafes.check(watches, tether, now_v):
             if approach and trigger.kind in ("geofence", "tether"):
@@ -710,7 +740,8 @@ class MissionExecutor:
         vehicles = {}
         for v in VEHICLES:
             progress = None if v not in lags or not in_plan else self._t_plan - lags[v]
-            vehicles[v] = vehicle_snapshot(self.adapters[v], states[v], estimates[v], self._setpoints[v], plan_points[v], progress)
+            vehicles[v] = vehicle_snapshot(self.adapters[v], states[v], estimates[v], self._setpoints[v], plan_points[v], progress,
+                                           check=self._checks.get(v))
         skew = abs(lags["asv"] - lags["auv"]) if "asv" in lags and "auv" in lags and in_plan else None
         snapshot = MissionSnapshot(
             log_time_s=self._unix(), vehicle_time_s=now_v, plan_id=self._track.plan_id, plan_time_s=self._t_plan,

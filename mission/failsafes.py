@@ -6,7 +6,8 @@ that have just started (each latches until its condition clears, so it fires onc
 - ``link``: nothing heard from a vehicle for ``link_loss_s`` of vehicle time;
 - ``mode`` / ``disarmed``: a vehicle left GUIDED or disarmed without being told to;
 - ``tether``: the tether at its limit ratio (beyond the ``near`` ratio the plan clock already waits);
-- ``estimator``: the autopilot's EKF unhealthy for ``estimator_s`` (variances above 0.8, no absolute position);
+- ``estimator``: for ``estimator_s``, the autopilot's EKF unhealthy (variances above 0.8, no absolute
+  position) or its position diverging from the independent filter beside it (``mission.estimation``);
 - ``geofence``: a vehicle outside the plan's bounds by more than ``geofence_margin_m``;
 - ``leak``: the firmware's "Leak Detected" STATUSTEXT;
 - ``battery``: below ``low_battery_pct``.
@@ -68,6 +69,7 @@ class VehicleWatch:
     expect_guided: bool
     expect_armed: bool
     silence_wall_s: float | None = None  # wall seconds since anything was heard
+    divergence: str | None = None  # why the independent filter disagrees with the autopilot, if it does
 
 
 class FailsafeMonitor:
@@ -110,12 +112,15 @@ class FailsafeMonitor:
                 now_true[("disarmed", name)] = f"{name} disarmed unexpectedly"
             elif w.expect_guided and s.mode_name and s.mode_name != "GUIDED":
                 now_true[("mode", name)] = f"{name} left GUIDED (now {s.mode_name})"
-            if s.ekf is not None and not s.ekf.healthy:
+            if (s.ekf is not None and not s.ekf.healthy) or w.divergence:
                 since = self._ekf_bad_since.setdefault(name, vehicle_time_s)
                 if vehicle_time_s - since >= o.estimator_s:
-                    flags = ", ".join(s.ekf.flag_names())
-                    now_true[("estimator", name)] = (f"{name} estimator unhealthy for {vehicle_time_s - since:.1f} s "
-                                                     f"(variances vel {s.ekf.velocity_variance:.2f} pos {s.ekf.pos_horiz_variance:.2f}; {flags})")
+                    if w.divergence:
+                        why = w.divergence
+                    else:
+                        why = (f"variances vel {s.ekf.velocity_variance:.2f} pos {s.ekf.pos_horiz_variance:.2f}; "
+                               + ", ".join(s.ekf.flag_names()))
+                    now_true[("estimator", name)] = f"{name} estimator unhealthy for {vehicle_time_s - since:.1f} s ({why})"
             else:
                 self._ekf_bad_since.pop(name, None)
             if w.estimate is not None and w.estimate.position_ned is not None:

@@ -63,6 +63,8 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         for problem in session.setup_signing():
             warn(problem)
         executor = MissionExecutor(session.adapters, plan, options=executor_options, bus=bus, confirm=confirm)
+        if session.dvl is not None:
+            executor.attach_dvl(session.dvl)
         recorder_feed = None
         if log_path is not None:
             metadata = run_metadata(plan, asv=session_options.asv, auv=session_options.auv, **(log_metadata or {}))

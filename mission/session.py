@@ -31,6 +31,7 @@ class SessionOptions:
     gcs_system_id: int = 255
     signing_key: SigningKey | None = None
     boat_hold_mode: str = "HOLD"
+    dvl: str | None = None  # HOST:PORT of the ROV's Water Linked A50 (its independent dead reckoning)
 
 
 class VehicleSession:
@@ -50,9 +51,20 @@ class VehicleSession:
             "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv"),
         }
 
+        self.dvl = None
+        if options.dvl:
+            from hardware.dvl_a50 import DvlA50Client
+
+            host, _, port = options.dvl.rpartition(":")
+            if not host or not port.isdigit():
+                raise ValueError(f"--dvl {options.dvl!r}: expected HOST:PORT (the A50 listens on 16171)")
+            self.dvl = DvlA50Client(host, int(port))
+
     def start(self) -> "VehicleSession":
         for link in self.links.values():
             link.start()
+        if self.dvl is not None:
+            self.dvl.start()
         return self
 
     def setup_signing(self, timeout_s: float = 10.0) -> list[str]:
@@ -71,6 +83,8 @@ class VehicleSession:
     def close(self) -> None:
         for link in self.links.values():
             link.close()
+        if self.dvl is not None:
+            self.dvl.close()
 
     def __enter__(self) -> "VehicleSession":
         return self.start()

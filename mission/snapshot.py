@@ -22,7 +22,8 @@ def autopilot_kinematics(state: VehicleState) -> Kinematics | None:
 
 
 def vehicle_snapshot(adapter: VehicleAdapter, state: VehicleState, estimate: Kinematics | None, setpoint: Kinematics | None,
-                     plan_point: PlanPoint | None, progress_s: float | None, dvl_lock: bool | None = None) -> VehicleSnapshot:
+                     plan_point: PlanPoint | None, progress_s: float | None, dvl_lock: bool | None = None,
+                     check=None) -> VehicleSnapshot:
     """One vehicle's part of a mission snapshot."""
     plan = Kinematics(plan_point.position_ned, plan_point.velocity_ned, plan_point.yaw_rad) if plan_point else None
     deviation = None
@@ -44,4 +45,7 @@ def vehicle_snapshot(adapter: VehicleAdapter, state: VehicleState, estimate: Kin
         dvl_lock=dvl_lock,
         depth_m=state.depth_m,
         ekf_ok=bool(state.ekf is not None and state.ekf.healthy),
+        check=None if check is None else {
+            "position_ned": [round(float(x), 3) for x in check.position_ned], "position_std_m": [round(float(x), 3) for x in check.position_std_m],
+            "gap_m": round(check.gap_m, 3), "gap_sigmas": round(check.gap_sigmas, 2), "divergent": check.divergent},
     )
