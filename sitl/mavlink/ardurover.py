@@ -23,10 +23,14 @@ import math
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from sitl.interface import ControlKind, Demand
-from sitl.mavlink import autopilot as ap
+from sitl.mavlink import arming as arm
+from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
+from sitl.mavlink import telemetry_builder as tb
+from sitl.mavlink.autopilot import SimAutopilot
 from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverGcsFailsafe
 from sitl.mavlink.frames import Geodetic
 from sitl.mavlink.mission_run import MissionRun
@@ -51,7 +55,7 @@ def _clamp(value: float) -> float:
     return max(-1.0, min(1.0, value))
 
 
-class ArduRoverAutopilot(ap.SimAutopilot):
+class ArduRoverAutopilot(SimAutopilot):
     """BlueBoat on ArduRover. See ``SimAutopilot`` for the constructor and ``update``."""
 
     FIRMWARE_NAME = "ArduRover"
@@ -59,10 +63,10 @@ class ArduRoverAutopilot(ap.SimAutopilot):
     MODES = ROVER_MODES
     BOOT_MODE = ROVER_INITIALISING
     TELEMETRY_IDS = (
-        ap.MSG_SYS_STATUS, ap.MSG_SYSTEM_TIME, ap.MSG_GPS_RAW_INT, ap.MSG_RAW_IMU, ap.MSG_SCALED_IMU2,
-        ap.MSG_SCALED_PRESSURE, ap.MSG_ATTITUDE, ap.MSG_LOCAL_POSITION_NED, ap.MSG_GLOBAL_POSITION_INT,
-        ap.MSG_MISSION_CURRENT, ap.MSG_VFR_HUD, ap.MSG_POSITION_TARGET_GLOBAL_INT, ap.MSG_POSITION_TARGET_LOCAL_NED,
-        ap.MSG_BATTERY_STATUS, ap.MSG_SIMSTATE, ap.MSG_SIM_STATE, ap.MSG_EKF_STATUS_REPORT,
+        tb.MSG_SYS_STATUS, tb.MSG_SYSTEM_TIME, tb.MSG_GPS_RAW_INT, tb.MSG_RAW_IMU, tb.MSG_SCALED_IMU2,
+        tb.MSG_SCALED_PRESSURE, tb.MSG_ATTITUDE, tb.MSG_LOCAL_POSITION_NED, tb.MSG_GLOBAL_POSITION_INT,
+        tb.MSG_MISSION_CURRENT, tb.MSG_VFR_HUD, tb.MSG_POSITION_TARGET_GLOBAL_INT, tb.MSG_POSITION_TARGET_LOCAL_NED,
+        tb.MSG_BATTERY_STATUS, tb.MSG_SIMSTATE, tb.MSG_SIM_STATE, tb.MSG_EKF_STATUS_REPORT,
     )  # fmt: skip
 
     # ------------------------------------------------------------------ identity
@@ -146,7 +150,7 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         return int((self.options.unix_time_at_zero_s + (self._now or 0.0)) * 1e6)
 
     def _build_firmware(self, msg_id: int) -> Any:
-        if msg_id == ap.MSG_GPS_RAW_INT:
+        if msg_id == tb.MSG_GPS_RAW_INT:
             return tm.gps_raw_int(self._unix_time_us(), self._sensors.gps)
         return None
 
@@ -184,12 +188,12 @@ class ArduRoverAutopilot(ap.SimAutopilot):
     def _prearm_failures(self) -> list[tuple[int, str]]:
         failures: list[tuple[int, str]] = []
         if not self.nav.started:
-            failures.append((ap.CHECK_INS, "AHRS: EKF3 not started"))
+            failures.append((arm.CHECK_INS, "AHRS: EKF3 not started"))
         spec = self.MODES[self._mode]
         if spec.requires_position and not self.nav.position_ok():
             failures.append((0, "Need Position Estimate"))  # gps_checks report whatever ARMING_CHECK says
         if self.params.get("WP_SPEED") <= 0.0:
-            failures.append((ap.CHECK_PARAMETERS, "WP_SPEED too low"))
+            failures.append((arm.CHECK_PARAMETERS, "WP_SPEED too low"))
         return failures
 
     def _arm_text(self) -> str:
@@ -305,39 +309,39 @@ class ArduRoverAutopilot(ap.SimAutopilot):
             here = np.asarray(self._truth.position_ned, dtype=float)
             if float(np.hypot(*(here[:2] - np.asarray(g.position_ned)[:2]))) <= self._mission_reached_radius_m():
                 self._wp_reached_sent = True
-                self._broadcast(ap.mavlink2.MAVLink_mission_item_reached_message(0))
+                self._broadcast(mavlink2.MAVLink_mission_item_reached_message(0))
 
     # ------------------------------------------------------------------ commands
 
-    def _firmware_command(self, cmd: ap._Command) -> int | None:
+    def _firmware_command(self, cmd: cmds.Command) -> int | None:
         p = cmd.params
         c = cmd.command
-        if c == ap.CMD_DO_CHANGE_SPEED:
+        if c == cmds.CMD_DO_CHANGE_SPEED:
             if p[0] in (2.0, 3.0) or not 0.0 <= p[0] <= 3.0:
-                return ap.DENIED
+                return cmds.DENIED
             if not (math.isfinite(p[1]) and p[1] > 0.0) or not self.MODES[self._mode].autopilot:
-                return ap.FAILED
+                return cmds.FAILED
             self._speed_override_m_s = p[1]
-            return ap.ACCEPTED
-        if c == ap.CMD_DO_REPOSITION:
+            return cmds.ACCEPTED
+        if c == cmds.CMD_DO_REPOSITION:
             return self._do_reposition(cmd)
-        if c == ap.CMD_MISSION_START:
+        if c == cmds.CMD_MISSION_START:
             if p[0] != 0.0 or p[1] != 0.0:
-                return ap.DENIED
-            return ap.ACCEPTED if self._set_mode(ROVER_AUTO) else ap.FAILED
-        if c == ap.CMD_NAV_RETURN_TO_LAUNCH:
-            return ap.ACCEPTED if self._set_mode(ROVER_RTL) else ap.FAILED
+                return cmds.DENIED
+            return cmds.ACCEPTED if self._set_mode(ROVER_AUTO) else cmds.FAILED
+        if c == cmds.CMD_NAV_RETURN_TO_LAUNCH:
+            return cmds.ACCEPTED if self._set_mode(ROVER_RTL) else cmds.FAILED
         return None
 
-    def _do_reposition(self, cmd: ap._Command) -> int:
+    def _do_reposition(self, cmd: cmds.Command) -> int:
         change_mode = math.isfinite(cmd.params[1]) and int(cmd.params[1]) & 1
         if self._mode != ROVER_GUIDED and not change_mode:
-            return ap.DENIED
+            return cmds.DENIED
         location = cmd.location()
         if location is None or (location[0] == 0.0 and location[1] == 0.0):
-            return ap.DENIED
+            return cmds.DENIED
         if self.nav.ekf is None or (self._mode != ROVER_GUIDED and not self._set_mode(ROVER_GUIDED)):
-            return ap.FAILED
+            return cmds.FAILED
         target = self.nav.ekf.geodetic_to_sim(Geodetic(location[0], location[1], self.nav.ekf.origin.alt_m))
         target[2] = float(self._truth.position_ned[2])
         if math.isfinite(cmd.params[0]) and cmd.params[0] > 0.0:
@@ -345,4 +349,4 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
         self._guided_time_s = self._now or 0.0
         self._wp_reached_sent = False
-        return ap.ACCEPTED
+        return cmds.ACCEPTED

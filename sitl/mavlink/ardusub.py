@@ -27,8 +27,11 @@ from typing import Any
 import numpy as np
 
 from sitl.interface import ControlKind, Demand
-from sitl.mavlink import autopilot as ap
+from sitl.mavlink import arming as arm
+from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
+from sitl.mavlink import telemetry_builder as tb
+from sitl.mavlink.autopilot import SimAutopilot
 from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, PilotInputFailsafe, SubGcsFailsafe
 from sitl.mavlink.frames import Geodetic, valid_lat_lon
 from sitl.mavlink.mission_run import MissionRun
@@ -58,7 +61,7 @@ def _clamp(value: float) -> float:
     return max(-1.0, min(1.0, value))
 
 
-class ArduSubAutopilot(ap.SimAutopilot):
+class ArduSubAutopilot(SimAutopilot):
     """BlueROV2 on ArduSub. See ``SimAutopilot`` for the constructor and ``update``."""
 
     FIRMWARE_NAME = "ArduSub"
@@ -66,12 +69,12 @@ class ArduSubAutopilot(ap.SimAutopilot):
     MODES = SUB_MODES
     BOOT_MODE = SUB_MANUAL
     TELEMETRY_IDS = (
-        ap.MSG_SYS_STATUS, ap.MSG_SYSTEM_TIME, ap.MSG_RAW_IMU, ap.MSG_SCALED_IMU2, ap.MSG_SCALED_PRESSURE,
-        ap.MSG_SCALED_PRESSURE2, ap.MSG_ATTITUDE, ap.MSG_LOCAL_POSITION_NED, ap.MSG_GLOBAL_POSITION_INT,
-        ap.MSG_MISSION_CURRENT, ap.MSG_VFR_HUD, ap.MSG_POSITION_TARGET_GLOBAL_INT, ap.MSG_POSITION_TARGET_LOCAL_NED,
-        ap.MSG_BATTERY_STATUS, ap.MSG_SIMSTATE, ap.MSG_SIM_STATE, ap.MSG_EKF_STATUS_REPORT,
+        tb.MSG_SYS_STATUS, tb.MSG_SYSTEM_TIME, tb.MSG_RAW_IMU, tb.MSG_SCALED_IMU2, tb.MSG_SCALED_PRESSURE,
+        tb.MSG_SCALED_PRESSURE2, tb.MSG_ATTITUDE, tb.MSG_LOCAL_POSITION_NED, tb.MSG_GLOBAL_POSITION_INT,
+        tb.MSG_MISSION_CURRENT, tb.MSG_VFR_HUD, tb.MSG_POSITION_TARGET_GLOBAL_INT, tb.MSG_POSITION_TARGET_LOCAL_NED,
+        tb.MSG_BATTERY_STATUS, tb.MSG_SIMSTATE, tb.MSG_SIM_STATE, tb.MSG_EKF_STATUS_REPORT,
     )  # fmt: skip
-    CAPABILITIES = ap.SimAutopilot.CAPABILITIES | 2048  # + FLIGHT_TERMINATION
+    CAPABILITIES = SimAutopilot.CAPABILITIES | 2048  # + FLIGHT_TERMINATION
 
     # ------------------------------------------------------------------ identity
 
@@ -152,10 +155,10 @@ class ArduSubAutopilot(ap.SimAutopilot):
         return self._alt_msl_m() - self.nav.home.alt_m
 
     def _board_pressure_pa(self) -> float:
-        return ap._BOARD_PRESSURE_PA
+        return tb.BOARD_PRESSURE_PA
 
     def _build_firmware(self, msg_id: int) -> Any:
-        if msg_id == ap.MSG_SCALED_PRESSURE2:  # the Bar30 is baro instance 1
+        if msg_id == tb.MSG_SCALED_PRESSURE2:  # the Bar30 is baro instance 1
             return tm.scaled_pressure(self.time_boot_ms, self._sensors.pressure_pa, self._sensors.temperature_c, instance=1)
         return None
 
@@ -180,7 +183,7 @@ class ArduSubAutopilot(ap.SimAutopilot):
     def _prearm_failures(self) -> list[tuple[int, str]]:
         failures: list[tuple[int, str]] = []
         if not self.nav.started:
-            failures.append((ap.CHECK_INS, "AHRS: EKF3 not started"))
+            failures.append((arm.CHECK_INS, "AHRS: EKF3 not started"))
         return failures
 
     def _on_armed(self) -> None:
@@ -198,8 +201,8 @@ class ArduSubAutopilot(ap.SimAutopilot):
                 self._set_origin(Geodetic(lat, lon, self.params.get("ORIGIN_ALT")))
                 return True
         self.send_text(SEVERITY_WARNING, "Compass performance degraded")
-        if self._check_enabled(ap.CHECK_PARAMETERS):
-            self._report_check(ap.CHECK_PARAMETERS, "No world position, check ORIGIN_* parameters", prefix="PreArm")
+        if self._check_enabled(arm.CHECK_PARAMETERS):
+            self._report_check(arm.CHECK_PARAMETERS, "No world position, check ORIGIN_* parameters", prefix="PreArm")
             return False
         return True
 
@@ -316,57 +319,57 @@ class ArduSubAutopilot(ap.SimAutopilot):
 
     # ------------------------------------------------------------------ commands
 
-    def _firmware_command(self, cmd: ap._Command) -> int | None:
+    def _firmware_command(self, cmd: cmds.Command) -> int | None:
         p = cmd.params
         c = cmd.command
-        if c == ap.CMD_DO_REPOSITION:
+        if c == cmds.CMD_DO_REPOSITION:
             return self._do_reposition(cmd)
-        if c == ap.CMD_CONDITION_YAW:
+        if c == cmds.CMD_CONDITION_YAW:
             if not (0.0 <= p[0] <= 360.0) or p[3] not in (0.0, 1.0):
-                return ap.DENIED
+                return cmds.DENIED
             heading = math.radians(p[0])
             if p[3] == 1.0:
                 direction = -1.0 if p[2] < 0 else 1.0
                 heading = float(self._truth.attitude_rpy_rad[2]) + direction * heading
             self._yaw_target_rad = math.atan2(math.sin(heading), math.cos(heading))
-            return ap.ACCEPTED
-        if c == ap.CMD_DO_CHANGE_SPEED:
+            return cmds.ACCEPTED
+        if c == cmds.CMD_DO_CHANGE_SPEED:
             if p[0] in (2.0, 3.0) or not 0.0 <= p[0] <= 3.0:
-                return ap.DENIED  # climb / descent speed
+                return cmds.DENIED  # climb / descent speed
             if not (math.isfinite(p[1]) and p[1] > 0.0):
-                return ap.FAILED
+                return cmds.FAILED
             self._speed_override_m_s = p[1]
-            return ap.ACCEPTED
-        if c == ap.CMD_MISSION_START:
+            return cmds.ACCEPTED
+        if c == cmds.CMD_MISSION_START:
             if p[0] != 0.0 or p[1] != 0.0:
-                return ap.DENIED
-            return ap.ACCEPTED if self._armed and self._set_mode(SUB_AUTO) else ap.FAILED
-        if c == ap.CMD_NAV_LOITER_UNLIM:
-            return ap.ACCEPTED if self._set_mode(SUB_POSHOLD) else ap.FAILED
-        if c == ap.CMD_NAV_LAND:
-            return ap.ACCEPTED if self._set_mode(SUB_SURFACE) else ap.FAILED
-        if c == ap.CMD_DO_FLIGHTTERMINATION:
+                return cmds.DENIED
+            return cmds.ACCEPTED if self._armed and self._set_mode(SUB_AUTO) else cmds.FAILED
+        if c == cmds.CMD_NAV_LOITER_UNLIM:
+            return cmds.ACCEPTED if self._set_mode(SUB_POSHOLD) else cmds.FAILED
+        if c == cmds.CMD_NAV_LAND:
+            return cmds.ACCEPTED if self._set_mode(SUB_SURFACE) else cmds.FAILED
+        if c == cmds.CMD_DO_FLIGHTTERMINATION:
             if p[0] > 0.5:
                 self._disarm()
-                return ap.ACCEPTED
-            return ap.FAILED
+                return cmds.ACCEPTED
+            return cmds.FAILED
         return None
 
-    def _do_reposition(self, cmd: ap._Command) -> int:
+    def _do_reposition(self, cmd: cmds.Command) -> int:
         """MAV_CMD_DO_REPOSITION: DENIED unless GUIDED or the CHANGE_MODE flag is set."""
         change_mode = math.isfinite(cmd.params[1]) and int(cmd.params[1]) & 1
         if self._mode != SUB_GUIDED and not change_mode:
-            return ap.DENIED
+            return cmds.DENIED
         location = cmd.location()
         if location is None or self.nav.ekf is None:
-            return ap.FAILED
+            return cmds.FAILED
         lat, lon, alt = location
         relative = (not cmd.is_int) or cmd.frame in (3, 6)
         base = (self.nav.home.alt_m if self.nav.home else self.nav.ekf.origin.alt_m) if relative else 0.0
         if self._mode != SUB_GUIDED and not self._set_mode(SUB_GUIDED):
-            return ap.FAILED
+            return cmds.FAILED
         target = self.nav.ekf.geodetic_to_sim(Geodetic(lat, lon, base + alt))
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
         self._guided_time_s = self._now or 0.0
         self._target_seq += 1
-        return ap.ACCEPTED
+        return cmds.ACCEPTED
