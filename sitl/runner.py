@@ -40,6 +40,9 @@ class SimulatorConfig:
     ``control_rate_hz``: how often the autopilots run (their main loop, the telemetry
     scheduler's resolution); the physics runs at its own, higher rate inside the world.
     ``params``: per-vehicle parameter overrides ({"auv": {"FS_PILOT_TIMEOUT": 5}}).
+    ``fast_boot``: the vehicles' start-up (EKF alignment, GPS fix, origin) within about a
+    second of simulated time instead of the firmware's tens of seconds, for tests that
+    do not test start-up (``AutopilotOptions.fast()``); ``autopilot_options`` wins if given.
     """
 
     speedup: float = 1.0
@@ -51,6 +54,7 @@ class SimulatorConfig:
     control_rate_hz: float = 50.0
     params: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     autopilot_options: AutopilotOptions | None = None
+    fast_boot: bool = False
 
 
 @dataclass
@@ -96,7 +100,8 @@ class SimulatorRunner:
             current = OrnsteinUhlenbeckCurrent(config.current_ned or (0.0, 0.0, 0.0), std, tau, seed=config.seed)
         self.world = SimWorld(scenario, current=current, seed=config.seed)
         origin = scenario.origin
-        common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=config.autopilot_options)
+        options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
+        common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)
         self.autopilots: dict[str, SimAutopilot] = {
             "auv": ArduSubAutopilot(
                 self.world.vehicle("auv"), list(endpoints.get("auv", ())), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})), **common

@@ -6,9 +6,10 @@ What differs from the common layer (sources: ``Rover/GCS_MAVLink_Rover.cpp``,
 
 - HEARTBEAT type SURFACE_BOAT while FRAME_CLASS is 2 (GROUND_ROVER otherwise); boot in
   INITIALISING (16, system_status CALIBRATING) then INITIAL_MODE (MANUAL).
-- The EKF origin comes from the GPS, ``gps_origin_delay_s`` after the first 3D fix
-  ("EKF3 IMU0 is using GPS"); until then position modes fail with "Flight mode change
-  failed" and SET_GPS_GLOBAL_ORIGIN is refused (EKF3 configured for GPS).
+- The GPS has a 3D fix ``gps_fix_s`` after boot; the EKF origin comes from it
+  ``gps_origin_delay_s`` later ("EKF3 IMU0 is using GPS"); until then position modes
+  fail with "Flight mode change failed", arming with "GPS 1: Bad fix" / "AHRS: waiting
+  for home", and SET_GPS_GLOBAL_ORIGIN is refused (EKF3 configured for GPS).
 - GUIDED: boats loiter at the entry point; targets per ``targets.rover_local_ned`` /
   ``rover_global_int``; heading/speed and turn-rate targets lapse after 3 s ("target
   not received last 3secs, stopping", then loiter); reaching a position target sends
@@ -20,12 +21,13 @@ What differs from the common layer (sources: ``Rover/GCS_MAVLink_Rover.cpp``,
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from sitl.interface import ControlKind, Demand
+from sitl.interface import ControlKind, Demand, SensorFrame
 from sitl.mavlink import arming as arm
 from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
@@ -34,6 +36,7 @@ from sitl.mavlink.autopilot import SimAutopilot
 from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverGcsFailsafe
 from sitl.mavlink.frames import Geodetic
 from sitl.mavlink.mission_run import MissionRun
+from sitl.mavlink.navigation import Aiding
 from sitl.mavlink.modes import (
     CUSTOM_MODE_ENABLED, GUIDED_ENABLED, MANUAL_INPUT_ENABLED, ROVER_AUTO, ROVER_GUIDED, ROVER_HOLD,
     ROVER_INITIALISING, ROVER_LOITER, ROVER_MANUAL, ROVER_MODES, ROVER_RTL, SAFETY_ARMED, ModeSpec,
@@ -103,12 +106,20 @@ class ArduRoverAutopilot(SimAutopilot):
 
     def _on_boot(self) -> None:
         self._gcs_fs = RoverGcsFailsafe()
-        self._first_fix_s: float | None = None
-        self._fix_ok_s: float | None = None
+        self._gps_detected = False
         self._gps_time_valid = False
         self._wp_reached_sent = False
 
     # ------------------------------------------------------------------ navigation
+
+    def _aiding_start_delay_s(self) -> float:
+        return self.options.gps_origin_delay_s
+
+    def _sensor_view(self, sensors: SensorFrame) -> SensorFrame:
+        """Until ``gps_fix_s`` after boot the receiver has no fix yet."""
+        if sensors.gps is not None and self._uptime_s < self.options.gps_fix_s:
+            return replace(sensors, gps=None)
+        return sensors
 
     def _update_navigation(self) -> None:
         now = self._now or 0.0
@@ -118,24 +129,20 @@ class ArduRoverAutopilot(SimAutopilot):
             self._mode = initial if initial in self.MODES and self.MODES[initial].simulated else ROVER_MANUAL
             self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
             self._broadcast(self._heartbeat())
-        nav.started = self._uptime_s >= self.options.ekf_start_s
+        if not self._gps_detected and self._uptime_s >= self.options.gps_detect_s:
+            self._gps_detected = True
+            self.send_text(SEVERITY_INFO, "GPS 1: detected as u-blox at 230400 baud")
         gps = self._sensors.gps
         has_fix = gps is not None and gps.fix_type >= 3
         if has_fix:
             self._gps_time_valid = True
-            self._fix_ok_s = now
-            if self._first_fix_s is None:
-                self._first_fix_s = now
-        if (
-            nav.origin is None and has_fix and nav.started and self._first_fix_s is not None
-            and now - self._first_fix_s >= self.options.gps_origin_delay_s
-        ):  # fmt: skip
-            self.send_text(SEVERITY_INFO, "EKF3 IMU0 is using GPS")
-            self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))  # type: ignore[union-attr]
-        nav.horizontal_ok = (
-            nav.started and nav.origin is not None and self._fix_ok_s is not None
-            and now - self._fix_ok_s <= self.options.dead_reckon_s
-        )  # fmt: skip
+        change = nav.aiding.update(now, has_fix, nav.started and nav.aligned)
+        if change is Aiding.AIDING:
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} is using GPS"))
+            if nav.origin is None and gps is not None:
+                self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
+        elif change is Aiding.NONE:
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         if nav.home is None and nav.position_ok():
             where = nav.location(self._truth.position_ned)
             if where is not None:
@@ -186,9 +193,13 @@ class ArduRoverAutopilot(SimAutopilot):
         return self._mode == ROVER_AUTO
 
     def _prearm_failures(self) -> list[tuple[int, str]]:
-        failures: list[tuple[int, str]] = []
-        if not self.nav.started:
-            failures.append((arm.CHECK_INS, "AHRS: EKF3 not started"))
+        ahrs = self._boot_seq.prearm_failure()
+        failures: list[tuple[int, str]] = [ahrs] if ahrs is not None else []
+        gps = self._sensors.gps
+        if gps is None or gps.fix_type < 3:
+            failures.append((arm.CHECK_GPS, "GPS 1: Bad fix"))
+        elif self.nav.home is None:
+            failures.append((arm.CHECK_GPS, "AHRS: waiting for home"))
         spec = self.MODES[self._mode]
         if spec.requires_position and not self.nav.position_ok():
             failures.append((0, "Need Position Estimate"))  # gps_checks report whatever ARMING_CHECK says

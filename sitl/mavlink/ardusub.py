@@ -35,6 +35,7 @@ from sitl.mavlink.autopilot import SimAutopilot
 from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, PilotInputFailsafe, SubGcsFailsafe
 from sitl.mavlink.frames import Geodetic, valid_lat_lon
 from sitl.mavlink.mission_run import MissionRun
+from sitl.mavlink.navigation import Aiding
 from sitl.mavlink.modes import (
     CUSTOM_MODE_ENABLED, GUIDED_ENABLED, MANUAL_INPUT_ENABLED, SAFETY_ARMED, STABILIZE_ENABLED, SUB_ALT_HOLD,
     SUB_AUTO, SUB_GUIDED, SUB_MANUAL, SUB_MODES, SUB_POSHOLD, SUB_SURFACE, ModeSpec,
@@ -106,15 +107,15 @@ class ArduSubAutopilot(SimAutopilot):
         self._gcs_fs = SubGcsFailsafe(self._boot_s)
         self._depth_target_m: float | None = None
         self._yaw_target_rad: float | None = None
-        self._source_ok_s: float | None = None
-        self._source_announced = False
 
     # ------------------------------------------------------------------ navigation
+
+    def _aiding_start_delay_s(self) -> float:
+        return self.options.extnav_delay_s
 
     def _update_navigation(self) -> None:
         now = self._now or 0.0
         nav = self.nav
-        nav.started = self._uptime_s >= self.options.ekf_start_s
         source = self.params.get_int("EK3_SRC1_POSXY")
         sensors = self._sensors
         if source == SRC_EXTNAV:
@@ -123,15 +124,12 @@ class ArduSubAutopilot(SimAutopilot):
             fresh = sensors.gps is not None and sensors.gps.fix_type >= 3
         else:
             fresh = False
-        if fresh and nav.started:
-            self._source_ok_s = now
-        nav.horizontal_ok = (
-            nav.started and self._source_ok_s is not None and now - self._source_ok_s <= self.options.dead_reckon_s
-        )
-        if nav.horizontal_ok and not self._source_announced:
-            self._source_announced = True
+        change = nav.aiding.update(now, fresh, nav.started and nav.aligned)
+        if change is Aiding.AIDING:
             what = "external nav data" if source == SRC_EXTNAV else "GPS"
-            self.send_text(SEVERITY_INFO, f"EKF3 IMU0 is using {what}")
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} is using " + what))
+        elif change is Aiding.NONE:
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         if source == SRC_GPS and nav.origin is None and nav.horizontal_ok and sensors.gps is not None:
             gps = sensors.gps
             self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
@@ -181,10 +179,8 @@ class ArduSubAutopilot(SimAutopilot):
         return self._mode == SUB_AUTO
 
     def _prearm_failures(self) -> list[tuple[int, str]]:
-        failures: list[tuple[int, str]] = []
-        if not self.nav.started:
-            failures.append((arm.CHECK_INS, "AHRS: EKF3 not started"))
-        return failures
+        ahrs = self._boot_seq.prearm_failure()
+        return [ahrs] if ahrs is not None else []
 
     def _on_armed(self) -> None:
         self._pilot_fs.active = False  # see module docstring: the failsafe re-arms at arming

@@ -27,6 +27,7 @@ from sitl.interface import Demand, SensorFrame, SimEvent, SimVehicle, Truth
 from sitl.mavlink import ftp
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.arming import STATUSTEXT_CHUNK, ArmingMixin
+from sitl.mavlink.boot import BootSequence
 from sitl.mavlink.channel import AUTOPILOT_COMPONENT_ID, Channel
 from sitl.mavlink.commands import Command, CommandMixin
 from sitl.mavlink.endpoint import MavlinkEndpoint, SigningConfig
@@ -37,7 +38,7 @@ from sitl.mavlink.mission_link import MissionMixin
 from sitl.mavlink.mission_run import MissionRun
 from sitl.mavlink.mission_service import MissionService
 from sitl.mavlink.modes import ModeSpec
-from sitl.mavlink.navigation import Navigation
+from sitl.mavlink.navigation import AidingMonitor, Navigation
 from sitl.mavlink.options import AutopilotOptions
 from sitl.mavlink.param_defaults import MAX_CHANNELS
 from sitl.mavlink.param_link import LinkPacing, ParamLinkMixin
@@ -158,7 +159,7 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         dt_s = max(0.0, now_s - self._now) if self._now is not None else 0.0
         self._now = now_s
         self._truth = self.vehicle.truth()
-        self._sensors = self.vehicle.sensors()
+        self._sensors = self._sensor_view(self.vehicle.sensors())
         self._consumed_mah += max(0.0, float(self._sensors.battery_current_a)) * dt_s / 3.6
         for channel in self._channels:
             for _peer, msg in channel.endpoint.receive():
@@ -168,7 +169,8 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
             self._reboot_requested = False
             self._boot(now_s)
             self._truth = self.vehicle.truth()
-            self._sensors = self.vehicle.sensors()
+            self._sensors = self._sensor_view(self.vehicle.sensors())
+        self._safe(self._update_boot)
         self._safe(self._update_navigation)
         self._safe(self._run_failsafes)
         self._safe(self._update_guidance)
@@ -221,6 +223,14 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
     @abstractmethod
     def system_status(self) -> int:
         """HEARTBEAT.system_status (MAV_STATE)."""
+
+    @abstractmethod
+    def _aiding_start_delay_s(self) -> float:
+        """How long the horizontal source must be good before the EKF first uses it."""
+
+    def _sensor_view(self, sensors: SensorFrame) -> SensorFrame:
+        """The sensor readings as the firmware's drivers have them (e.g. no GPS fix yet)."""
+        return sensors
 
     @abstractmethod
     def _update_navigation(self) -> None:
@@ -311,7 +321,9 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
             channel.param_queue.clear()
         self._mode = self.BOOT_MODE
         self._armed = False
-        self.nav = Navigation(self._sim_frame)
+        self._boot_seq = BootSequence(self.options)
+        aiding = AidingMonitor(self._aiding_start_delay_s(), self.options.dead_reckon_s, self.options.reacquire_s)
+        self.nav = Navigation(self._sim_frame, aligned=False, aiding=aiding)
         self._gcs_last_seen_s: float | None = None
         self._manual: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         self._manual_time_s: float | None = None
@@ -327,11 +339,22 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         self._reboot_requested = False
         self._text_id = 0
         self._truth: Truth = self.vehicle.truth()
-        self._sensors: SensorFrame = self.vehicle.sensors()
         self._on_boot()
+        self._sensors: SensorFrame = self._sensor_view(self.vehicle.sensors())
 
     def _on_boot(self) -> None:
         """Firmware-specific power-on state."""
+
+    def _update_boot(self) -> None:
+        """Announce the EKF's start-up stages and hand them to the navigation state."""
+        for severity, text in self._boot_seq.update(self._uptime_s):
+            self.send_text(severity, text)
+        self.nav.started = self._boot_seq.ekf_started
+        self.nav.aligned = self._boot_seq.aligned
+
+    def _send_texts(self, texts: list[tuple[int, str]]) -> None:
+        for severity, text in texts:
+            self.send_text(severity, text)
 
     @property
     def time_boot_ms(self) -> int:

@@ -153,7 +153,7 @@ class TelemetryMixin:
             | tm.SENSOR_XY_POSITION_CONTROL
         )  # fmt: skip
         healthy = present | tm.SENSOR_GEOFENCE  # ArduPilot reports the fence healthy while nothing is breached
-        if not self.nav.started:
+        if not (self.nav.started and self.nav.aligned):
             healthy &= ~tm.SENSOR_AHRS
         return present, healthy
 

@@ -19,14 +19,19 @@ class RunningSim:
 
 
 @contextmanager
-def running_simulator(scenario: str = "bop", *, speedup: float = 5.0, max_wall_s: float = 60.0, **config) -> Iterator[RunningSim]:
+def running_simulator(
+    scenario: str = "bop", *, speedup: float = 5.0, max_wall_s: float = 60.0, fast_boot: bool = True, **config
+) -> Iterator[RunningSim]:
     """The simulator on TCP servers at free ports, ticking in a background thread.
+
+    The vehicles boot fast (``SimulatorConfig.fast_boot``) unless a test asks for the
+    firmware's own start-up with ``fast_boot=False``.
 
     The thread stops when the block exits, or after ``max_wall_s`` whatever happens,
     so a failing test never leaves it running.
     """
     endpoints = open_endpoints({"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
-    runner = SimulatorRunner(load_scenario(scenario), endpoints, SimulatorConfig(speedup=speedup, **config))
+    runner = SimulatorRunner(load_scenario(scenario), endpoints, SimulatorConfig(speedup=speedup, fast_boot=fast_boot, **config))
     stop = threading.Event()
     timer = threading.Timer(max_wall_s, stop.set)
     timer.daemon = True

@@ -202,7 +202,8 @@ def test_mavsdk_discovers_both_vehicles_with_their_types_and_modes(rig: Rig) -> 
     assert set(systems) == {ROV, BOAT}
     rov, boat = systems[ROV], systems[BOAT]
     for system in (rov, boat):
-        assert system.is_connected() and system.has_autopilot() and 1 in system.component_ids()
+        # A system is listed at its first packet and "connected" at its first heartbeat.
+        assert wait_until(system.is_connected, 10) and system.has_autopilot() and 1 in system.component_ids()
         assert system.autopilot_type() == Autopilot.ARDUPILOT
     assert rov.vehicle_type() == Vehicle.SUBMARINE
     watches = {ROV: HeartbeatWatch(rov), BOAT: HeartbeatWatch(boat)}

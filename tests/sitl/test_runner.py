@@ -86,9 +86,12 @@ def test_guided_rov_flies_to_a_local_target_and_the_boat_to_a_global_one():
         mask = 0b0000_1111_1111_1000  # position only
         closest = math.inf
         deadline = time.monotonic() + 30
+        sent_s = -math.inf
         while time.monotonic() < deadline and closest > 0.3:
             keep_pilot_alive()
-            auv.mav.set_position_target_local_ned_send(0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, mask, *target, 0, 0, 0, 0, 0, 0, 0, 0)
+            if time.monotonic() - sent_s > 0.5:  # re-sent fast, a position-only target crawls (as on ArduSub)
+                auv.mav.set_position_target_local_ned_send(0, 1, 1, mavutil.mavlink.MAV_FRAME_LOCAL_NED, mask, *target, 0, 0, 0, 0, 0, 0, 0, 0)
+                sent_s = time.monotonic()
             pos = _recv(auv, "LOCAL_POSITION_NED", 1.0)
             if pos is not None:
                 closest = min(closest, math.dist((pos.x, pos.y, pos.z), target))

@@ -20,7 +20,7 @@ def _free_udp_port() -> int:
 
 
 def _sub(endpoint) -> ArduSubAutopilot:
-    return ArduSubAutopilot(KinematicVehicle(), [endpoint], origin=ORIGIN, options=AutopilotOptions(ekf_start_s=0.5))
+    return ArduSubAutopilot(KinematicVehicle(), [endpoint], origin=ORIGIN, options=AutopilotOptions.fast(ekf_start_s=0.5))
 
 
 @pytest.mark.parametrize(

@@ -89,7 +89,7 @@ class _Rig:
         self.tcp = open_endpoint("tcpin:127.0.0.1:0")
         gps = cls is ArduRoverAutopilot
         self.vehicle = KinematicVehicle(has_gps=gps, has_dvl=not gps)
-        options = AutopilotOptions(ekf_start_s=0.2, gps_origin_delay_s=0.5, initialising_s=0.2)
+        options = AutopilotOptions.fast(ekf_start_s=0.2, gps_origin_delay_s=0.5, initialising_s=0.2)
         self.autopilot = cls(self.vehicle, [self.udp, self.tcp], origin=ORIGIN, options=options)
         self.raw_udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.raw_tcp = socket.create_connection(("127.0.0.1", self.tcp.port))

@@ -23,7 +23,7 @@ SIM = SimFrame(Origin(*ORIGIN))
 def loop():
     endpoint = open_endpoint("udpin:127.0.0.1:0")
     vehicle = KinematicVehicle(name="asv", has_gps=True, has_dvl=False, max_speed_m_s=2.0, start_ned=(3.0, -4.0, 0.0))
-    options = AutopilotOptions(ekf_start_s=1.0, gps_origin_delay_s=3.0, initialising_s=1.0)
+    options = AutopilotOptions.fast(ekf_start_s=1.0, gps_origin_delay_s=3.0, initialising_s=1.0)
     autopilot = ArduRoverAutopilot(vehicle, [endpoint], system_id=2, origin=ORIGIN, options=options)
     client = connect_client(endpoint.client_url)
     harness = Loop(vehicle, autopilot, client)
@@ -166,7 +166,7 @@ def test_gcs_failsafe_holds_the_boat(loop: Loop) -> None:
 
 
 def test_manual_control_drives_the_boat_from_the_gcs_only(loop: Loop) -> None:
-    loop.collect(1.5)
+    assert loop.run_until(of_type("GPS_GLOBAL_ORIGIN"), 6.0) is not None  # arming waits for home
     assert command(loop, ARM, 1, target_system=2).result == 0
     stranger = connect_client(loop.autopilot.channels[0].endpoint.client_url, source_system=42)
     stranger.mav.manual_control_send(2, 0, 0, 1000, 0, 0)

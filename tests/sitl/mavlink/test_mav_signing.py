@@ -18,7 +18,7 @@ KEY = hashlib.sha256(b"coralguide test passphrase").digest()
 @pytest.fixture
 def loop():
     endpoint = open_endpoint("udpin:127.0.0.1:0")
-    autopilot = ArduSubAutopilot(KinematicVehicle(), [endpoint], system_id=1, origin=ORIGIN, options=AutopilotOptions(ekf_start_s=1.0))
+    autopilot = ArduSubAutopilot(KinematicVehicle(), [endpoint], system_id=1, origin=ORIGIN, options=AutopilotOptions.fast(ekf_start_s=1.0))
     client = connect_client(endpoint.client_url)
     harness = Loop(autopilot.vehicle, autopilot, client)
     harness.collect(0.5)

@@ -26,7 +26,7 @@ ORIGIN_LAT_E7, ORIGIN_LON_E7 = 470001000, 80002000
 def loop():
     endpoint = open_endpoint("udpin:127.0.0.1:0")
     vehicle = KinematicVehicle()
-    autopilot = ArduSubAutopilot(vehicle, [endpoint], system_id=1, origin=ORIGIN, options=AutopilotOptions(ekf_start_s=1.0))
+    autopilot = ArduSubAutopilot(vehicle, [endpoint], system_id=1, origin=ORIGIN, options=AutopilotOptions.fast(ekf_start_s=1.0))
     client = connect_client(endpoint.client_url)
     harness = Loop(vehicle, autopilot, client)
     yield harness
