@@ -21,6 +21,7 @@ from sitl.dvl_a50 import DvlA50Server
 from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
+from sitl.physics.waves import WaveParams
 from sitl.world import SimWorld
 
 VEHICLES = ("auv", "asv")
@@ -43,6 +44,7 @@ class SimulatorConfig:
     ``fast_boot``: the vehicles' start-up (EKF alignment, GPS fix, origin) within about a
     second of simulated time instead of the firmware's tens of seconds, for tests that
     do not test start-up (``AutopilotOptions.fast()``); ``autopilot_options`` wins if given.
+    ``sea_state``: WMO code 0 (flat) .. 6 of the waves the boat rides (``physics.waves``).
     """
 
     speedup: float = 1.0
@@ -55,6 +57,7 @@ class SimulatorConfig:
     params: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     autopilot_options: AutopilotOptions | None = None
     fast_boot: bool = False
+    sea_state: float = 0.0
 
 
 @dataclass
@@ -98,7 +101,8 @@ class SimulatorRunner:
         if config.current_variation is not None:
             std, tau = config.current_variation
             current = OrnsteinUhlenbeckCurrent(config.current_ned or (0.0, 0.0, 0.0), std, tau, seed=config.seed)
-        self.world = SimWorld(scenario, current=current, seed=config.seed)
+        waves = WaveParams(sea_state=config.sea_state) if config.sea_state > 0 else None
+        self.world = SimWorld(scenario, current=current, seed=config.seed, waves=waves)
         origin = scenario.origin
         options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
         common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)

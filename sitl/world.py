@@ -25,6 +25,7 @@ from sitl.physics.geometry import WorldGeometry
 from sitl.physics.sensors import SensorConfig
 from sitl.physics.tether import TetherModel, TetherParams
 from sitl.physics.vehicles import SimAsv, SimAuv
+from sitl.physics.waves import WaveField, WaveParams
 
 PHYSICS_RATE_HZ = 100.0
 MAX_EVENT_HISTORY = 1000  # SimCounters.events keeps the latest this many
@@ -45,6 +46,7 @@ class SimWorld:
             ``SensorConfig.auv()``).
         tether_params: tether stiffness, damping, shape rate.
         physics_rate_hz: the fixed internal step rate.
+        waves: the sea the boat rides (``WaveParams(sea_state=3)``); None or sea state 0 is flat.
     """
 
     def __init__(
@@ -57,6 +59,7 @@ class SimWorld:
         auv_sensors: SensorConfig | None = None,
         tether_params: TetherParams | None = None,
         physics_rate_hz: float = PHYSICS_RATE_HZ,
+        waves: WaveParams | None = None,
     ) -> None:
         if physics_rate_hz <= 0:
             raise ValueError("physics_rate_hz must be positive")
@@ -70,12 +73,13 @@ class SimWorld:
         else:
             self.current = current
         self.physics_dt_s = 1.0 / physics_rate_hz
-        seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(2)]
+        seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(3)]
+        self.waves = WaveField(waves, seeds[2]) if waves is not None else None
         t = scenario.tether
         self.asv = SimAsv(
             scenario.asv.start_ned, scenario.asv.start_yaw_rad, origin=self.origin, seed=seeds[0],
             range_down=self.geometry.range_down, radius_m=scenario.asv.radius_m,
-            attach_offset_ned=t.asv_attach_ned, sensors=asv_sensors,
+            attach_offset_ned=t.asv_attach_ned, sensors=asv_sensors, waves=self.waves,
         )
         self.auv = SimAuv(
             scenario.auv.start_ned, scenario.auv.start_yaw_rad, origin=self.origin, seed=seeds[1],

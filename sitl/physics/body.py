@@ -1,10 +1,20 @@
 """A marine rigid body in the horizontal plane plus heave: the integrator both vehicles share.
 
 State: position NED [m], yaw [rad, 0 north, clockwise positive], velocity *relative to
-the water* in NED [m/s] and yaw rate [rad/s]; roll and pitch are held level (a passive
-restoring model with infinite stiffness). Ground velocity = water-relative velocity +
-current, so a vehicle with no thrust drifts with the water, and damping acts on the
-water-relative velocity only.
+the water* in NED [m/s] and yaw rate [rad/s], plus roll and pitch [rad] and their rates.
+Ground velocity = water-relative velocity + current, so a vehicle with no thrust drifts
+with the water, and damping acts on the water-relative velocity only.
+
+Roll and pitch (``step_attitude``) are two decoupled small-angle oscillators about the
+level attitude, each
+
+    I dp/dt = M - k sin(angle) - (d_lin + d_quad |p|) p
+
+with ``k`` the hydrostatic restoring moment (weight times the distance of the centre of
+gravity below the centre of buoyancy) and ``M`` the moments of the thrusters and the
+tether. Body rates are taken equal to the Euler angle rates (small angles), and the
+translational dynamics keep using yaw only: a few degrees of tilt tip the thrust by a
+few per cent, which the controllers absorb.
 
 Per body axis (surge x, sway y, heave z, yaw) the equation is
 
@@ -38,6 +48,29 @@ class HullParams:
     quadratic_damping: tuple[float, float, float, float]
 
 
+def ned_to_frd(roll: float, pitch: float, yaw: float, n: float, e: float, d: float) -> tuple[float, float, float]:
+    """A NED vector in body FRD axes, R_nb^T v for ZYX Euler angles (written out: it runs per sample)."""
+    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    x = cp * cy * n + cp * sy * e - sp * d
+    y = (sr * sp * cy - cr * sy) * n + (sr * sp * sy + cr * cy) * e + sr * cp * d
+    z = (cr * sp * cy + sr * sy) * n + (cr * sp * sy - sr * cy) * e + cr * cp * d
+    return x, y, z
+
+
+@dataclass(frozen=True)
+class AttitudeParams:
+    """Roll and pitch response of one hull, per axis (roll, pitch).
+
+    Inertia in kg m^2 including the added inertia; damping in N m s/rad (linear) and
+    N m s^2/rad^2 (quadratic); restoring moment in N m per radian of tilt (m g BG).
+    """
+
+    inertia_kg_m2: tuple[float, float]
+    linear_damping: tuple[float, float]
+    quadratic_damping: tuple[float, float]
+    restoring_nm_per_rad: tuple[float, float]
+
+
 class RigidBody:
     """Mutable state of one vehicle and its integrator (see the module docstring)."""
 
@@ -46,6 +79,7 @@ class RigidBody:
         "vn_rel", "ve_rel", "vd_rel", "yaw_rate_rad_s",
         "vn", "ve", "vd", "acc_n", "acc_e", "acc_d",
         "surface_locked", "min_down_m",
+        "roll_rad", "pitch_rad", "roll_rate_rad_s", "pitch_rate_rad_s",
     )
 
     def __init__(
@@ -69,6 +103,8 @@ class RigidBody:
         self.acc_n = self.acc_e = self.acc_d = 0.0  # ground acceleration, NED
         self.surface_locked = surface_locked
         self.min_down_m = min_down_m
+        self.roll_rad = self.pitch_rad = 0.0
+        self.roll_rate_rad_s = self.pitch_rate_rad_s = 0.0
 
     def body_velocity_rel(self) -> tuple[float, float, float]:
         """Water-relative velocity in body axes (forward, right, down) [m/s]."""
@@ -76,9 +112,8 @@ class RigidBody:
         return c * self.vn_rel + s * self.ve_rel, -s * self.vn_rel + c * self.ve_rel, self.vd_rel
 
     def body_velocity_ground(self) -> tuple[float, float, float]:
-        """Ground (seabed-relative) velocity in body axes (forward, right, down) [m/s]."""
-        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        return c * self.vn + s * self.ve, -s * self.vn + c * self.ve, self.vd
+        """Ground (seabed-relative) velocity in body axes (forward, right, down) [m/s], tilt included."""
+        return ned_to_frd(self.roll_rad, self.pitch_rad, self.yaw_rad, self.vn, self.ve, self.vd)
 
     def step(
         self,
@@ -134,6 +169,23 @@ class RigidBody:
         self.acc_e = (ve - self.ve) * inv
         self.acc_d = (vd - self.vd) * inv
         self.vn, self.ve, self.vd = vn, ve, vd
+
+    def step_attitude(self, dt_s: float, params: AttitudeParams, roll_moment_nm: float, pitch_moment_nm: float) -> None:
+        """Integrate roll and pitch one step under body moments (damping implicit, restoring explicit)."""
+        (i_r, i_p), (l_r, l_p), (q_r, q_p), (k_r, k_p) = (
+            params.inertia_kg_m2, params.linear_damping, params.quadratic_damping, params.restoring_nm_per_rad
+        )
+        p, q = self.roll_rate_rad_s, self.pitch_rate_rad_s
+        p = (i_r * p + dt_s * (roll_moment_nm - k_r * math.sin(self.roll_rad))) / (i_r + dt_s * (l_r + q_r * abs(p)))
+        q = (i_p * q + dt_s * (pitch_moment_nm - k_p * math.sin(self.pitch_rad))) / (i_p + dt_s * (l_p + q_p * abs(q)))
+        self.roll_rate_rad_s, self.pitch_rate_rad_s = p, q
+        self.roll_rad += p * dt_s
+        self.pitch_rad += q * dt_s
+
+    def set_attitude(self, roll_rad: float, pitch_rad: float, roll_rate_rad_s: float, pitch_rate_rad_s: float) -> None:
+        """Impose roll and pitch from outside (a boat riding the waves)."""
+        self.roll_rad, self.pitch_rad = roll_rad, pitch_rad
+        self.roll_rate_rad_s, self.pitch_rate_rad_s = roll_rate_rad_s, pitch_rate_rad_s
 
     def set_ground_velocity(self, vn: float, ve: float, vd: float, current_ned_m_s: tuple[float, float, float]) -> None:
         """Overwrite the ground velocity (contact resolution), keeping the current."""

@@ -8,8 +8,13 @@ time, so readings depend only on the seed and the simulated time, never on how o
 ``frame()`` is asked.
 
 Conventions: body axes FRD, NED world, specific force as an accelerometer reads it
-(about (0, 0, -9.81) m/s^2 at rest), magnetic field in gauss, absolute pressure in Pa.
-The hulls are held level, so attitude is yaw only.
+(about (0, 0, -9.81) m/s^2 at rest, tilted with the hull), magnetic field in gauss,
+absolute pressure in Pa. The IMU, compass and DVL see the hull's roll and pitch (and a
+boat's wave heave, passed to ``sample``).
+
+Faults (``gps_lost``, ``dvl_state``) are switched by the simulator's fault injector: no
+GPS fix at all, and a DVL that sends nothing ("dropout") or reports no bottom lock
+("no_lock").
 """
 
 from __future__ import annotations
@@ -24,16 +29,18 @@ import pymap3d
 from coralguide.scenario import Origin
 from sitl.interface import DvlReading, GpsFix, SensorFrame
 from sitl.physics.battery import Battery
-from sitl.physics.body import RigidBody
+from sitl.physics.body import RigidBody, ned_to_frd
 from sitl.physics.noise import NormalStream, spawn_streams
 
 GRAVITY_M_S2 = 9.80665
+AIR_DENSITY_KG_M3 = 1.225
 Triple = tuple[float, float, float]
 # (north_m, east_m, down_m, max_range_m) -> distance straight down, inf beyond the maximum
 RangeDown = Callable[[float, float, float, float], float]
 # What an A50 reports for the figure of merit while it has no bottom lock.
 NO_LOCK_FOM_M_S = 2.7
 NO_LOCK_ALTITUDE_M = -1.0
+DVL_OK, DVL_DROPOUT, DVL_NO_LOCK = "ok", "dropout", "no_lock"
 
 
 @dataclass(frozen=True)
@@ -224,32 +231,38 @@ class SensorSuite:
         self._gps: GpsFix | None = None
         self._dvl: DvlReading | None = None
         self._time_s = 0.0
+        self.gps_lost = False
+        self.dvl_state = DVL_OK
 
     # ------------------------------------------------------------------ sampling
 
-    def sample(self, time_s: float, body: RigidBody, battery: Battery) -> None:
-        """Take the readings that are due at ``time_s`` from the true state."""
+    def sample(self, time_s: float, body: RigidBody, battery: Battery, heave: tuple[float, float, float] | None = None) -> None:
+        """Take the readings that are due at ``time_s`` from the true state; ``heave`` is a
+        boat's wave heave (down m, m/s, m/s^2) on top of the body's."""
         self._time_s = time_s
         if time_s + 1e-9 < self._next_due_s:
             return
         c = self.config
+        roll, pitch, yaw = body.roll_rad, body.pitch_rad, body.yaw_rad
+        heave_d, heave_vd, heave_ad = heave if heave is not None else (0.0, 0.0, 0.0)
         if self._t_imu.due(time_s):
-            cy, sy = math.cos(body.yaw_rad), math.sin(body.yaw_rad)
-            fn, fe, fd = body.acc_n, body.acc_e, body.acc_d - GRAVITY_M_S2
             i = c.imu
-            self._accel = _noisy3(self._s_imu, i.accel_sigma_m_s2, i.accel_bias_m_s2, cy * fn + sy * fe, -sy * fn + cy * fe, fd)
-            self._gyro = _noisy3(self._s_imu, i.gyro_sigma_rad_s, i.gyro_bias_rad_s, 0.0, 0.0, body.yaw_rate_rad_s)
+            fx, fy, fz = ned_to_frd(roll, pitch, yaw, body.acc_n, body.acc_e, body.acc_d + heave_ad - GRAVITY_M_S2)
+            self._accel = _noisy3(self._s_imu, i.accel_sigma_m_s2, i.accel_bias_m_s2, fx, fy, fz)
+            self._gyro = _noisy3(self._s_imu, i.gyro_sigma_rad_s, i.gyro_bias_rad_s,
+                                 body.roll_rate_rad_s, body.pitch_rate_rad_s, body.yaw_rate_rad_s)  # fmt: skip
         if self._t_mag.due(time_s):
-            cy, sy = math.cos(body.yaw_rad), math.sin(body.yaw_rad)
             m = c.compass
-            bn, be, bd = m.earth_field_ned_gauss
-            self._mag = _noisy3(self._s_mag, m.sigma_gauss, m.bias_gauss, cy * bn + sy * be, -sy * bn + cy * be, bd)
+            bx, by, bz = ned_to_frd(roll, pitch, yaw, *m.earth_field_ned_gauss)
+            self._mag = _noisy3(self._s_mag, m.sigma_gauss, m.bias_gauss, bx, by, bz)
         if self._t_press.due(time_s):
             p = c.pressure
             pressure = p.atmosphere_pa
             if p.in_water:
                 depth = max(body.down_m + p.sensor_offset_down_m, 0.0)
                 pressure += p.water_density_kg_m3 * GRAVITY_M_S2 * depth
+            else:
+                pressure += AIR_DENSITY_KG_M3 * GRAVITY_M_S2 * heave_d  # a barometer riding the waves
             self._pressure_pa = pressure + p.bias_pa + p.sigma_pa * self._s_press.next()
             self._temperature_c = p.temperature_c + p.temperature_sigma_c * self._s_press.next()
         if self._t_bat.due(time_s):
@@ -258,12 +271,18 @@ class SensorSuite:
             self._current_a = battery.current_a + b.current_bias_a + b.current_sigma_a * self._s_bat.next()
             self._remaining_pct = battery.remaining_pct
         if self._t_gps is not None and self._t_gps.due(time_s):
-            self._gps = self._sample_gps(body)
+            gps = self._sample_gps(body, heave_d, heave_vd)
+            self._gps = None if self.gps_lost else gps
         if self._t_dvl is not None and self._t_dvl.due(time_s):
-            self._dvl = self._sample_dvl(body)
+            dvl = self._sample_dvl(body)
+            if self.dvl_state == DVL_DROPOUT:
+                dvl = None
+            elif self.dvl_state == DVL_NO_LOCK:
+                dvl = DvlReading(velocity_frd=np.zeros(3), altitude_m=NO_LOCK_ALTITUDE_M, valid=False, fom_m_s=NO_LOCK_FOM_M_S)
+            self._dvl = dvl
         self._next_due_s = min(t.next_s for t in self._schedules)
 
-    def _sample_gps(self, body: RigidBody) -> GpsFix:
+    def _sample_gps(self, body: RigidBody, heave_down_m: float = 0.0, heave_vd: float = 0.0) -> GpsFix:
         g = self.config.gps
         assert g is not None
         err = self._gps_err
@@ -278,11 +297,11 @@ class SensorSuite:
                 err[k] = sig[k] * self._s_gps.next()
         n = body.north_m + g.bias_ned_m[0] + err[0]
         e = body.east_m + g.bias_ned_m[1] + err[1]
-        d = body.down_m + g.bias_ned_m[2] + err[2]
+        d = body.down_m + heave_down_m + g.bias_ned_m[2] + err[2]
         o = self.origin
         sv = g.velocity_sigma_m_s
         vel = np.array(
-            [body.vn + sv * self._s_gps_vel.next(), body.ve + sv * self._s_gps_vel.next(), body.vd + sv * self._s_gps_vel.next()]
+            [body.vn + sv * self._s_gps_vel.next(), body.ve + sv * self._s_gps_vel.next(), body.vd + heave_vd + sv * self._s_gps_vel.next()]
         )
         return GpsFix(
             lat_deg=o.lat_deg + n * self._deg_per_m_n,

@@ -12,7 +12,10 @@ Structure (AC_PosControl + AC_AttitudeControl_Sub, Sub defaults):
   acceleration PID (PSC_ACCZ P 0.5, I 0.1, IMAX 100) -> throttle;
 - yaw: heading target (held, slewed at AUTO_YAW_SLEW 60 deg/s, or integrated from a
   rate) -> angle P 6.0 via the sqrt controller (ATC_ACCEL_Y_MAX 1100 deg/s/s) -> rate
-  PID (ATC_RAT_YAW P 0.18, I 0.018, IMAX 0.222) -> yaw demand.
+  PID (ATC_RAT_YAW P 0.18, I 0.018, IMAX 0.222) -> yaw demand;
+- roll: levelled in every mode but MANUAL (angle P ATC_ANG_RLL_P 6.0 -> rate P
+  ATC_RAT_RLL_P 0.135 -> the roll demand of motors 5 and 6, ``roll_output``); pitch is
+  left to the hull's restoring moment, as the vectored frame cannot command it.
 
 Modes (``ControlKind``): IDLE and STOP motors off; MANUAL sticks straight to the mixer;
 STABILIZE sticks with heading hold; DEPTH_HOLD (ALT_HOLD) sticks horizontally, depth
@@ -72,6 +75,8 @@ class SubControlParams:
     yaw_rate_filt_hz: float = 5.0  # ATC_RAT_YAW_FLTE
     auto_yaw_slew_rad_s: float = math.radians(60.0)  # AUTO_YAW_SLEW_RATE
     yaw_leash_rad: float = math.radians(30.0)  # max heading error while following a rate
+    roll_angle_p: float = 6.0  # ATC_ANG_RLL_P
+    roll_rate_p: float = 0.135  # ATC_RAT_RLL_P
     surface_depth_m: float = 0.1  # SURFACE_DEPTH -10 cm
     shaping_pos_gain: float = 1.0
     shaping_vel_gain: float = 4.0
@@ -115,6 +120,15 @@ class SubController:
             return False
         tn, te, td = self._target
         return math.dist((tn, te, td), (body.north_m, body.east_m, body.down_m)) <= self.p.reached_radius_m
+
+    def roll_output(self, demand: Demand, body: RigidBody) -> float:
+        """Roll demand (-1..1, positive right side down) that levels the hull; 0 in MANUAL or disarmed."""
+        kind = demand.kind
+        if not demand.armed or kind in (ControlKind.IDLE, ControlKind.STOP, ControlKind.MANUAL):
+            return 0.0
+        p = self.p
+        rate_target = -p.roll_angle_p * body.roll_rad
+        return clamp(p.roll_rate_p * (rate_target - body.roll_rate_rad_s), -1.0, 1.0)
 
     def update(self, demand: Demand, body: RigidBody, dt_s: float) -> tuple[float, float, float, float]:
         """One controller step at the physics rate."""

@@ -22,6 +22,7 @@ from sitl.physics.body import RigidBody
 from sitl.physics.control import BoatControlParams, BoatController, SubControlParams, SubController
 from sitl.physics.rov import RovDynamics, RovParams, vectored_mix
 from sitl.physics.sensors import RangeDown, SensorConfig, SensorSuite
+from sitl.physics.waves import WaveField, WaveMotion
 
 Triple = tuple[float, float, float]
 
@@ -89,14 +90,14 @@ class _SimVehicleBase:
         return self._demand
 
     def truth(self) -> Truth:
-        """Ground truth now (attitude level: roll = pitch = 0)."""
+        """Ground truth now (body rates taken as the Euler rates: small angles)."""
         b = self.body
         return Truth(
             time_s=self._time_s,
             position_ned=np.array([b.north_m, b.east_m, b.down_m]),
             velocity_ned=np.array([b.vn, b.ve, b.vd]),
-            attitude_rpy_rad=np.array([0.0, 0.0, b.yaw_rad]),
-            angular_rate_frd_rad_s=np.array([0.0, 0.0, b.yaw_rate_rad_s]),
+            attitude_rpy_rad=np.array([b.roll_rad, b.pitch_rad, b.yaw_rad]),
+            angular_rate_frd_rad_s=np.array([b.roll_rate_rad_s, b.pitch_rate_rad_s, b.yaw_rate_rad_s]),
             accel_ned_m_s2=np.array([b.acc_n, b.acc_e, b.acc_d]),
         )
 
@@ -152,7 +153,8 @@ class SimAuv(_SimVehicleBase):
         name: str = "auv",
     ) -> None:
         self.params = params or RovParams()
-        self.dynamics = RovDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_ned[2]), float(start_yaw_rad))
+        self.dynamics = RovDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_ned[2]),
+                                    float(start_yaw_rad), tether_arm_up_m=-float(attach_offset_ned[2]))
         self.body = self.dynamics.body
         self.controller = SubController(control)
         super().__init__(name, radius_m, attach_offset_ned, battery or BatteryParams(),
@@ -166,7 +168,8 @@ class SimAuv(_SimVehicleBase):
             self.controller.update(self._demand, self.body, dt_s)
             out = (0.0,) * 6
         else:
-            out = vectored_mix(*self.controller.update(self._demand, self.body, dt_s))
+            fwd, lat, vert, yaw = self.controller.update(self._demand, self.body, dt_s)
+            out = vectored_mix(fwd, lat, vert, yaw, self.controller.roll_output(self._demand, self.body))
         self.dynamics.set_outputs(out)
         self.dynamics.step(dt_s, external_ned_n, current_ned_m_s)
         self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
@@ -190,8 +193,11 @@ class SimAsv(_SimVehicleBase):
         sensors: SensorConfig | None = None,
         battery: BatteryParams | None = None,
         name: str = "asv",
+        waves: WaveField | None = None,
     ) -> None:
         self.params = params or BoatParams()
+        self.waves = waves if waves is not None and not waves.calm else None
+        self.wave_motion = WaveMotion()
         self.dynamics = BoatDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_yaw_rad))
         self.body = self.dynamics.body
         self.controller = BoatController(control)
@@ -207,5 +213,25 @@ class SimAsv(_SimVehicleBase):
             out = skid_mix(throttle, steering) if (throttle or steering) else (0.0, 0.0)
         self.dynamics.set_outputs(out)  # type: ignore[arg-type]
         self.dynamics.step(dt_s, external_ned_n, (current_ned_m_s[0], current_ned_m_s[1], 0.0))
+        if self.waves is not None:
+            b = self.body
+            w = self.wave_motion = self.waves.motion(time_after_s, b.north_m, b.east_m, b.yaw_rad)
+            b.set_attitude(w.roll_rad, w.pitch_rad, w.roll_rate_rad_s, w.pitch_rate_rad_s)
         self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
+
+    def truth(self) -> Truth:
+        """Ground truth now, riding the waves (heave on top of the hull's surface position)."""
+        truth = super().truth()
+        if self.waves is not None:
+            w = self.wave_motion
+            truth.position_ned[2] += w.heave_down_m
+            truth.velocity_ned[2] += w.heave_rate_m_s
+            truth.accel_ned_m_s2[2] += w.heave_accel_m_s2
+        return truth
+
+    def sample_sensors(self) -> None:
+        """Take the sensor readings due now, with the wave heave."""
+        w = self.wave_motion
+        heave = (w.heave_down_m, w.heave_rate_m_s, w.heave_accel_m_s2) if self.waves is not None else None
+        self._sensors.sample(self._time_s, self.body, self.battery, heave)
 
