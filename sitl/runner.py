@@ -13,14 +13,19 @@ times real time (0: as fast as the machine goes).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping, Sequence
+
+import numpy as np
 
 from coralguide.scenario import Scenario
 from sitl.dvl_a50 import DvlA50Server
 from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
+from sitl.mavlink.estimator import DvlDeadReckoningEstimate, EstimationErrorConfig, Estimator, GpsFollowingEstimate
+from sitl.mavlink.frames import SimFrame
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
+from sitl.physics.sensors import SensorConfig
 from sitl.physics.waves import WaveParams
 from sitl.world import SimWorld
 
@@ -31,6 +36,7 @@ SYSTEM_IDS = {"auv": 1, "asv": 2}
 FIRMWARE = {"auv": "ArduSub (BlueROV2)", "asv": "ArduRover (BlueBoat)"}
 # If the loop falls this far behind the wall clock it stops trying to catch up.
 _MAX_LAG_S = 0.5
+_ESTIMATOR_STREAM = 0xE57  # the estimate models' seed stream, apart from the world's
 
 
 @dataclass(frozen=True)
@@ -45,6 +51,9 @@ class SimulatorConfig:
     second of simulated time instead of the firmware's tens of seconds, for tests that
     do not test start-up (``AutopilotOptions.fast()``); ``autopilot_options`` wins if given.
     ``sea_state``: WMO code 0 (flat) .. 6 of the waves the boat rides (``physics.waves``).
+    ``estimation_error``: how the autopilots' position estimates err (``mavlink.estimator``):
+    an ``EstimationErrorConfig`` or a preset name ("off", "realistic", "poor"); None is off,
+    the estimates are the truth. Seeded from ``seed``.
     """
 
     speedup: float = 1.0
@@ -58,6 +67,7 @@ class SimulatorConfig:
     autopilot_options: AutopilotOptions | None = None
     fast_boot: bool = False
     sea_state: float = 0.0
+    estimation_error: EstimationErrorConfig | str | None = None
 
 
 @dataclass
@@ -102,16 +112,19 @@ class SimulatorRunner:
             std, tau = config.current_variation
             current = OrnsteinUhlenbeckCurrent(config.current_ned or (0.0, 0.0, 0.0), std, tau, seed=config.seed)
         waves = WaveParams(sea_state=config.sea_state) if config.sea_state > 0 else None
-        self.world = SimWorld(scenario, current=current, seed=config.seed, waves=waves)
+        estimators, auv_sensors, asv_sensors = _estimators(scenario, config)
+        self.world = SimWorld(scenario, current=current, seed=config.seed, waves=waves, auv_sensors=auv_sensors, asv_sensors=asv_sensors)
         origin = scenario.origin
         options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
         common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)
         self.autopilots: dict[str, SimAutopilot] = {
             "auv": ArduSubAutopilot(
-                self.world.vehicle("auv"), list(endpoints.get("auv", ())), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})), **common
+                self.world.vehicle("auv"), list(endpoints.get("auv", ())), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})),
+                estimator=estimators["auv"], **common
             ),
             "asv": ArduRoverAutopilot(
-                self.world.vehicle("asv"), list(endpoints.get("asv", ())), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})), **common
+                self.world.vehicle("asv"), list(endpoints.get("asv", ())), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})),
+                estimator=estimators["asv"], **common
             ),
         }
         self.endpoints = {v: list(endpoints.get(v, ())) for v in VEHICLES}
@@ -198,6 +211,30 @@ class SimulatorRunner:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _estimators(scenario: Scenario, config: SimulatorConfig) -> tuple[dict[str, Estimator | None], SensorConfig | None, SensorConfig | None]:
+    """Each vehicle's estimate model, and the sensor configurations the models share with
+    the physics (the ROV's DVL scale error, the boat's slowly varying GPS error)."""
+    chosen = config.estimation_error
+    if chosen is None:
+        return {"auv": None, "asv": None}, None, None
+    est = EstimationErrorConfig.preset(chosen) if isinstance(chosen, str) else chosen
+    rov_rng, boat_rng = (np.random.default_rng(s) for s in np.random.SeedSequence([config.seed, _ESTIMATOR_STREAM]).spawn(2))
+    estimators: dict[str, Estimator | None] = {"auv": None, "asv": None}
+    auv_sensors = asv_sensors = None
+    if est.rov is not None:
+        rov = DvlDeadReckoningEstimate(est.rov, rov_rng)
+        auv_sensors = SensorConfig.auv()
+        auv_sensors = replace(auv_sensors, dvl=replace(auv_sensors.dvl, scale_factor=1.0 + rov.scale_error))
+        estimators["auv"] = rov
+    if est.boat is not None:
+        b = est.boat
+        asv_sensors = SensorConfig.asv()
+        gps = replace(asv_sensors.gps, horizontal_sigma_m=b.gps_sigma_m, correlation_time_s=b.gps_tau_s, white_sigma_m=b.gps_white_m)
+        asv_sensors = replace(asv_sensors, gps=gps)
+        estimators["asv"] = GpsFollowingEstimate(b, boat_rng, SimFrame(scenario.origin))
+    return estimators, auv_sensors, asv_sensors
 
 
 def open_endpoints(specs: Mapping[str, Sequence[str]]) -> dict[str, list[MavlinkEndpoint]]:

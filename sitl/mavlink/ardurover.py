@@ -127,7 +127,7 @@ class ArduRoverAutopilot(SimAutopilot):
         if self._mode == ROVER_INITIALISING and self._uptime_s >= self.options.initialising_s:
             initial = self.params.get_int("INITIAL_MODE")
             self._mode = initial if initial in self.MODES and self.MODES[initial].simulated else ROVER_MANUAL
-            self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+            self._hold_ned = np.asarray(self._state.position_ned, dtype=float).copy()
             self._broadcast(self._heartbeat())
         if not self._gps_detected and self._uptime_s >= self.options.gps_detect_s:
             self._gps_detected = True
@@ -144,7 +144,7 @@ class ArduRoverAutopilot(SimAutopilot):
         elif change is Aiding.NONE:
             self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         if nav.home is None and nav.position_ok():
-            where = nav.location(self._truth.position_ned)
+            where = nav.location(self._state.position_ned)
             if where is not None:
                 self._set_home(where)
 
@@ -241,7 +241,7 @@ class ArduRoverAutopilot(SimAutopilot):
         demand = super()._mode_demand(spec)
         if spec.number == ROVER_RTL and self.nav.home is not None and self.nav.ekf is not None:
             target = self.nav.ekf.geodetic_to_sim(self.nav.home)
-            target[2] = float(self._truth.position_ned[2])
+            target[2] = float(self._state.position_ned[2])
             demand.kind, demand.target_position_ned = ControlKind.POSITION, target
         if spec.number in (ROVER_GUIDED, ROVER_LOITER) and not self.is_boat():
             demand.kind = ControlKind.STOP  # rovers stop where boats loiter
@@ -314,10 +314,10 @@ class ArduRoverAutopilot(SimAutopilot):
         if g.times_out and now - self._guided_time_s > GUIDED_TARGET_TIMEOUT_S:
             self.send_text(SEVERITY_WARNING, "target not received last 3secs, stopping")
             self._guided = None
-            self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+            self._hold_ned = np.asarray(self._state.position_ned, dtype=float).copy()
             return
         if g.kind is ControlKind.POSITION and g.position_ned is not None and not self._wp_reached_sent:
-            here = np.asarray(self._truth.position_ned, dtype=float)
+            here = np.asarray(self._state.position_ned, dtype=float)
             if float(np.hypot(*(here[:2] - np.asarray(g.position_ned)[:2]))) <= self._mission_reached_radius_m():
                 self._wp_reached_sent = True
                 self._broadcast(mavlink2.MAVLink_mission_item_reached_message(0))
@@ -354,7 +354,7 @@ class ArduRoverAutopilot(SimAutopilot):
         if self.nav.ekf is None or (self._mode != ROVER_GUIDED and not self._set_mode(ROVER_GUIDED)):
             return cmds.FAILED
         target = self.nav.ekf.geodetic_to_sim(Geodetic(location[0], location[1], self.nav.ekf.origin.alt_m))
-        target[2] = float(self._truth.position_ned[2])
+        target[2] = float(self._state.position_ned[2])
         if math.isfinite(cmd.params[0]) and cmd.params[0] > 0.0:
             self._speed_override_m_s = cmd.params[0]
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)

@@ -134,7 +134,7 @@ class ArduSubAutopilot(SimAutopilot):
             gps = sensors.gps
             self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
         if nav.home is None and nav.position_ok():
-            where = nav.location(self._truth.position_ned)
+            where = nav.location(self._state.position_ned)
             if where is not None:
                 self._set_home(where)
 
@@ -144,10 +144,10 @@ class ArduSubAutopilot(SimAutopilot):
     def _alt_msl_m(self) -> float:
         if self.nav.origin is None:
             return 0.0  # Sub::get_alt_msl without an origin
-        return self.nav.origin.alt_m - float(self._truth.position_ned[2])
+        return self.nav.origin.alt_m - float(self._state.position_ned[2])
 
     def _relative_alt_m(self) -> float:
-        down = float(self._truth.position_ned[2])
+        down = float(self._state.position_ned[2])
         if self.nav.origin is None or self.nav.home is None:
             return -down
         return self._alt_msl_m() - self.nav.home.alt_m
@@ -326,7 +326,7 @@ class ArduSubAutopilot(SimAutopilot):
             heading = math.radians(p[0])
             if p[3] == 1.0:
                 direction = -1.0 if p[2] < 0 else 1.0
-                heading = float(self._truth.attitude_rpy_rad[2]) + direction * heading
+                heading = float(self._state.attitude_rpy_rad[2]) + direction * heading
             self._yaw_target_rad = math.atan2(math.sin(heading), math.cos(heading))
             return cmds.ACCEPTED
         if c == cmds.CMD_DO_CHANGE_SPEED:

@@ -64,7 +64,7 @@ class ArmingMixin:
         self.send_text(SEVERITY_INFO, self._arm_text())
         if not force and self.params.get_int("ARMING_CHECK") == 0:
             self.send_text(SEVERITY_WARNING, "Warning: Arming Checks Disabled")
-        where = self.nav.location(self._truth.position_ned) if self.nav.position_ok() else None
+        where = self.nav.location(self._state.position_ned) if self.nav.position_ok() else None
         if self.nav.home is not None and where is not None:
             self._set_home(where)  # home is re-taken at arming (it is not locked)
         self._on_armed()

@@ -31,6 +31,7 @@ from sitl.mavlink.boot import BootSequence
 from sitl.mavlink.channel import AUTOPILOT_COMPONENT_ID, Channel
 from sitl.mavlink.commands import Command, CommandMixin
 from sitl.mavlink.endpoint import MavlinkEndpoint, SigningConfig
+from sitl.mavlink.estimator import Estimator, PerfectEstimate
 from sitl.mavlink.failsafes import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING
 from sitl.mavlink.frames import Geodetic, SimFrame, valid_lat_lon
 from sitl.mavlink.guidance import GuidanceMixin
@@ -89,11 +90,13 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         params: Mapping[str, float] | None = None,
         options: AutopilotOptions | None = None,
         boot_time_s: float = 0.0,
+        estimator: Estimator | None = None,
     ) -> None:
         if not 1 <= int(system_id) <= 255:
             raise ValueError(f"system_id {system_id} is outside 1..255")
         self.vehicle = vehicle
         self.options = options or AutopilotOptions()
+        self.estimator: Estimator = estimator or PerfectEstimate()
         self.params = ParamStore(self._param_specs(int(system_id)))
         for name, value in (params or {}).items():
             if name not in self.params:
@@ -158,8 +161,8 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
             raise ValueError("now_s must be finite")
         dt_s = max(0.0, now_s - self._now) if self._now is not None else 0.0
         self._now = now_s
-        self._truth = self.vehicle.truth()
         self._sensors = self._sensor_view(self.vehicle.sensors())
+        self._observe()
         self._consumed_mah += max(0.0, float(self._sensors.battery_current_a)) * dt_s / 3.6
         for channel in self._channels:
             for _peer, msg in channel.endpoint.receive():
@@ -168,15 +171,15 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         if self._reboot_requested:
             self._reboot_requested = False
             self._boot(now_s)
-            self._truth = self.vehicle.truth()
             self._sensors = self._sensor_view(self.vehicle.sensors())
+            self._observe()
         self._safe(self._update_boot)
         self._safe(self._update_navigation)
         self._safe(self._run_failsafes)
         self._safe(self._update_guidance)
         self._safe(self._update_mission)
         self._safe(self._prearm_display)
-        self.vehicle.set_demand(self._demand())
+        self.vehicle.set_demand(self.estimator.to_physics(self._demand()))
         self._poll_mission()
         self._send_param_lists(dt_s)
         self._send_due()
@@ -293,7 +296,7 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
     def _alt_msl_m(self) -> float:
         """GLOBAL_POSITION_INT.alt / VFR_HUD.alt in metres AMSL."""
         origin = self.nav.origin
-        return (origin.alt_m if origin else 0.0) - float(self._truth.position_ned[2])
+        return (origin.alt_m if origin else 0.0) - float(self._state.position_ned[2])
 
     def _relative_alt_m(self) -> float:
         home = self.nav.home
@@ -338,12 +341,19 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         self._last_prearm_display_s = now_s
         self._reboot_requested = False
         self._text_id = 0
-        self._truth: Truth = self.vehicle.truth()
+        self._true_state: Truth = self.vehicle.truth()
+        self._state: Truth = self._true_state
         self._on_boot()
         self._sensors: SensorFrame = self._sensor_view(self.vehicle.sensors())
 
     def _on_boot(self) -> None:
         """Firmware-specific power-on state."""
+
+    def _observe(self) -> None:
+        """Take the physics' truth and what the estimator believes of it (``_state``)."""
+        self._true_state = self.vehicle.truth()
+        self.estimator.update(self._now or 0.0, self._true_state, self._sensors, self.nav.aiding.state)
+        self._state = self.estimator.estimate(self._true_state)
 
     def _update_boot(self) -> None:
         """Announce the EKF's start-up stages and hand them to the navigation state."""

@@ -174,7 +174,7 @@ class CommandMixin:
 
     def _do_set_home(self, cmd: Command) -> int:
         if cmd.params[0] == 1.0:
-            where = self.nav.location(self._truth.position_ned) if self.nav.position_ok() else None
+            where = self.nav.location(self._state.position_ned) if self.nav.position_ok() else None
             if where is None:
                 return FAILED
             self._set_home(where)

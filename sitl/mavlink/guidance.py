@@ -52,7 +52,7 @@ class GuidanceMixin:
         self._mode = number
         self._guided = None
         self._speed_override_m_s = None
-        self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+        self._hold_ned = np.asarray(self._state.position_ned, dtype=float).copy()
         self._on_mode_entered(spec)
         self._broadcast(self._heartbeat())
         return True
@@ -74,7 +74,7 @@ class GuidanceMixin:
         self._handle_rc_override(msg)
 
     def _pose(self) -> Pose:
-        return Pose(np.asarray(self._truth.position_ned, dtype=float), float(self._truth.attitude_rpy_rad[2]))
+        return Pose(np.asarray(self._state.position_ned, dtype=float), float(self._state.attitude_rpy_rad[2]))
 
     def _mode_demand(self, spec: ModeSpec) -> Demand:
         """Demand of the current mode when armed and no GUIDED target applies."""

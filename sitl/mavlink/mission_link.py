@@ -101,7 +101,7 @@ class MissionMixin:
         if not self._mission_allowed_to_run():
             return
         events = run.advance(
-            self.mission.items, self._now or 0.0, self._truth.position_ned,
+            self.mission.items, self._now or 0.0, self._state.position_ned,
             radius_m=self._mission_reached_radius_m(), item_ned=self._mission_item_ned,
         )  # fmt: skip
         for event in events:

@@ -198,10 +198,9 @@ def battery_status(sensors: SensorFrame, consumed_mah: float) -> mavlink2.MAVLin
     )
 
 
-def ekf_status_report(flags: int, variance: float) -> mavlink2.MAVLink_message:
-    """EKF_STATUS_REPORT with the given EKF_STATUS_FLAGS and one variance for all channels."""
-    v = _f(variance)
-    return mavlink2.MAVLink_ekf_status_report_message(flags & 0xFFFF, v, v, v, v, 0.0)
+def ekf_status_report(flags: int, velocity: float, pos_horiz: float, pos_vert: float, compass: float) -> mavlink2.MAVLink_message:
+    """EKF_STATUS_REPORT with the given EKF_STATUS_FLAGS and innovation test ratios (terrain 0)."""
+    return mavlink2.MAVLink_ekf_status_report_message(flags & 0xFFFF, _f(velocity), _f(pos_horiz), _f(pos_vert), _f(compass), 0.0)
 
 
 def system_time(time_unix_usec: int, time_boot_ms: int) -> mavlink2.MAVLink_message:

@@ -69,7 +69,7 @@ class TelemetryMixin:
 
     def _build(self, msg_id: int) -> mavlink2.MAVLink_message | None:
         """The message ``msg_id`` as the firmware would send it now; None when it sends nothing."""
-        truth, sensors, boot_ms = self._truth, self._sensors, self.time_boot_ms
+        truth, sensors, boot_ms = self._state, self._sensors, self.time_boot_ms
         if msg_id == MSG_HEARTBEAT:
             return self._heartbeat()
         if msg_id == MSG_ATTITUDE:
@@ -102,12 +102,14 @@ class TelemetryMixin:
         if msg_id == MSG_BATTERY_STATUS:
             return tm.battery_status(sensors, self._consumed_mah)
         if msg_id == MSG_EKF_STATUS_REPORT:
-            return tm.ekf_status_report(self.nav.status_flags(vertical_ok=True), 0.05 if self.nav.horizontal_ok else 1.0)
+            velocity, position = self._ekf_test_ratios()
+            return tm.ekf_status_report(self.nav.status_flags(vertical_ok=True), velocity, position, 0.05, self._compass_test_ratio())
         if msg_id == MSG_SYSTEM_TIME:
             return tm.system_time(self._unix_time_us(), boot_ms)
-        if msg_id in (MSG_SIMSTATE, MSG_SIM_STATE):
-            where = self._sim_frame.to_geodetic(truth.position_ned)
-            return tm.simstate(truth, where) if msg_id == MSG_SIMSTATE else tm.sim_state(truth, where)
+        if msg_id in (MSG_SIMSTATE, MSG_SIM_STATE):  # the simulator's truth, not the estimate
+            true = self._true_state
+            where = self._sim_frame.to_geodetic(true.position_ned)
+            return tm.simstate(true, where) if msg_id == MSG_SIMSTATE else tm.sim_state(true, where)
         if msg_id == MSG_MISSION_CURRENT:
             return self._mission_current()
         if msg_id == MSG_GPS_GLOBAL_ORIGIN:
@@ -124,6 +126,16 @@ class TelemetryMixin:
         if msg_id == MSG_POSITION_TARGET_LOCAL_NED:
             return self._position_target_local()
         return self._build_firmware(msg_id)
+
+    def _ekf_test_ratios(self) -> tuple[float, float]:
+        """EKF_STATUS_REPORT velocity and horizontal-position test ratios (AP_AHRS get_variances)."""
+        ratio = self.estimator.test_ratio()
+        if ratio is None:
+            ratio = self.nav.aiding.test_ratio(self._now or 0.0)
+        return ratio, ratio
+
+    def _compass_test_ratio(self) -> float:
+        return 0.05 if self.nav.aligned else 0.0
 
     def _build_firmware(self, msg_id: int) -> mavlink2.MAVLink_message | None:
         """Messages only one firmware sends (GPS_RAW_INT, SCALED_PRESSURE2)."""
@@ -142,7 +154,7 @@ class TelemetryMixin:
         if kind in (ControlKind.MANUAL, ControlKind.STABILIZE, ControlKind.DEPTH_HOLD):
             return int(round(min(1.0, abs(self._manual[0])) * 100))
         limit = self._speed_limit_m_s() or 1.0
-        speed = float(np.hypot(self._truth.velocity_ned[0], self._truth.velocity_ned[1]))
+        speed = float(np.hypot(self._state.velocity_ned[0], self._state.velocity_ned[1]))
         return int(round(min(1.0, speed / max(limit, 0.1)) * 100))
 
     def _sensor_masks(self) -> tuple[int, int]:

@@ -93,13 +93,16 @@ class GpsConfig:
     """A u-blox-class receiver with a 3D fix (the boat's; the submerged AUV has none).
 
     ``correlation_time_s`` 0 gives white position noise; above 0 the position error is a
-    Gauss-Markov process with that correlation time and the sigmas as its steady spread.
+    Gauss-Markov process with that correlation time and the sigmas as its steady spread
+    (starting from a draw of that spread, as a receiver has its error from the first fix),
+    plus white noise of ``white_sigma_m`` per horizontal axis.
     """
 
     rate_hz: float = 5.0
     horizontal_sigma_m: float = 0.3
     vertical_sigma_m: float = 0.6
     correlation_time_s: float = 0.0
+    white_sigma_m: float = 0.0
     bias_ned_m: Triple = (0.0, 0.0, 0.0)
     velocity_sigma_m_s: float = 0.05
     satellites: int = 14
@@ -114,6 +117,8 @@ class DvlSensorConfig:
 
     ``mount_yaw_rad`` is the clockwise angle from vehicle forward to DVL forward; readings
     are in the DVL frame. The figure of merit reported is ``velocity_sigma_m_s``.
+    ``scale_factor`` multiplies the measured velocity (sound-speed and calibration error:
+    1.005 reads 0.5 % fast).
     """
 
     rate_hz: float = 10.0
@@ -123,6 +128,7 @@ class DvlSensorConfig:
     min_altitude_m: float = 0.05
     max_altitude_m: float = 50.0
     mount_yaw_rad: float = 0.0
+    scale_factor: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -220,6 +226,7 @@ class SensorSuite:
         self._deg_per_m_n = (float(lat1) - origin.lat_deg) / 100.0
         self._deg_per_m_e = (float(lon1) - origin.lon_deg) / 100.0
         self._gps_err = [0.0, 0.0, 0.0]
+        self._gps_first = True
         self._accel: Triple = (0.0, 0.0, -GRAVITY_M_S2)
         self._gyro: Triple = (0.0, 0.0, 0.0)
         self._mag: Triple = c.compass.earth_field_ned_gauss
@@ -288,15 +295,22 @@ class SensorSuite:
         err = self._gps_err
         sig = (g.horizontal_sigma_m, g.horizontal_sigma_m, g.vertical_sigma_m)
         if g.correlation_time_s > 0.0:
-            phi = math.exp(-self._t_gps.period_s / g.correlation_time_s)  # type: ignore[union-attr]
-            kick = math.sqrt(1.0 - phi * phi)
+            if self._gps_first:
+                phi, kick = 0.0, 1.0  # the stationary spread from the first fix
+            else:
+                phi = math.exp(-self._t_gps.period_s / g.correlation_time_s)  # type: ignore[union-attr]
+                kick = math.sqrt(1.0 - phi * phi)
             for k in range(3):
                 err[k] = phi * err[k] + kick * sig[k] * self._s_gps.next()
         else:
             for k in range(3):
                 err[k] = sig[k] * self._s_gps.next()
-        n = body.north_m + g.bias_ned_m[0] + err[0]
-        e = body.east_m + g.bias_ned_m[1] + err[1]
+        self._gps_first = False
+        white_n = white_e = 0.0
+        if g.white_sigma_m > 0.0:
+            white_n, white_e = g.white_sigma_m * self._s_gps.next(), g.white_sigma_m * self._s_gps.next()
+        n = body.north_m + g.bias_ned_m[0] + err[0] + white_n
+        e = body.east_m + g.bias_ned_m[1] + err[1] + white_e
         d = body.down_m + heave_down_m + g.bias_ned_m[2] + err[2]
         o = self.origin
         sv = g.velocity_sigma_m_s
@@ -328,7 +342,8 @@ class SensorSuite:
         vx, vy = cm * fwd + sm * rgt, -sm * fwd + cm * rgt
         sig = dv.velocity_sigma_m_s
         b = dv.velocity_bias_m_s
-        vel = np.array([vx + b[0] + sig * z[0], vy + b[1] + sig * z[1], dwn + b[2] + sig * z[2]])
+        k = dv.scale_factor
+        vel = np.array([k * vx + b[0] + sig * z[0], k * vy + b[1] + sig * z[1], k * dwn + b[2] + sig * z[2]])
         return DvlReading(
             velocity_frd=vel,
             altitude_m=max(altitude + dv.altitude_sigma_m * z[3], 0.0),
