@@ -120,6 +120,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
     from sitl.ardupilot_launcher import SitlLaunchError
+    from sitl.cli_options import given_simulator_options, simulator_kwargs
     from sitl.command import parse_current, parse_dvl, parse_variation, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario)
@@ -130,10 +131,12 @@ def cmd_sitl(args: argparse.Namespace) -> int:
         if args.ardupilot:
             if args.speedup == 0:
                 raise ValueError("--speedup 0 (unpaced) is for the built-in simulator; ArduPilot SITL needs a positive speed-up")
+            if given_simulator_options(args):
+                raise ValueError(f"{', '.join(given_simulator_options(args))}: for the built-in simulator; with --ardupilot use SITL's SIM_* parameters")
             return run_ardupilot(scenario, args.ardupilot, physics=args.physics, speedup=args.speedup, current=current, seed=args.seed, duration_s=args.duration)
         return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current,
                         current_variation=parse_variation(args.current_variation), seed=args.seed,
-                        duration_s=args.duration, dvl=parse_dvl(args.dvl))
+                        duration_s=args.duration, dvl=parse_dvl(args.dvl), **simulator_kwargs(args))
     except SitlLaunchError as exc:
         print(f"coralguide sitl: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -143,6 +146,7 @@ def cmd_sitl(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from sitl.cli_options import add_simulator_arguments  # argparse only: cheap
     parser = argparse.ArgumentParser(prog="coralguide", description="Tether-aware planning for a BlueBoat + BlueROV2 pair.")
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -188,6 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="stop after this many simulated seconds (with --ardupilot: wall seconds; default: run until Ctrl-C)")
     p.add_argument("--dvl", default="127.0.0.1:16171", metavar="HOST:PORT",
                    help="serve the ROV's DVL as a Water Linked A50 (TCP JSON) here, or 'off' (default 127.0.0.1:16171)")
+    add_simulator_arguments(p)
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")

@@ -8,7 +8,10 @@ from typing import Callable, Sequence
 
 from coralguide.scenario import Scenario
 from sitl.dvl_a50 import DvlA50Server
+from sitl.faults import parse_faults
 from sitl.mavlink import AutopilotOptions
+from sitl.mavlink.estimator import EstimationErrorConfig
+from sitl.physics.waves import significant_wave_height_m
 from sitl.runner import DEFAULT_ENDPOINTS, SimulatorConfig, SimulatorRunner, open_endpoints
 
 
@@ -64,11 +67,28 @@ def run_sitl(
     dvl: tuple[str, int] | None = None,
     out: Callable[[str], None] = print,
     stop: threading.Event | None = None,
+    fast_boot: bool = False,
+    estimation_error: str = "off",
+    sea_state: float = 0.0,
+    faults: Sequence[str] = (),
 ) -> int:
     """Run the simulator for ``scenario`` until SIGINT/SIGTERM, ``stop`` or ``duration_s``.
 
-    Returns the process exit code (0). Raises ValueError on a bad endpoint.
+    Returns the process exit code (0). Raises ValueError on a bad endpoint, fault,
+    estimation preset or sea state (the message names the option).
     """
+    try:
+        EstimationErrorConfig.preset(estimation_error)
+    except ValueError as exc:
+        raise ValueError(f"--estimation-error: {exc}") from None
+    try:
+        significant_wave_height_m(sea_state)
+    except ValueError as exc:
+        raise ValueError(f"--sea-state: {exc}") from None
+    parse_faults(faults)
+    config = SimulatorConfig(speedup=speedup, current_ned=current, current_variation=current_variation, seed=seed,
+                             fast_boot=fast_boot, estimation_error=None if estimation_error == "off" else estimation_error,
+                             sea_state=sea_state, faults=tuple(faults))  # fmt: skip
     specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
     endpoints = open_endpoints(specs)
     server = None
@@ -86,9 +106,12 @@ def run_sitl(
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, lambda *_: stop.set())
     try:
-        with SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=speedup, current_ned=current, current_variation=current_variation, seed=seed), dvl=server) as runner:
+        with SimulatorRunner(scenario, endpoints, config, dvl=server, on_fault=lambda e: out("  " + e.text)) as runner:
             drift = f", varying by {current_variation[0]:g} m/s over ~{current_variation[1]:g} s" if current_variation else ""
             out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else "") + drift)
+            extras = [("fast boot" if fast_boot else "the firmware's start-up (--fast-boot to skip)"),
+                      f"estimation error {estimation_error}", f"sea state {sea_state:g}"]  # fmt: skip
+            out("  " + ", ".join(extras) + (f"; faults: {', '.join(faults)}" if faults else ""))
             for line in runner.describe():
                 out("  " + line)
             o = scenario.origin

@@ -20,12 +20,14 @@ import numpy as np
 
 from coralguide.scenario import Scenario
 from sitl.dvl_a50 import DvlA50Server
+from sitl.faults import FaultEvent, FaultInjector, FaultTargets, parse_faults
 from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
 from sitl.mavlink.estimator import DvlDeadReckoningEstimate, EstimationErrorConfig, Estimator, GpsFollowingEstimate
 from sitl.mavlink.frames import SimFrame
+from sitl.mavlink.link_gate import GatedEndpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
-from sitl.physics.sensors import SensorConfig
+from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
 from sitl.physics.waves import WaveParams
 from sitl.world import SimWorld
 
@@ -54,6 +56,8 @@ class SimulatorConfig:
     ``estimation_error``: how the autopilots' position estimates err (``mavlink.estimator``):
     an ``EstimationErrorConfig`` or a preset name ("off", "realistic", "poor"); None is off,
     the estimates are the truth. Seeded from ``seed``.
+    ``faults``: fault specs (``sitl.faults``: "auv:leak@120", "gps-loss@90+30") injected
+    from the start; more can be injected while running through ``runner.faults``.
     """
 
     speedup: float = 1.0
@@ -68,6 +72,7 @@ class SimulatorConfig:
     fast_boot: bool = False
     sea_state: float = 0.0
     estimation_error: EstimationErrorConfig | str | None = None
+    faults: tuple[str, ...] = ()
 
 
 @dataclass
@@ -97,6 +102,7 @@ class SimulatorRunner:
         wall_clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
         dvl: DvlA50Server | None = None,
+        on_fault: Callable[[FaultEvent], None] | None = None,
     ) -> None:
         if config.speedup < 0:
             raise ValueError("speedup must be positive (or 0 for as fast as possible)")
@@ -105,6 +111,7 @@ class SimulatorRunner:
         unknown = set(config.params) - set(VEHICLES)
         if unknown:
             raise ValueError(f"params for unknown vehicles {sorted(unknown)}; use 'asv' or 'auv'")
+        initial_faults = parse_faults(config.faults)
         self.scenario = scenario
         self.config = config
         current: tuple[float, float, float] | OrnsteinUhlenbeckCurrent | None = config.current_ned
@@ -117,17 +124,22 @@ class SimulatorRunner:
         origin = scenario.origin
         options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
         common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)
+        # Every endpoint behind a gate the link faults can silence or close.
+        self.endpoints: dict[str, list[GatedEndpoint]] = {v: [GatedEndpoint(e) for e in endpoints.get(v, ())] for v in VEHICLES}
         self.autopilots: dict[str, SimAutopilot] = {
             "auv": ArduSubAutopilot(
-                self.world.vehicle("auv"), list(endpoints.get("auv", ())), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})),
+                self.world.vehicle("auv"), list(self.endpoints["auv"]), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})),
                 estimator=estimators["auv"], **common
             ),
             "asv": ArduRoverAutopilot(
-                self.world.vehicle("asv"), list(endpoints.get("asv", ())), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})),
+                self.world.vehicle("asv"), list(self.endpoints["asv"]), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})),
                 estimator=estimators["asv"], **common
             ),
         }
-        self.endpoints = {v: list(endpoints.get(v, ())) for v in VEHICLES}
+        # Faults on demand: thread-safe inject()/clear(), applied at the start of each tick.
+        self.faults = FaultInjector(FaultTargets(self.world.vehicles, self.autopilots, self.endpoints), on_event=on_fault)
+        for fault in initial_faults:
+            self.faults.inject(fault)
         # The ROV's DVL, also served as a Water Linked A50 speaks it (TCP JSON).
         self.dvl = dvl
         self.dt_s = 1.0 / config.control_rate_hz
@@ -144,7 +156,8 @@ class SimulatorRunner:
         return self.world.time_s
 
     def tick(self) -> None:
-        """Advance the world by one control period, then run both autopilots."""
+        """Apply the faults due, advance the world by one control period, then run both autopilots."""
+        self.faults.apply(self.world.time_s)
         self.world.step(self.dt_s)
         for event in self.world.drain_events():
             self._report(event)
@@ -152,8 +165,9 @@ class SimulatorRunner:
         for autopilot in self.autopilots.values():
             autopilot.update(now)
         if self.dvl is not None:
-            auv = self.world.vehicle("auv")
-            self.dvl.update(now, auv.sensors().dvl, auv.truth().attitude_rpy_rad)
+            auv = self.world.auv
+            if auv.dvl_state != DVL_DROPOUT:  # a DVL that drops out answers nothing at all
+                self.dvl.update(now, auv.sensors().dvl, auv.truth().attitude_rpy_rad)
         self.stats.ticks += 1
 
     def _report(self, event: SimEvent) -> None:

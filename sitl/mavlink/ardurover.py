@@ -15,6 +15,10 @@ What differs from the common layer (sources: ``Rover/GCS_MAVLink_Rover.cpp``,
   not received last 3secs, stopping", then loiter); reaching a position target sends
   MISSION_ITEM_REACHED 0 once.
 - GCS failsafe (FS_GCS_ENABLE, default off) then FS_ACTION after FS_TIMEOUT.
+- EKF failsafe (ekf_check): armed, two test ratios over FS_EKF_THRESH or no position for
+  1 s -> "EKF variance", and in a position mode FS_EKF_ACTION 1 HOLD / 2 report ("EKF
+  failsafe"), "EKF failsafe cleared" after. Battery BATT_FS_*_ACT: 1 RTL, 2 Hold,
+  3/4 SmartRTL (none here: RTL or Hold), 5 disarm.
 - MANUAL_CONTROL y steering, z throttle (both -1000..1000), from the GCS system id.
 """
 
@@ -33,7 +37,7 @@ from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink import telemetry_builder as tb
 from sitl.mavlink.autopilot import SimAutopilot
-from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverGcsFailsafe
+from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverEkfFailsafe, RoverGcsFailsafe
 from sitl.mavlink.frames import Geodetic
 from sitl.mavlink.mission_run import MissionRun
 from sitl.mavlink.navigation import Aiding
@@ -52,6 +56,8 @@ GUIDED_TARGET_TIMEOUT_S = 3.0
 SEVERITY_NOTICE = 5
 INT16_MAX = 32767
 _MIS_DONE_MODES = {0: ROVER_HOLD, 1: ROVER_LOITER, 3: ROVER_MANUAL}
+# Rover's FailsafeAction (BATT_FS_*_ACT) and their priority, most urgent first (Rover.h)
+BATT_FS_NONE, BATT_FS_RTL, BATT_FS_HOLD, BATT_FS_SMARTRTL, BATT_FS_SMARTRTL_HOLD, BATT_FS_TERMINATE = 0, 1, 2, 3, 4, 5
 
 
 def _clamp(value: float) -> float:
@@ -65,6 +71,7 @@ class ArduRoverAutopilot(SimAutopilot):
     VERSION = (4, 5, 7)
     MODES = ROVER_MODES
     BOOT_MODE = ROVER_INITIALISING
+    BATTERY_FS_PRIORITIES = (BATT_FS_TERMINATE, BATT_FS_RTL, BATT_FS_SMARTRTL_HOLD, BATT_FS_SMARTRTL, BATT_FS_HOLD, BATT_FS_NONE)
     TELEMETRY_IDS = (
         tb.MSG_SYS_STATUS, tb.MSG_SYSTEM_TIME, tb.MSG_GPS_RAW_INT, tb.MSG_RAW_IMU, tb.MSG_SCALED_IMU2,
         tb.MSG_SCALED_PRESSURE, tb.MSG_ATTITUDE, tb.MSG_LOCAL_POSITION_NED, tb.MSG_GLOBAL_POSITION_INT,
@@ -96,7 +103,7 @@ class ArduRoverAutopilot(SimAutopilot):
         return mode
 
     def system_status(self) -> int:
-        if self._gcs_fs.triggered:
+        if self._gcs_fs.triggered or self._ekf_fs.active or self._battery_fs.level:
             return 5  # CRITICAL
         if self._mode == ROVER_INITIALISING:
             return 2  # CALIBRATING
@@ -106,6 +113,7 @@ class ArduRoverAutopilot(SimAutopilot):
 
     def _on_boot(self) -> None:
         self._gcs_fs = RoverGcsFailsafe()
+        self._ekf_fs = RoverEkfFailsafe()
         self._gps_detected = False
         self._gps_time_valid = False
         self._wp_reached_sent = False
@@ -251,20 +259,33 @@ class ArduRoverAutopilot(SimAutopilot):
 
     def _run_failsafes(self) -> None:
         now = self._now or 0.0
-        rc_timeout = self.params.get("RC_OVERRIDE_TIME")
+        p = self.params
+        rc_timeout = p.get("RC_OVERRIDE_TIME")
         if self._manual_time_s is not None and rc_timeout > 0 and now - self._manual_time_s > rc_timeout:
             self._manual = (0.0, 0.0, 0.0, 0.0)
-        out = self._gcs_fs.update(
+        self._apply(self._gcs_fs.update(
             now, self._gcs_last_seen_s,
-            enable=self.params.get_int("FS_GCS_ENABLE"), gcs_timeout_s=self.params.get("FS_GCS_TIMEOUT"),
-            fs_timeout_s=self.params.get("FS_TIMEOUT"), fs_action=self.params.get_int("FS_ACTION"),
-            fs_options=self.params.get_int("FS_OPTIONS"), mode=self._mode,
-        )  # fmt: skip
-        for severity, text in out.texts:
-            self.send_text(severity, text)
-        for mode in out.modes:
-            if self._set_mode(mode):
-                break
+            enable=p.get_int("FS_GCS_ENABLE"), gcs_timeout_s=p.get("FS_GCS_TIMEOUT"),
+            fs_timeout_s=p.get("FS_TIMEOUT"), fs_action=p.get_int("FS_ACTION"),
+            fs_options=p.get_int("FS_OPTIONS"), mode=self._mode,
+        ))  # fmt: skip
+        velocity, position, compass = self._test_ratios()
+        self._apply(self._ekf_fs.update(
+            now, armed=self._armed, has_origin=self.nav.origin is not None, thresh=p.get("FS_EKF_THRESH"),
+            action=p.get_int("FS_EKF_ACTION"), velocity_ratio=velocity, position_ratio=position, compass_ratio=compass,
+            position_ok=self.nav.horizontal_ok, mode_requires_position=self.MODES[self._mode].requires_position,
+        ))  # fmt: skip
+        self._check_battery()
+
+    def _battery_action(self, action: int) -> None:
+        """Rover::handle_battery_failsafe: RTL, Hold, SmartRTL (none here: RTL, then Hold), Terminate."""
+        if action in (BATT_FS_RTL, BATT_FS_SMARTRTL):
+            if not self._set_mode(ROVER_RTL):
+                self._set_mode(ROVER_HOLD)
+        elif action in (BATT_FS_HOLD, BATT_FS_SMARTRTL_HOLD):
+            self._set_mode(ROVER_HOLD)
+        elif action == BATT_FS_TERMINATE:
+            self._disarm()
 
     # ------------------------------------------------------------------ pilot input
 

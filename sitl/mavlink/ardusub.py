@@ -15,6 +15,10 @@ What differs from the common layer (sources: ``ArduSub/GCS_MAVLink_Sub.cpp``,
   firmware in one point: the failsafe re-arms at arming, so arming with stale pilot
   input disarms within FS_PILOT_TIMEOUT even if the loss began while disarmed.
 - GCS failsafe FS_GCS_ENABLE (default 2 disarm) once a GCS heartbeat was seen.
+- Leak failsafe FS_LEAK_ENABLE (1 warn "Leak Detected" every 20 s, 2 surface if armed),
+  EKF failsafe FS_EKF_ACTION / FS_EKF_THRESH ("EKF bad" after 2 s of a compass or
+  velocity test ratio over the threshold; 2 disarms), battery BATT_FS_LOW_ACT /
+  BATT_FS_CRT_ACT (1 warn, 2 disarm, 3 surface).
 - GUIDED targets per ``targets.sub_local_ned`` / ``sub_global_int``; velocity parts
   lapse after 3 s; ALT_HOLD takes a depth from SET_POSITION_TARGET_GLOBAL_INT.alt.
 """
@@ -32,7 +36,9 @@ from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink import telemetry_builder as tb
 from sitl.mavlink.autopilot import SimAutopilot
-from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, PilotInputFailsafe, SubGcsFailsafe
+from sitl.mavlink.failsafes import (
+    SEVERITY_INFO, SEVERITY_WARNING, LeakFailsafe, PilotInputFailsafe, SubEkfFailsafe, SubGcsFailsafe,
+)  # fmt: skip
 from sitl.mavlink.frames import Geodetic, valid_lat_lon
 from sitl.mavlink.mission_run import MissionRun
 from sitl.mavlink.navigation import Aiding
@@ -52,6 +58,8 @@ _FRAME_NAMES = {0: "BLUEROV1", 1: "VECTORED", 2: "VECTORED_6DOF", 3: "VECTORED_6
 # EK3_SRC1_POSXY sources
 SRC_GPS = 3
 SRC_EXTNAV = 6
+# Sub's BATT_FS_*_ACT (Failsafe_Action) and their priority, most urgent first (Sub.h)
+BATT_FS_NONE, BATT_FS_WARN, BATT_FS_DISARM, BATT_FS_SURFACE = 0, 1, 2, 3
 
 
 def _axis(value: int, neutral: int = 0) -> float:
@@ -76,6 +84,7 @@ class ArduSubAutopilot(SimAutopilot):
         tb.MSG_BATTERY_STATUS, tb.MSG_SIMSTATE, tb.MSG_SIM_STATE, tb.MSG_EKF_STATUS_REPORT,
     )  # fmt: skip
     CAPABILITIES = SimAutopilot.CAPABILITIES | 2048  # + FLIGHT_TERMINATION
+    BATTERY_FS_PRIORITIES = (BATT_FS_DISARM, BATT_FS_SURFACE, BATT_FS_WARN, BATT_FS_NONE)
 
     # ------------------------------------------------------------------ identity
 
@@ -94,7 +103,7 @@ class ArduSubAutopilot(SimAutopilot):
         return mode
 
     def system_status(self) -> int:
-        if self._pilot_fs.active or self._gcs_fs.active:
+        if self._pilot_fs.active or self._gcs_fs.active or self._leak_fs.active or self._ekf_fs.active or self._battery_fs.level:
             return 5  # MAV_STATE_CRITICAL
         return 4 if self._armed else 3  # ACTIVE / STANDBY
 
@@ -105,6 +114,8 @@ class ArduSubAutopilot(SimAutopilot):
     def _on_boot(self) -> None:
         self._pilot_fs = PilotInputFailsafe()
         self._gcs_fs = SubGcsFailsafe(self._boot_s)
+        self._leak_fs = LeakFailsafe()
+        self._ekf_fs = SubEkfFailsafe(self._boot_s)
         self._depth_target_m: float | None = None
         self._yaw_target_rad: float | None = None
 
@@ -214,30 +225,29 @@ class ArduSubAutopilot(SimAutopilot):
 
     def _run_failsafes(self) -> None:
         now = self._now or 0.0
-        rc_timeout = self.params.get("RC_OVERRIDE_TIME")
+        p = self.params
+        rc_timeout = p.get("RC_OVERRIDE_TIME")
         if self._manual_time_s is not None and rc_timeout > 0 and now - self._manual_time_s > rc_timeout:
             self._manual = (0.0, 0.0, 0.0, 0.0)  # overrides lapse to "no input"
         last_input = self._manual_time_s if self._manual_time_s is not None else self._boot_s
-        out = self._pilot_fs.update(
-            now, last_input, action=self.params.get_int("FS_PILOT_INPUT"), timeout_s=self.params.get("FS_PILOT_TIMEOUT")
-        )
-        self._apply(out)
-        out = self._gcs_fs.update(
-            now, self._gcs_last_seen_s, action=self.params.get_int("FS_GCS_ENABLE"),
-            timeout_s=self.params.get("FS_GCS_TIMEOUT"), armed=self._armed, gcs_sysid=self._gcs_sysid(),
-        )  # fmt: skip
-        self._apply(out)
+        self._apply(self._pilot_fs.update(now, last_input, action=p.get_int("FS_PILOT_INPUT"), timeout_s=p.get("FS_PILOT_TIMEOUT")))
+        self._apply(self._gcs_fs.update(
+            now, self._gcs_last_seen_s, action=p.get_int("FS_GCS_ENABLE"),
+            timeout_s=p.get("FS_GCS_TIMEOUT"), armed=self._armed, gcs_sysid=self._gcs_sysid(),
+        ))  # fmt: skip
+        self._apply(self._leak_fs.update(now, leaking=self._leak, action=p.get_int("FS_LEAK_ENABLE"), armed=self._armed))
+        velocity, _position, compass = self._test_ratios()
+        self._apply(self._ekf_fs.update(
+            now, action=p.get_int("FS_EKF_ACTION"), thresh=p.get("FS_EKF_THRESH"), velocity_ratio=velocity, compass_ratio=compass,
+        ))  # fmt: skip
+        self._check_battery()
 
-    def _apply(self, out: Any) -> None:
-        for severity, text in out.texts:
-            self.send_text(severity, text)
-        if out.neutral_controls:
-            self._manual = (0.0, 0.0, 0.0, 0.0)
-        if out.disarm:
+    def _battery_action(self, action: int) -> None:
+        """Sub::handle_battery_failsafe: 3 surface, 2 disarm, 1 warn / 0 none (the text is enough)."""
+        if action == BATT_FS_SURFACE:
+            self._set_mode(SUB_SURFACE)
+        elif action == BATT_FS_DISARM:
             self._disarm()
-        if out.modes and self._armed:
-            if not any(self._set_mode(m) for m in out.modes) and out.disarm_if_modes_fail:
-                self._disarm()
 
     # ------------------------------------------------------------------ pilot input
 

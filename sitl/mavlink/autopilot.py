@@ -24,17 +24,18 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.scenario import Origin
 from sitl.interface import Demand, SensorFrame, SimEvent, SimVehicle, Truth
-from sitl.mavlink import ftp
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.arming import STATUSTEXT_CHUNK, ArmingMixin
 from sitl.mavlink.boot import BootSequence
 from sitl.mavlink.channel import AUTOPILOT_COMPONENT_ID, Channel
 from sitl.mavlink.commands import Command, CommandMixin
-from sitl.mavlink.endpoint import MavlinkEndpoint, SigningConfig
+from sitl.mavlink.endpoint import MavlinkEndpoint
 from sitl.mavlink.estimator import Estimator, PerfectEstimate
-from sitl.mavlink.failsafes import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING
+from sitl.mavlink.failsafe_actions import FailsafeMixin
+from sitl.mavlink.failsafes import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING, BatteryFailsafe
 from sitl.mavlink.frames import Geodetic, SimFrame, valid_lat_lon
 from sitl.mavlink.guidance import GuidanceMixin
+from sitl.mavlink.link_services import LinkServicesMixin
 from sitl.mavlink.mission_link import MissionMixin
 from sitl.mavlink.mission_run import MissionRun
 from sitl.mavlink.mission_service import MissionService
@@ -62,7 +63,10 @@ def _as_origin(origin: Origin | tuple[float, float, float] | Sequence[float]) ->
     return Origin(lat, lon, alt)
 
 
-class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, ParamLinkMixin, TelemetryMixin, ABC):
+class SimAutopilot(
+    CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, ParamLinkMixin, TelemetryMixin, FailsafeMixin,
+    LinkServicesMixin, ABC,
+):
     """Common personality of a simulated ArduPilot vehicle.
 
     Construct one per vehicle with the vehicle it drives, its endpoints (one MAVLink
@@ -79,6 +83,7 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
     TELEMETRY_IDS: tuple[int, ...] = ()
     # MISSION_FLOAT, PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, MAVLINK2
     CAPABILITIES = 1 | 2 | 4 | 8 | 128 | 256 | 8192
+    BATTERY_FS_PRIORITIES: tuple[int, ...] = ()  # BATT_FS_*_ACT values, most urgent first
 
     def __init__(
         self,
@@ -117,6 +122,8 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
             self._links.append(LinkPacing())
         self.handler_errors = 0
         self.events: list[SimEvent] = []
+        self._leak = False  # the leak detector (fault injection); survives a reboot, as water does
+        self._ekf_fault = False
         self._handlers: dict[int, Callable[[Channel, Any], None]] = self._message_handlers()
         self._boot(float(boot_time_s))
 
@@ -202,6 +209,14 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         chunks = [encoded[i : i + STATUSTEXT_CHUNK] for i in range(0, len(encoded), STATUSTEXT_CHUNK)]
         for seq, chunk in enumerate(chunks):
             self._broadcast(tm.statustext(severity, chunk, message_id=self._text_id, chunk_seq=seq))
+
+    def set_leak(self, wet: bool) -> None:
+        """The leak detector reads wet (True) or dry; the firmware's leak failsafe acts on it."""
+        self._leak = bool(wet)
+
+    def set_ekf_variance_fault(self, on: bool) -> None:
+        """Force the EKF's compass and velocity test ratios high (a magnetic anomaly, a bad IMU)."""
+        self._ekf_fault = bool(on)
 
     def close(self) -> None:
         """Send what is queued, then close every endpoint."""
@@ -325,6 +340,7 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         self._mode = self.BOOT_MODE
         self._armed = False
         self._boot_seq = BootSequence(self.options)
+        self._battery_fs = BatteryFailsafe(self.BATTERY_FS_PRIORITIES)
         aiding = AidingMonitor(self._aiding_start_delay_s(), self.options.dead_reckon_s, self.options.reacquire_s)
         self.nav = Navigation(self._sim_frame, aligned=False, aiding=aiding)
         self._gcs_last_seen_s: float | None = None
@@ -427,29 +443,6 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
             m.MAVLINK_MSG_ID_SETUP_SIGNING: self._on_setup_signing,
         }
 
-    def _on_setup_signing(self, _channel: Channel, msg: Any) -> None:
-        """GCS_Signing.cpp handle_setup_signing: the key takes effect at once on every link.
-
-        An all-zero key turns signing off. While a key is set, unsigned packets are
-        dropped except RADIO_STATUS (accept_unsigned_callback), and everything sent is
-        signed (link id = channel index).
-        """
-        key = bytes(bytearray(msg.secret_key))[:32]
-        if len(key) != 32:
-            return
-        enabled = any(key)
-        config = SigningConfig(
-            secret_key=key if enabled else None,
-            initial_timestamp=int(msg.initial_timestamp),
-            accept_unsigned=(lambda _mav, msg_id: msg_id == mavlink2.MAVLINK_MSG_ID_RADIO_STATUS) if enabled else None,
-        )
-        for channel in self._channels:
-            channel.endpoint.set_signing(config)
-            if enabled:
-                channel.enable_signing(key, int(msg.initial_timestamp))
-            else:
-                channel.disable_signing()
-
     def _dispatch(self, channel: Channel, msg: Any) -> None:
         if msg.get_srcSystem() == self._sysid and msg.get_srcComponent() == AUTOPILOT_COMPONENT_ID:
             return  # our own packets looped back
@@ -496,17 +489,3 @@ class SimAutopilot(CommandMixin, ArmingMixin, GuidanceMixin, MissionMixin, Param
         if not valid_lat_lon(lat, lon) or not self._accepts_external_origin():
             return
         self._set_origin(Geodetic(lat, lon, alt))
-
-    def _on_timesync(self, channel: Channel, msg: Any) -> None:
-        if msg.tc1 != 0:
-            return  # a reply to someone's request, not a request
-        now_ns = int(round(self._uptime_s * 1e9))
-        channel.send(mavlink2.MAVLink_timesync_message(now_ns, int(msg.ts1)))
-
-    def _on_ftp(self, channel: Channel, msg: Any) -> None:
-        if msg.target_network != 0:
-            return
-        payload = ftp.reply_payload(msg.payload)
-        if payload is not None:
-            sender = (msg.get_srcSystem(), msg.get_srcComponent())
-            channel.send(mavlink2.MAVLink_file_transfer_protocol_message(0, sender[0], sender[1], payload))

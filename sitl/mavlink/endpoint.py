@@ -117,6 +117,7 @@ class UdpEndpoint:
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._remote = (str(remote[0]), int(remote[1])) if remote is not None else None
+        self._host = host
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setblocking(False)
         self._sock.bind((host, port))
@@ -189,6 +190,12 @@ class UdpEndpoint:
             self._closed = True
             self._sock.close()
 
+    def reopened(self, port: int) -> "UdpEndpoint":
+        """A new endpoint like this one bound to ``port`` (a udpout one: a fresh local port)."""
+        local = 0 if self._remote is not None else port
+        return UdpEndpoint(local, host=self._host, peer_timeout_s=self._peer_timeout_s, max_peers=self._max_peers,
+                           remote=self._remote, clock=self._clock)  # fmt: skip
+
     def _remember(self, address: tuple[str, int]) -> None:
         if address not in self._parsers:
             if len(self._parsers) >= self._max_peers:
@@ -222,6 +229,7 @@ class TcpServerEndpoint:
         max_clients: int = 8,
         max_pending_bytes: int = 256 * 1024,
     ) -> None:
+        self._host = host
         self._server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._server.setblocking(False)
@@ -294,6 +302,10 @@ class TcpServerEndpoint:
         for client in list(self._clients):
             self._drop(client)
         self._server.close()
+
+    def reopened(self, port: int) -> "TcpServerEndpoint":
+        """A new server like this one listening on ``port`` again."""
+        return TcpServerEndpoint(port, host=self._host, max_clients=self._max_clients, max_pending_bytes=self._max_pending)
 
     def _accept(self) -> None:
         for sock, address in accept_pending(self._server, self._max_clients - len(self._clients)):

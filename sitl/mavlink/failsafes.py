@@ -1,9 +1,11 @@
-"""Failsafe state machines of ArduSub (GCS, pilot input) and ArduRover (GCS).
+"""Failsafe state machines of ArduSub (GCS, pilot input, leak, EKF), ArduRover (GCS, EKF)
+and the battery monitor both share.
 
 Each ``update`` takes simulation time and the inputs the firmware looks at and returns
 a ``FailsafeOutcome`` (texts to send, what to do); the personality carries it out.
-Logic follows ``ArduSub/failsafe.cpp``, ``Rover/Rover.cpp`` (gcs_failsafe_check) and
-``Rover/failsafe.cpp`` (failsafe_trigger).
+Logic follows ``ArduSub/failsafe.cpp``, ``Rover/Rover.cpp`` (gcs_failsafe_check),
+``Rover/failsafe.cpp`` (failsafe_trigger), ``Rover/ekf_check.cpp`` and
+``AP_BattMonitor.cpp`` / ``AP_BattMonitor_Backend.cpp`` (update_failsafes, check_failsafes).
 """
 
 from __future__ import annotations
@@ -15,6 +17,12 @@ SEVERITY_WARNING = 4
 SEVERITY_INFO = 6
 
 _GCS_WARN_PERIOD_S = 30.0
+_LEAK_WARN_PERIOD_S = 20.0
+_SUB_EKF_BAD_S = 2.0
+_SUB_EKF_WARN_PERIOD_S = 20.0
+_ROVER_EKF_CHECK_HZ = 10.0
+_ROVER_EKF_ITERATIONS = 10  # EKF_CHECK_ITERATIONS_MAX: 1 s of bad variances
+_ROVER_EKF_WARN_PERIOD_S = 30.0
 
 
 @dataclass
@@ -145,3 +153,177 @@ class RoverGcsFailsafe:
             elif fs_action in (2, 4):
                 out.modes = (self.HOLD,)
         return out
+
+
+class LeakFailsafe:
+    """ArduSub failsafe_leak_check: FS_LEAK_ENABLE 0 off, 1 warn, 2 surface (only if armed).
+
+    "Leak Detected" at once and every 20 s while wet; the action once per leak.
+    """
+
+    SURFACE = 9
+
+    def __init__(self) -> None:
+        self.active = False
+        self._last_warn_s: float | None = None
+
+    def update(self, now_s: float, *, leaking: bool, action: int, armed: bool) -> FailsafeOutcome:
+        out = FailsafeOutcome()
+        if not leaking or action == 0:
+            self.active = False
+            return out
+        if self._last_warn_s is None or now_s - self._last_warn_s > _LEAK_WARN_PERIOD_S:
+            self._last_warn_s = now_s
+            out.texts.append((SEVERITY_CRITICAL, "Leak Detected"))
+        if self.active:
+            return out
+        self.active = True
+        if action == 2 and armed:
+            out.modes = (self.SURFACE,)
+        return out
+
+
+class SubEkfFailsafe:
+    """ArduSub failsafe_ekf_check: compass or velocity test ratio at or over FS_EKF_THRESH for
+    2 s -> "EKF bad" (at most every 20 s) and, with FS_EKF_ACTION 2, disarm; once per event."""
+
+    def __init__(self, boot_time_s: float) -> None:
+        self.active = False
+        self._last_good_s = boot_time_s
+        self._last_warn_s: float | None = None
+
+    def update(self, now_s: float, *, action: int, thresh: float, velocity_ratio: float, compass_ratio: float) -> FailsafeOutcome:
+        out = FailsafeOutcome()
+        if action == 0 or (compass_ratio < thresh and velocity_ratio < thresh):
+            self._last_good_s = now_s
+            self.active = False
+            return out
+        if now_s < self._last_good_s + _SUB_EKF_BAD_S or self.active:
+            return out
+        self.active = True
+        if self._last_warn_s is None or now_s > self._last_warn_s + _SUB_EKF_WARN_PERIOD_S:
+            self._last_warn_s = now_s
+            out.texts.append((SEVERITY_WARNING, "EKF bad"))
+        out.disarm = action == 2
+        return out
+
+
+class RoverEkfFailsafe:
+    """ArduRover ekf_check at 10 Hz: armed, with an origin, two of the compass, velocity and
+    position test ratios at or over FS_EKF_THRESH, or no position estimate (constant-position
+    mode), for 10 checks -> "EKF variance" (at most every 30 s) and the EKF failsafe: in a
+    mode that needs a position FS_EKF_ACTION 1 holds, 2 only reports ("EKF failsafe"); the
+    count runs back down when the variances are good, then "EKF failsafe cleared"."""
+
+    HOLD = 4
+
+    def __init__(self) -> None:
+        self.active = False
+        self._count = 0
+        self._bad = False
+        self._next_check_s: float | None = None
+        self._last_warn_s: float | None = None
+
+    def update(
+        self, now_s: float, *, armed: bool, has_origin: bool, thresh: float, action: int, velocity_ratio: float,
+        position_ratio: float, compass_ratio: float, position_ok: bool, mode_requires_position: bool,
+    ) -> FailsafeOutcome:  # fmt: skip
+        out = FailsafeOutcome()
+        if self._next_check_s is not None and now_s < self._next_check_s:
+            return out
+        self._next_check_s = now_s + 1.0 / _ROVER_EKF_CHECK_HZ
+        if not has_origin:
+            return out
+        if not armed or thresh <= 0.0:
+            self._count, self._bad = 0, False
+            self._off(out)
+            return out
+        over = sum(r >= thresh for r in (compass_ratio, velocity_ratio, position_ratio)) >= 2 or not position_ok
+        if over:
+            if not self._bad:
+                self._count += 1
+                if self._count >= _ROVER_EKF_ITERATIONS:
+                    self._count, self._bad = _ROVER_EKF_ITERATIONS, True
+                    if self._last_warn_s is None or now_s - self._last_warn_s > _ROVER_EKF_WARN_PERIOD_S:
+                        self._last_warn_s = now_s
+                        out.texts.append((SEVERITY_CRITICAL, "EKF variance"))
+                    self._on(out, action, mode_requires_position)
+        elif self._count > 0:
+            self._count -= 1
+            if self._bad and self._count == 0:
+                self._bad = False
+                self._off(out)
+        return out
+
+    def _on(self, out: FailsafeOutcome, action: int, mode_requires_position: bool) -> None:
+        if self.active:
+            return
+        self.active = True
+        if not mode_requires_position or action == 0:
+            return
+        if action != 2:
+            out.modes = (self.HOLD,)
+        out.texts.append((SEVERITY_CRITICAL, "EKF failsafe"))
+
+    def _off(self, out: FailsafeOutcome) -> None:
+        if self.active:
+            self.active = False
+            out.texts.append((SEVERITY_CRITICAL, "EKF failsafe cleared"))
+
+
+@dataclass
+class BatteryThresholds:
+    """BATT_* failsafe parameters: volts, mAh (0 = that trigger off), seconds, actions."""
+
+    low_volt: float = 0.0
+    low_mah: float = 0.0
+    crit_volt: float = 0.0
+    crit_mah: float = 0.0
+    low_timer_s: float = 10.0
+    low_action: int = 0
+    crit_action: int = 0
+    capacity_mah: float = 0.0
+
+
+class BatteryFailsafe:
+    """AP_BattMonitor for one battery: low / critical by voltage (for BATT_LOW_TIMER) or by
+    remaining capacity, checked while armed; each level once ("Battery 1 is low 14.10V used
+    1234 mAh"), its action run only if at least as urgent as the last one (``priorities``:
+    the firmware's actions, most urgent first)."""
+
+    NONE, LOW, CRITICAL = 0, 1, 2
+
+    def __init__(self, priorities: tuple[int, ...]) -> None:
+        self.level = self.NONE
+        self._priorities = priorities
+        self._highest = len(priorities)
+        self._low_since_s: float | None = None
+        self._crit_since_s: float | None = None
+
+    def update(self, now_s: float, *, armed: bool, voltage_v: float, consumed_mah: float, t: BatteryThresholds) -> tuple[list[tuple[int, str]], int | None]:
+        """(texts, action to carry out or None)."""
+        if not armed:
+            return [], None
+        remaining = t.capacity_mah - consumed_mah
+        low_v = t.low_volt > 0.0 and voltage_v < t.low_volt
+        crit_v = t.crit_volt > 0.0 and voltage_v < t.crit_volt
+        low_c = t.low_mah > 0.0 and remaining < t.low_mah
+        crit_c = t.crit_mah > 0.0 and remaining < t.crit_mah
+        self._crit_since_s = (self._crit_since_s if self._crit_since_s is not None else now_s) if crit_v else None
+        self._low_since_s = (self._low_since_s if self._low_since_s is not None else now_s) if low_v else None
+        timer = t.low_timer_s
+        level = self.NONE
+        if (crit_v and timer > 0 and now_s - self._crit_since_s > timer) or crit_c:  # type: ignore[operator]
+            level = self.CRITICAL
+        elif (low_v and timer > 0 and now_s - self._low_since_s > timer) or low_c:  # type: ignore[operator]
+            level = self.LOW
+        if level <= self.level:
+            return [], None
+        self.level = level
+        name, action = ("critical", t.crit_action) if level == self.CRITICAL else ("low", t.low_action)
+        texts = [(SEVERITY_WARNING, f"Battery 1 is {name} {voltage_v:.2f}V used {consumed_mah:.0f} mAh")]
+        priority = self._priorities.index(action) if action in self._priorities else len(self._priorities)
+        if priority <= self._highest:
+            self._highest = priority
+            return texts, action
+        return texts, None

@@ -16,6 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from sitl.interface import ControlKind
 from sitl.mavlink import telemetry as tm
+from sitl.mavlink.navigation import AIDED_TEST_RATIO
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +39,9 @@ DEFAULT_INTERVALS_S = {
 }
 
 BOARD_PRESSURE_PA = 101325.0  # sealed enclosure / board barometer
+# Compass and velocity test ratios while an "ekf-variance" fault is injected (a magnetic
+# anomaly, a bad IMU): over every FS_EKF_THRESH choice (0.6 .. 1.0).
+FAULT_TEST_RATIO = 1.5
 
 
 class TelemetryMixin:
@@ -102,8 +106,8 @@ class TelemetryMixin:
         if msg_id == MSG_BATTERY_STATUS:
             return tm.battery_status(sensors, self._consumed_mah)
         if msg_id == MSG_EKF_STATUS_REPORT:
-            velocity, position = self._ekf_test_ratios()
-            return tm.ekf_status_report(self.nav.status_flags(vertical_ok=True), velocity, position, 0.05, self._compass_test_ratio())
+            velocity, position, compass = self._test_ratios()
+            return tm.ekf_status_report(self.nav.status_flags(vertical_ok=True), velocity, position, AIDED_TEST_RATIO, compass)
         if msg_id == MSG_SYSTEM_TIME:
             return tm.system_time(self._unix_time_us(), boot_ms)
         if msg_id in (MSG_SIMSTATE, MSG_SIM_STATE):  # the simulator's truth, not the estimate
@@ -127,15 +131,16 @@ class TelemetryMixin:
             return self._position_target_local()
         return self._build_firmware(msg_id)
 
-    def _ekf_test_ratios(self) -> tuple[float, float]:
-        """EKF_STATUS_REPORT velocity and horizontal-position test ratios (AP_AHRS get_variances)."""
+    def _test_ratios(self) -> tuple[float, float, float]:
+        """EKF innovation test ratios (velocity, horizontal position, compass), as AP_AHRS
+        get_variances gives them to EKF_STATUS_REPORT and the EKF failsafes."""
         ratio = self.estimator.test_ratio()
         if ratio is None:
             ratio = self.nav.aiding.test_ratio(self._now or 0.0)
-        return ratio, ratio
-
-    def _compass_test_ratio(self) -> float:
-        return 0.05 if self.nav.aligned else 0.0
+        compass = AIDED_TEST_RATIO if self.nav.aligned else 0.0
+        if self._ekf_fault:
+            return max(ratio, FAULT_TEST_RATIO), ratio, FAULT_TEST_RATIO
+        return ratio, ratio, compass
 
     def _build_firmware(self, msg_id: int) -> mavlink2.MAVLink_message | None:
         """Messages only one firmware sends (GPS_RAW_INT, SCALED_PRESSURE2)."""

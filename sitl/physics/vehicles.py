@@ -5,6 +5,10 @@
 T200s). Each owns its rigid body, battery and sensors; the world steps them with the
 tether force and the current, then resolves contacts. ``set_motor_override`` bypasses
 the controller with raw motor outputs (ArduPilot JSON SITL, motor tests).
+
+Faults the simulator can inject: ``set_thruster_efficiency`` (a fouled or dead
+thruster: its thrust and current scaled), ``battery.drain_factor`` / ``battery.set_charge``,
+``set_gps_lost`` and ``set_dvl_state`` (the sensors' own failures).
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from sitl.physics.boat import BoatDynamics, BoatParams, skid_mix
 from sitl.physics.body import RigidBody
 from sitl.physics.control import BoatControlParams, BoatController, SubControlParams, SubController
 from sitl.physics.rov import RovDynamics, RovParams, vectored_mix
-from sitl.physics.sensors import RangeDown, SensorConfig, SensorSuite
+from sitl.physics.sensors import DVL_DROPOUT, DVL_NO_LOCK, DVL_OK, RangeDown, SensorConfig, SensorSuite
 from sitl.physics.waves import WaveField, WaveMotion
 
 Triple = tuple[float, float, float]
@@ -60,6 +64,7 @@ class _SimVehicleBase:
         self.battery = Battery(battery)
         self._demand = Demand()
         self._override: tuple[float, ...] | None = None
+        self._efficiency: tuple[float, ...] | None = None
         self._time_s = 0.0
         self._sensors = SensorSuite(sensors, origin, seed, range_down)
         self._sensors.sample(0.0, self.body, self.battery)
@@ -106,6 +111,37 @@ class _SimVehicleBase:
         return self._sensors.frame()
 
     # ---------------------------------------------------------------- extras for the personality
+
+    def set_thruster_efficiency(self, efficiency: dict[int, float]) -> None:
+        """Scale motor ``n`` (1-based, as ``motor_outputs``) by ``efficiency[n]`` (0 = dead); {} restores all."""
+        count = len(self.dynamics.outputs)
+        bad = [n for n in efficiency if not 1 <= n <= count]
+        if bad:
+            raise ValueError(f"{self.name} has motors 1..{count}, not {bad}")
+        if not efficiency:
+            self._efficiency = None
+            return
+        self._efficiency = tuple(min(max(float(efficiency.get(n, 1.0)), 0.0), 1.0) for n in range(1, count + 1))
+
+    def set_gps_lost(self, lost: bool) -> None:
+        """No GPS fix at all while ``lost`` (jamming, a swamped antenna)."""
+        self._sensors.gps_lost = bool(lost)
+
+    def set_dvl_state(self, state: str) -> None:
+        """The DVL "ok", silent ("dropout") or without bottom lock ("no_lock")."""
+        if state not in (DVL_OK, DVL_DROPOUT, DVL_NO_LOCK):
+            raise ValueError(f"DVL state {state!r}: use {DVL_OK!r}, {DVL_DROPOUT!r} or {DVL_NO_LOCK!r}")
+        self._sensors.dvl_state = state
+
+    @property
+    def dvl_state(self) -> str:
+        return self._sensors.dvl_state
+
+    def _apply_efficiency(self, out: tuple[float, ...]) -> tuple[float, ...]:
+        eff = self._efficiency
+        if eff is None:
+            return out
+        return tuple(o * e for o, e in zip(out, eff))
 
     def set_motor_override(self, outputs: tuple[float, ...] | None) -> None:
         """Drive the motors directly with outputs in -1..1 (None: back to the controller)."""
@@ -170,7 +206,7 @@ class SimAuv(_SimVehicleBase):
         else:
             fwd, lat, vert, yaw = self.controller.update(self._demand, self.body, dt_s)
             out = vectored_mix(fwd, lat, vert, yaw, self.controller.roll_output(self._demand, self.body))
-        self.dynamics.set_outputs(out)
+        self.dynamics.set_outputs(self._apply_efficiency(out))
         self.dynamics.step(dt_s, external_ned_n, current_ned_m_s)
         self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
 
@@ -211,7 +247,7 @@ class SimAsv(_SimVehicleBase):
         else:
             throttle, steering = self.controller.update(self._demand, self.body, dt_s)
             out = skid_mix(throttle, steering) if (throttle or steering) else (0.0, 0.0)
-        self.dynamics.set_outputs(out)  # type: ignore[arg-type]
+        self.dynamics.set_outputs(self._apply_efficiency(out))  # type: ignore[arg-type]
         self.dynamics.step(dt_s, external_ned_n, (current_ned_m_s[0], current_ned_m_s[1], 0.0))
         if self.waves is not None:
             b = self.body

@@ -21,15 +21,18 @@ SYSIDS = {"auv": 1, "asv": 2}
 class SteppedSim:
     """A ``SimulatorRunner`` for ``scenario`` with ``config``; ``client[v]`` talks to vehicle ``v``."""
 
-    def __init__(self, scenario: str = "open", config: SimulatorConfig | None = None, **config_fields: Any) -> None:
+    def __init__(self, scenario: str = "open", config: SimulatorConfig | None = None, *, tcp: bool = False,
+                 dvl: Any = None, **config_fields: Any) -> None:
         config = config or SimulatorConfig(speedup=0, **config_fields)
-        endpoints = open_endpoints({"asv": ["udpin:127.0.0.1:0"], "auv": ["udpin:127.0.0.1:0"]})
-        self.runner = SimulatorRunner(load_scenario(scenario), endpoints, config)
+        spec = "tcpin:127.0.0.1:0" if tcp else "udpin:127.0.0.1:0"
+        endpoints = open_endpoints({"asv": [spec], "auv": [spec]})
+        self.runner = SimulatorRunner(load_scenario(scenario), endpoints, config, dvl=dvl)
         self.client: dict[str, Any] = {}
         self.received: dict[str, list[tuple[float, Any]]] = {"auv": [], "asv": []}
         self.on_tick: list[Callable[[float], None]] = []
         for vehicle, eps in self.runner.endpoints.items():
-            conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{eps[0].port}", source_system=255, source_component=190)
+            url = eps[0].client_url if tcp else f"udpout:127.0.0.1:{eps[0].port}"
+            conn = mavutil.mavlink_connection(url, source_system=255, source_component=190, autoreconnect=False)
             conn.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             self.client[vehicle] = conn
 
@@ -43,9 +46,12 @@ class SteppedSim:
         self.runner.tick()
         now = self.runner.time_s
         for vehicle, conn in self.client.items():
-            while (msg := conn.recv_match(blocking=False)) is not None:
-                if msg.get_type() != "BAD_DATA":
-                    self.received[vehicle].append((now, msg))
+            try:
+                while (msg := conn.recv_match(blocking=False)) is not None:
+                    if msg.get_type() != "BAD_DATA":
+                        self.received[vehicle].append((now, msg))
+            except OSError:
+                pass  # a closed link (link-close fault): nothing to read
 
     def run(self, sim_s: float) -> None:
         end = self.time_s + sim_s
@@ -108,9 +114,31 @@ class SteppedSim:
 
         self.on_tick.append(hook)
 
+    def ready(self, vehicle: str, mode: int, max_sim_s: float = 5.0) -> None:
+        """``vehicle`` in custom ``mode`` and armed (the ROV gets its EKF origin first); fails the test if not."""
+        if vehicle == "auv":
+            self.set_origin("auv")
+        end = self.time_s + max_sim_s
+        while self.time_s < end:
+            if self.set_mode(vehicle, mode) == 0 and self.arm(vehicle) == 0:
+                return
+            self.run(0.2)
+        raise AssertionError(f"{vehicle} never took mode {mode} and armed")
+
+    def heartbeat_mode(self, vehicle: str) -> tuple[int, bool, int] | None:
+        """(custom_mode, armed, system_status) of the last HEARTBEAT from ``vehicle``."""
+        hb = next((m for _t, m in reversed(self.received[vehicle])
+                   if m.get_type() == "HEARTBEAT" and m.get_srcSystem() == SYSIDS[vehicle]), None)  # fmt: skip
+        if hb is None:
+            return None
+        return hb.custom_mode, bool(hb.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED), hb.system_status
+
     def close(self) -> None:
         for conn in self.client.values():
-            conn.close()
+            try:
+                conn.close()
+            except OSError:
+                pass
         self.runner.close()
 
     def __enter__(self) -> "SteppedSim":

@@ -76,3 +76,31 @@ def test_sitl_refuses_an_unknown_scenario_with_exit_code_2():
     proc = _start("no-such-scenario", "--dvl", "off", "--duration", "1")
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2 and "no-such-scenario" in err and "Traceback" not in err
+
+
+def test_sitl_injects_faults_from_the_command_line_and_says_so():
+    proc = _start("open", "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--dvl", "off", "--speedup", "0",
+                  "--duration", "6", "--fast-boot", "--estimation-error", "realistic", "--sea-state", "2",
+                  "--fault", "auv:leak@2", "--fault", "gps-loss@3+1")  # fmt: skip
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "fast boot, estimation error realistic, sea state 2; faults: auv:leak@2, gps-loss@3+1" in out
+    assert "fault auv:leak started at 2.0 s" in out
+    assert "fault asv:gps-loss started at 3.0 s" in out and "fault asv:gps-loss ended at 4.0 s" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--fault", "asv:leak@3"], "--fault 'asv:leak@3': the boat has no leak detector"),
+        (["--fault", "battery:drain=half"], "battery takes drain=Nx"),
+        (["--estimation-error", "perfect"], "--estimation-error: estimation error preset 'perfect'"),
+        (["--sea-state", "9"], "--sea-state: sea state 9 is outside 0..6"),
+        (["--ardupilot", "/nonexistent", "--fault", "leak@1"], "--fault: for the built-in simulator"),
+    ],
+)
+def test_sitl_refuses_bad_simulator_options_with_exit_code_2(args, message):
+    proc = _start("tank", "--dvl", "off", "--duration", "1", *args)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2, (out, err)
+    assert message in err and "Traceback" not in err
