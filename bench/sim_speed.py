@@ -2,14 +2,21 @@
 
 Both vehicles of a scenario, the tether, the current and full telemetry: one ground
 station process per vehicle (as in real use, outside the simulator's process) asks
-for every data stream at 10 Hz, sets GUIDED, arms, and keeps sending heartbeats
-(1 Hz), pilot input (50 Hz) and a moving position target (10 Hz), in wall time; the
-simulator runs unpaced. The vehicles must still be armed at the end (ArduSub's 3 s
-pilot-input failsafe disarms it if the loop outruns the pilot input). The figure is
-simulated seconds per wall second (a ratio to real time), with the world alone
-(physics, tether and sensors, no MAVLink) measured in the same run for comparison.
+for every data stream at 10 Hz, sets GUIDED and arms (retrying once a second until
+the firmware's start-up lets it), and keeps sending heartbeats (1 Hz), pilot input
+(50 Hz) and a moving position target (10 Hz), in wall time; the simulator runs
+unpaced. The vehicles must still be armed at the end (ArduSub's 3 s pilot-input
+failsafe disarms it if the loop outruns the pilot input).
 
-    python bench/sim_speed.py [--scenario bop] [--seconds 120]
+It measures the same run with the models added one at a time: ``baseline`` (the
+firmware's start-up, attitude physics, flat sea, no estimation error, no faults),
+``+estimation`` (the realistic estimation error), ``+waves`` (sea state 3), ``+faults``
+(a battery drain, a weakened thruster and a leak in force all the way), and ``all``.
+Each figure is simulated seconds per wall second (a ratio to real time); the world
+alone (physics, tether and sensors, no MAVLink) is measured in the same run, and the
+cost of each model is its share of the baseline's wall time per simulated second.
+
+    python bench/sim_speed.py [--scenario bop] [--seconds 120] [--only all]
 """
 
 from __future__ import annotations
@@ -25,6 +32,14 @@ import threading
 import time
 
 TARGET_SPEED = 50.0
+FAULTS = ("auv:battery:drain=2x", "auv:thruster:6=0.8", "auv:leak")
+VARIANTS = {
+    "baseline": {},
+    "+estimation": {"estimation_error": "realistic"},
+    "+waves": {"sea_state": 3.0},
+    "+faults": {"faults": FAULTS},
+    "all": {"estimation_error": "realistic", "sea_state": 3.0, "faults": FAULTS},
+}
 
 
 def ground_station(vehicle: str, url: str, origin: tuple[float, float, float], stop: mp.Event, counts: mp.Queue) -> None:
@@ -34,14 +49,17 @@ def ground_station(vehicle: str, url: str, origin: tuple[float, float, float], s
     sysid = 1 if vehicle == "auv" else 2
     conn = mavutil.mavlink_connection(url, source_system=255, source_component=190)
     received = 0
+    armed = False
     # A ground station's usual rates, in wall time: heartbeat 1 Hz, pilot input 50 Hz
     # (keeps ArduSub's 3 s pilot-input failsafe quiet up to 150x), target 10 Hz.
-    next_hb = next_pilot = next_target = 0.0
+    next_hb = next_pilot = next_target = next_setup = 0.0
     t0 = time.monotonic()
     while not stop.is_set():
         msg = conn.recv_match(blocking=True, timeout=0.005)
         while msg is not None:
             received += 1
+            if msg.get_type() == "HEARTBEAT" and msg.get_srcSystem() == sysid:
+                armed = bool(msg.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             msg = conn.recv_match(blocking=False)
         now = time.monotonic()
         if now >= next_hb:
@@ -50,15 +68,16 @@ def ground_station(vehicle: str, url: str, origin: tuple[float, float, float], s
         if now >= next_pilot:
             next_pilot = now + 0.02
             conn.mav.manual_control_send(sysid, 0, 0, 500, 0, 0)
-        if now < next_target:
-            continue
-        next_target = now + 0.1
-        if now - t0 < 3.0:
+        if not armed and now >= next_setup:  # until the firmware's start-up lets it
+            next_setup = now + (0.1 if now - t0 < 2.0 else 0.5)
             conn.mav.request_data_stream_send(sysid, 1, mavutil.mavlink.MAV_DATA_STREAM_ALL, 10, 1)
             if vehicle == "auv":
                 conn.mav.set_gps_global_origin_send(sysid, int(origin[0] * 1e7), int(origin[1] * 1e7), int(origin[2] * 1000))
             conn.mav.command_long_send(sysid, 1, mavutil.mavlink.MAV_CMD_DO_SET_MODE, 0, 1, 4 if vehicle == "auv" else 15, 0, 0, 0, 0, 0)
             conn.mav.command_long_send(sysid, 1, mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 2989, 0, 0, 0, 0, 0)
+        if now < next_target:
+            continue
+        next_target = now + 0.1
         phase = (now - t0) * 0.5
         depth = 4.0 if vehicle == "auv" else 0.0
         mask = 0b0000_1111_1111_1000
@@ -68,11 +87,11 @@ def ground_station(vehicle: str, url: str, origin: tuple[float, float, float], s
     conn.close()
 
 
-def world_speed(scenario, seconds: float) -> float:
+def world_speed(scenario, seconds: float, **world_options) -> float:
     """Simulated seconds per wall second of the world alone (no MAVLink)."""
     from sitl.world import SimWorld
 
-    world = SimWorld(scenario, current=(0.2, 0.1, 0.0), seed=1)
+    world = SimWorld(scenario, current=(0.2, 0.1, 0.0), seed=1, **world_options)
     t0 = time.perf_counter()
     while world.time_s < seconds:
         world.step(0.02)
@@ -80,18 +99,13 @@ def world_speed(scenario, seconds: float) -> float:
     return world.time_s / (time.perf_counter() - t0)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", default="bop")
-    parser.add_argument("--seconds", type=float, default=120.0, help="simulated seconds to run")
-    args = parser.parse_args()
-
-    from coralguide.scenario import load_scenario
+def run_variant(scenario, seconds: float, options: dict) -> dict:
+    """One full run with ground stations; its speed, CPU speed and what the stations saw."""
     from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 
-    scenario = load_scenario(args.scenario)
     endpoints = open_endpoints({"asv": ["udpin:127.0.0.1:0"], "auv": ["udpin:127.0.0.1:0"]})
-    runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=0, current_ned=(0.2, 0.1, 0.0), seed=1))
+    base = dict(current_ned=(0.2, 0.1, 0.0), seed=1, **options)
+    runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(speedup=5.0, **base))
     origin = (scenario.origin.lat_deg, scenario.origin.lon_deg, scenario.origin.alt_m)
     ctx = mp.get_context("spawn")
     stop, counts = ctx.Event(), ctx.Queue()
@@ -101,31 +115,58 @@ def main() -> None:
     ]
     for p in stations:
         p.start()
-    # Let the stations connect and configure the vehicles at real-time pace first.
-    warmup = threading.Event()
-    threading.Timer(4.0, warmup.set).start()
-    runner.config = SimulatorConfig(speedup=1.0, current_ned=(0.2, 0.1, 0.0), seed=1)
-    runner.run(warmup.is_set)
-    runner.config = SimulatorConfig(speedup=0, current_ned=(0.2, 0.1, 0.0), seed=1)
+    # Let the stations connect and get both vehicles through the firmware's start-up (at 5x).
+    ready = threading.Event()
+    deadline = time.monotonic() + 60.0
+
+    def both_armed() -> bool:
+        return all(ap.armed for ap in runner.autopilots.values()) or time.monotonic() > deadline
+
+    runner.run(both_armed)
+    runner.config = SimulatorConfig(speedup=0, **base)
     armed_before = {v: ap.armed for v, ap in runner.autopilots.items()}
-    t0, sim0 = time.perf_counter(), runner.time_s
-    runner.run(lambda: False, duration_s=args.seconds)
-    wall = time.perf_counter() - t0
+    t0, cpu0, sim0 = time.perf_counter(), time.process_time(), runner.time_s
+    runner.run(lambda: False, duration_s=seconds)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     stop.set()
     received = dict(counts.get(timeout=10) for _ in stations)
     for p in stations:
         p.join(timeout=10)
     armed_after = {v: ap.armed for v, ap in runner.autopilots.items()}
-    tether = runner.world.tether_status()
+    simulated = runner.time_s - sim0
     runner.close()
-    speed = (runner.time_s - sim0) / wall
+    ready.set()
+    return {"speed": simulated / wall, "cpu_speed": simulated / cpu, "received": received,
+            "armed": (armed_before, armed_after), "errors": sum(ap.handler_errors for ap in runner.autopilots.values())}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="bop")
+    parser.add_argument("--seconds", type=float, default=120.0, help="simulated seconds to run each variant")
+    parser.add_argument("--only", choices=tuple(VARIANTS), help="run one variant only")
+    args = parser.parse_args()
+
+    from coralguide.scenario import load_scenario
+    from sitl.physics.waves import WaveParams
+
+    scenario = load_scenario(args.scenario)
+    names = [args.only] if args.only else list(VARIANTS)
+    results = {name: run_variant(scenario, args.seconds, VARIANTS[name]) for name in names}
     alone = world_speed(scenario, args.seconds)
-    print(f"scenario {args.scenario}: {runner.time_s - sim0:.0f} s simulated in {wall:.2f} s wall")
-    print(f"  full simulator (2 vehicles, tether, current, MAVLink telemetry): {speed:.0f}x real time (target >= {TARGET_SPEED:.0f}x)")
-    print(f"  world alone (physics, tether, sensors):                         {alone:.0f}x real time")
-    print(f"  MAVLink share of the loop: {100 * (1 - speed / alone):.0f}%")
-    print(f"  messages received by the ground stations: {received}; armed before/after {armed_before}/{armed_after}")
-    print(f"  tether at the end: chord {tether.chord_m:.2f} m of {tether.length_m:.1f} m, taut {tether.taut}")
+    alone_waves = world_speed(scenario, args.seconds, waves=WaveParams(sea_state=3.0))
+    print(f"scenario {args.scenario}: {args.seconds:.0f} s simulated per variant; wall speed (CPU-time speed of the simulator process)")
+    base = results.get("baseline")
+    for name, r in results.items():
+        cost = ""
+        if base is not None and name != "baseline":
+            cost = f"  cost {100 * (base['speed'] / r['speed'] - 1):+.0f}% wall, {100 * (base['cpu_speed'] / r['cpu_speed'] - 1):+.0f}% CPU"
+        ok = "armed throughout" if all(r["armed"][0].values()) and all(r["armed"][1].values()) else f"ARMED {r['armed']}"
+        print(f"  {name:12s} {r['speed']:5.0f}x ({r['cpu_speed']:4.0f}x CPU){cost}; {ok}; handler errors {r['errors']}")
+    print(f"  target: 'all' >= {TARGET_SPEED:.0f}x real time")
+    print(f"  world alone (physics, tether, sensors): {alone:.0f}x flat sea, {alone_waves:.0f}x sea state 3")
+    last = results[names[-1]]
+    print(f"  messages received by the ground stations ({names[-1]}): {last['received']}")
 
 
 if __name__ == "__main__":

@@ -241,6 +241,8 @@ class FaultInjector:
 
     def apply(self, now_s: float) -> None:
         """Start and end what is due at simulated time ``now_s`` and set the vehicles' state."""
+        if not (self._incoming or self._clear_requests or self._scheduled or self._reopen_failed):
+            return  # nothing pending (the lists are only ever swapped whole, so this peek is safe)
         with self._lock:
             incoming, self._incoming = self._incoming, []
             clears, self._clear_requests = self._clear_requests, []

@@ -269,6 +269,8 @@ class ArduRoverAutopilot(SimAutopilot):
             fs_timeout_s=p.get("FS_TIMEOUT"), fs_action=p.get_int("FS_ACTION"),
             fs_options=p.get_int("FS_OPTIONS"), mode=self._mode,
         ))  # fmt: skip
+        if not self._slow_checks_due():
+            return
         velocity, position, compass = self._test_ratios()
         self._apply(self._ekf_fs.update(
             now, armed=self._armed, has_origin=self.nav.origin is not None, thresh=p.get("FS_EKF_THRESH"),

@@ -235,6 +235,8 @@ class ArduSubAutopilot(SimAutopilot):
             now, self._gcs_last_seen_s, action=p.get_int("FS_GCS_ENABLE"),
             timeout_s=p.get("FS_GCS_TIMEOUT"), armed=self._armed, gcs_sysid=self._gcs_sysid(),
         ))  # fmt: skip
+        if not self._slow_checks_due():
+            return
         self._apply(self._leak_fs.update(now, leaking=self._leak, action=p.get_int("FS_LEAK_ENABLE"), armed=self._armed))
         velocity, _position, compass = self._test_ratios()
         self._apply(self._ekf_fs.update(

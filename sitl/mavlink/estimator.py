@@ -30,6 +30,7 @@ default) the estimate is the truth.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
 from typing import Protocol
@@ -208,13 +209,16 @@ class _DriftingEstimate:
 
     def estimate(self, truth: Truth) -> Truth:
         """The believed state: truth plus the horizontal errors and the heading bias."""
-        p, v, att = truth.position_ned.copy(), truth.velocity_ned.copy(), truth.attitude_rpy_rad.copy()
-        p[0] += self._err[0]
-        p[1] += self._err[1]
-        v[0] += self._verr[0]
-        v[1] += self._verr[1]
-        att[2] = _wrap(float(att[2]) + self.yaw_error_rad)
-        return replace(truth, position_ned=p, velocity_ned=v, attitude_rpy_rad=att)
+        (n, e, d), (vn, ve, vd), (roll, pitch, yaw) = truth.position_ned, truth.velocity_ned, truth.attitude_rpy_rad
+        err, verr = self._err, self._verr
+        return Truth(
+            time_s=truth.time_s,
+            position_ned=np.array([n + err[0], e + err[1], d]),
+            velocity_ned=np.array([vn + verr[0], ve + verr[1], vd]),
+            attitude_rpy_rad=np.array([roll, pitch, _wrap(float(yaw) + self.yaw_error_rad)]),
+            angular_rate_frd_rad_s=truth.angular_rate_frd_rad_s,
+            accel_ned_m_s2=truth.accel_ned_m_s2,
+        )
 
     def to_physics(self, demand: Demand) -> Demand:
         """The demand the controller flies on the true state (believed targets shifted back).
@@ -230,7 +234,7 @@ class _DriftingEstimate:
                 return replace(demand, kind=ControlKind.DEPTH_HOLD, manual=(0.0, 0.0, 0.0, 0.0), depth_target_m=depth,
                                target_position_ned=None, target_velocity_ned=None)  # fmt: skip
             return replace(demand, kind=ControlKind.STOP, target_position_ned=None, target_velocity_ned=None)
-        out = replace(demand)
+        out = copy.copy(demand)
         if demand.target_position_ned is not None:
             t = np.array(demand.target_position_ned, dtype=float)
             t[0] -= self._err[0]

@@ -14,8 +14,22 @@ from sitl.mavlink.failsafes import BatteryThresholds, FailsafeOutcome
 RESTING_RESISTANCE_OHM = 0.02
 
 
+# The EKF, leak and battery checks run at this rate, as the firmwares schedule them.
+SLOW_CHECK_RATE_HZ = 10.0
+
+
 class FailsafeMixin:
     """Failsafe actions of ``SimAutopilot`` (see the module docstring)."""
+
+    _next_slow_check_s = -1.0
+
+    def _slow_checks_due(self) -> bool:
+        """True once every 1 / SLOW_CHECK_RATE_HZ of simulated time (the EKF, leak, battery checks)."""
+        now = self._now or 0.0
+        if now + 1e-9 < self._next_slow_check_s:
+            return False
+        self._next_slow_check_s = now + 1.0 / SLOW_CHECK_RATE_HZ
+        return True
 
     def _apply(self, out: FailsafeOutcome) -> None:
         """Carry out a failsafe's outcome: texts, neutral sticks, disarm, the first mode that takes."""

@@ -229,7 +229,7 @@ class RoverEkfFailsafe:
         position_ratio: float, compass_ratio: float, position_ok: bool, mode_requires_position: bool,
     ) -> FailsafeOutcome:  # fmt: skip
         out = FailsafeOutcome()
-        if self._next_check_s is not None and now_s < self._next_check_s:
+        if self._next_check_s is not None and now_s + 1e-6 < self._next_check_s:
             return out
         self._next_check_s = now_s + 1.0 / _ROVER_EKF_CHECK_HZ
         if not has_origin:

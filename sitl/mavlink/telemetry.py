@@ -8,14 +8,12 @@ SI (m, m/s, rad, Pa, A, V); conversions to MAVLink units happen here only.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
-import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
-from scipy.spatial.transform import Rotation
 
 from sitl.interface import GpsFix, SensorFrame, Truth, Vec3
 from sitl.mavlink.frames import Geodetic
+from sitl.physics.body import ned_to_frd
 
 GRAVITY_M_S2 = 9.80665
 UINT16_MAX = 65535
@@ -58,18 +56,17 @@ def _yaw_cdeg(yaw_rad: float) -> int:
     return clamp_int(math.degrees(yaw_rad) % 360.0 * 100.0, (0, 35999))
 
 
-@lru_cache(maxsize=16)
-def _attitude(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, float, float, float], np.ndarray]:
-    """(quaternion x, y, z, w; body-to-NED rotation matrix) of an attitude; cached because
-    SIMSTATE and SIM_STATE of one step share it."""
-    rotation = Rotation.from_euler("ZYX", [yaw, pitch, roll])
-    x, y, z, w = (float(q) for q in rotation.as_quat())
-    return (x, y, z, w), rotation.as_matrix()
-
-
-def _rotation_of(truth: Truth) -> tuple[tuple[float, float, float, float], np.ndarray]:
-    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
-    return _attitude(roll, pitch, yaw)
+def _quaternion_xyzw(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """Body-to-NED rotation of ZYX Euler angles as a quaternion (x, y, z, w)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
 
 
 def heartbeat(mav_type: int, base_mode: int, custom_mode: int, system_status: int) -> mavlink2.MAVLink_message:
@@ -221,7 +218,7 @@ def simstate(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
 def sim_state(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
     """SIM_STATE (common): ground truth with quaternion, velocity NED and altitude."""
     roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
-    (x, y, z, w), _ = _rotation_of(truth)
+    x, y, z, w = _quaternion_xyzw(roll, pitch, yaw)
     f_body = _specific_force_frd(truth)
     gyro = [_f(g) for g in truth.angular_rate_frd_rad_s]
     vn, ve, vd = (_f(v) for v in truth.velocity_ned)
@@ -233,11 +230,9 @@ def sim_state(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
 
 
 def _specific_force_frd(truth: Truth) -> list[float]:
-    accel = np.asarray(truth.accel_ned_m_s2, dtype=float)
-    accel = np.where(np.isfinite(accel), accel, 0.0)
-    f_ned = accel - np.array([0.0, 0.0, GRAVITY_M_S2])
-    _, body_to_ned = _rotation_of(truth)
-    return [float(v) for v in body_to_ned.T @ f_ned]
+    an, ae, ad = (_f(a) for a in truth.accel_ned_m_s2)
+    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    return list(ned_to_frd(roll, pitch, yaw, an, ae, ad - GRAVITY_M_S2))
 
 
 def home_position(home: Geodetic, home_ekf_ned: Vec3, time_usec: int) -> mavlink2.MAVLink_message:

@@ -13,7 +13,7 @@ thruster: its thrust and current scaled), ``battery.drain_factor`` / ``battery.s
 
 from __future__ import annotations
 
-from dataclasses import replace
+import copy
 from typing import Any
 
 import numpy as np
@@ -29,6 +29,7 @@ from sitl.physics.sensors import DVL_DROPOUT, DVL_NO_LOCK, DVL_OK, RangeDown, Se
 from sitl.physics.waves import WaveField, WaveMotion
 
 Triple = tuple[float, float, float]
+WAVE_RATE_HZ = 50.0
 
 
 def _as_floats(v: object) -> Triple | None:
@@ -40,12 +41,12 @@ def _as_floats(v: object) -> Triple | None:
 
 def _snapshot(demand: Demand) -> Demand:
     """A private copy with plain-float targets (cheap to read every physics step)."""
-    return replace(
-        demand,
-        target_position_ned=_as_floats(demand.target_position_ned),  # type: ignore[arg-type]
-        target_velocity_ned=_as_floats(demand.target_velocity_ned),  # type: ignore[arg-type]
-        manual=tuple(float(x) for x in demand.manual),  # type: ignore[arg-type]
-    )
+    out = copy.copy(demand)  # dataclasses.replace costs several times more, 100 times a second
+    out.target_position_ned = _as_floats(demand.target_position_ned)  # type: ignore[assignment]
+    out.target_velocity_ned = _as_floats(demand.target_velocity_ned)  # type: ignore[assignment]
+    m = demand.manual
+    out.manual = (float(m[0]), float(m[1]), float(m[2]), float(m[3]))
+    return out
 
 
 class _SimVehicleBase:
@@ -234,6 +235,7 @@ class SimAsv(_SimVehicleBase):
         self.params = params or BoatParams()
         self.waves = waves if waves is not None and not waves.calm else None
         self.wave_motion = WaveMotion()
+        self._next_wave_s = 0.0
         self.dynamics = BoatDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_yaw_rad))
         self.body = self.dynamics.body
         self.controller = BoatController(control)
@@ -249,7 +251,9 @@ class SimAsv(_SimVehicleBase):
             out = skid_mix(throttle, steering) if (throttle or steering) else (0.0, 0.0)
         self.dynamics.set_outputs(self._apply_efficiency(out))  # type: ignore[arg-type]
         self.dynamics.step(dt_s, external_ned_n, (current_ned_m_s[0], current_ned_m_s[1], 0.0))
-        if self.waves is not None:
+        if self.waves is not None and time_after_s + 1e-9 >= self._next_wave_s:
+            # The waves are sampled at WAVE_RATE_HZ (as fast as the IMU), held in between.
+            self._next_wave_s = time_after_s + 1.0 / WAVE_RATE_HZ
             b = self.body
             w = self.wave_motion = self.waves.motion(time_after_s, b.north_m, b.east_m, b.yaw_rad)
             b.set_attitude(w.roll_rad, w.pitch_rad, w.roll_rate_rad_s, w.pitch_rate_rad_s)

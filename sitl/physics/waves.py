@@ -26,6 +26,7 @@ GRAVITY_M_S2 = 9.80665
 # Significant wave height [m] at WMO sea state codes 0..6 (middle of each band).
 SEA_STATE_HS_M = (0.0, 0.05, 0.3, 0.875, 1.875, 3.25, 5.0)
 MAX_SEA_STATE = len(SEA_STATE_HS_M) - 1
+_YAW_STEP_RAD = 0.01  # the hull factors are kept while the heading moves less than this
 
 
 def significant_wave_height_m(sea_state: float) -> float:
@@ -91,6 +92,8 @@ class WaveField:
             for a, w, ph, d in zip(amps, omegas, phases, dirs)
             if a > 0.0
         ]
+        self._factors: list[tuple[float, float, float, float]] | None = None
+        self._factors_yaw = 0.0
 
     @property
     def calm(self) -> bool:
@@ -101,26 +104,35 @@ class WaveField:
         out = WaveMotion()
         if not self._components:
             return out
-        cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
-        half_l, half_b = 0.5 * self.params.hull_length_m, 0.5 * self.params.hull_beam_m
+        factors = self._hull_factors(yaw_rad)
         heave = heave_rate = heave_acc = roll = pitch = roll_rate = pitch_rate = 0.0
-        for a, w, k, ph, cd, sd in self._components:
+        for (a, w, k, ph, cd, sd), (f_len, f_beam, c_rel, s_rel) in zip(self._components, factors):
             theta = k * (cd * north_m + sd * east_m) - w * time_s + ph
-            # direction of travel relative to the bow: cos / sin of (dir - yaw)
-            c_rel = cd * cy + sd * sy
-            s_rel = sd * cy - cd * sy
-            f_len = abs(_sinc(k * half_l * c_rel))
-            f_beam = abs(_sinc(k * half_b * s_rel))
             ct, st = math.cos(theta), math.sin(theta)
-            f_area = f_len * f_beam
-            heave -= f_area * a * ct
-            heave_rate -= f_area * a * w * st
-            heave_acc += f_area * a * w * w * ct
+            f_area = f_len * f_beam * a
+            heave -= f_area * ct
+            heave_rate -= f_area * w * st
+            heave_acc += f_area * w * w * ct
             slope, slope_rate = -a * k * st, a * k * w * ct  # d(elevation)/ds along the wave and its rate
-            pitch += f_len * slope * c_rel
-            pitch_rate += f_len * slope_rate * c_rel
-            roll -= f_beam * slope * s_rel
-            roll_rate -= f_beam * slope_rate * s_rel
+            pitch += f_len * c_rel * slope
+            pitch_rate += f_len * c_rel * slope_rate
+            roll -= f_beam * s_rel * slope
+            roll_rate -= f_beam * s_rel * slope_rate
         out.heave_down_m, out.heave_rate_m_s, out.heave_accel_m_s2 = heave, heave_rate, heave_acc
         out.roll_rad, out.pitch_rad, out.roll_rate_rad_s, out.pitch_rate_rad_s = roll, pitch, roll_rate, pitch_rate
         return out
+
+    def _hull_factors(self, yaw_rad: float) -> list[tuple[float, float, float, float]]:
+        """Per component: the length and beam averaging factors and the wave's direction
+        relative to the bow (cos, sin); recomputed only when the heading moved."""
+        if self._factors is not None and abs(yaw_rad - self._factors_yaw) < _YAW_STEP_RAD:
+            return self._factors
+        cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+        half_l, half_b = 0.5 * self.params.hull_length_m, 0.5 * self.params.hull_beam_m
+        factors = []
+        for _a, _w, k, _ph, cd, sd in self._components:
+            c_rel = cd * cy + sd * sy  # cos of (wave direction - yaw)
+            s_rel = sd * cy - cd * sy
+            factors.append((abs(_sinc(k * half_l * c_rel)), abs(_sinc(k * half_b * s_rel)), c_rel, s_rel))
+        self._factors, self._factors_yaw = factors, yaw_rad
+        return factors
