@@ -28,7 +28,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import argparse
 import math
 import multiprocessing as mp
-import threading
 import time
 
 TARGET_SPEED = 50.0
@@ -116,7 +115,6 @@ def run_variant(scenario, seconds: float, options: dict) -> dict:
     for p in stations:
         p.start()
     # Let the stations connect and get both vehicles through the firmware's start-up (at 5x).
-    ready = threading.Event()
     deadline = time.monotonic() + 60.0
 
     def both_armed() -> bool:
@@ -135,7 +133,6 @@ def run_variant(scenario, seconds: float, options: dict) -> dict:
     armed_after = {v: ap.armed for v, ap in runner.autopilots.items()}
     simulated = runner.time_s - sim0
     runner.close()
-    ready.set()
     return {"speed": simulated / wall, "cpu_speed": simulated / cpu, "received": received,
             "armed": (armed_before, armed_after), "errors": sum(ap.handler_errors for ap in runner.autopilots.values())}
 

@@ -68,11 +68,11 @@ def test_battery_low_then_critical_failsafes_of_ardusub_surface_then_disarm() ->
         sim.ready("auv", SUB_GUIDED)
         assert sim.run_until("auv", _is_hb("auv", custom_mode=SUB_SURFACE), 6.0) is not None
         low_s = _text_after(sim, "auv", "Battery 1 is low")
-        assert low_s == pytest.approx(5.0, abs=0.2)  # 13.9 V < 14.5 V for BATT_LOW_TIMER 2 s
+        assert low_s == pytest.approx(5.0, abs=0.3)  # 13.9 V < 14.5 V for BATT_LOW_TIMER 2 s (checked at 10 Hz)
         volts = float(next(s for t, s in sim.texts("auv") if "is low" in s).split()[4].rstrip("V"))
         assert 13.5 < volts < 14.5
         sim.run(8.0)
-        assert _text_after(sim, "auv", "Battery 1 is critical") == pytest.approx(12.0, abs=0.2)
+        assert _text_after(sim, "auv", "Battery 1 is critical") == pytest.approx(12.0, abs=0.3)
         assert _text_after(sim, "auv", "Disarming motors", low_s) is not None
         assert sim.heartbeat_mode("auv")[1] is False
 
@@ -83,7 +83,7 @@ def test_battery_low_failsafe_of_ardurover_holds_the_boat() -> None:
         sim.keep_gcs_alive()
         sim.ready("asv", ROVER_GUIDED)
         assert sim.run_until("asv", _is_hb("asv", custom_mode=ROVER_HOLD), 5.0) is not None
-        assert _text_after(sim, "asv", "Battery 1 is low") == pytest.approx(4.0, abs=0.2)
+        assert _text_after(sim, "asv", "Battery 1 is low") == pytest.approx(4.0, abs=0.3)
 
 
 def test_battery_drain_fault_empties_the_pack_faster_than_its_current_says() -> None:
