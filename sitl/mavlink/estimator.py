@@ -40,6 +40,7 @@ import numpy as np
 from sitl.interface import ControlKind, Demand, SensorFrame, Truth
 from sitl.mavlink.frames import Geodetic, SimFrame
 from sitl.mavlink.navigation import Aiding
+from sitl.physics.noise import NormalStream
 
 _GATE = 5.0  # innovation gate in standard deviations (EK3_POS_I_GATE / VEL_I_GATE 500 %)
 
@@ -234,19 +235,17 @@ class _DriftingEstimate:
                 return replace(demand, kind=ControlKind.DEPTH_HOLD, manual=(0.0, 0.0, 0.0, 0.0), depth_target_m=depth,
                                target_position_ned=None, target_velocity_ned=None)  # fmt: skip
             return replace(demand, kind=ControlKind.STOP, target_position_ned=None, target_velocity_ned=None)
+        tp, tv, ty = demand.target_position_ned, demand.target_velocity_ned, demand.target_yaw_rad
+        if tp is None and tv is None and ty is None:
+            return demand  # sticks or holds: nothing in the believed frame to shift
         out = copy.copy(demand)
-        if demand.target_position_ned is not None:
-            t = np.array(demand.target_position_ned, dtype=float)
-            t[0] -= self._err[0]
-            t[1] -= self._err[1]
-            out.target_position_ned = t
-        if demand.target_velocity_ned is not None:
-            v = np.array(demand.target_velocity_ned, dtype=float)
-            v[0] -= self._verr[0]
-            v[1] -= self._verr[1]
-            out.target_velocity_ned = v
-        if demand.target_yaw_rad is not None:
-            out.target_yaw_rad = _wrap(demand.target_yaw_rad - self.yaw_error_rad)
+        err, verr = self._err, self._verr
+        if tp is not None:
+            out.target_position_ned = (float(tp[0]) - err[0], float(tp[1]) - err[1], float(tp[2]))  # type: ignore[assignment]
+        if tv is not None:
+            out.target_velocity_ned = (float(tv[0]) - verr[0], float(tv[1]) - verr[1], float(tv[2]))  # type: ignore[assignment]
+        if ty is not None:
+            out.target_yaw_rad = _wrap(ty - self.yaw_error_rad)
         return out
 
     _vertical = False
@@ -269,6 +268,8 @@ class DvlDeadReckoningEstimate(_DriftingEstimate):
         self.model = model
         self.scale_error = model.scale_sigma * float(rng.standard_normal()) if scale_error is None else scale_error
         self._bias = [model.bias_sigma_m_s * float(rng.standard_normal()) for _ in range(2)]
+        self._noise = NormalStream(rng)  # the bias's driving noise, drawn in blocks
+        self._bias_dt, self._bias_phi, self._bias_kick = -1.0, 1.0, 0.0
         c, s = math.cos(self.yaw_error_rad), math.sin(self.yaw_error_rad)
         k = 1.0 + self.scale_error
         self._m = (k * c - 1.0, -k * s, k * s, k * c - 1.0)  # (1 + s) R(h) - I
@@ -276,9 +277,12 @@ class DvlDeadReckoningEstimate(_DriftingEstimate):
     def _aided(self, dt: float, vn: float, ve: float, truth: Truth, sensors: SensorFrame) -> None:
         m = self.model
         if dt > 0.0 and m.bias_tau_s > 0.0:
-            phi = math.exp(-dt / m.bias_tau_s)
-            kick = m.bias_sigma_m_s * math.sqrt(1.0 - phi * phi)
-            self._bias = [phi * b + kick * float(self._rng.standard_normal()) for b in self._bias]
+            if dt != self._bias_dt:
+                self._bias_dt = dt
+                self._bias_phi = math.exp(-dt / m.bias_tau_s)
+                self._bias_kick = m.bias_sigma_m_s * math.sqrt(1.0 - self._bias_phi**2)
+            phi, kick, z = self._bias_phi, self._bias_kick, self._noise
+            self._bias = [phi * self._bias[0] + kick * z.next(), phi * self._bias[1] + kick * z.next()]
         a, b, c, d = self._m
         self._verr = [a * vn + b * ve + self._bias[0], c * vn + d * ve + self._bias[1]]
         dvl = sensors.dvl
