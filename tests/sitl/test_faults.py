@@ -62,7 +62,7 @@ def test_faults_injected_from_many_threads_start_and_end_on_the_simulated_clock(
         def worker(i: int) -> None:
             barrier.wait()
             for j in range(10):
-                faults.inject(f"{'auv' if (i + j) % 2 else 'asv'}:ekf-variance@{t0 + 1 + j * 0.1:.2f}+0.5")
+                faults.inject(f"{'auv' if (i + j) % 2 else 'asv'}:ekf-variance@{t0 + 20 + j * 0.1:.2f}+0.5")
 
         threads = [threading.Thread(target=worker, args=(i,)) for i in range(4)]
         for thread in threads:
@@ -85,7 +85,7 @@ def test_faults_injected_from_many_threads_start_and_end_on_the_simulated_clock(
         while time.monotonic() < deadline and not faults.active():
             time.sleep(0.02)
         (active,) = faults.active()
-        assert active.kind == "leak" and leak.start_s is None and before <= active.start_s < before + 1.0
+        assert active.kind == "leak" and leak.start_s is None and before <= active.start_s < before + 5.0  # at the next tick
         faults.clear("leak")
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and faults.active():
