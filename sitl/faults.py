@@ -209,6 +209,7 @@ class FaultInjector:
         self._active_snapshot: list[Fault] = []
         self._events: list[FaultEvent] = []
         self._reopen_failed: set[str] = set()
+        self._next_change_s = float("inf")  # simulated time of the next scheduled start or end
 
     # ------------------------------------------------------------------ any thread
 
@@ -241,8 +242,8 @@ class FaultInjector:
 
     def apply(self, now_s: float) -> None:
         """Start and end what is due at simulated time ``now_s`` and set the vehicles' state."""
-        if not (self._incoming or self._clear_requests or self._scheduled or self._reopen_failed):
-            return  # nothing pending (the lists are only ever swapped whole, so this peek is safe)
+        if not (self._incoming or self._clear_requests or self._reopen_failed) and now_s + 1e-9 < self._next_change_s:
+            return  # nothing to start or end yet (the lists are only swapped whole: this peek is safe)
         with self._lock:
             incoming, self._incoming = self._incoming, []
             clears, self._clear_requests = self._clear_requests, []
@@ -279,6 +280,9 @@ class FaultInjector:
         if touched or incoming or clears:
             with self._lock:
                 self._active_snapshot = [i.fault for i in self._scheduled if i.started]
+        pending = [i.fault.start_s or 0.0 for i in self._scheduled if not i.started]
+        pending += [end for i in self._scheduled if i.started and (end := i.fault.end_s()) is not None]
+        self._next_change_s = min(pending, default=float("inf"))
 
     def _active(self, vehicle: str, *kinds: str) -> list[Fault]:
         return [i.fault for i in self._scheduled if i.started and i.fault.vehicle == vehicle and i.fault.kind in kinds]

@@ -210,16 +210,14 @@ class _DriftingEstimate:
 
     def estimate(self, truth: Truth) -> Truth:
         """The believed state: truth plus the horizontal errors and the heading bias."""
-        (n, e, d), (vn, ve, vd), (roll, pitch, yaw) = truth.position_ned, truth.velocity_ned, truth.attitude_rpy_rad
         err, verr = self._err, self._verr
-        return Truth(
-            time_s=truth.time_s,
-            position_ned=np.array([n + err[0], e + err[1], d]),
-            velocity_ned=np.array([vn + verr[0], ve + verr[1], vd]),
-            attitude_rpy_rad=np.array([roll, pitch, _wrap(float(yaw) + self.yaw_error_rad)]),
-            angular_rate_frd_rad_s=truth.angular_rate_frd_rad_s,
-            accel_ned_m_s2=truth.accel_ned_m_s2,
-        )
+        p, v, att = truth.position_ned.copy(), truth.velocity_ned.copy(), truth.attitude_rpy_rad.copy()
+        p[0] += err[0]
+        p[1] += err[1]
+        v[0] += verr[0]
+        v[1] += verr[1]
+        att[2] = _wrap(float(att[2]) + self.yaw_error_rad)
+        return Truth(truth.time_s, p, v, att, truth.angular_rate_frd_rad_s, truth.accel_ned_m_s2)
 
     def to_physics(self, demand: Demand) -> Demand:
         """The demand the controller flies on the true state (believed targets shifted back).
