@@ -52,6 +52,12 @@ def _f(value: float) -> float:
     return float(value) if math.isfinite(value) else 0.0
 
 
+def _fs(vector: Vec3) -> list[float]:
+    """A 3-vector as finite Python floats (numpy scalars cost ten times more per operation)."""
+    values = vector.tolist() if hasattr(vector, "tolist") else [float(v) for v in vector]
+    return [v if math.isfinite(v) else 0.0 for v in values]
+
+
 def _yaw_cdeg(yaw_rad: float) -> int:
     return clamp_int(math.degrees(yaw_rad) % 360.0 * 100.0, (0, 35999))
 
@@ -81,15 +87,15 @@ def statustext(severity: int, text: str, *, message_id: int = 0, chunk_seq: int 
 
 def attitude(time_boot_ms: int, truth: Truth) -> mavlink2.MAVLink_message:
     """ATTITUDE: roll/pitch/yaw (rad, yaw wrapped to +-pi) and body rates (rad/s)."""
-    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
-    p, q, r = (_f(w) for w in truth.angular_rate_frd_rad_s)
+    roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
+    p, q, r = _fs(truth.angular_rate_frd_rad_s)
     return mavlink2.MAVLink_attitude_message(time_boot_ms, roll, pitch, math.atan2(math.sin(yaw), math.cos(yaw)), p, q, r)
 
 
 def local_position_ned(time_boot_ms: int, position_ekf_ned: Vec3, velocity_ned: Vec3) -> mavlink2.MAVLink_message:
     """LOCAL_POSITION_NED relative to the EKF origin (m, m/s)."""
-    x, y, z = (_f(v) for v in position_ekf_ned)
-    vx, vy, vz = (_f(v) for v in velocity_ned)
+    x, y, z = _fs(position_ekf_ned)
+    vx, vy, vz = _fs(velocity_ned)
     return mavlink2.MAVLink_local_position_ned_message(time_boot_ms, x, y, z, vx, vy, vz)
 
 
@@ -99,7 +105,7 @@ def global_position_int(
     """GLOBAL_POSITION_INT; lat/lon 0 while the EKF has no position (as ArduPilot's stale location)."""
     lat = clamp_int(where.lat_deg * 1e7, INT32) if where else 0
     lon = clamp_int(where.lon_deg * 1e7, INT32) if where else 0
-    vx, vy, vz = (clamp_int(v * 100.0, INT16) for v in velocity_ned)
+    vx, vy, vz = (clamp_int(v * 100.0, INT16) for v in _fs(velocity_ned))
     return mavlink2.MAVLink_global_position_int_message(
         time_boot_ms, lat, lon, clamp_int(alt_msl_m * 1000.0, INT32), clamp_int(relative_alt_m * 1000.0, INT32), vx, vy, vz, _yaw_cdeg(yaw_rad)
     )
@@ -127,9 +133,9 @@ def gps_raw_int(time_usec: int, gps: GpsFix | None) -> mavlink2.MAVLink_message:
 
 
 def _imu_fields(sensors: SensorFrame) -> list[int]:
-    acc = [clamp_int(a / GRAVITY_M_S2 * 1000.0, INT16) for a in sensors.accel_frd_m_s2]  # mG
-    gyr = [clamp_int(w * 1000.0, INT16) for w in sensors.gyro_frd_rad_s]  # mrad/s
-    mag = [clamp_int(m * 1000.0, INT16) for m in sensors.mag_frd_gauss]  # mGauss
+    acc = [clamp_int(a * (1000.0 / GRAVITY_M_S2), INT16) for a in _fs(sensors.accel_frd_m_s2)]  # mG
+    gyr = [clamp_int(w * 1000.0, INT16) for w in _fs(sensors.gyro_frd_rad_s)]  # mrad/s
+    mag = [clamp_int(m * 1000.0, INT16) for m in _fs(sensors.mag_frd_gauss)]  # mGauss
     return acc + gyr + mag
 
 
@@ -153,7 +159,7 @@ def scaled_pressure(time_boot_ms: int, pressure_pa: float, temperature_c: float,
 
 def vfr_hud(truth: Truth, alt_msl_m: float, throttle_pct: int) -> mavlink2.MAVLink_message:
     """VFR_HUD: speeds m/s, heading deg, throttle %, alt m MSL (negative underwater), climb m/s up."""
-    vn, ve, vd = (_f(v) for v in truth.velocity_ned)
+    vn, ve, vd = _fs(truth.velocity_ned)
     speed = math.hypot(vn, ve)
     heading = clamp_int(math.degrees(_f(truth.attitude_rpy_rad[2])) % 360.0, (0, 359))
     return mavlink2.MAVLink_vfr_hud_message(speed, speed, heading, clamp_int(throttle_pct, (0, 100)), _f(alt_msl_m), -vd)
@@ -207,9 +213,9 @@ def system_time(time_unix_usec: int, time_boot_ms: int) -> mavlink2.MAVLink_mess
 
 def simstate(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
     """SIMSTATE (ardupilotmega): ground-truth attitude, body specific force, rates, position."""
-    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
     f_body = _specific_force_frd(truth)
-    gyro = [_f(w) for w in truth.angular_rate_frd_rad_s]
+    gyro = _fs(truth.angular_rate_frd_rad_s)
     return mavlink2.MAVLink_simstate_message(
         roll, pitch, yaw, *f_body, *gyro, clamp_int(where.lat_deg * 1e7, INT32), clamp_int(where.lon_deg * 1e7, INT32)
     )
@@ -217,11 +223,11 @@ def simstate(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
 
 def sim_state(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
     """SIM_STATE (common): ground truth with quaternion, velocity NED and altitude."""
-    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
     x, y, z, w = _quaternion_xyzw(roll, pitch, yaw)
     f_body = _specific_force_frd(truth)
-    gyro = [_f(g) for g in truth.angular_rate_frd_rad_s]
-    vn, ve, vd = (_f(v) for v in truth.velocity_ned)
+    gyro = _fs(truth.angular_rate_frd_rad_s)
+    vn, ve, vd = _fs(truth.velocity_ned)
     return mavlink2.MAVLink_sim_state_message(
         float(w), float(x), float(y), float(z), roll, pitch, yaw, *f_body, *gyro,
         float(where.lat_deg), float(where.lon_deg), float(where.alt_m), 0.0, 0.0, vn, ve, vd,
@@ -230,14 +236,14 @@ def sim_state(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
 
 
 def _specific_force_frd(truth: Truth) -> list[float]:
-    an, ae, ad = (_f(a) for a in truth.accel_ned_m_s2)
-    roll, pitch, yaw = (_f(a) for a in truth.attitude_rpy_rad)
+    an, ae, ad = _fs(truth.accel_ned_m_s2)
+    roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
     return list(ned_to_frd(roll, pitch, yaw, an, ae, ad - GRAVITY_M_S2))
 
 
 def home_position(home: Geodetic, home_ekf_ned: Vec3, time_usec: int) -> mavlink2.MAVLink_message:
     """HOME_POSITION: geodetic (1e7 deg, mm AMSL) and local NED from the EKF origin (m)."""
-    x, y, z = (_f(v) for v in home_ekf_ned)
+    x, y, z = _fs(home_ekf_ned)
     return mavlink2.MAVLink_home_position_message(
         clamp_int(home.lat_deg * 1e7, INT32), clamp_int(home.lon_deg * 1e7, INT32), clamp_int(home.alt_m * 1000.0, INT32),
         x, y, z, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, time_usec,
@@ -261,8 +267,8 @@ def autopilot_version(capabilities: int, version: tuple[int, int, int], git_hash
 
 def position_target_local_ned(time_boot_ms: int, type_mask: int, position: Vec3, velocity: Vec3, yaw_rad: float, yaw_rate_rad_s: float) -> mavlink2.MAVLink_message:
     """POSITION_TARGET_LOCAL_NED (frame LOCAL_NED, EKF-frame metres)."""
-    p = [_f(v) for v in position]
-    v = [_f(c) for c in velocity]
+    p = _fs(position)
+    v = _fs(velocity)
     return mavlink2.MAVLink_position_target_local_ned_message(time_boot_ms, 1, type_mask, *p, *v, 0.0, 0.0, 0.0, _f(yaw_rad), _f(yaw_rate_rad_s))
 
 
