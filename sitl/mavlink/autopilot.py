@@ -7,6 +7,13 @@ simulator loop calls ``update(now_s)`` once per step with the simulated time; th
 polls the endpoints and handles every message, runs the failsafes, hands the vehicle
 its ``Demand`` and sends the telemetry that is due. Nothing here reads a clock.
 
+This module keeps the state, the main loop, the message dispatch and the firmware
+hooks; each of the firmware's seams is its own module, mixed in: ``commands``
+(COMMAND_LONG/INT), ``arming``, ``guidance`` (modes, pilot input, the demand),
+``mission_link``, ``param_link`` (parameters, stream rates), ``telemetry_builder``,
+``failsafe_actions`` (carrying out failsafes, the battery monitor) and ``link_services``
+(signing, TIMESYNC, FTP). Start-up is ``boot``, the estimate's error ``estimator``.
+
 Bad input never raises out of ``update``: malformed bytes are dropped by the
 endpoint, unknown messages are ignored, and a handler that fails on a weird message
 is counted in ``handler_errors`` (tests assert it stays 0) and skipped.
