@@ -15,6 +15,10 @@ What differs from the common layer (sources: ``ArduSub/GCS_MAVLink_Sub.cpp``,
   firmware in one point: the failsafe re-arms at arming, so arming with stale pilot
   input disarms within FS_PILOT_TIMEOUT even if the loss began while disarmed.
 - GCS failsafe FS_GCS_ENABLE (default 2 disarm) once a GCS heartbeat was seen.
+- Leak failsafe FS_LEAK_ENABLE (1 warn "Leak Detected" every 20 s, 2 surface if armed),
+  EKF failsafe FS_EKF_ACTION / FS_EKF_THRESH ("EKF bad" after 2 s of a compass or
+  velocity test ratio over the threshold; 2 disarms), battery BATT_FS_LOW_ACT /
+  BATT_FS_CRT_ACT (1 warn, 2 disarm, 3 surface).
 - GUIDED targets per ``targets.sub_local_ned`` / ``sub_global_int``; velocity parts
   lapse after 3 s; ALT_HOLD takes a depth from SET_POSITION_TARGET_GLOBAL_INT.alt.
 """
@@ -27,11 +31,17 @@ from typing import Any
 import numpy as np
 
 from sitl.interface import ControlKind, Demand
-from sitl.mavlink import autopilot as ap
+from sitl.mavlink import arming as arm
+from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
-from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, PilotInputFailsafe, SubGcsFailsafe
+from sitl.mavlink import telemetry_builder as tb
+from sitl.mavlink.autopilot import SimAutopilot
+from sitl.mavlink.failsafes import (
+    SEVERITY_INFO, SEVERITY_WARNING, LeakFailsafe, PilotInputFailsafe, SubEkfFailsafe, SubGcsFailsafe,
+)  # fmt: skip
 from sitl.mavlink.frames import Geodetic, valid_lat_lon
 from sitl.mavlink.mission_run import MissionRun
+from sitl.mavlink.navigation import Aiding
 from sitl.mavlink.modes import (
     CUSTOM_MODE_ENABLED, GUIDED_ENABLED, MANUAL_INPUT_ENABLED, SAFETY_ARMED, STABILIZE_ENABLED, SUB_ALT_HOLD,
     SUB_AUTO, SUB_GUIDED, SUB_MANUAL, SUB_MODES, SUB_POSHOLD, SUB_SURFACE, ModeSpec,
@@ -48,6 +58,8 @@ _FRAME_NAMES = {0: "BLUEROV1", 1: "VECTORED", 2: "VECTORED_6DOF", 3: "VECTORED_6
 # EK3_SRC1_POSXY sources
 SRC_GPS = 3
 SRC_EXTNAV = 6
+# Sub's BATT_FS_*_ACT (Failsafe_Action) and their priority, most urgent first (Sub.h)
+BATT_FS_NONE, BATT_FS_WARN, BATT_FS_DISARM, BATT_FS_SURFACE = 0, 1, 2, 3
 
 
 def _axis(value: int, neutral: int = 0) -> float:
@@ -58,7 +70,7 @@ def _clamp(value: float) -> float:
     return max(-1.0, min(1.0, value))
 
 
-class ArduSubAutopilot(ap.SimAutopilot):
+class ArduSubAutopilot(SimAutopilot):
     """BlueROV2 on ArduSub. See ``SimAutopilot`` for the constructor and ``update``."""
 
     FIRMWARE_NAME = "ArduSub"
@@ -66,12 +78,13 @@ class ArduSubAutopilot(ap.SimAutopilot):
     MODES = SUB_MODES
     BOOT_MODE = SUB_MANUAL
     TELEMETRY_IDS = (
-        ap.MSG_SYS_STATUS, ap.MSG_SYSTEM_TIME, ap.MSG_RAW_IMU, ap.MSG_SCALED_IMU2, ap.MSG_SCALED_PRESSURE,
-        ap.MSG_SCALED_PRESSURE2, ap.MSG_ATTITUDE, ap.MSG_LOCAL_POSITION_NED, ap.MSG_GLOBAL_POSITION_INT,
-        ap.MSG_MISSION_CURRENT, ap.MSG_VFR_HUD, ap.MSG_POSITION_TARGET_GLOBAL_INT, ap.MSG_POSITION_TARGET_LOCAL_NED,
-        ap.MSG_BATTERY_STATUS, ap.MSG_SIMSTATE, ap.MSG_SIM_STATE, ap.MSG_EKF_STATUS_REPORT,
+        tb.MSG_SYS_STATUS, tb.MSG_SYSTEM_TIME, tb.MSG_RAW_IMU, tb.MSG_SCALED_IMU2, tb.MSG_SCALED_PRESSURE,
+        tb.MSG_SCALED_PRESSURE2, tb.MSG_ATTITUDE, tb.MSG_LOCAL_POSITION_NED, tb.MSG_GLOBAL_POSITION_INT,
+        tb.MSG_MISSION_CURRENT, tb.MSG_VFR_HUD, tb.MSG_POSITION_TARGET_GLOBAL_INT, tb.MSG_POSITION_TARGET_LOCAL_NED,
+        tb.MSG_BATTERY_STATUS, tb.MSG_SIMSTATE, tb.MSG_SIM_STATE, tb.MSG_EKF_STATUS_REPORT,
     )  # fmt: skip
-    CAPABILITIES = ap.SimAutopilot.CAPABILITIES | 2048  # + FLIGHT_TERMINATION
+    CAPABILITIES = SimAutopilot.CAPABILITIES | 2048  # + FLIGHT_TERMINATION
+    BATTERY_FS_PRIORITIES = (BATT_FS_DISARM, BATT_FS_SURFACE, BATT_FS_WARN, BATT_FS_NONE)
 
     # ------------------------------------------------------------------ identity
 
@@ -90,7 +103,7 @@ class ArduSubAutopilot(ap.SimAutopilot):
         return mode
 
     def system_status(self) -> int:
-        if self._pilot_fs.active or self._gcs_fs.active:
+        if self._pilot_fs.active or self._gcs_fs.active or self._leak_fs.active or self._ekf_fs.active or self._battery_fs.level:
             return 5  # MAV_STATE_CRITICAL
         return 4 if self._armed else 3  # ACTIVE / STANDBY
 
@@ -101,17 +114,19 @@ class ArduSubAutopilot(ap.SimAutopilot):
     def _on_boot(self) -> None:
         self._pilot_fs = PilotInputFailsafe()
         self._gcs_fs = SubGcsFailsafe(self._boot_s)
+        self._leak_fs = LeakFailsafe()
+        self._ekf_fs = SubEkfFailsafe(self._boot_s)
         self._depth_target_m: float | None = None
         self._yaw_target_rad: float | None = None
-        self._source_ok_s: float | None = None
-        self._source_announced = False
 
     # ------------------------------------------------------------------ navigation
+
+    def _aiding_start_delay_s(self) -> float:
+        return self.options.extnav_delay_s
 
     def _update_navigation(self) -> None:
         now = self._now or 0.0
         nav = self.nav
-        nav.started = self._uptime_s >= self.options.ekf_start_s
         source = self.params.get_int("EK3_SRC1_POSXY")
         sensors = self._sensors
         if source == SRC_EXTNAV:
@@ -120,20 +135,17 @@ class ArduSubAutopilot(ap.SimAutopilot):
             fresh = sensors.gps is not None and sensors.gps.fix_type >= 3
         else:
             fresh = False
-        if fresh and nav.started:
-            self._source_ok_s = now
-        nav.horizontal_ok = (
-            nav.started and self._source_ok_s is not None and now - self._source_ok_s <= self.options.dead_reckon_s
-        )
-        if nav.horizontal_ok and not self._source_announced:
-            self._source_announced = True
+        change = nav.aiding.update(now, fresh, nav.started and nav.aligned)
+        if change is Aiding.AIDING:
             what = "external nav data" if source == SRC_EXTNAV else "GPS"
-            self.send_text(SEVERITY_INFO, f"EKF3 IMU0 is using {what}")
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} is using " + what))
+        elif change is Aiding.NONE:
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         if source == SRC_GPS and nav.origin is None and nav.horizontal_ok and sensors.gps is not None:
             gps = sensors.gps
             self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
         if nav.home is None and nav.position_ok():
-            where = nav.location(self._truth.position_ned)
+            where = nav.location(self._state.position_ned)
             if where is not None:
                 self._set_home(where)
 
@@ -143,19 +155,19 @@ class ArduSubAutopilot(ap.SimAutopilot):
     def _alt_msl_m(self) -> float:
         if self.nav.origin is None:
             return 0.0  # Sub::get_alt_msl without an origin
-        return self.nav.origin.alt_m - float(self._truth.position_ned[2])
+        return self.nav.origin.alt_m - float(self._state.position_ned[2])
 
     def _relative_alt_m(self) -> float:
-        down = float(self._truth.position_ned[2])
+        down = float(self._state.position_ned[2])
         if self.nav.origin is None or self.nav.home is None:
             return -down
         return self._alt_msl_m() - self.nav.home.alt_m
 
     def _board_pressure_pa(self) -> float:
-        return ap._BOARD_PRESSURE_PA
+        return tb.BOARD_PRESSURE_PA
 
     def _build_firmware(self, msg_id: int) -> Any:
-        if msg_id == ap.MSG_SCALED_PRESSURE2:  # the Bar30 is baro instance 1
+        if msg_id == tb.MSG_SCALED_PRESSURE2:  # the Bar30 is baro instance 1
             return tm.scaled_pressure(self.time_boot_ms, self._sensors.pressure_pa, self._sensors.temperature_c, instance=1)
         return None
 
@@ -178,10 +190,8 @@ class ArduSubAutopilot(ap.SimAutopilot):
         return self._mode == SUB_AUTO
 
     def _prearm_failures(self) -> list[tuple[int, str]]:
-        failures: list[tuple[int, str]] = []
-        if not self.nav.started:
-            failures.append((ap.CHECK_INS, "AHRS: EKF3 not started"))
-        return failures
+        ahrs = self._boot_seq.prearm_failure()
+        return [ahrs] if ahrs is not None else []
 
     def _on_armed(self) -> None:
         self._pilot_fs.active = False  # see module docstring: the failsafe re-arms at arming
@@ -198,8 +208,8 @@ class ArduSubAutopilot(ap.SimAutopilot):
                 self._set_origin(Geodetic(lat, lon, self.params.get("ORIGIN_ALT")))
                 return True
         self.send_text(SEVERITY_WARNING, "Compass performance degraded")
-        if self._check_enabled(ap.CHECK_PARAMETERS):
-            self._report_check(ap.CHECK_PARAMETERS, "No world position, check ORIGIN_* parameters", prefix="PreArm")
+        if self._check_enabled(arm.CHECK_PARAMETERS):
+            self._report_check(arm.CHECK_PARAMETERS, "No world position, check ORIGIN_* parameters", prefix="PreArm")
             return False
         return True
 
@@ -215,30 +225,31 @@ class ArduSubAutopilot(ap.SimAutopilot):
 
     def _run_failsafes(self) -> None:
         now = self._now or 0.0
-        rc_timeout = self.params.get("RC_OVERRIDE_TIME")
+        p = self.params
+        rc_timeout = p.get("RC_OVERRIDE_TIME")
         if self._manual_time_s is not None and rc_timeout > 0 and now - self._manual_time_s > rc_timeout:
             self._manual = (0.0, 0.0, 0.0, 0.0)  # overrides lapse to "no input"
         last_input = self._manual_time_s if self._manual_time_s is not None else self._boot_s
-        out = self._pilot_fs.update(
-            now, last_input, action=self.params.get_int("FS_PILOT_INPUT"), timeout_s=self.params.get("FS_PILOT_TIMEOUT")
-        )
-        self._apply(out)
-        out = self._gcs_fs.update(
-            now, self._gcs_last_seen_s, action=self.params.get_int("FS_GCS_ENABLE"),
-            timeout_s=self.params.get("FS_GCS_TIMEOUT"), armed=self._armed, gcs_sysid=self._gcs_sysid(),
-        )  # fmt: skip
-        self._apply(out)
+        self._apply(self._pilot_fs.update(now, last_input, action=p.get_int("FS_PILOT_INPUT"), timeout_s=p.get("FS_PILOT_TIMEOUT")))
+        self._apply(self._gcs_fs.update(
+            now, self._gcs_last_seen_s, action=p.get_int("FS_GCS_ENABLE"),
+            timeout_s=p.get("FS_GCS_TIMEOUT"), armed=self._armed, gcs_sysid=self._gcs_sysid(),
+        ))  # fmt: skip
+        if not self._slow_checks_due():
+            return
+        self._apply(self._leak_fs.update(now, leaking=self._leak, action=p.get_int("FS_LEAK_ENABLE"), armed=self._armed))
+        velocity, _position, compass = self._test_ratios()
+        self._apply(self._ekf_fs.update(
+            now, action=p.get_int("FS_EKF_ACTION"), thresh=p.get("FS_EKF_THRESH"), velocity_ratio=velocity, compass_ratio=compass,
+        ))  # fmt: skip
+        self._check_battery()
 
-    def _apply(self, out: Any) -> None:
-        for severity, text in out.texts:
-            self.send_text(severity, text)
-        if out.neutral_controls:
-            self._manual = (0.0, 0.0, 0.0, 0.0)
-        if out.disarm:
+    def _battery_action(self, action: int) -> None:
+        """Sub::handle_battery_failsafe: 3 surface, 2 disarm, 1 warn / 0 none (the text is enough)."""
+        if action == BATT_FS_SURFACE:
+            self._set_mode(SUB_SURFACE)
+        elif action == BATT_FS_DISARM:
             self._disarm()
-        if out.modes and self._armed:
-            if not any(self._set_mode(m) for m in out.modes) and out.disarm_if_modes_fail:
-                self._disarm()
 
     # ------------------------------------------------------------------ pilot input
 
@@ -316,57 +327,57 @@ class ArduSubAutopilot(ap.SimAutopilot):
 
     # ------------------------------------------------------------------ commands
 
-    def _firmware_command(self, cmd: ap._Command) -> int | None:
+    def _firmware_command(self, cmd: cmds.Command) -> int | None:
         p = cmd.params
         c = cmd.command
-        if c == ap.CMD_DO_REPOSITION:
+        if c == cmds.CMD_DO_REPOSITION:
             return self._do_reposition(cmd)
-        if c == ap.CMD_CONDITION_YAW:
+        if c == cmds.CMD_CONDITION_YAW:
             if not (0.0 <= p[0] <= 360.0) or p[3] not in (0.0, 1.0):
-                return ap.DENIED
+                return cmds.DENIED
             heading = math.radians(p[0])
             if p[3] == 1.0:
                 direction = -1.0 if p[2] < 0 else 1.0
-                heading = float(self._truth.attitude_rpy_rad[2]) + direction * heading
+                heading = float(self._state.attitude_rpy_rad[2]) + direction * heading
             self._yaw_target_rad = math.atan2(math.sin(heading), math.cos(heading))
-            return ap.ACCEPTED
-        if c == ap.CMD_DO_CHANGE_SPEED:
+            return cmds.ACCEPTED
+        if c == cmds.CMD_DO_CHANGE_SPEED:
             if p[0] in (2.0, 3.0) or not 0.0 <= p[0] <= 3.0:
-                return ap.DENIED  # climb / descent speed
+                return cmds.DENIED  # climb / descent speed
             if not (math.isfinite(p[1]) and p[1] > 0.0):
-                return ap.FAILED
+                return cmds.FAILED
             self._speed_override_m_s = p[1]
-            return ap.ACCEPTED
-        if c == ap.CMD_MISSION_START:
+            return cmds.ACCEPTED
+        if c == cmds.CMD_MISSION_START:
             if p[0] != 0.0 or p[1] != 0.0:
-                return ap.DENIED
-            return ap.ACCEPTED if self._armed and self._set_mode(SUB_AUTO) else ap.FAILED
-        if c == ap.CMD_NAV_LOITER_UNLIM:
-            return ap.ACCEPTED if self._set_mode(SUB_POSHOLD) else ap.FAILED
-        if c == ap.CMD_NAV_LAND:
-            return ap.ACCEPTED if self._set_mode(SUB_SURFACE) else ap.FAILED
-        if c == ap.CMD_DO_FLIGHTTERMINATION:
+                return cmds.DENIED
+            return cmds.ACCEPTED if self._armed and self._set_mode(SUB_AUTO) else cmds.FAILED
+        if c == cmds.CMD_NAV_LOITER_UNLIM:
+            return cmds.ACCEPTED if self._set_mode(SUB_POSHOLD) else cmds.FAILED
+        if c == cmds.CMD_NAV_LAND:
+            return cmds.ACCEPTED if self._set_mode(SUB_SURFACE) else cmds.FAILED
+        if c == cmds.CMD_DO_FLIGHTTERMINATION:
             if p[0] > 0.5:
                 self._disarm()
-                return ap.ACCEPTED
-            return ap.FAILED
+                return cmds.ACCEPTED
+            return cmds.FAILED
         return None
 
-    def _do_reposition(self, cmd: ap._Command) -> int:
+    def _do_reposition(self, cmd: cmds.Command) -> int:
         """MAV_CMD_DO_REPOSITION: DENIED unless GUIDED or the CHANGE_MODE flag is set."""
         change_mode = math.isfinite(cmd.params[1]) and int(cmd.params[1]) & 1
         if self._mode != SUB_GUIDED and not change_mode:
-            return ap.DENIED
+            return cmds.DENIED
         location = cmd.location()
         if location is None or self.nav.ekf is None:
-            return ap.FAILED
+            return cmds.FAILED
         lat, lon, alt = location
         relative = (not cmd.is_int) or cmd.frame in (3, 6)
         base = (self.nav.home.alt_m if self.nav.home else self.nav.ekf.origin.alt_m) if relative else 0.0
         if self._mode != SUB_GUIDED and not self._set_mode(SUB_GUIDED):
-            return ap.FAILED
+            return cmds.FAILED
         target = self.nav.ekf.geodetic_to_sim(Geodetic(lat, lon, base + alt))
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
         self._guided_time_s = self._now or 0.0
         self._target_seq += 1
-        return ap.ACCEPTED
+        return cmds.ACCEPTED

@@ -5,11 +5,15 @@
 T200s). Each owns its rigid body, battery and sensors; the world steps them with the
 tether force and the current, then resolves contacts. ``set_motor_override`` bypasses
 the controller with raw motor outputs (ArduPilot JSON SITL, motor tests).
+
+Faults the simulator can inject: ``set_thruster_efficiency`` (a fouled or dead
+thruster: its thrust and current scaled), ``battery.drain_factor`` / ``battery.set_charge``,
+``set_gps_lost`` and ``set_dvl_state`` (the sensors' own failures).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+import copy
 from typing import Any
 
 import numpy as np
@@ -21,9 +25,11 @@ from sitl.physics.boat import BoatDynamics, BoatParams, skid_mix
 from sitl.physics.body import RigidBody
 from sitl.physics.control import BoatControlParams, BoatController, SubControlParams, SubController
 from sitl.physics.rov import RovDynamics, RovParams, vectored_mix
-from sitl.physics.sensors import RangeDown, SensorConfig, SensorSuite
+from sitl.physics.sensors import DVL_DROPOUT, DVL_NO_LOCK, DVL_OK, RangeDown, SensorConfig, SensorSuite
+from sitl.physics.waves import WaveField, WaveMotion
 
 Triple = tuple[float, float, float]
+WAVE_RATE_HZ = 50.0
 
 
 def _as_floats(v: object) -> Triple | None:
@@ -35,12 +41,12 @@ def _as_floats(v: object) -> Triple | None:
 
 def _snapshot(demand: Demand) -> Demand:
     """A private copy with plain-float targets (cheap to read every physics step)."""
-    return replace(
-        demand,
-        target_position_ned=_as_floats(demand.target_position_ned),  # type: ignore[arg-type]
-        target_velocity_ned=_as_floats(demand.target_velocity_ned),  # type: ignore[arg-type]
-        manual=tuple(float(x) for x in demand.manual),  # type: ignore[arg-type]
-    )
+    out = copy.copy(demand)  # dataclasses.replace costs several times more, 100 times a second
+    out.target_position_ned = _as_floats(demand.target_position_ned)  # type: ignore[assignment]
+    out.target_velocity_ned = _as_floats(demand.target_velocity_ned)  # type: ignore[assignment]
+    m = demand.manual
+    out.manual = (float(m[0]), float(m[1]), float(m[2]), float(m[3]))
+    return out
 
 
 class _SimVehicleBase:
@@ -59,6 +65,7 @@ class _SimVehicleBase:
         self.battery = Battery(battery)
         self._demand = Demand()
         self._override: tuple[float, ...] | None = None
+        self._efficiency: tuple[float, ...] | None = None
         self._time_s = 0.0
         self._sensors = SensorSuite(sensors, origin, seed, range_down)
         self._sensors.sample(0.0, self.body, self.battery)
@@ -89,14 +96,14 @@ class _SimVehicleBase:
         return self._demand
 
     def truth(self) -> Truth:
-        """Ground truth now (attitude level: roll = pitch = 0)."""
+        """Ground truth now (body rates taken as the Euler rates: small angles)."""
         b = self.body
         return Truth(
             time_s=self._time_s,
             position_ned=np.array([b.north_m, b.east_m, b.down_m]),
             velocity_ned=np.array([b.vn, b.ve, b.vd]),
-            attitude_rpy_rad=np.array([0.0, 0.0, b.yaw_rad]),
-            angular_rate_frd_rad_s=np.array([0.0, 0.0, b.yaw_rate_rad_s]),
+            attitude_rpy_rad=np.array([b.roll_rad, b.pitch_rad, b.yaw_rad]),
+            angular_rate_frd_rad_s=np.array([b.roll_rate_rad_s, b.pitch_rate_rad_s, b.yaw_rate_rad_s]),
             accel_ned_m_s2=np.array([b.acc_n, b.acc_e, b.acc_d]),
         )
 
@@ -105,6 +112,37 @@ class _SimVehicleBase:
         return self._sensors.frame()
 
     # ---------------------------------------------------------------- extras for the personality
+
+    def set_thruster_efficiency(self, efficiency: dict[int, float]) -> None:
+        """Scale motor ``n`` (1-based, as ``motor_outputs``) by ``efficiency[n]`` (0 = dead); {} restores all."""
+        count = len(self.dynamics.outputs)
+        bad = [n for n in efficiency if not 1 <= n <= count]
+        if bad:
+            raise ValueError(f"{self.name} has motors 1..{count}, not {bad}")
+        if not efficiency:
+            self._efficiency = None
+            return
+        self._efficiency = tuple(min(max(float(efficiency.get(n, 1.0)), 0.0), 1.0) for n in range(1, count + 1))
+
+    def set_gps_lost(self, lost: bool) -> None:
+        """No GPS fix at all while ``lost`` (jamming, a swamped antenna)."""
+        self._sensors.gps_lost = bool(lost)
+
+    def set_dvl_state(self, state: str) -> None:
+        """The DVL "ok", silent ("dropout") or without bottom lock ("no_lock")."""
+        if state not in (DVL_OK, DVL_DROPOUT, DVL_NO_LOCK):
+            raise ValueError(f"DVL state {state!r}: use {DVL_OK!r}, {DVL_DROPOUT!r} or {DVL_NO_LOCK!r}")
+        self._sensors.dvl_state = state
+
+    @property
+    def dvl_state(self) -> str:
+        return self._sensors.dvl_state
+
+    def _apply_efficiency(self, out: tuple[float, ...]) -> tuple[float, ...]:
+        eff = self._efficiency
+        if eff is None:
+            return out
+        return tuple(o * e for o, e in zip(out, eff))
 
     def set_motor_override(self, outputs: tuple[float, ...] | None) -> None:
         """Drive the motors directly with outputs in -1..1 (None: back to the controller)."""
@@ -152,7 +190,8 @@ class SimAuv(_SimVehicleBase):
         name: str = "auv",
     ) -> None:
         self.params = params or RovParams()
-        self.dynamics = RovDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_ned[2]), float(start_yaw_rad))
+        self.dynamics = RovDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_ned[2]),
+                                    float(start_yaw_rad), tether_arm_up_m=-float(attach_offset_ned[2]))
         self.body = self.dynamics.body
         self.controller = SubController(control)
         super().__init__(name, radius_m, attach_offset_ned, battery or BatteryParams(),
@@ -166,8 +205,9 @@ class SimAuv(_SimVehicleBase):
             self.controller.update(self._demand, self.body, dt_s)
             out = (0.0,) * 6
         else:
-            out = vectored_mix(*self.controller.update(self._demand, self.body, dt_s))
-        self.dynamics.set_outputs(out)
+            fwd, lat, vert, yaw = self.controller.update(self._demand, self.body, dt_s)
+            out = vectored_mix(fwd, lat, vert, yaw, self.controller.roll_output(self._demand, self.body))
+        self.dynamics.set_outputs(self._apply_efficiency(out))
         self.dynamics.step(dt_s, external_ned_n, current_ned_m_s)
         self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
 
@@ -190,8 +230,12 @@ class SimAsv(_SimVehicleBase):
         sensors: SensorConfig | None = None,
         battery: BatteryParams | None = None,
         name: str = "asv",
+        waves: WaveField | None = None,
     ) -> None:
         self.params = params or BoatParams()
+        self.waves = waves if waves is not None and not waves.calm else None
+        self.wave_motion = WaveMotion()
+        self._next_wave_s = 0.0
         self.dynamics = BoatDynamics(self.params, float(start_ned[0]), float(start_ned[1]), float(start_yaw_rad))
         self.body = self.dynamics.body
         self.controller = BoatController(control)
@@ -205,7 +249,29 @@ class SimAsv(_SimVehicleBase):
         else:
             throttle, steering = self.controller.update(self._demand, self.body, dt_s)
             out = skid_mix(throttle, steering) if (throttle or steering) else (0.0, 0.0)
-        self.dynamics.set_outputs(out)  # type: ignore[arg-type]
+        self.dynamics.set_outputs(self._apply_efficiency(out))  # type: ignore[arg-type]
         self.dynamics.step(dt_s, external_ned_n, (current_ned_m_s[0], current_ned_m_s[1], 0.0))
+        if self.waves is not None and time_after_s + 1e-9 >= self._next_wave_s:
+            # The waves are sampled at WAVE_RATE_HZ (as fast as the IMU), held in between.
+            self._next_wave_s = time_after_s + 1.0 / WAVE_RATE_HZ
+            b = self.body
+            w = self.wave_motion = self.waves.motion(time_after_s, b.north_m, b.east_m, b.yaw_rad)
+            b.set_attitude(w.roll_rad, w.pitch_rad, w.roll_rate_rad_s, w.pitch_rate_rad_s)
         self._after_step(time_after_s, self.dynamics.supply_current_a(), dt_s)
+
+    def truth(self) -> Truth:
+        """Ground truth now, riding the waves (heave on top of the hull's surface position)."""
+        truth = super().truth()
+        if self.waves is not None:
+            w = self.wave_motion
+            truth.position_ned[2] += w.heave_down_m
+            truth.velocity_ned[2] += w.heave_rate_m_s
+            truth.accel_ned_m_s2[2] += w.heave_accel_m_s2
+        return truth
+
+    def sample_sensors(self) -> None:
+        """Take the sensor readings due now, with the wave heave."""
+        w = self.wave_motion
+        heave = (w.heave_down_m, w.heave_rate_m_s, w.heave_accel_m_s2) if self.waves is not None else None
+        self._sensors.sample(self._time_s, self.body, self.battery, heave)
 
