@@ -59,8 +59,9 @@ class Flight:
 
 
 @contextmanager
-def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0) -> Iterator[SimulatorChild]:
-    config = {"speedup": speedup, "current_ned": current}
+def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0,
+              fast_boot: bool = True) -> Iterator[SimulatorChild]:
+    config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot}
     if params:
         config["params"] = params
     child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s))
