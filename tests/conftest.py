@@ -7,3 +7,8 @@ from pathlib import Path
 for folder in (Path(__file__).parent / "sitl", Path(__file__).parent):
     if str(folder) not in sys.path:
         sys.path.insert(0, str(folder))
+
+
+def pytest_addoption(parser) -> None:  # type: ignore[no-untyped-def]
+    parser.addoption("--diff-report", action="store_true", default=False,
+                     help="print the differential table (tests/sitl/differential): every step, both answers, the verdict")

@@ -56,6 +56,7 @@ GUIDED_TARGET_TIMEOUT_S = 3.0
 SEVERITY_NOTICE = 5
 INT16_MAX = 32767
 _MIS_DONE_MODES = {0: ROVER_HOLD, 1: ROVER_LOITER, 3: ROVER_MANUAL}
+ROVER_DOCK = 8
 # Rover's FailsafeAction (BATT_FS_*_ACT) and their priority, most urgent first (Rover.h)
 BATT_FS_NONE, BATT_FS_RTL, BATT_FS_HOLD, BATT_FS_SMARTRTL, BATT_FS_SMARTRTL_HOLD, BATT_FS_TERMINATE = 0, 1, 2, 3, 4, 5
 
@@ -182,9 +183,15 @@ class ArduRoverAutopilot(SimAutopilot):
         failed = [(SEVERITY_WARNING, "Flight mode change failed")]
         if self._mode == ROVER_INITIALISING or spec.number == ROVER_INITIALISING:
             return []
+        if spec.number == ROVER_DOCK:
+            return [(SEVERITY_NOTICE, "Dock: target not acquired"), *failed]  # ModeDock::_enter: no precland target
         if not spec.simulated:
             return failed
-        if spec.requires_position and not self.nav.position_ok():
+        # Mode::enter checks the position only when armed ("allow switching to any mode if
+        # disarmed. We rely on the arming check"); disarmed, only a mode's own _enter can
+        # refuse: LOITER needs a location to stop at (AR_WPNav::get_stopping_location)
+        needs_position = self._armed or spec.number == ROVER_LOITER
+        if spec.requires_position and needs_position and not self.nav.position_ok():
             return failed
         if spec.number == ROVER_AUTO and len(self.mission.items) <= 1:
             return [(SEVERITY_NOTICE, "No Mission. Can't set AUTO."), *failed]
@@ -199,6 +206,9 @@ class ArduRoverAutopilot(SimAutopilot):
 
     def _in_auto(self) -> bool:
         return self._mode == ROVER_AUTO
+
+    def _home_rewritten_while_disarmed(self) -> bool:
+        return not self._armed
 
     def _prearm_failures(self) -> list[tuple[int, str]]:
         ahrs = self._boot_seq.prearm_failure()

@@ -60,6 +60,7 @@ SRC_GPS = 3
 SRC_EXTNAV = 6
 # Sub's BATT_FS_*_ACT (Failsafe_Action) and their priority, most urgent first (Sub.h)
 BATT_FS_NONE, BATT_FS_WARN, BATT_FS_DISARM, BATT_FS_SURFACE = 0, 1, 2, 3
+SURFACED_HYSTERESIS_M = 0.05  # surface_bottom_detector.cpp: "a 5cm buffer so it doesn't trigger too often"
 
 
 def _axis(value: int, neutral: int = 0) -> float:
@@ -85,6 +86,8 @@ class ArduSubAutopilot(SimAutopilot):
     )  # fmt: skip
     CAPABILITIES = SimAutopilot.CAPABILITIES | 2048  # + FLIGHT_TERMINATION
     BATTERY_FS_PRIORITIES = (BATT_FS_DISARM, BATT_FS_SURFACE, BATT_FS_WARN, BATT_FS_NONE)
+    _at_surface = False  # ap.at_surface (only updated while armed)
+    _guidance_time_s: float | None = None  # when _update_guidance last ran
 
     # ------------------------------------------------------------------ identity
 
@@ -305,12 +308,34 @@ class ArduSubAutopilot(SimAutopilot):
             self._target_seq += 1
 
     def _update_guidance(self) -> None:
+        self._surface_check()
+        now = self._now or 0.0
+        last, self._guidance_time_s = self._guidance_time_s, now
         g = self._guided
         if g is None or not g.times_out:
             return
-        if (self._now or 0.0) - self._guided_time_s > GUIDED_VELOCITY_TIMEOUT_S:
+        if now - self._guided_time_s > GUIDED_VELOCITY_TIMEOUT_S:
             g.velocity_ned = np.zeros(3)  # velocity zeroed; a posvel target keeps its position
             g.times_out = False
+            return
+        if g.kind is ControlKind.POSVEL and g.position_ned is not None and g.velocity_ned is not None and last is not None:
+            # ModeGuided::guided_posvel_control_run moves the position target on by velocity * dt,
+            # and AC_PosControl::input_pos_vel_accel_NE/U_cm, which take it by reference, once
+            # more: until the velocity lapses the target runs ahead at twice the velocity sent
+            # (real ArduSub 4.7 flies a 2 m, 0.3 m/s target sent once 3.9 m; step sub.guided.local_ned.posvel)
+            g.position_ned = np.asarray(g.position_ned, dtype=float) + 2.0 * np.asarray(g.velocity_ned) * (now - last)
+
+    def _surface_check(self) -> None:
+        """Sub::update_surface_and_bottom_detector + ModeSurface::run: armed in SURFACE, once the
+        depth is above SURFACE_DEPTH (5 cm more once surfaced), the sub holds depth in ALT_HOLD."""
+        if not self._armed:
+            self._at_surface = False
+            return
+        surface_m = self.params.get("SURFACE_DEPTH") / 100.0  # cm, negative: "up" from the zero
+        up_m = -float(self._state.position_ned[2])
+        self._at_surface = up_m > surface_m - (SURFACED_HYSTERESIS_M if self._at_surface else 0.0)
+        if self._at_surface and self._mode == SUB_SURFACE:
+            self._set_mode(SUB_ALT_HOLD)
 
     def _mode_demand(self, spec: ModeSpec) -> Demand:
         demand = super()._mode_demand(spec)

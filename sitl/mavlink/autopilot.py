@@ -364,6 +364,7 @@ class SimAutopilot(
         self._last_prearm_display_s = now_s
         self._reboot_requested = False
         self._text_id = 0
+        self._mission_warnings_sent: set[str] = set()  # MissionItemProtocol's once-per-boot warnings
         self._true_state: Truth = self.vehicle.truth()
         self._state: Truth = self._true_state
         self._on_boot()
@@ -474,6 +475,7 @@ class SimAutopilot(
 
     def _set_home(self, home: Geodetic) -> None:
         self.nav.home = home
+        self.mission.home_written = True  # AP_AHRS::set_home -> AP_Mission::write_home_to_storage
         msg = self._home_position()
         if msg is not None:
             self._broadcast(msg)

@@ -37,15 +37,34 @@ class MissionMixin:
         if name in ("MISSION_ITEM", "MISSION_ITEM_INT") and int(getattr(msg, "mission_type", 0) or 0) == 0 and msg.current in (2, 3):
             channel.send(self._guided_request(msg))
             return
-        if msg.get_type() == "MISSION_REQUEST":
-            self.send_text(SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
-        if msg.get_type() == "MISSION_COUNT":
+        if name == "MISSION_REQUEST":
+            self._mission_warning("got MISSION_REQUEST; use MISSION_REQUEST_INT!")
+        if name == "MISSION_ITEM":
+            self._mission_warning("got MISSION_ITEM; GCS should send MISSION_ITEM_INT")
+        if name == "MISSION_COUNT":
             self._mission_channel = channel
-        for reply in self.mission.handle(msg, self._now or 0.0, self._home_item()):
+        replies = self.mission.handle(msg, self._now or 0.0, self._home_item())
+        if name in ("MISSION_ITEM", "MISSION_ITEM_INT") and any(
+                r.get_type() == "MISSION_ACK" and r.type == 0 for r in replies):
+            self.send_text(SEVERITY_INFO, "Flight plan received")  # MissionItemProtocol_Waypoints::complete
+        if name == "MISSION_CLEAR_ALL" and self._home_rewritten_while_disarmed() and self.nav.home is not None:
+            self.mission.home_written = True
+        for reply in replies:
             channel.send(reply)
         if self.mission.changed:
             self.mission.changed = False
             self._mission_run = MissionRun()
+
+    def _mission_warning(self, text: str) -> None:
+        """MissionItemProtocol's warnings about the old float messages, once per boot."""
+        if text not in self._mission_warnings_sent:
+            self._mission_warnings_sent.add(text)
+            self.send_text(SEVERITY_WARNING, text)
+
+    def _home_rewritten_while_disarmed(self) -> bool:
+        """ArduRover's update_home moves home with the vehicle while disarmed, writing the home
+        item back at once after a MISSION_CLEAR_ALL (ArduSub's does not: step sub.mission.download_empty)."""
+        return False
 
     def _guided_request(self, msg: Any) -> mavlink2.MAVLink_message:
         """GCS_MAVLINK::handle_mission_item with current 2 (fly here, the old "guided"

@@ -44,6 +44,7 @@ class MissionService:
     def __init__(self, capacity: int = 700) -> None:
         self.upload = MissionUpload(capacity)
         self.changed = False  # set whenever a new mission was stored or cleared
+        self.home_written = True  # the home item counts in MISSION_COUNT (see handle)
 
     @property
     def items(self) -> list[MissionItem]:
@@ -64,13 +65,17 @@ class MissionService:
         if name == "MISSION_ITEM":
             return self._reply(self.upload.receive(sender, _item_from_float(msg), now_s), stored_before=self.items)
         if name == "MISSION_REQUEST_LIST":
-            count = max(len(self.items), 1)  # ArduPilot always counts the home item
+            # AP_Mission::num_commands: the home item is counted once it is written (at boot,
+            # and whenever home is set); MISSION_CLEAR_ALL removes it too
+            count = len(self.items) or (1 if self.home_written else 0)
             return [mavlink2.MAVLink_mission_count_message(sender[0], sender[1], count, MISSION_TYPE_MISSION)]
         if name in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             return self._download(sender, int(msg.seq), home, as_int=name == "MISSION_REQUEST_INT")
         if name == "MISSION_CLEAR_ALL":
             result = self.upload.clear()
             self.changed = self.changed or result == MissionResult.ACCEPTED
+            if result == MissionResult.ACCEPTED:
+                self.home_written = False
             return [self._ack(sender, result)]
         return []
 
@@ -82,7 +87,9 @@ class MissionService:
         out: list[mavlink2.MAVLink_message] = []
         sysid, compid = reply.to
         if reply.request_seq is not None:
-            out.append(mavlink2.MAVLink_mission_request_int_message(sysid, compid, reply.request_seq, MISSION_TYPE_MISSION))
+            # MissionItemProtocol::queued_request_send asks with MISSION_REQUEST (not _INT) and
+            # takes either item message in reply (real ArduPilot 4.7: step sub.mission.upload_int)
+            out.append(mavlink2.MAVLink_mission_request_message(sysid, compid, reply.request_seq, MISSION_TYPE_MISSION))
         if reply.ack is not None:
             out.append(self._ack(reply.to, reply.ack))
             if reply.ack == MissionResult.ACCEPTED and self.items is not stored_before:

@@ -17,6 +17,7 @@ from sitl.mavlink.streams import StreamGroup, stream_param_name
 MAX_CHANNELS = 4
 
 I8, I16, I32, F = ParamType.INT8, ParamType.INT16, ParamType.INT32, ParamType.REAL32
+ARMING_CHECK_SUB_DEFAULT = 64 | 128 | 256  # AP_Arming::Check RC | VOLTAGE | BATTERY
 
 _SUB_STREAM_RATES_HZ: dict[StreamGroup, int] = {
     StreamGroup.RAW_SENS: 2,
@@ -51,7 +52,9 @@ def ardusub_params(system_id: int = 1) -> list[ParamSpec]:
         ParamSpec("SYSID_THISMAV", I16, system_id),
         ParamSpec("SYSID_MYGCS", I16, 255),
         ParamSpec("FRAME_CONFIG", I8, 1),
-        ParamSpec("ARMING_CHECK", I32, 1),
+        # ArduSub's own default (Parameters.h defaults_table): RC | VOLTAGE | BATTERY only, so
+        # the AHRS is not checked and a BlueROV2 arms while its EKF is still starting
+        ParamSpec("ARMING_CHECK", I32, ARMING_CHECK_SUB_DEFAULT),
         ParamSpec("FS_GCS_ENABLE", I8, 2),
         ParamSpec("FS_GCS_TIMEOUT", F, 5.0),
         ParamSpec("FS_PILOT_INPUT", I8, 2),
@@ -142,7 +145,7 @@ def ardurover_params(system_id: int = 1) -> list[ParamSpec]:
         ParamSpec("LOIT_RADIUS", F, 2.0),
         ParamSpec("LOIT_TYPE", I8, 0),
         ParamSpec("LOIT_SPEED_GAIN", F, 0.5),
-        ParamSpec("MIS_DONE_BEHAVE", I8, 0),
+        ParamSpec("MIS_DONE_BEHAVE", I8, 1),  # Rover::init_ardupilot: a boat loiters at the end of a mission
         ParamSpec("STICK_MIXING", I8, 0),
         ParamSpec("RC_OVERRIDE_TIME", F, 3.0),
         ParamSpec("SERVO1_FUNCTION", I16, 73),

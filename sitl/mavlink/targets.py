@@ -144,9 +144,12 @@ def sub_local_ned(msg, pose: Pose, ekf: EkfFrame | None) -> TargetResult:
 
 
 def sub_global_int(msg, pose: Pose, ekf: EkfFrame | None, home: Geodetic | None, *, alt_hold: bool) -> TargetResult:
-    """ArduSub SET_POSITION_TARGET_GLOBAL_INT (newer handler: relative-alt frames only).
+    """ArduSub SET_POSITION_TARGET_GLOBAL_INT (GCS_MAVLink_Sub.cpp).
 
-    In ALT_HOLD only the depth is used: ``alt`` is metres up from the EKF datum.
+    The altitude's frame is the coordinate frame's (``mavlink_coordinate_frame_to_location_alt_frame``):
+    GLOBAL / GLOBAL_INT metres above mean sea level, GLOBAL_RELATIVE_ALT(_INT) above home;
+    terrain frames need terrain data the vehicle has not, any other frame is ignored. In
+    ALT_HOLD only the depth is used: ``alt`` is metres up from the EKF datum.
     """
     mask = msg.type_mask
     if alt_hold:
@@ -168,9 +171,14 @@ def sub_global_int(msg, pose: Pose, ekf: EkfFrame | None, home: Geodetic | None,
     lat_deg, lon_deg = msg.lat_int * 1e-7, msg.lon_int * 1e-7
     if not valid_lat_lon(lat_deg, lon_deg) or not math.isfinite(msg.alt):
         return TargetResult()
-    if msg.coordinate_frame not in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT) or home is None:
-        return TargetResult()  # AMSL / above-origin not supported; terrain needs a rangefinder
-    position = ekf.geodetic_to_sim(Geodetic(lat_deg, lon_deg, home.alt_m + float(msg.alt)))
+    frame = msg.coordinate_frame
+    if frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT):
+        alt_amsl_m = float(msg.alt)
+    elif frame in (FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT) and home is not None:
+        alt_amsl_m = home.alt_m + float(msg.alt)
+    else:
+        return TargetResult()  # terrain frames need terrain data; other frames are not locations
+    position = ekf.geodetic_to_sim(Geodetic(lat_deg, lon_deg, alt_amsl_m))
     if velocity is None:
         return TargetResult(GuidedTarget(ControlKind.POSITION, position_ned=position))
     return TargetResult(GuidedTarget(ControlKind.POSVEL, position, velocity, times_out=True))

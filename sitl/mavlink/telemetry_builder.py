@@ -53,12 +53,20 @@ class TelemetryMixin:
     def _send_due(self) -> None:
         built: dict[int, mavlink2.MAVLink_message | None] = {}
         for channel in self._channels:
-            for msg_id in channel.scheduler.due(self._now or 0.0, (MSG_HEARTBEAT, *self.TELEMETRY_IDS)):
+            for msg_id in channel.scheduler.due(self._now or 0.0, self._scheduled_ids):
                 if msg_id not in built:
                     built[msg_id] = self._build_safely(msg_id)
                 msg = built[msg_id]
                 if msg is not None:
                     channel.send(msg)
+
+    @property
+    def _scheduled_ids(self) -> tuple[int, ...]:
+        """What the scheduler may send: the streams, and HOME_POSITION / GPS_GLOBAL_ORIGIN
+        when a SET_MESSAGE_INTERVAL asks for them (GCS_MAVLINK sends any message it can
+        build at the interval asked; real ArduSub and ArduRover 4.7 send HOME_POSITION at 1 Hz
+        on request: step sub.streams.home_position_1hz)."""
+        return (MSG_HEARTBEAT, *self.TELEMETRY_IDS, MSG_HOME_POSITION, MSG_GPS_GLOBAL_ORIGIN)
 
     def _build_safely(self, msg_id: int) -> mavlink2.MAVLink_message | None:
         try:
@@ -79,6 +87,11 @@ class TelemetryMixin:
         if msg_id == MSG_ATTITUDE:
             return tm.attitude(boot_ms, truth)
         if msg_id == MSG_LOCAL_POSITION_NED:
+            # GCS_MAVLINK::send_local_position needs AHRS get_relative_position_NED_origin, which
+            # EKF3 (getPosNE) refuses while it fuses no position source: an origin alone is not
+            # enough (real ArduSub 4.7 sends none until its EKF uses GPS; step sub.boot.data_stream_all_2hz)
+            if not self.nav.position_ok():
+                return None
             local = self.nav.local_ned(truth.position_ned)
             return None if local is None else tm.local_position_ned(boot_ms, local, truth.velocity_ned)
         if msg_id == MSG_GLOBAL_POSITION_INT:

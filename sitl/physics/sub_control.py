@@ -182,7 +182,7 @@ class SubController:
             tv = demand.target_velocity_ned
             tvn, tve, tvd = (float(tv[0]), float(tv[1]), float(tv[2])) if tv is not None else (0.0, 0.0, 0.0)
             tvn, tve = limit_2d(tvn, tve, speed)
-            self._xy_velocity(tvn, tve, accel, dt_s)
+            self._xy_velocity(tvn, tve, body)
             self._z_climb(tvd, dt_s)
         else:  # POSITION or POSVEL
             if kind is ControlKind.POSITION and demand.target_seq != self._target_seq:
@@ -228,17 +228,17 @@ class SubController:
         for pid in (self.vel_n, self.vel_e, self.acc_z, self.yaw_rate):
             pid.reset()
 
-    def _xy_velocity(self, tvn: float, tve: float, accel: float, dt_s: float) -> None:
-        """Velocity-only command (AC_PosControl::input_vel_accel_xy): the command velocity is
-        slewed within the acceleration limit and the command position moves with it, so the
-        position loop still corrects drift from the commanded path."""
+    def _xy_velocity(self, tvn: float, tve: float, body: RigidBody) -> None:
+        """Velocity-only command as ArduSub's ModeGuided::guided_vel_control_run flies it:
+        AC_PosControl::set_vel_desired_NEU_cms (the velocity as sent, no acceleration shaping
+        or feed-forward) and stop_pos_NE_stabilisation (the position target follows the
+        vehicle: no position loop), so only the velocity PID closes the error and the vehicle
+        lags the commanded path (real ArduSub 4.7, SITL and JSON physics: 8 s at 0.3 m/s make
+        1.6-1.9 m; differential step sub.guided.local_ned.vel_streamed)."""
         s = self.xy
-        an, ae = limit_2d(s.vel_gain * (tvn - s.vel_n), s.vel_gain * (tve - s.vel_e), accel)
-        s.acc_n, s.acc_e = an, ae
-        s.vel_n += an * dt_s
-        s.vel_e += ae * dt_s
-        s.pos_n += s.vel_n * dt_s
-        s.pos_e += s.vel_e * dt_s
+        s.vel_n, s.vel_e = tvn, tve
+        s.acc_n = s.acc_e = 0.0
+        s.pos_n, s.pos_e = body.north_m, body.east_m
 
     def _xy_control(self, body: RigidBody, dt_s: float) -> tuple[float, float]:
         """AC_PosControl::update_xy_controller + translate_pos_control_rp on the command."""

@@ -10,7 +10,7 @@ from stepped_sim import SteppedSim
 pytestmark = pytest.mark.timeout(120)
 
 ACCEPTED, FAILED = mavutil.mavlink.MAV_RESULT_ACCEPTED, mavutil.mavlink.MAV_RESULT_FAILED
-SUB_GUIDED, ROVER_GUIDED = 4, 15
+SUB_GUIDED, ROVER_GUIDED, ROVER_LOITER = 4, 15, 5
 DISARM = mavutil.mavlink.MAV_CMD_COMPONENT_ARM_DISARM
 
 
@@ -18,8 +18,20 @@ def _texts_since(sim: SteppedSim, vehicle: str, t0: float) -> list[str]:
     return [text for t, text in sim.texts(vehicle) if t >= t0]
 
 
-def test_rov_boots_like_ardusub_and_takes_guided_once_its_ekf_uses_the_dvl() -> None:
+def test_rov_arms_while_its_ekf_starts_as_ardusub_does_by_default() -> None:
+    """ArduSub's default ARMING_CHECK (RC, voltage, battery) skips the AHRS check: real ArduSub
+    4.7 SITL arms 3 s after boot, before EKF3 has started (differential step sub.boot.arm_too_early)."""
     with SteppedSim("open", fast_boot=False) as sim:
+        sim.keep_gcs_alive()
+        sim.run(1.0)
+        assert sim.arm("auv") == ACCEPTED
+        assert "Arming motors" in _texts_since(sim, "auv", 0.0)
+        assert sim.first_text_time("auv", "EKF3 IMU0 initialised") is None
+
+
+def test_rov_boots_like_ardusub_and_takes_guided_once_its_ekf_uses_the_dvl() -> None:
+    # every arming check on (ARMING_CHECK 1), so that the AHRS's start-up stages show
+    with SteppedSim("open", fast_boot=False, params={"auv": {"ARMING_CHECK": 1}}) as sim:
         sim.keep_gcs_alive()
         sim.run(0.5)
         sim.set_origin("auv")
@@ -64,7 +76,10 @@ def test_boat_waits_for_its_gps_fix_then_for_its_ekf_to_use_gps() -> None:
         t0 = sim.time_s
         assert sim.arm("asv") == FAILED
         assert "Arm: AHRS: waiting for home" in _texts_since(sim, "asv", t0)
-        assert sim.set_mode("asv", ROVER_GUIDED) == FAILED
+        # disarmed, Rover's Mode::enter skips the position check: GUIDED is taken (real ArduRover
+        # 4.7 SITL takes it 7 s after boot), LOITER is not (it needs a location to stop at)
+        assert sim.set_mode("asv", ROVER_LOITER) == FAILED
+        assert sim.set_mode("asv", ROVER_GUIDED) == ACCEPTED
         origin = sim.run_until("asv", lambda m: m.get_type() == "GPS_GLOBAL_ORIGIN", 20.0)
         assert origin is not None
         assert sim.first_text_time("asv", "GPS 1: detected as u-blox") == pytest.approx(1.0, abs=0.1)

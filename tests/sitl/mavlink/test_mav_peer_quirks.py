@@ -36,10 +36,11 @@ def _guided_and_armed(loop: Loop) -> None:
 
 
 def test_sys_status_carries_the_prearm_bit_healthy_only_when_armable(loop: Loop) -> None:
+    assert loop.autopilot.params.set("ARMING_CHECK", 1)  # all checks (ArduSub's default skips the AHRS's)
     early = loop.run_until(of_type("SYS_STATUS"), 2.0)
     assert early.onboard_control_sensors_present & PREARM_BIT
-    assert early.onboard_control_sensors_enabled & PREARM_BIT  # ARMING_CHECK is on by default
-    assert not early.onboard_control_sensors_health & PREARM_BIT  # no origin yet: not armable
+    assert early.onboard_control_sensors_enabled & PREARM_BIT  # ARMING_CHECK is on
+    assert not early.onboard_control_sensors_health & PREARM_BIT  # the EKF not started: not armable
     _guided_and_armed(loop)
     later = loop.run_until(of_type("SYS_STATUS"), 2.0, since=loop.mark())
     assert later.onboard_control_sensors_health & PREARM_BIT

@@ -52,8 +52,12 @@ def test_boat_heartbeat_boot_sequence_and_frame_class(loop: Loop) -> None:
 
 def test_gps_origin_gates_guided_and_external_origin_is_refused(loop: Loop) -> None:
     loop.collect(1.5)
-    assert command(loop, SET_MODE, 1, GUIDED, target_system=2).result == 4
+    # disarmed, a mode needing a position is refused only by its own entry: LOITER needs a
+    # location to stop at, GUIDED does not (Rover's Mode::enter checks the position when armed)
+    assert command(loop, SET_MODE, 1, LOITER, target_system=2).result == 4
     assert "Flight mode change failed" in texts(loop.received)
+    assert command(loop, SET_MODE, 1, GUIDED, target_system=2).result == 0
+    assert command(loop, ARM, 1, target_system=2).result == 4  # not without a position
     loop.client.mav.set_gps_global_origin_send(2, 10, 10, 0)  # EKF3 configured for GPS refuses it
     origin = loop.run_until(of_type("GPS_GLOBAL_ORIGIN"), 6.0)
     assert "EKF3 IMU0 is using GPS" in texts(loop.received)
@@ -105,7 +109,7 @@ def _upload(loop: Loop, points: list[tuple[float, float]]) -> int:
     mav = loop.client.mav
     mav.mission_count_send(2, 1, len(points) + 1, 0)
     for seq in range(len(points) + 1):
-        req = loop.run_until(lambda m: m.get_type() == "MISSION_REQUEST_INT", 2.0)
+        req = loop.run_until(lambda m: m.get_type() == "MISSION_REQUEST", 2.0)  # as ArduPilot asks during uploads
         assert req is not None and req.seq == seq
         north, east = points[seq - 1] if seq else (0.0, 0.0)
         where = SIM.to_geodetic(np.array([north, east, 0.0]))
@@ -130,7 +134,8 @@ def test_mission_upload_download_and_auto(loop: Loop) -> None:
     assert loop.run_until(of_type("MISSION_ITEM_REACHED", seq=1), 20.0) is not None
     assert loop.run_until(of_type("MISSION_ITEM_REACHED", seq=2), 20.0) is not None
     assert any(t.startswith("Reached waypoint #2 dist") for t in texts(loop.received))
-    assert loop.run_until(of_type("HEARTBEAT", custom_mode=HOLD), 2.0) is not None  # MIS_DONE_BEHAVE 0
+    # a boat's MIS_DONE_BEHAVE defaults to 1: it loiters at the end (real ArduRover 4.7 reads 1)
+    assert loop.run_until(of_type("HEARTBEAT", custom_mode=LOITER), 2.0) is not None
 
 
 def _ready_auto(loop: Loop) -> None:
@@ -143,7 +148,7 @@ def _ready_auto(loop: Loop) -> None:
 def test_mission_protocol_errors(loop: Loop) -> None:
     mav = loop.client.mav
     mav.mission_count_send(2, 1, 3, 0)
-    assert loop.run_until(of_type("MISSION_REQUEST_INT", seq=0), 1.0) is not None
+    assert loop.run_until(of_type("MISSION_REQUEST", seq=0), 1.0) is not None
     mav.mission_item_int_send(2, 1, 1, 3, 16, 0, 1, 0, 0, 0, 0, 1, 1, 0.0, 0)  # out of order
     assert loop.run_until(of_type("MISSION_ACK"), 1.0).type == 13  # INVALID_SEQUENCE
     mav.mission_count_send(2, 1, 5, 1)  # a fence: not stored here

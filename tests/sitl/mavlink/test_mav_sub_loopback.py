@@ -83,6 +83,11 @@ def test_guided_needs_an_origin_and_arming_without_one_fails(loop: Loop) -> None
     ack = command(loop, SET_MODE, 1, GUIDED)
     assert ack.result == 4 and (ack.target_system, ack.target_component) == (255, 190)
     assert "Mode change failed: GUIDED requires position" in texts(loop.received)
+    # ArduSub's default ARMING_CHECK has no PARAMETERS bit: without an origin it arms and warns
+    assert command(loop, ARM, 1).result == 0
+    assert "Compass performance degraded" in texts(loop.received)
+    assert command(loop, ARM, 0).result == 0
+    assert loop.autopilot.params.set("ARMING_CHECK", 1)
     ack = command(loop, ARM, 1)
     assert ack.result == 4
     # the firmware's 50-character buffer cuts the reason short
@@ -170,6 +175,7 @@ def test_alt_hold_takes_a_depth_from_global_int(loop: Loop) -> None:
 
 def test_arming_rules(loop: Loop) -> None:
     stream_manual_control(loop)
+    assert loop.autopilot.params.set("ARMING_CHECK", 1)  # all checks: ArduSub's default skips the AHRS's
     ack = command(loop, ARM, 1)
     assert ack.result == 4 and "Arm: AHRS: EKF3 not started" in texts(loop.received)
     assert command(loop, ARM, 2).result == 3  # neither arm nor disarm: UNSUPPORTED

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.scenario import Origin
@@ -82,11 +84,29 @@ def test_sub_global_int_relative_alt_and_alt_hold_depth() -> None:
     where = SIM.to_geodetic(np.array([30.0, -5.0, 0.0]))
     target = sub_global_int(glob(6, POS_ONLY, where.lat_deg, where.lon_deg, -4.0), HERE, EKF, home, alt_hold=False).target
     np.testing.assert_allclose(target.position_ned, [30.0, -5.0, 4.0], atol=0.02)
-    assert sub_global_int(glob(5, POS_ONLY, where.lat_deg, where.lon_deg, -4.0), HERE, EKF, home, alt_hold=False).target is None
+    assert sub_global_int(glob(11, POS_ONLY, where.lat_deg, where.lon_deg, 2.0), HERE, EKF, home, alt_hold=False).target is None
+    assert sub_global_int(glob(1, POS_ONLY, where.lat_deg, where.lon_deg, -4.0), HERE, EKF, home, alt_hold=False).target is None
     depth = sub_global_int(glob(5, 0x0DFB, 0, 0, -7.5), HERE, EKF, home, alt_hold=True)
     assert depth.depth_m == pytest.approx(7.5) and depth.target is None
     assert sub_global_int(glob(5, POS_ONLY | 0b100, 0, 0, -7.5), HERE, EKF, home, alt_hold=True).depth_m is None
     assert sub_global_int(glob(6, POS_ONLY, 95.0, 8.0, 0.0), HERE, EKF, home, alt_hold=False).target is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(north=st.floats(-200, 200), east=st.floats(-200, 200), alt_amsl=st.floats(-100, 10),
+       home_alt=st.floats(-5, 50), frame=st.sampled_from([0, 5]))
+def test_sub_global_int_amsl_frames_take_the_altitude_above_sea_level(north, east, alt_amsl, home_alt, frame) -> None:
+    """GLOBAL / GLOBAL_INT: the altitude is above mean sea level whatever home's altitude
+    (real ArduSub 4.7 flies it; differential step sub.guided.global_int.pos_amsl)."""
+    where = SIM.to_geodetic(np.array([north, east, 0.0]))
+    home = Geodetic(47.0, 8.0, home_alt)
+    target = sub_global_int(glob(frame, POS_ONLY, where.lat_deg, where.lon_deg, alt_amsl), HERE, EKF, home,
+                            alt_hold=False).target
+    assert target is not None and target.kind is ControlKind.POSITION
+    np.testing.assert_allclose(target.position_ned, [north, east, SIM.origin.alt_m - alt_amsl], atol=0.02)
+    relative = sub_global_int(glob(frame + 1 if frame == 5 else 3, POS_ONLY, where.lat_deg, where.lon_deg, alt_amsl),
+                              HERE, EKF, home, alt_hold=False).target
+    assert relative.position_ned[2] == pytest.approx(SIM.origin.alt_m - home_alt - alt_amsl, abs=0.02)
 
 
 def test_rover_local_ned_ignores_z_and_velocity_becomes_heading_and_speed() -> None:

@@ -150,11 +150,27 @@ def test_guided_velocity_follows_the_velocity_with_lag() -> None:
     w.auv.set_demand(Demand(kind=K.VELOCITY, armed=True, target_velocity_ned=np.array([0.0, 0.5, 0.2])))
     w.step(0.5)
     assert horizontal(w.auv.truth().velocity_ned) < 0.4  # accel-limited start
-    w.step(15.0)
+    w.step(30.0)
     v = w.auv.truth().velocity_ned
     assert v[1] == pytest.approx(0.5, abs=0.05)
     assert abs(v[0]) < 0.05
     assert v[2] == pytest.approx(0.2, abs=0.05)
+
+
+def test_guided_velocity_has_no_position_loop_so_it_lags_the_path_as_ardusub_does() -> None:
+    """ModeGuided::guided_vel_control_run: the velocity as sent, the position target kept on
+    the vehicle: real ArduSub 4.7 makes 1.6-1.9 m of the 2.4 m of 8 s at 0.3 m/s, on its own
+    physics and on this project's (differential step sub.guided.local_ned.vel_streamed)."""
+    w = _world()
+    start = _pos(w).copy()
+    speeds = []
+    for _ in range(16):
+        w.auv.set_demand(Demand(kind=K.VELOCITY, armed=True, target_velocity_ned=np.array([0.3, 0.0, 0.0])))
+        w.step(0.5)
+        speeds.append(w.auv.truth().velocity_ned[0])
+    moved = _pos(w)[0] - start[0]
+    assert 1.4 < moved < 2.1, moved
+    assert all(b >= a - 1e-3 for a, b in zip(speeds, speeds[1:])) and max(speeds) < 0.3  # no catching up
 
 
 def test_guided_posvel_tracks_a_moving_target_with_bounded_lag() -> None:
