@@ -25,7 +25,8 @@ EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT = 0, 1, 2
 
 def _common_flight_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="setpoint rate in vehicle time, 1-50 Hz (default 10)")
-    p.add_argument("--yes", action="store_true", help="confirm everything (CI): no prompts; Ctrl-C then aborts and disarms")
+    p.add_argument("--yes", action="store_true",
+                   help="confirm everything (CI): no prompts; a hold nobody resumes aborts after 30 s; Ctrl-C aborts and disarms")
     p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id, as MAV_GCS_SYSID / SYSID_MYGCS expect (default 255)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink2 signing key file (32 bytes or 64 hex digits): set up on both, required of both")
     p.add_argument("--signing-passphrase", metavar="TEXT", help="MAVLink2 signing key as SHA-256 of a passphrase (as MAVProxy)")
@@ -86,14 +87,14 @@ def _signing_key(args: argparse.Namespace) -> "SigningKey | None":
 
 
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
-                      force_arm: bool = False) -> "ExecutorOptions":
+                      force_arm: bool = False, unattended: bool = False) -> "ExecutorOptions":
     from mission.executor import ExecutorOptions
     from mission.guidance import BoatGuidanceOptions
     from mission.preflight import PreflightOptions
 
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
-                           force_arm=force_arm, on_done=on_done)
+                           force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None)
 
 
 def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
@@ -138,7 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     try:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
-                                    apply_params=args.apply_params, force_arm=args.force_arm)
+                                    apply_params=args.apply_params, force_arm=args.force_arm, unattended=args.yes)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
                                  boat_hold_mode=args.boat_hold, dvl=args.dvl)
     except (ValueError, SigningKeyError) as exc:
@@ -214,7 +215,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         current = _parse_current(args.current)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
-        options = _executor_options(args, registration="origin", on_done="disarm")
+        options = _executor_options(args, registration="origin", on_done="disarm", unattended=True)
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -70,6 +70,7 @@ class ExecutorOptions:
     max_replans: int = 3
     on_done: str = "hold"  # hold | disarm
     hold_poll_s: float = 0.1  # wall
+    unattended_hold_s: float | None = None  # nobody to resume (demo, --yes): abort after holding this long
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.rate_hz <= 50.0:
@@ -650,12 +651,19 @@ class MissionExecutor:
         self._set_state(MissionState.HOLDING, reason)
 
     def _wait_in_hold(self) -> str:
-        """Wait (publishing) for the operator: resume, abort, return or stop."""
+        """Wait (publishing) for the operator: resume, abort, return or stop; unattended, abort
+        after ``unattended_hold_s``."""
+        since = self._vehicle_now()
+        limit = self.options.unattended_hold_s
         while True:
             command = self._next_command()
             if command in ("resume", "abort", "return", "stop"):
                 self._event("command", f"{command} (while holding)", "info")
                 return command
+            now = self._vehicle_now()
+            if limit is not None and since is not None and now is not None and now - since >= limit:
+                self._event("command", f"nobody resumed within {limit:g} s of holding: abort", "warning")
+                return "abort"
             states, estimates = self._estimates()
             now_v = self._vehicle_now()
             tether = self._tether(estimates)

@@ -49,10 +49,13 @@ class BoatCommand:
 class BoatGuidanceOptions:
     mode: str = "velocity"  # or "position"
     position_gain_per_s: float = 0.8
-    integral_gain_per_s2: float = 0.15  # removes the steady offset a cross current leaves
-    max_integral_m_s: float = 0.25
+    integral_gain_per_s2: float = 0.05  # removes what offset the current estimate leaves
+    max_integral_m_s: float = 0.15
+    current_time_constant_s: float = 3.0
+    max_current_m_s: float = 0.6
+    reverse_beyond_rad: float = math.radians(110.0)
+    station_correction_m_s: float = 0.15  # on a wait, corrections below this do not turn the boat
     max_correction_m_s: float = 0.4
-    max_heading_correction_rad: float = math.radians(50.0)
     min_speed_m_s: float = 0.04
     speed_limit_m_s: float = 1.2
     lead_s: float = 1.0
@@ -63,14 +66,42 @@ def _wrap(angle: float) -> float:
 
 
 class BoatGuidance:
-    """Heading-and-speed guidance of the boat along the plan (see the module docstring)."""
+    """Heading-and-speed guidance of the boat along the plan (see the module docstring).
+
+    The wanted ground velocity is the plan's (times the clock rate) plus a correction toward
+    the plan point. A skid-steered boat moves along its bow; ArduRover's speed loop holds the
+    ground speed *along* the bow, so what a current adds is its part *across* the bow. That
+    part is observed every cycle (the boat's lateral ground velocity) and builds a slow estimate
+    of the current; the bow is then pointed along the wanted velocity *through the water*
+    (wanted - current), so the boat crabs into a cross current instead of being set off by it,
+    and waits with its bow into the current. Far behind the bow's side of the plan it reverses.
+    """
 
     def __init__(self, options: BoatGuidanceOptions = BoatGuidanceOptions()) -> None:
         self.options = options
         self._integral = np.zeros(2)
+        self._current = np.zeros(2)
+        self._heading: float | None = None
+
+    @property
+    def current_ned_m_s(self) -> np.ndarray:
+        """The current this guidance believes in (north, east m/s)."""
+        return self._current.copy()
 
     def reset(self) -> None:
         self._integral = np.zeros(2)
+        self._heading = None
+
+    def _observe_current(self, estimate: Kinematics, dt_s: float) -> None:
+        if estimate.velocity_ned is None or estimate.yaw_rad is None or dt_s <= 0:
+            return
+        across = np.array([-math.sin(estimate.yaw_rad), math.cos(estimate.yaw_rad)])
+        lateral = float(np.dot(np.asarray(estimate.velocity_ned)[:2], across))
+        gain = min(1.0, dt_s / self.options.current_time_constant_s)
+        self._current += gain * (lateral - float(np.dot(self._current, across))) * across
+        size = float(np.linalg.norm(self._current))
+        if size > self.options.max_current_m_s:
+            self._current *= self.options.max_current_m_s / size
 
     def command(self, point: PlanPoint, rate: float, estimate: Kinematics | None, dt_s: float,
                 lead_point: PlanPoint | None = None) -> BoatCommand:
@@ -82,6 +113,7 @@ class BoatGuidance:
         v_plan = point.velocity_ned[:2] * rate
         correction = np.zeros(2)
         if estimate is not None and estimate.position_ned is not None:
+            self._observe_current(estimate, dt_s)
             error = point.position_ned[:2] - estimate.position_ned[:2]
             self._integral += o.integral_gain_per_s2 * error * max(0.0, dt_s)
             size = float(np.linalg.norm(self._integral))
@@ -93,15 +125,25 @@ class BoatGuidance:
                 correction *= o.max_correction_m_s / size
             correction = correction + self._integral
         wanted = v_plan + correction
+        through_water = wanted - self._current
         plan_speed = float(np.linalg.norm(v_plan))
-        reference = math.atan2(v_plan[1], v_plan[0]) if plan_speed > o.min_speed_m_s else point.yaw_rad
-        along = float(wanted[0] * math.cos(reference) + wanted[1] * math.sin(reference))
-        across = float(-wanted[0] * math.sin(reference) + wanted[1] * math.cos(reference))
-        if abs(along) < o.min_speed_m_s and abs(across) < o.min_speed_m_s:
-            return BoatCommand(reference, 0.0, None, np.zeros(3))
-        direction = 1.0 if along >= 0 else -1.0
-        # steer toward the cross-track correction; reversing, the stern leads and the sense flips
-        steer = math.atan2(across, max(abs(along), o.min_speed_m_s)) * direction
-        steer = max(-o.max_heading_correction_rad, min(o.max_heading_correction_rad, steer))
-        speed = min(o.speed_limit_m_s, math.hypot(along, across)) * direction
-        return BoatCommand(_wrap(reference + steer), speed, None, np.array([wanted[0], wanted[1], 0.0]))
+        reference = math.atan2(v_plan[1], v_plan[0]) if plan_speed > o.min_speed_m_s else None
+        current = float(np.linalg.norm(self._current))
+        if reference is None and float(np.linalg.norm(correction)) < o.station_correction_m_s:
+            # waiting: the bow into the current (or kept), small corrections ahead or astern, no pivoting
+            if current > o.min_speed_m_s:
+                heading = math.atan2(-self._current[1], -self._current[0])
+            else:
+                heading = self._heading if self._heading is not None else point.yaw_rad
+        elif float(np.linalg.norm(through_water)) < o.min_speed_m_s:
+            heading = self._heading if self._heading is not None else (reference if reference is not None else point.yaw_rad)
+        else:
+            heading = math.atan2(through_water[1], through_water[0])
+            if reference is not None and math.cos(heading - reference) < math.cos(o.reverse_beyond_rad):
+                heading = _wrap(heading + math.pi)  # the plan moves on, the boat is ahead of it: astern
+        bow = np.array([math.cos(heading), math.sin(heading)])
+        speed = float(np.clip(np.dot(wanted, bow), -o.speed_limit_m_s, o.speed_limit_m_s))
+        if abs(speed) < o.min_speed_m_s and plan_speed <= o.min_speed_m_s and float(np.linalg.norm(correction)) < o.min_speed_m_s:
+            speed = 0.0
+        self._heading = heading
+        return BoatCommand(_wrap(heading), speed, None, np.array([wanted[0], wanted[1], 0.0]))
