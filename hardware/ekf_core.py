@@ -26,7 +26,6 @@ from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
-from filterpy.common import Q_continuous_white_noise
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
@@ -60,15 +59,21 @@ def chi2_threshold(probability: float, dof: int) -> float:
 def constant_velocity_model(dt_s: float, axes_psd: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """(F, Q) of a constant-velocity model with state [p_1..p_k, v_1..v_k] (positions, then
     velocities) driven by white acceleration of spectral density ``axes_psd[i]`` ((m/s^2)^2/Hz,
-    i.e. m^2/s^3) on axis i."""
+    i.e. m^2/s^3) on axis i.
+
+    Q per axis is filterpy's ``Q_continuous_white_noise(dim=2)``, q * [[dt^3/3, dt^2/2],
+    [dt^2/2, dt]], written out: it runs at every measurement of every vehicle, and building it
+    through scipy's block_diag cost a millisecond each time.
+    """
     k = len(axes_psd)
     F = np.eye(2 * k)
     F[:k, k:] = np.eye(k) * dt_s
+    psd = np.asarray(axes_psd, dtype=float)
     Q = np.zeros((2 * k, 2 * k))
-    for i, psd in enumerate(axes_psd):
-        q = Q_continuous_white_noise(dim=2, dt=dt_s, spectral_density=psd)  # [[p, pv], [pv, v]]
-        idx = (i, k + i)
-        Q[np.ix_(idx, idx)] = q
+    idx = np.arange(k)
+    Q[idx, idx] = psd * dt_s**3 / 3.0
+    Q[idx, idx + k] = Q[idx + k, idx] = psd * dt_s**2 / 2.0
+    Q[idx + k, idx + k] = psd * dt_s
     return F, Q
 
 

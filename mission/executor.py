@@ -20,7 +20,7 @@ import logging
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -142,6 +142,8 @@ class MissionExecutor:
         self._clock_rate = 1.0
         self._clock_wall = 0.0
         self._last_snapshot_v = -1e9
+        self._last_shape_v = -1e9
+        self._last_tether: TetherSnapshot | None = None
         self._triggered: list[str] = []
         self.preflight_report: PreflightReport | None = None
         self.preflight_parameters: dict[str, dict[str, float]] = {}
@@ -566,9 +568,19 @@ class MissionExecutor:
             self._commands.put(command)
 
     def _tether(self, estimates: dict) -> TetherSnapshot | None:
+        """The tether now: its chord every cycle, its catenary and clearance at the snapshot rate."""
         if estimates["asv"] is None or estimates["auv"] is None:
             return None
-        return self.tether.evaluate(estimates["asv"].position_ned, estimates["auv"].position_ned)
+        now = self._vehicle_now()
+        shape = now is None or now - self._last_shape_v >= 0.2  # 5 Hz of vehicle time
+        if shape and now is not None:
+            self._last_shape_v = now
+        tether = self.tether.evaluate(estimates["asv"].position_ned, estimates["auv"].position_ned, shape=shape)
+        if shape:
+            self._last_tether = tether
+        elif self._last_tether is not None:  # keep the last shape beside the fresh chord
+            tether = replace(tether, points_ned=self._last_tether.points_ned, clearance_m=self._last_tether.clearance_m)
+        return tether
 
     def _strayed(self, points: dict[str, PlanPoint], estimates: dict) -> str | None:
         limit = self.options.replan_deviation_m

@@ -37,16 +37,19 @@ class TetherMonitor:
         )
         self._world = plan.world
 
-    def evaluate(self, asv_ned: np.ndarray, auv_ned: np.ndarray) -> TetherSnapshot:
+    def evaluate(self, asv_ned: np.ndarray, auv_ned: np.ndarray, *, shape: bool = True) -> TetherSnapshot:
+        """The tether between the two positions. ``shape=False`` gives the chord only (cheap:
+        every cycle); the catenary and its clearance are worked out with ``shape=True``."""
         asv = np.asarray(asv_ned, dtype=float)
         auv = np.asarray(auv_ned, dtype=float)
-        shape = self._constraint.shapes(asv, auv)
-        points = shape.points[0]
         a = asv + np.asarray(self._constraint.asv_attach_ned)
         b = auv + np.asarray(self._constraint.auv_attach_ned)
         distance = float(np.linalg.norm(b - a))
         ratio = distance / self.length_m
-        clearance = float(self._world.clearance(points[1:-1]).min()) if len(points) > 2 else None
+        points = clearance = None
+        if shape:
+            points = self._constraint.shapes(asv, auv).points[0]
+            clearance = float(self._world.clearance(points[1:-1]).min()) if len(points) > 2 else None
         if ratio > 1.0:
             level = "over"
         elif ratio >= self.limits.limit_ratio:

@@ -164,3 +164,14 @@ def test_the_ahrs_is_the_heading_reference_unless_told_to_gate_it() -> None:
         # a fast turn the constant-yaw-rate model does not expect
         assert ekf.update_attitude(1.1, 0.0, 0.0, 0.8, 1.0) is expected
         assert ekf.innovations["attitude"].nis > ekf.innovations["attitude"].threshold
+
+
+def test_constant_velocity_noise_is_filterpys_white_noise_model():
+    from filterpy.common import Q_continuous_white_noise
+
+    from hardware.ekf_core import constant_velocity_model
+
+    F, Q = constant_velocity_model(0.3, (0.5, 0.2))
+    assert np.allclose(Q[np.ix_((0, 2), (0, 2))], Q_continuous_white_noise(dim=2, dt=0.3, spectral_density=0.5))
+    assert np.allclose(Q[np.ix_((1, 3), (1, 3))], Q_continuous_white_noise(dim=2, dt=0.3, spectral_density=0.2))
+    assert Q[0, 1] == Q[0, 3] == Q[1, 2] == 0.0 and F[0, 2] == F[1, 3] == 0.3

@@ -30,7 +30,7 @@ from logs.rundata import load_mcap
 from mission.recording import record_run, run_metadata
 from sitl.child import SimulatorChild, SimulatorSpec
 
-DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
+DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm", unattended_hold_s=20.0)
 
 
 def planned(scenario: str, first: str | None = None) -> PlanData:
