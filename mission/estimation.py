@@ -130,3 +130,42 @@ class RovCrossCheck(CrossCheck):
             self.ekf.update_dvl(t, report.velocity_frd_m_s, state.roll_rad or 0.0, state.pitch_rad or 0.0,
                                 state.yaw_rad or 0.0, report.fom_m_s)
         return self._judge(np.asarray(self.ekf.position_ned, dtype=float), np.asarray(self.ekf.position_std_m, dtype=float), autopilot)
+
+
+class VehicleEstimates:
+    """Both vehicles' estimates (the autopilots'), with their independent cross-checks.
+
+    The boat's check runs from the start; the ROV's once a DVL is attached and the ROV's
+    position is known (``start_rov_check``, at arming: its dead reckoning starts there).
+    """
+
+    def __init__(self, plan_origin: tuple[float, float, float], boat_surface_down_m: float) -> None:
+        self.estimators = {"asv": AutopilotEstimator(surface_down_m=boat_surface_down_m), "auv": AutopilotEstimator()}
+        self.checks: dict[str, CrossCheck] = {"asv": BoatCrossCheck(plan_origin)}
+        self.results: dict[str, CrossCheckResult | None] = {"asv": None, "auv": None}
+        self._dvl = None
+
+    def attach_dvl(self, client) -> None:
+        """A ``hardware.dvl_a50.DvlA50Client`` for the ROV's independent dead reckoning."""
+        self._dvl = client
+
+    def start_rov_check(self, state: VehicleState, now_s: float | None, clock) -> None:
+        """Start the ROV's dead reckoning at its position now (needs a DVL and a position)."""
+        if self._dvl is None or state.position_plan_ned is None or now_s is None:
+            return
+        check = RovCrossCheck(np.asarray(state.position_plan_ned, dtype=float), now_s)
+        self._dvl.subscribe(lambda report: check.on_dvl(clock.now_s(), report), kinds=("velocity",))
+        self.checks["auv"] = check
+
+    def update(self, states: dict[str, VehicleState]) -> dict[str, Kinematics | None]:
+        estimates = {v: self.estimators[v].update(states[v]) for v in states}
+        for v, check in self.checks.items():
+            self.results[v] = check.update(states[v], estimates[v])
+        return estimates
+
+    def divergence(self, vehicle: str) -> str | None:
+        """Why the autopilot's position is not to be trusted, or None."""
+        result = self.results.get(vehicle)
+        if result is None or not result.divergent:
+            return None
+        return f"autopilot {result.gap_m:.1f} m ({result.gap_sigmas:.0f} sigma) from the independent filter"

@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import logging
 import queue
-import threading
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -30,67 +29,27 @@ from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.approach import ApproachError, ApproachTrack
-from mission.estimation import AutopilotEstimator, BoatCrossCheck, CrossCheck, CrossCheckResult, RovCrossCheck
+from mission.estimation import VehicleEstimates
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
-from mission.failsafes import Action, FailsafeMonitor, FailsafeOptions, Trigger, VehicleWatch
-from mission.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint, stationary_setpoint
+from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
+from mission.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
 from mission.plan_track import PlanPoint, PlanTrack, lag_s
-from mission.preflight import Preflight, PreflightItem, PreflightOptions, PreflightReport
+from mission.mission_clock import MissionClock
+from mission.executor_options import ExecutorOptions, MissionResult
+from mission.preflight import Preflight, PreflightItem, PreflightReport
 from mission.replan import replan, yaw_or
 from mission.snapshot import vehicle_snapshot
-from mission.sync import ClockGovernor, SyncOptions
-from mission.tether_monitor import TetherLimits, TetherMonitor
+from mission.sync import ClockGovernor
+from mission.tether_monitor import TetherMonitor
+from mission.vehicle_control import VehicleControl
 
 log = logging.getLogger(__name__)
+__all__ = ["ExecutorOptions", "MissionExecutor", "MissionResult"]
 VEHICLES = ("asv", "auv")
 # confirm(gate, question) -> yes? Gates: "arm" (after preflight), "start" (both armed: fly to the
 # plan and run it), "rearm" (a vehicle its own failsafe disarmed, to resume), "disarm" (after an abort).
 Confirm = Callable[[str, str], bool]
 GATES = ("arm", "start", "rearm", "disarm")
-
-
-@dataclass(frozen=True)
-class ExecutorOptions:
-    """How a mission is flown. Times are vehicle seconds unless they say wall."""
-
-    rate_hz: float = 10.0
-    snapshot_rate_hz: float = 10.0
-    preflight: PreflightOptions = field(default_factory=PreflightOptions)
-    failsafes: FailsafeOptions = field(default_factory=FailsafeOptions)
-    sync: SyncOptions = field(default_factory=SyncOptions)
-    tether: TetherLimits = field(default_factory=TetherLimits)
-    boat: BoatGuidanceOptions = field(default_factory=BoatGuidanceOptions)
-    force_arm: bool = False
-    approach_tolerance_m: float = 0.3
-    approach_settle_s: float = 20.0
-    goal_tolerance_m: float = 0.5
-    goal_settle_s: float = 15.0
-    replan_deviation_m: float | None = 2.5
-    replan_after_s: float = 3.0
-    max_replans: int = 3
-    on_done: str = "hold"  # hold | disarm
-    hold_poll_s: float = 0.1  # wall
-    unattended_hold_s: float | None = None  # nobody to resume (demo, --yes): abort after holding this long
-
-    def __post_init__(self) -> None:
-        if not 1.0 <= self.rate_hz <= 50.0:
-            raise ValueError(f"--rate {self.rate_hz:g}: the setpoint rate must be 1-50 Hz (10 is the default)")
-        if self.on_done not in ("hold", "disarm"):
-            raise ValueError("on_done must be 'hold' or 'disarm'")
-
-
-@dataclass
-class MissionResult:
-    state: MissionState
-    reason: str
-    preflight: PreflightReport | None = None
-    replans: int = 0
-    plan_time_s: float = 0.0
-    failsafes: list[str] = field(default_factory=list)
-
-    @property
-    def completed(self) -> bool:
-        return self.state is MissionState.DONE
 
 
 class _Outcome(str):
@@ -127,20 +86,13 @@ class MissionExecutor:
         self.governor = ClockGovernor(options.sync)
         self.tether = TetherMonitor(plan, options.tether)
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
-        self.estimators = {"asv": AutopilotEstimator(surface_down_m=float(plan.position["asv"][0][2])), "auv": AutopilotEstimator()}
-        origin = (plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
-        self.cross_checks: dict[str, CrossCheck] = {"asv": BoatCrossCheck(origin)}
-        self._checks: dict[str, CrossCheckResult | None] = {v: None for v in VEHICLES}
-        self._dvl = None
+        self.estimates = VehicleEstimates((plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"]),
+                                          float(plan.position["asv"][0][2]))
         self.boat_guidance = BoatGuidance(options.boat)
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
-        self._expect = {v: {"guided": False, "armed": False} for v in VEHICLES}
-        self._clock_lock = threading.Lock()
-        self._mission_v: float | None = None
-        self._clock_ref: str | None = None
-        self._clock_reading: float | None = None
-        self._clock_rate = 1.0
-        self._clock_wall = 0.0
+        self.clock = MissionClock(adapters, wall_clock)
+        self.control = VehicleControl(adapters, self._event, options.failsafes, wall_clock)
+        self._expect = self.control.expect
         self._last_snapshot_v = -1e9
         self._last_shape_v = -1e9
         self._last_tether: TetherSnapshot | None = None
@@ -193,29 +145,7 @@ class MissionExecutor:
     # ------------------------------------------------------------------ events and state
 
     def _vehicle_now(self) -> float | None:
-        """The mission's vehicle time [s]: continuous and never going back, advanced by the ROV's
-        clock (the boat's when the ROV is not heard; the wall clock at the last rate when neither is)."""
-        with self._clock_lock:
-            wall = self._wall()
-            readings = {}
-            for vehicle in ("auv", "asv"):
-                link = self.adapters[vehicle].link
-                readings[vehicle] = link.clock.now_s() if link.connected and link.clock.known else None
-            ref = "auv" if readings["auv"] is not None else ("asv" if readings["asv"] is not None else None)
-            if self._mission_v is None:
-                if ref is None:
-                    return None
-                self._mission_v = readings[ref]
-            elif ref is not None and ref == self._clock_ref and self._clock_reading is not None:
-                self._mission_v += max(0.0, readings[ref] - self._clock_reading)
-            else:  # switching clocks, or none heard: carry on at the last rate
-                self._mission_v += max(0.0, (wall - self._clock_wall) * self._clock_rate)
-            self._clock_ref = ref
-            self._clock_reading = readings[ref] if ref is not None else None
-            if ref is not None:
-                self._clock_rate = self.adapters[ref].link.clock.rate
-            self._clock_wall = wall
-            return self._mission_v
+        return self.clock.now_s()
 
     def _event(self, kind: str, text: str, level: str = "info", vehicle: str | None = None, **data) -> None:
         event = MissionEvent(self._unix(), kind, text, level, vehicle, self._vehicle_now(), data)
@@ -237,19 +167,7 @@ class MissionExecutor:
     def attach_dvl(self, client) -> None:
         """Use a DVL (``hardware.dvl_a50.DvlA50Client``) for the ROV's independent dead reckoning;
         it starts at the ROV's position when the vehicles are armed."""
-        self._dvl = client
-
-    def _start_rov_check(self) -> None:
-        if self._dvl is None:
-            return
-        state = self.adapters["auv"].state()
-        now = self.adapters["auv"].link.clock.now_s()
-        if state.position_plan_ned is None or now is None:
-            return
-        check = RovCrossCheck(np.asarray(state.position_plan_ned, dtype=float), now)
-        clock = self.adapters["auv"].link.clock
-        self._dvl.subscribe(lambda report: check.on_dvl(clock.now_s(), report), kinds=("velocity",))
-        self.cross_checks["auv"] = check
+        self.estimates.attach_dvl(client)
 
     def attach_frames(self) -> None:
         """Publish every MAVLink frame of both links on the bus (for the run log)."""
@@ -349,26 +267,15 @@ class MissionExecutor:
     # ------------------------------------------------------------------ arming
 
     def _arm_both(self) -> str | None:
-        """GUIDED and armed on both, or None after disarming whatever was armed and a reason."""
+        """GUIDED and armed on both (or None after disarming whatever was armed, and why not)."""
         self._set_state(MissionState.ARMING, "GUIDED and arming both vehicles")
-        for vehicle in ("asv", "auv"):
-            adapter = self.adapters[vehicle]
-            result = adapter.set_mode("GUIDED")
-            self._event("arming", str(result), "info" if result.ok else "error", vehicle)
-            if not result.ok:
-                self._disarm_all()
-                return f"{vehicle} refused GUIDED: {result}"
-            self._expect[vehicle]["guided"] = True
-        for vehicle in ("auv", "asv"):
-            adapter = self.adapters[vehicle]
-            result = adapter.arm(force=self.options.force_arm)
-            self._event("arming", str(result), "info" if result.ok else "error", vehicle)
-            if not result.ok:
-                self._disarm_all()
-                return f"{vehicle} refused to arm: {result}; nothing was moved"
-            self._expect[vehicle]["armed"] = True
+        problem = self.control.arm_both(force=self.options.force_arm)
+        if problem is not None:
+            return problem
+        for vehicle in VEHICLES:
             self._hold_here(vehicle)
-        self._start_rov_check()
+        rov = self.adapters["auv"]
+        self.estimates.start_rov_check(rov.state(), rov.link.clock.now_s(), rov.link.clock)
         return None
 
     def _hold_here(self, vehicle: str) -> None:
@@ -379,48 +286,17 @@ class MissionExecutor:
         self._send(vehicle, PlanPoint(np.asarray(state.position_plan_ned, dtype=float), np.zeros(3), yaw_or(state.yaw_rad, 0.0)), 0.0, None, 0.0)
 
     def _disarm_all(self) -> None:
-        for vehicle, adapter in self.adapters.items():
-            self._expect[vehicle] = {"guided": False, "armed": False}
-            if adapter.state().armed:
-                self._event("arming", str(adapter.disarm()), "info", vehicle)
+        self.control.disarm_all()
 
     def _rearm_for_resume(self) -> str | None:
-        for vehicle in ("asv", "auv"):
-            adapter = self.adapters[vehicle]
-            if not adapter.link.connected:
-                return f"no link to {vehicle}"
-            result = adapter.set_mode("GUIDED")
-            self._event("command", str(result), "info" if result.ok else "error", vehicle)
-            if not result.ok:
-                return str(result)
-            self._expect[vehicle]["guided"] = True
-        for vehicle in ("auv", "asv"):
-            adapter = self.adapters[vehicle]
-            if not adapter.state().armed:
-                if not self._ask("rearm", f"{vehicle} is disarmed. Arm it again to resume?"):
-                    return f"{vehicle} stays disarmed (not confirmed)"
-                result = adapter.arm(force=self.options.force_arm)
-                self._event("arming", str(result), "info" if result.ok else "error", vehicle)
-                if not result.ok:
-                    return str(result)
-            self._expect[vehicle]["armed"] = True
-        self.failsafes.reset()
-        return None
-
-    # ------------------------------------------------------------------ flying
+        problem = self.control.rearm(self._ask, force=self.options.force_arm)
+        if problem is None:
+            self.failsafes.reset()
+        return problem
 
     def _estimates(self) -> tuple[dict, dict]:
         states = {v: self.adapters[v].state() for v in VEHICLES}
-        estimates = {v: self.estimators[v].update(states[v]) for v in VEHICLES}
-        for v, check in self.cross_checks.items():
-            self._checks[v] = check.update(states[v], estimates[v])
-        return states, estimates
-
-    def _divergence(self, vehicle: str) -> str | None:
-        check = self._checks.get(vehicle)
-        if check is None or not check.divergent:
-            return None
-        return f"autopilot {check.gap_m:.1f} m ({check.gap_sigmas:.0f} sigma) from the independent filter"
+        return states, self.estimates.update(states)
 
     def _approach_and_fly(self) -> _Outcome:
         states, estimates = self._estimates()
@@ -526,7 +402,7 @@ class MissionExecutor:
                         strayed_since = None
                 else:
                     strayed_since = None
-            self._publish_snapshot(points=points, estimates=estimates, states=states, tether=tether, lags=lags, rate=rate, plan_t=t, track=track)
+            self._publish_snapshot(estimates=estimates, states=states, tether=tether, lags=lags, rate=rate, in_plan=isinstance(track, PlanTrack))
             if t >= track.duration_s - 1e-9:
                 ended_at = ended_at if ended_at is not None else now_v
                 tolerance = o.approach_tolerance_m if approach else o.goal_tolerance_m
@@ -544,7 +420,7 @@ class MissionExecutor:
     def _wait_tick(self, next_v: float) -> None:
         """Sleep until the vehicle clock reaches ``next_v`` (bounded, in wall time)."""
         now_v = self._vehicle_now()
-        rate = max(self._clock_rate, 1e-3)
+        rate = max(self.clock.rate, 1e-3)
         if now_v is None:
             self._sleep(0.01)
             return
@@ -555,17 +431,6 @@ class MissionExecutor:
             return self._commands.get_nowait()
         except queue.Empty:
             return None
-
-    def _drain_command(self, name: str) -> None:
-        kept = []
-        while True:
-            command = self._next_command()
-            if command is None:
-                break
-            if command != name:
-                kept.append(command)
-        for command in kept:
-            self._commands.put(command)
 
     def _tether(self, estimates: dict) -> TetherSnapshot | None:
         """The tether now: its chord every cycle, its catenary and clearance at the snapshot rate."""
@@ -596,20 +461,26 @@ class MissionExecutor:
 
     # ------------------------------------------------------------------ failsafes and holds
 
-    def _check_failsafes(self, states, estimates, tether, now_v: float, *, approach: bool = False) -> Trigger | None:
-        """The failsafes that just fired (each an event); the first that acts. On the approach the
-        geofence and the tether are not judged: the vehicles are on their way back from wherever
-        they drifted, on legs already checked clear."""
+    def _check_failsafes(self, states, estimates, tether, now_v: float, *, approach: bool = False, holding: bool = False) -> Trigger | None:
+        """The failsafes that just fired, each an event; the first that acts (None while holding:
+        they are reported, the vehicles already hold). On the approach the geofence and the tether
+        are not judged: the vehicles are on their way back from wherever they drifted, on legs
+        already checked clear."""
         watches = {}
         for v in VEHICLES:
             link = self.adapters[v].link
-            watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"], self._expect[v]["armed"],
-                                      link.silence_wall_s(), self._divergence(v))
+            watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"] and not holding,
+                                      self._expect[v]["armed"], link.silence_wall_s(), self.estimates.divergence(v))
         first_acting = None
         for trigger in self.failsafes.check(watches, tether, now_v):
             if approach and trigger.kind in ("geofence", "tether"):
                 continue
             self._triggered.append(trigger.text)
+            if holding:
+                self._event("failsafe", f"{trigger.text} (while holding)", "warning", trigger.vehicle, failsafe=trigger.kind)
+                if trigger.kind == "disarmed":  # its own failsafe disarmed it: resuming will ask to re-arm
+                    self._expect[trigger.vehicle]["armed"] = False
+                continue
             self._event("failsafe", f"{trigger.text}: {trigger.action.value}", "warning" if trigger.action is Action.WARN else "critical",
                         trigger.vehicle, failsafe=trigger.kind, action=trigger.action.value)
             if trigger.action is not Action.WARN and first_acting is None:
@@ -625,41 +496,10 @@ class MissionExecutor:
         self._safe_hold(trigger.text, surface_rov=trigger.action is Action.SURFACE)
         return HOLD
 
-    def _reachable(self, vehicle: str) -> bool:
-        link = self.adapters[vehicle].link
-        silence, silence_wall = link.silence_vehicle_s(), link.silence_wall_s()
-        o = self.options.failsafes
-        return link.connected and silence is not None and (silence <= o.link_loss_s or silence_wall <= o.link_loss_min_wall_s)
-
     def _safe_hold(self, reason: str, *, surface_rov: bool = False, level: str = "warning") -> None:
-        """Both vehicles into their hold modes at once (each reachable one), in parallel; each
-        vehicle's result is an event the moment it is known."""
-        started = self._wall()
-        results: dict[str, str] = {}
-
-        def hold(vehicle: str) -> None:
-            adapter = self.adapters[vehicle]
-            result = adapter.surface() if surface_rov and isinstance(adapter, ArduSubAdapter) else adapter.hold()
-            results[vehicle] = str(result)
-            self._event("hold", f"{result} ({reason})", level if result.ok else "error", vehicle, ok=result.ok, reason=reason)
-
-        threads = []
-        for vehicle in VEHICLES:
-            self._expect[vehicle]["guided"] = False
-            if self._reachable(vehicle):
-                threads.append(threading.Thread(target=hold, args=(vehicle,), daemon=True))
-            else:
-                results[vehicle] = "unreachable: its own failsafes act"
-                self._event("hold", f"{vehicle} unreachable ({reason}): it keeps its last target until its own failsafes act",
-                            "warning", vehicle, ok=False, reason=reason)
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join(timeout=5.0)
+        """Both vehicles into their hold modes at once (each reachable one)."""
+        self.control.hold_both(reason, surface_rov=surface_rov, level=level)
         self._paused = False
-        took = self._wall() - started
-        self._event("hold", f"both hold ({reason}) in {took:.2f} s: " + "; ".join(f"{v}: {r}" for v, r in results.items()),
-                    level, None, reason=reason, wall_s=took)
         self._set_state(MissionState.HOLDING, reason)
 
     def _wait_in_hold(self) -> str:
@@ -677,20 +517,10 @@ class MissionExecutor:
                 self._event("command", f"nobody resumed within {limit:g} s of holding: abort", "warning")
                 return "abort"
             states, estimates = self._estimates()
-            now_v = self._vehicle_now()
             tether = self._tether(estimates)
-            if now_v is not None:
-                watches = {v: VehicleWatch(states[v], estimates[v], self.adapters[v].link.silence_vehicle_s(), False, self._expect[v]["armed"],
-                                           self.adapters[v].link.silence_wall_s()) for v in VEHICLES}
-                for trigger in self.failsafes.check(watches, tether, now_v):
-                    self._triggered.append(trigger.text)
-                    self._event("failsafe", f"{trigger.text} (while holding)", "warning", trigger.vehicle, failsafe=trigger.kind)
-                    if trigger.kind == "disarmed":
-                        self._expect[trigger.vehicle]["armed"] = False
-                for kind, vehicle in self.failsafes.cleared:
-                    self._event("failsafe", f"{kind} failsafe cleared" + (f" on {vehicle}" if vehicle else ""), "info", vehicle, failsafe=kind, cleared=True)
-            points = {v: self._track.at(v, self._t_plan) for v in VEHICLES}
-            self._publish_snapshot(points=points, estimates=estimates, states=states, tether=tether, rate=0.0, plan_t=self._t_plan, track=self._track)
+            if now is not None:
+                self._check_failsafes(states, estimates, tether, now, holding=True)
+            self._publish_snapshot(estimates=estimates, states=states, tether=tether, rate=0.0)
             self._sleep(self.options.hold_poll_s)
 
     def _abort(self) -> MissionResult:
@@ -743,9 +573,9 @@ class MissionExecutor:
 
     # ------------------------------------------------------------------ snapshots
 
-    def _publish_snapshot(self, *, points: dict | None = None, estimates: dict | None = None, states: dict | None = None,
-                          tether: TetherSnapshot | None = None, lags: dict | None = None, rate: float | None = None,
-                          plan_t: float | None = None, track: PlanTrack | ApproachTrack | None = None, force: bool = False) -> None:
+    def _publish_snapshot(self, *, estimates: dict | None = None, states: dict | None = None, tether: TetherSnapshot | None = None,
+                          lags: dict | None = None, rate: float | None = None, in_plan: bool = True, force: bool = False) -> None:
+        """The whole picture on the bus, at most ``snapshot_rate_hz`` of vehicle time (``force``: now)."""
         now_v = self._vehicle_now()
         if not force and now_v is not None and now_v - self._last_snapshot_v < 1.0 / self.options.snapshot_rate_hz:
             return
@@ -753,21 +583,16 @@ class MissionExecutor:
         if states is None or estimates is None:
             states, estimates = self._estimates()
             tether = self._tether(estimates)
-        plan_t = self._t_plan if plan_t is None else plan_t
-        in_plan = track is None or isinstance(track, PlanTrack)
-        plan_points = {v: self._track.at(v, self._t_plan) for v in VEHICLES}
         lags = lags or {}
         vehicles = {}
         for v in VEHICLES:
-            progress = None if v not in lags or not in_plan else self._t_plan - lags[v]
-            vehicles[v] = vehicle_snapshot(self.adapters[v], states[v], estimates[v], self._setpoints[v], plan_points[v], progress,
-                                           check=self._checks.get(v))
+            progress = self._t_plan - lags[v] if v in lags and in_plan else None
+            vehicles[v] = vehicle_snapshot(self.adapters[v], states[v], estimates[v], self._setpoints[v], self._track.at(v, self._t_plan),
+                                           progress, check=self.estimates.results.get(v))
         skew = abs(lags["asv"] - lags["auv"]) if "asv" in lags and "auv" in lags and in_plan else None
-        snapshot = MissionSnapshot(
+        self.bus.publish_snapshot(MissionSnapshot(
             log_time_s=self._unix(), vehicle_time_s=now_v, plan_id=self._track.plan_id, plan_time_s=self._t_plan,
             plan_duration_s=self._track.duration_s, clock_rate=self.governor.rate if rate is None else rate,
             state=self._state, reason=self._reason or self.governor.reason, waypoint_index=self._track.waypoint_index(self._t_plan),
             waypoint_count=self._track.waypoint_count, skew_s=skew, replans=self.replans, vehicles=vehicles, tether=tether,
-        )
-        self.bus.publish_snapshot(snapshot)
-
+        ))

@@ -54,6 +54,7 @@ class BoatGuidanceOptions:
     current_time_constant_s: float = 3.0
     max_current_m_s: float = 0.6
     reverse_beyond_rad: float = math.radians(110.0)
+    max_intercept_rad: float = math.radians(70.0)
     station_correction_m_s: float = 0.15  # on a wait, corrections below this do not turn the boat
     max_correction_m_s: float = 0.4
     min_speed_m_s: float = 0.04
@@ -139,8 +140,11 @@ class BoatGuidance:
             heading = self._heading if self._heading is not None else (reference if reference is not None else point.yaw_rad)
         else:
             heading = math.atan2(through_water[1], through_water[0])
-            if reference is not None and math.cos(heading - reference) < math.cos(o.reverse_beyond_rad):
-                heading = _wrap(heading + math.pi)  # the plan moves on, the boat is ahead of it: astern
+            if reference is not None:
+                if math.cos(heading - reference) < math.cos(o.reverse_beyond_rad):
+                    heading = _wrap(heading + math.pi)  # the plan moves on, the boat is ahead of it: astern
+                off = _wrap(heading - reference)  # the bow never more than max_intercept_rad off the path
+                heading = _wrap(reference + max(-o.max_intercept_rad, min(o.max_intercept_rad, off)))
         bow = np.array([math.cos(heading), math.sin(heading)])
         speed = float(np.clip(np.dot(wanted, bow), -o.speed_limit_m_s, o.speed_limit_m_s))
         if abs(speed) < o.min_speed_m_s and plan_speed <= o.min_speed_m_s and float(np.linalg.norm(correction)) < o.min_speed_m_s:

@@ -11,7 +11,7 @@ from mission.events import EventBus, Kinematics, MissionEvent, MissionSnapshot, 
 CONTRACT_KEYS = {"log_time_s", "vehicle_time_s", "plan_id", "plan_time_s", "plan_duration_s", "clock_rate", "state", "reason",
                  "waypoint_index", "waypoint_count", "skew_s", "replans", "vehicles", "tether"}
 VEHICLE_KEYS = {"estimate", "autopilot", "setpoint", "plan", "deviation_ned_m", "progress_s", "link", "mode", "armed", "battery_pct",
-                "battery_v", "gps_fix", "dvl_lock", "depth_m", "ekf_ok"}
+                "battery_v", "gps_fix", "dvl_lock", "depth_m", "ekf_ok", "check"}
 
 
 def snapshot(i=0):

@@ -34,9 +34,21 @@ def test_boat_behind_speeds_up_ahead_backs_off():
     assert ahead.heading_rad == pytest.approx(math.pi / 2, abs=0.01), "reversing keeps the bow on the path's heading"
 
 
-def test_boat_beside_its_path_turns_toward_it():
+def test_boat_beside_its_path_turns_toward_it_at_most_at_the_intercept_angle():
     left = BoatGuidance().command(EAST, 1.0, at(0.5, 0.0), 0.1)  # north of an eastward path: turn right (south)
-    assert math.pi / 2 < left.heading_rad < math.pi / 2 + math.radians(50.01)
+    assert math.pi / 2 < left.heading_rad <= math.pi / 2 + math.radians(70.0) + 1e-9
+    near = BoatGuidance().command(EAST, 1.0, at(0.05, 0.0), 0.1)
+    assert math.pi / 2 < near.heading_rad < left.heading_rad
+
+
+def test_boat_learns_a_cross_current_and_crabs_into_it():
+    guidance = BoatGuidance()
+    # sailing east on the path, pushed south by a 0.2 m/s current: its ground velocity has a southward part
+    drifting = Kinematics(np.zeros(3), np.array([-0.2, 0.3, 0.0]), math.pi / 2)
+    for _ in range(200):
+        cmd = guidance.command(EAST, 1.0, drifting, 0.1)
+    assert np.allclose(guidance.current_ned_m_s, [-0.2, 0.0], atol=0.02)
+    assert cmd.heading_rad < math.pi / 2 - math.radians(20), "the bow turned north, into the current"
 
 
 def test_boat_at_rest_on_its_point_keeps_its_heading():

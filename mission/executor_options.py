@@ -1,0 +1,56 @@
+"""How a mission is flown (``ExecutorOptions``) and how it ended (``MissionResult``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from mission.events import MissionState
+from mission.failsafes import FailsafeOptions
+from mission.guidance import BoatGuidanceOptions
+from mission.preflight import PreflightOptions, PreflightReport
+from mission.sync import SyncOptions
+from mission.tether_monitor import TetherLimits
+
+
+@dataclass(frozen=True)
+class ExecutorOptions:
+    """How a mission is flown. Times are vehicle seconds unless they say wall."""
+
+    rate_hz: float = 10.0
+    snapshot_rate_hz: float = 10.0
+    preflight: PreflightOptions = field(default_factory=PreflightOptions)
+    failsafes: FailsafeOptions = field(default_factory=FailsafeOptions)
+    sync: SyncOptions = field(default_factory=SyncOptions)
+    tether: TetherLimits = field(default_factory=TetherLimits)
+    boat: BoatGuidanceOptions = field(default_factory=BoatGuidanceOptions)
+    force_arm: bool = False
+    approach_tolerance_m: float = 0.3
+    approach_settle_s: float = 20.0
+    goal_tolerance_m: float = 0.5
+    goal_settle_s: float = 15.0
+    replan_deviation_m: float | None = 2.5
+    replan_after_s: float = 3.0
+    max_replans: int = 3
+    on_done: str = "hold"  # hold | disarm
+    hold_poll_s: float = 0.1  # wall
+    unattended_hold_s: float | None = None  # nobody to resume (demo, --yes): abort after holding this long
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.rate_hz <= 50.0:
+            raise ValueError(f"--rate {self.rate_hz:g}: the setpoint rate must be 1-50 Hz (10 is the default)")
+        if self.on_done not in ("hold", "disarm"):
+            raise ValueError("on_done must be 'hold' or 'disarm'")
+
+
+@dataclass
+class MissionResult:
+    state: MissionState
+    reason: str
+    preflight: PreflightReport | None = None
+    replans: int = 0
+    plan_time_s: float = 0.0
+    failsafes: list[str] = field(default_factory=list)
+
+    @property
+    def completed(self) -> bool:
+        return self.state is MissionState.DONE
