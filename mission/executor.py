@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import queue
+import threading
 import time
 from dataclasses import replace
 from typing import Callable
@@ -101,6 +102,8 @@ class MissionExecutor:
         self.preflight_parameters: dict[str, dict[str, float]] = {}
         self.result: MissionResult | None = None
         self._returning = False
+        self._new_obstacles: list = []
+        self._obstacles_lock = threading.Lock()
         for vehicle, adapter in adapters.items():
             adapter.on_statustext(lambda text, v=vehicle: self._on_statustext(v, text))
             adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot") else "info", v))
@@ -121,6 +124,16 @@ class MissionExecutor:
 
     def return_to_start(self) -> None:
         self._commands.put("return")
+
+    def report_obstacle(self, obstacle: dict) -> None:
+        """An obstacle seen during the mission (a scenario-file obstacle table: box, cylinder or
+        sphere, plan-frame metres): the executor replans around it from where both are."""
+        from coralguide.obstacles import obstacle_from_dict
+
+        parsed = obstacle_from_dict(obstacle)  # a bad description fails here, in the caller's thread
+        with self._obstacles_lock:
+            self._new_obstacles.append(parsed)
+        self._commands.put("obstacle")
 
     def interrupt(self) -> None:
         """Ctrl-C: both hold; what next is the operator's call (resume, abort, return)."""
@@ -377,6 +390,11 @@ class MissionExecutor:
                     return RETURN
                 elif command == "stop":
                     return STOP
+                elif command == "obstacle" and not approach:
+                    with self._obstacles_lock:
+                        seen, self._new_obstacles = self._new_obstacles, []
+                    if self._replan_to(f"{len(seen)} obstacle(s) reported", extra_obstacles=seen):
+                        return REPLAN
             elif command == "resume" and self._paused:
                 self._paused = False
                 self._set_state(MissionState.APPROACH if approach else MissionState.RUNNING, "resumed by the operator")
@@ -541,24 +559,24 @@ class MissionExecutor:
 
     # ------------------------------------------------------------------ replanning
 
-    def _replan_to(self, why: str, *, goals: dict[str, np.ndarray] | None = None) -> bool:
+    def _replan_to(self, why: str, *, goals: dict[str, np.ndarray] | None = None, extra_obstacles: list | None = None) -> bool:
         _, estimates = self._estimates()
         if any(estimates[v] is None for v in VEHICLES):
             return False
         starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in VEHICLES}
         yaws = {v: yaw_or(estimates[v].yaw_rad, self._track.start_yaw(v)) for v in VEHICLES}
         plan_id = self._track.plan_id + 1
-        self._event("replan", f"replanning ({why})", "warning", plan_id=plan_id)
+        self._event("info", f"replanning ({why})", "warning", plan_id=plan_id)  # "replan" events count the replans (RFRQ)
         try:
-            data = replan(self._track.plan, starts, yaws, goals=goals, plan_id=plan_id)
+            data = replan(self._track.plan, starts, yaws, goals=goals, extra_obstacles=extra_obstacles or (), plan_id=plan_id)
         except Exception as exc:  # noqa: BLE001 - the planner's error is reported, the mission holds
-            self._event("replan", f"replan failed: {exc}", "error", plan_id=plan_id)
+            self._event("info", f"replan failed: {exc}", "error", plan_id=plan_id)
             return False
         self._track = PlanTrack(data, plan_id)
         self.tether = TetherMonitor(data, self.options.tether)
         self._t_plan = 0.0
         self.replans += 1
-        self._event("replan", f"plan {plan_id}: {self._track.duration_s:.1f} s, {self._track.waypoint_count} waypoints", "info",
+        self._event("replan", f"plan {plan_id} ({why}): {self._track.duration_s:.1f} s, {self._track.waypoint_count} waypoints", "info",
                     plan_id=plan_id, plan=data.raw)
         return True
 
