@@ -53,9 +53,8 @@ class BoatGuidanceOptions:
     max_integral_m_s: float = 0.15
     current_time_constant_s: float = 3.0
     max_current_m_s: float = 0.6
-    reverse_beyond_rad: float = math.radians(110.0)
     max_intercept_rad: float = math.radians(70.0)
-    station_correction_m_s: float = 0.15  # on a wait, corrections below this do not turn the boat
+    astern_below_m_s: float = 0.08  # the wanted ground speed along the path below which the boat backs up
     max_correction_m_s: float = 0.4
     min_speed_m_s: float = 0.04
     speed_limit_m_s: float = 1.2
@@ -83,6 +82,7 @@ class BoatGuidance:
         self._integral = np.zeros(2)
         self._current = np.zeros(2)
         self._heading: float | None = None
+        self._astern = False
 
     @property
     def current_ned_m_s(self) -> np.ndarray:
@@ -92,6 +92,7 @@ class BoatGuidance:
     def reset(self) -> None:
         self._integral = np.zeros(2)
         self._heading = None
+        self._astern = False
 
     def _observe_current(self, estimate: Kinematics, dt_s: float) -> None:
         if estimate.velocity_ned is None or estimate.yaw_rad is None or dt_s <= 0:
@@ -126,28 +127,31 @@ class BoatGuidance:
                 correction *= o.max_correction_m_s / size
             correction = correction + self._integral
         wanted = v_plan + correction
-        through_water = wanted - self._current
         plan_speed = float(np.linalg.norm(v_plan))
-        reference = math.atan2(v_plan[1], v_plan[0]) if plan_speed > o.min_speed_m_s else None
         current = float(np.linalg.norm(self._current))
-        if reference is None and float(np.linalg.norm(correction)) < o.station_correction_m_s:
-            # waiting: the bow into the current (or kept), small corrections ahead or astern, no pivoting
-            if current > o.min_speed_m_s:
-                heading = math.atan2(-self._current[1], -self._current[0])
-            else:
-                heading = self._heading if self._heading is not None else point.yaw_rad
-        elif float(np.linalg.norm(through_water)) < o.min_speed_m_s:
-            heading = self._heading if self._heading is not None else (reference if reference is not None else point.yaw_rad)
+        if plan_speed > o.min_speed_m_s:
+            reference = math.atan2(v_plan[1], v_plan[0])
+        elif current > o.min_speed_m_s:
+            reference = math.atan2(-self._current[1], -self._current[0])  # waiting: the bow into the current
         else:
-            heading = math.atan2(through_water[1], through_water[0])
-            if reference is not None:
-                if math.cos(heading - reference) < math.cos(o.reverse_beyond_rad):
-                    heading = _wrap(heading + math.pi)  # the plan moves on, the boat is ahead of it: astern
-                off = _wrap(heading - reference)  # the bow never more than max_intercept_rad off the path
-                heading = _wrap(reference + max(-o.max_intercept_rad, min(o.max_intercept_rad, off)))
+            reference = self._heading if self._heading is not None else point.yaw_rad
+        ref = np.array([math.cos(reference), math.sin(reference)])
+        ref_across = np.array([-ref[1], ref[0]])
+        along = float(np.dot(wanted, ref))
+        # ahead or astern is decided over the ground, with some hysteresis, never by the current
+        if self._astern:
+            self._astern = along < o.min_speed_m_s
+        else:
+            self._astern = along < -o.astern_below_m_s
+        direction = -1.0 if self._astern else 1.0
+        # the crab angle: steer for the wanted velocity *through the water*
+        through_water = wanted - self._current
+        along_w = float(np.dot(through_water, ref)) * direction
+        across_w = float(np.dot(through_water, ref_across))
+        steer = math.atan2(across_w * direction, max(along_w, o.min_speed_m_s)) if (abs(along_w) + abs(across_w)) > o.min_speed_m_s else 0.0
+        steer = max(-o.max_intercept_rad, min(o.max_intercept_rad, steer))
+        heading = _wrap(reference + steer)
         bow = np.array([math.cos(heading), math.sin(heading)])
         speed = float(np.clip(np.dot(wanted, bow), -o.speed_limit_m_s, o.speed_limit_m_s))
-        if abs(speed) < o.min_speed_m_s and plan_speed <= o.min_speed_m_s and float(np.linalg.norm(correction)) < o.min_speed_m_s:
-            speed = 0.0
         self._heading = heading
         return BoatCommand(_wrap(heading), speed, None, np.array([wanted[0], wanted[1], 0.0]))
