@@ -24,6 +24,7 @@ from typing import Protocol
 
 _MAX_DATAGRAM = 65535
 _TCP_READ = 65536
+_SEND_TIMEOUT_S = 0.2
 DEFAULT_BAUD = 115200
 
 
@@ -171,7 +172,9 @@ class TcpTransport:
     def _connect(self) -> None:
         sock = socket.create_connection((self.spec.host, self.spec.port), timeout=self._connect_timeout_s)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        sock.setblocking(False)
+        # reads wait in select(); a write may wait this long for a full send buffer, so a frame is
+        # never cut in half on the wire (a non-blocking sendall can send part of it and give up)
+        sock.settimeout(_SEND_TIMEOUT_S)
         self._sock = sock
 
     @property
@@ -187,7 +190,7 @@ class TcpTransport:
             return b""
         try:
             data = sock.recv(_TCP_READ)
-        except (BlockingIOError, InterruptedError):
+        except (BlockingIOError, InterruptedError, socket.timeout):
             return b""
         except OSError as exc:
             self._drop()
@@ -203,8 +206,9 @@ class TcpTransport:
             raise LinkClosed(f"{self.spec.text}: not connected")
         try:
             sock.sendall(data)
-        except BlockingIOError:
-            pass  # the peer is not reading: drop, as a full serial port would
+        except (BlockingIOError, socket.timeout):
+            # the peer has not read for a while: the frame may be cut, and the peer's parser resyncs
+            pass
         except OSError as exc:
             self._drop()
             raise LinkClosed(f"{self.spec.text}: {exc}") from None
