@@ -4,6 +4,8 @@ are shared with the hardware and mission tests, which fly the same built-in simu
 import sys
 from pathlib import Path
 
+# Appended, never prepended: tests/coralguide, tests/sitl ... have no __init__.py and
+# would otherwise shadow the packages they test as namespace packages.
 for folder in (Path(__file__).parent / "sitl", Path(__file__).parent):
     if str(folder) not in sys.path:
-        sys.path.insert(0, str(folder))
+        sys.path.append(str(folder))
