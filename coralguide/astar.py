@@ -43,12 +43,15 @@ def astar(
     key: Callable[[S], Hashable] = lambda s: s,  # type: ignore[assignment,return-value]
     finish: Callable[[S], tuple[float, Any] | None] | None = None,
     max_expansions: int = 200_000,
+    defer_finish: bool = False,
 ) -> SearchResult[S]:
     """Least-cost path from ``start`` to a goal state.
 
     ``successors(s)`` yields ``(next_state, step_cost, payload)``; the payload (for
     example the sampled geometry of the motion) is returned with the path. States
     with equal ``key`` are merged (the closed set is keyed, as in Hybrid A*).
+    ``defer_finish``: successful shots compete in the frontier at their total cost
+    instead of ending the search at once.
     """
     counter = itertools.count()
     start_key = key(start)
@@ -60,8 +63,13 @@ def astar(
     closed: set[Hashable] = set()
     expansions = 0
     exhausted = False
+    # Deferred shots: the connection's end as a frontier entry of its true total cost.
+    shots: dict[int, tuple[Hashable, Any]] = {}
     while frontier:
-        _, _, _, cost, state = heapq.heappop(frontier)
+        _, _, tag, cost, state = heapq.heappop(frontier)
+        if tag in shots:
+            k_from, payload = shots[tag]
+            return _unwind(parent, k_from, cost, expansions, payload)
         k = key(state)
         if k in closed:
             continue
@@ -72,7 +80,12 @@ def astar(
         if finish is not None:
             shot = finish(state)
             if shot is not None:
-                return _unwind(parent, k, cost + shot[0], expansions, shot[1])
+                if not defer_finish:
+                    return _unwind(parent, k, cost + shot[0], expansions, shot[1])
+                tag = next(counter)
+                shots[tag] = (k, shot[1])
+                total = cost + shot[0]
+                heapq.heappush(frontier, (total, -total, tag, total, state))
         if expansions >= max_expansions:
             exhausted = True  # this state's successors were never generated
             break
@@ -85,6 +98,11 @@ def astar(
                 g[nk] = ng
                 parent[nk] = (k, nxt, payload)
                 heapq.heappush(frontier, (ng + heuristic(nxt), -ng, next(counter), ng, nxt))
+    if shots:
+        # Out of budget with shots waiting: the cheapest of them is the answer.
+        entry = min((e for e in frontier if e[2] in shots), key=lambda e: e[3])
+        k_from, payload = shots[entry[2]]
+        return _unwind(parent, k_from, entry[3], expansions, payload)
     reason = "search budget exhausted" if exhausted else "no path exists"
     raise SearchFailed(f"{reason} after {expansions} expansions", expansions)
 

@@ -9,6 +9,13 @@ its end and midway (within reach, clear of obstacles and the seabed, vehicles ap
 The cost is the transition's duration at the vehicles' top speeds plus a weighted
 follower path length, so the result is a fast, short, synchronized pairing in which
 the leader waits when the follower cannot keep up, never a tether violation.
+
+The search ends with a checked connection onto the follower's goal. It may come
+before the leader's last waypoint: the follower then parks at its goal while the
+leader walks on, allowed from the leader waypoint on where every later pair is
+feasible with the follower parked. A boat's connection (a Dubins path) competes in
+the frontier at its true cost rather than ending the search at once, so a boat that
+passed its goal does not loop back onto it when a direct approach exists.
 """
 
 from __future__ import annotations
@@ -161,9 +168,18 @@ def pair_follower(
         # it the search expands every (cell, k) combination of a plateau.
         return settings.heuristic_weight * (max(remaining[k] / v1, d2 / v2) + w * d2 / v2) + settings.progress_tiebreak * remaining[k] / v1
 
+    # The follower may reach its goal before the leader ends: it then waits there while
+    # the leader goes on, which is allowed from leader waypoint k on when every later
+    # pair (and each move's midpoint) is feasible with the follower parked at its goal.
+    parked = np.repeat(goal[None], last + 1, 0)
+    park_ok = pairs_ok(lead, parked)
+    if last > 0:
+        park_ok[:-1] &= pairs_ok(0.5 * (lead[:-1] + lead[1:]), parked[:-1])
+    park_from = np.logical_and.accumulate(park_ok[::-1])[::-1]
+
     def finish(state):
         s2, k = state
-        if k != last:
+        if not park_from[k]:
             return None
         if isinstance(follower, ArcMotion):
             shot = follower.connect(s2, goal, follower_goal_yaw_rad, reach_m=8.0 * follower.step)
@@ -172,10 +188,10 @@ def pair_follower(
         if shot is None:
             return None
         length, pts = shot
-        lead_rep = np.repeat(lead[last][None], len(pts), 0)
+        lead_rep = np.repeat(lead[k][None], len(pts), 0)
         if not pairs_ok(lead_rep, pts).all():
             return None
-        return length / v2 * (1.0 + w), pts
+        return length / v2 * (1.0 + w) + remaining[k] / v1, (pts, k)
 
     def key(state):
         return (follower.key(state[0]), state[1])
@@ -188,11 +204,16 @@ def pair_follower(
         key=key,
         finish=finish,
         max_expansions=max(settings.min_expansions, settings.expansions_per_waypoint * len(lead)),
+        defer_finish=isinstance(follower, ArcMotion),
     )
     states = result.states
-    leader_index = [s[1] for s in states] + [last]
-    follower_pts = [follower.position(s[0]) for s in states] + [goal]
-    geometry = list(result.payloads) + [result.finish_payload]
+    shot_pts, k_done = result.finish_payload
+    # The shot ends at the goal with the leader still at waypoint k_done; the leader
+    # then walks its remaining waypoints with the follower parked.
+    rest = list(range(k_done + 1, last + 1))
+    leader_index = [s[1] for s in states] + [k_done] + rest
+    follower_pts = [follower.position(s[0]) for s in states] + [goal] * (1 + len(rest))
+    geometry = list(result.payloads) + [shot_pts] + [goal[None]] * len(rest)
     return Pairing(
         leader_index=np.array(leader_index),
         follower_points=np.array(follower_pts),

@@ -161,3 +161,25 @@ def test_finish_hook_ends_the_search_with_its_payload() -> None:
 def test_start_that_is_a_goal() -> None:
     result = astar("a", lambda s: [], lambda s: 0.0, lambda s: s == "a")
     assert result.states == ["a"] and result.payloads == [] and result.cost == 0.0 and result.expansions == 1
+
+
+def test_deferred_finish_lets_a_cheaper_later_shot_win() -> None:
+    # From node 1 a long shot (cost 10) succeeds at once; from node 3 a short one (0.5).
+    # Without deferral the first shot ends the search; deferred, the cheaper total wins.
+    chain = lambda k: [(k + 1, 1.0, None)] if k < 5 else []  # noqa: E731
+
+    def finish(k):
+        return {1: (10.0, "loop from 1"), 3: (0.5, "shot from 3")}.get(k)
+
+    eager = astar(0, chain, lambda s: 0.0, lambda s: False, finish=finish)
+    assert eager.finish_payload == "loop from 1" and eager.cost == pytest.approx(11.0)
+    deferred = astar(0, chain, lambda s: 0.0, lambda s: False, finish=finish, defer_finish=True)
+    assert deferred.finish_payload == "shot from 3" and deferred.cost == pytest.approx(3.5)
+    assert deferred.states == [0, 1, 2, 3]
+
+
+def test_deferred_shot_is_returned_when_the_budget_runs_out() -> None:
+    chain = lambda k: [(k + 1, 1.0, None)]  # noqa: E731
+    result = astar(0, chain, lambda s: 0.0, lambda s: False, finish=lambda k: (50.0, "far") if k == 1 else None,
+                   defer_finish=True, max_expansions=5)
+    assert result.finish_payload == "far" and result.cost == pytest.approx(51.0) and result.states == [0, 1]
