@@ -71,7 +71,9 @@ def astar(
             k_from, payload = shots[tag]
             return _unwind(parent, k_from, cost, expansions, payload)
         k = key(state)
-        if k in closed:
+        if k in closed or cost > g[k]:
+            # Closed, or superseded by a cheaper arrival at the same key: the recorded
+            # parent belongs to that one, so this (other, merged) state is never expanded.
             continue
         closed.add(k)
         expansions += 1

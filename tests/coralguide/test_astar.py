@@ -183,3 +183,20 @@ def test_deferred_shot_is_returned_when_the_budget_runs_out() -> None:
     result = astar(0, chain, lambda s: 0.0, lambda s: False, finish=lambda k: (50.0, "far") if k == 1 else None,
                    defer_finish=True, max_expansions=5)
     assert result.finish_payload == "far" and result.cost == pytest.approx(51.0) and result.states == [0, 1]
+
+
+def test_a_merged_state_is_expanded_only_as_the_arrival_its_parent_records() -> None:
+    # Two arrivals at key "B" with different exact states: ("B", 1) first (cost 5, but a
+    # heuristic of 0 pops it early), then ("B", 2) by a cheaper route (cost 2). The
+    # parent record belongs to ("B", 2); expanding ("B", 1) under it would join a path
+    # from one state to moves generated from another (a jump in a Hybrid A* path).
+    edges = {"S": [(("B", 1), 5.0), ("A", 1.0)], "A": [(("B", 2), 1.0)], ("B", 1): [("G1", 1.0)], ("B", 2): [("G2", 1.0)]}
+
+    def succ(state):
+        return [(nxt, w, state) for nxt, w in edges.get(state, [])]  # payload: the state it came from
+
+    heuristic = {("B", 1): 0.0, ("B", 2): 10.0}
+    key = lambda s: s[0] if isinstance(s, tuple) else s  # noqa: E731
+    result = astar("S", succ, lambda s: heuristic.get(s, 0.0), lambda s: s in ("G1", "G2"), key=key)
+    assert result.states == ["S", "A", ("B", 2), "G2"] and result.cost == pytest.approx(3.0)
+    assert result.payloads == result.states[:-1]
