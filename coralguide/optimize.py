@@ -1,8 +1,8 @@
 """Step 3b of Algorithm 1: trajectory optimization of J (scipy least squares).
 
 With the synchronized knot times ``T`` fixed, each vehicle's progress along its path
-is the clamped cubic spline s(t) through its knot values ``y`` (s(T_i) = y_i, at
-rest at both ends). A cubic spline is linear in its data, so
+is the smoothed piecewise-linear reference s(t) of its knot values ``y``
+(``progress``: C2, at rest at both ends). It is linear in its data, so
 
     J(y) = alpha * int |s'(t)|^2 dt + beta * int |s''(t)|^2 dt
 
@@ -15,8 +15,8 @@ term keeps every knot within ``band_m`` of the value the tether-aware search
 verified - which is how the tether and obstacle constraints enter: the path geometry
 is fixed (collision-free), and each pair of simultaneous positions stays within a
 few centimetres of a verified pair. Speed and acceleration limits (curvature
-included) are enforced afterwards by stretching time until the spline is within
-them (``planner``), which scales speeds by 1/k and accelerations by 1/k^2.
+included) are enforced afterwards by the shared time scaling of ``warp``, which
+slows both vehicles together wherever either one's limit binds.
 
 |B'| = s' holds exactly because the path is parameterized by arc length.
 """
@@ -26,8 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.optimize import lsq_linear
+
+from coralguide.progress import Progress
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,7 @@ class OptimizationSettings:
     band_m: float = 0.15  # largest shift of a knot from its synchronized value [m]
     tracking_weight: float = 1.0  # pull of each knot towards its synchronized value
     samples_per_segment: int = 4
+    smoothing_s: float = 0.5  # half-width of the progress kernel (``progress``) [s]
 
 
 @dataclass
@@ -69,11 +71,12 @@ def optimize_progress(
     T = np.asarray(knot_times_s, float)
     y0 = np.asarray(knot_values_m, float)
     m = len(T)
-    basis = CubicSpline(T, np.eye(m), bc_type="clamped", axis=0)
-    tq, wq = _sample_times(T, settings.samples_per_segment)
+    ref = Progress(T, y0, settings.smoothing_s)
+    edges = np.concatenate([[0.0], ref.knot_tau, [ref.span_s]])
+    tq, wq = _sample_times(edges, settings.samples_per_segment)
     sw = np.sqrt(wq)[:, None]
-    d1 = sw * basis(tq, 1)
-    d2 = sw * basis(tq, 2)
+    d1 = sw * ref.basis(tq, 1)
+    d2 = sw * ref.basis(tq, 2)
 
     def cost(y: np.ndarray) -> float:
         return float(settings.alpha * np.sum((d1 @ y) ** 2) + settings.beta * np.sum((d2 @ y) ** 2))

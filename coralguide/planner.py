@@ -4,10 +4,13 @@
 
 1. A* for the first vehicle (``search``), with the clearance, depth and tether-reach
    heuristics; tether-aware coordinated A* for the second (``pairing``);
-2. shortcuts and Bezier corner smoothing (``smoothing``);
-3. trapezoidal timing and synchronization (eqs. 2-4, ``timing``) and the QP
-   optimization of J (``optimize``);
-4. cubic-spline velocity smoothing and sampling every 0.1 s (``trajectory``);
+2. shortcuts and smoothing into one C2 curve per vehicle (``smoothing``, ``path``):
+   continuous-curvature Bezier corners for the AUV, curvature averaging for the boat
+   (whose turning radius the search keeps, with ``TURN_RADIUS_MARGIN`` in reserve);
+3. trapezoidal timing and synchronization (eqs. 2-4, ``timing``), the reference
+   progress of each vehicle (``progress``) and the optimization of J (``optimize``);
+4. one shared C2 time scaling within every speed and total-acceleration limit
+   (``warp``) and sampling every 0.1 s (``trajectory``);
 
 then verifies the result with the same checker as ``coralguide check``. A plan that
 fails the check is re-planned with wider margins; one that still fails is refused.
@@ -24,32 +27,32 @@ from typing import Any, Callable
 import numpy as np
 
 from coralguide import __version__
-from coralguide.errors import SourcedError
 from coralguide.astar import SearchFailed
+from coralguide.baseline import baseline_trajectory
 from coralguide.constraints import TetherConstraint, VehicleConstraint
+from coralguide.errors import SourcedError
 from coralguide.grid import ClearanceLattice
 from coralguide.metrics import plan_metrics
 from coralguide.motion import ArcMotion, CostWeights, GridMotion, segment_points
 from coralguide.optimize import OptimizationSettings, optimize_progress
 from coralguide.pairing import Pairing, PairingSettings, pair_follower
+from coralguide.path import SmoothPath
 from coralguide.planfile import FORMAT, VERSION, PlanData, parse_plan, to_json_safe
+from coralguide.coordination import CoordinationPath
 from coralguide.scenario import Scenario
-from coralguide.search import PathResult, TetherReach, resample_polyline, search_path
-from coralguide.smoothing import arc_lengths, project_to_curve, round_corners, shortcut
-from coralguide.timing import VehiclePath, independent_knots, synchronize, trapezoid_time
-from coralguide.trajectory import (
-    Progress,
-    Trajectory,
-    heading_yaw,
-    interpolated_yaw,
-    limit_ratio,
-    point_at,
-    sample_times,
-    sample_vehicle,
-)
+from coralguide.search import PathResult, TetherReach, search_path
+from coralguide.smoothing import arc_lengths, blend_corners, shortcut, smooth_heading
+from coralguide.timing import VehiclePath, synchronize, trapezoid_time
+from coralguide.trajectory import Trajectory, interpolated_yaw, path_yaw, sample_motion, sample_times
 from coralguide.verify import CheckReport, check_plan
+from coralguide.warp import TimeWarp, WarpSettings, shared_warp
 
 VEHICLES = ("asv", "auv")
+# The boat's search turns no tighter than this many times its minimum turning radius,
+# so that the curvature smoothing (whose end-drift correction bends the path by up to
+# a few per cent) stays within the radius. Where no pairing exists with that reserve
+# (the boat's wider turns leave the tether no way), the search is repeated without it.
+TURN_RADIUS_MARGIN = 1.05
 
 
 class PlanningError(SourcedError, RuntimeError):
@@ -66,6 +69,9 @@ class PlannerOptions:
     weights: CostWeights = field(default_factory=CostWeights)
     pairing: PairingSettings = field(default_factory=PairingSettings)
     optimization: OptimizationSettings = field(default_factory=OptimizationSettings)
+    warp: WarpSettings = field(default_factory=WarpSettings)
+    boat_window_m: float = 0.5  # half-width of the boat's curvature averaging [m]
+    coordination_blend_m: float = 0.3  # largest corner blend of the coordination path [m of progress]
     heuristic_weight: float = 2.5
     retries: int = 2  # re-plans with wider margins if the check fails
 
@@ -107,7 +113,7 @@ class _Setup:
     starts: dict[str, Any]
 
 
-def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float) -> _Setup:
+def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_margin: float = TURN_RADIUS_MARGIN) -> _Setup:
     world = scenario.world
     constraints = {
         v: VehicleConstraint(world, scenario.task(v).radius_m, scenario.task(v).clearance_m + widen_m, surface=v == "asv")
@@ -120,7 +126,7 @@ def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float) -> _Setu
     auv = scenario.auv
     motions: dict[str, GridMotion | ArcMotion] = {
         "auv": GridMotion(lattice, constraints["auv"], np.array(auv.start_ned), min_down_m=auv.radius_m, weights=options.weights),
-        "asv": ArcMotion(constraints["asv"], scenario.resolution_m, scenario.asv.min_turn_radius_m, weights=options.weights),
+        "asv": ArcMotion(constraints["asv"], scenario.resolution_m, turn_margin * scenario.asv.min_turn_radius_m, weights=options.weights),
     }
     starts = {"auv": "start", "asv": (scenario.asv.start_ned[0], scenario.asv.start_ned[1], scenario.asv.start_yaw_rad)}
     return _Setup(scenario, lattice, constraints, tether, motions, starts)
@@ -162,8 +168,8 @@ def _search(setup: _Setup, vehicle: str, reach: TetherReach | None, options: Pla
         ) from None
 
 
-def _smooth_auv_leader(setup: _Setup, nodes: np.ndarray) -> np.ndarray:
-    """Shortcut then round the first vehicle's lattice path (AUV: holonomic)."""
+def _smooth_auv_leader(setup: _Setup, nodes: np.ndarray) -> SmoothPath:
+    """Shortcut then blend the first vehicle's lattice path (AUV: holonomic)."""
     c = setup.constraints["auv"]
     step = setup.lattice.res / 2.0
 
@@ -171,7 +177,26 @@ def _smooth_auv_leader(setup: _Setup, nodes: np.ndarray) -> np.ndarray:
         return bool(c.ok(segment_points(nodes[i], nodes[j], step), extra_m=step / 2).all())
 
     kept = nodes[shortcut(len(nodes), straight_ok)]
-    return round_corners(kept, lambda pts: bool(c.ok(pts, extra_m=0.06).all()), step_m=0.1)
+    return blend_corners(kept, lambda pts: bool(c.ok(pts, extra_m=0.06).all()))
+
+
+def _smooth_boat(setup: _Setup, points: np.ndarray, path_ok, options: PlannerOptions) -> SmoothPath:
+    """The boat's searched arcs as one C2 path within its turning radius."""
+    task = setup.scenario.asv
+    c = setup.constraints["asv"]
+
+    def ok(path: SmoothPath, samples: np.ndarray) -> bool:
+        return bool(c.ok(samples, extra_m=0.02).all()) and path_ok(path)
+
+    radius = task.min_turn_radius_m
+    return smooth_heading(
+        points,
+        task.start_yaw_rad,
+        task.goal_yaw_rad,
+        ok,
+        max_curvature=1.0 / radius if radius > 0 else np.inf,
+        window_m=options.boat_window_m,
+    )
 
 
 def _pairs_ok(setup: _Setup, leader: str, lead_pts: np.ndarray, foll_pts: np.ndarray, min_sep: float) -> np.ndarray:
@@ -181,28 +206,40 @@ def _pairs_ok(setup: _Setup, leader: str, lead_pts: np.ndarray, foll_pts: np.nda
     return apart & setup.tether.ok(foll_pts, lead_pts)
 
 
-def _follower_path(setup: _Setup, leader: str, lead_wp: np.ndarray, pairing: Pairing, options: PlannerOptions) -> tuple[np.ndarray, np.ndarray]:
-    """The second vehicle's dense curve and the arc position of each synchronized step."""
+def _follower_path(setup: _Setup, leader: str, lead_wp: np.ndarray, pairing: Pairing, options: PlannerOptions) -> tuple[SmoothPath, np.ndarray]:
+    """The second vehicle's C2 path and the arc position of each synchronized step."""
     follower = "auv" if leader == "asv" else "asv"
     pts = pairing.follower_points
-    pieces = [pts[:1]]
-    sync_s = [0.0]
-    for a, g in zip(pts[:-1], pairing.follower_geometry):
-        seg = np.concatenate([a[None], g])
-        sync_s.append(sync_s[-1] + float(np.linalg.norm(np.diff(seg, axis=0), axis=1).sum()))
-        pieces.append(g)
-    raw_curve = np.concatenate(pieces)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(raw_curve, axis=0), axis=1) > 1e-9])
-    raw_curve = raw_curve[keep]
-    raw_sync = np.minimum(np.array(sync_s), arc_lengths(raw_curve)[-1])
-    if follower == "asv":
-        return raw_curve, raw_sync
-
     lead_at = lead_wp[pairing.leader_index]
     lead_mid = 0.5 * (lead_at[:-1] + lead_at[1:])
+    lead_pairs = np.concatenate([lead_at, lead_mid])
+    min_sep = options.pairing.min_separation_m
+
+    def pairs_ok_on(path: SmoothPath, sync_s: np.ndarray) -> bool:
+        on_path = path.position(sync_s)
+        mids = path.position(0.5 * (sync_s[:-1] + sync_s[1:]))
+        return bool(_pairs_ok(setup, leader, lead_pairs, np.concatenate([on_path, mids]), min_sep).all())
+
+    if follower == "asv":
+        pieces = [pts[:1]]
+        sync_s = [0.0]
+        for a, g in zip(pts[:-1], pairing.follower_geometry):
+            seg = np.concatenate([a[None], g])
+            sync_s.append(sync_s[-1] + float(np.linalg.norm(np.diff(seg, axis=0), axis=1).sum()))
+            pieces.append(g)
+        raw_curve = np.concatenate(pieces)
+        raw_sync = np.array(sync_s)
+        total = max(float(raw_sync[-1]), 1e-9)
+
+        def boat_sync(path: SmoothPath) -> np.ndarray:
+            # Curvature averaging keeps arc length: the steps map by their share of it.
+            return raw_sync / total * path.length_m
+
+        path = _smooth_boat(setup, raw_curve, lambda p: pairs_ok_on(p, boat_sync(p)), options)
+        return path, boat_sync(path)
+
     c = setup.constraints["auv"]
     step = setup.lattice.res / 2.0
-    min_sep = options.pairing.min_separation_m
 
     def linear(i: int, j: int) -> np.ndarray:
         f = (np.arange(i, j + 1) - i) / (j - i)
@@ -221,64 +258,36 @@ def _follower_path(setup: _Setup, leader: str, lead_wp: np.ndarray, pairing: Pai
         new_pts[i : j + 1] = linear(i, j)
     poly = new_pts[kept]
     poly_s = arc_lengths(poly)
-    seg_s = np.concatenate([poly_s[:1], poly_s])
     sync = np.empty(len(pts))
     for n_k, (i, j) in enumerate(zip(kept[:-1], kept[1:])):
         f = (np.arange(i, j + 1) - i) / (j - i)
         sync[i : j + 1] = poly_s[n_k] + f * (poly_s[n_k + 1] - poly_s[n_k])
-    del seg_s
-    curve = round_corners(poly, lambda p: bool(c.ok(p, extra_m=0.06).all()), step_m=0.1)
-    curve_s = arc_lengths(curve)
-    mapped = project_to_curve(curve, curve_s, new_pts, sync * (curve_s[-1] / max(poly_s[-1], 1e-9)), window_m=1.5)
-    mapped[0], mapped[-1] = 0.0, curve_s[-1]
-    on_curve = point_at_curve(curve, curve_s, mapped)
-    mids = point_at_curve(curve, curve_s, 0.5 * (mapped[:-1] + mapped[1:]))
-    if _pairs_ok(setup, leader, np.concatenate([lead_at, lead_mid]), np.concatenate([on_curve, mids]), min_sep).all():
-        return curve, mapped
-    dense = round_corners(poly, lambda p: False, step_m=0.1)  # the shortcut polyline, densified
-    return dense, sync
+    # Blends as large as stay clear and keep every pair feasible; smaller ones if not.
+    path = sync_s = None
+    for max_delta in (1.0, 0.3, 0.1):
+        path = blend_corners(poly, lambda p: bool(c.ok(p, extra_m=0.06).all()), max_delta_m=max_delta)
+        sync_s = path.from_source(sync)
+        sync_s[0], sync_s[-1] = 0.0, path.length_m
+        if pairs_ok_on(path, sync_s):
+            break
+    assert path is not None and sync_s is not None
+    return path, sync_s
 
 
-def point_at_curve(curve: np.ndarray, curve_s: np.ndarray, s: np.ndarray) -> np.ndarray:
-    return np.column_stack([np.interp(s, curve_s, curve[:, a]) for a in range(3)])
-
-
-def _time_synchronized(paths: dict[str, VehiclePath], options: PlannerOptions) -> tuple[np.ndarray, dict[str, Progress], dict[str, Any]]:
-    """Eqs. 2-4, the J optimization and spline smoothing; stretch time until within limits."""
+def _time_synchronized(paths: dict[str, VehiclePath], options: PlannerOptions) -> tuple[TimeWarp, CoordinationPath, dict[str, Any]]:
+    """Eqs. 2-4 and the J optimization of the knots, the coordination path, the shared clock."""
     sync = synchronize([paths[v] for v in VEHICLES])
     knots = sync.knot_times_s
     info: dict[str, Any] = {}
-    for _ in range(10):
-        progress = {}
-        for v in VEHICLES:
-            p = paths[v]
-            res = optimize_progress(knots, p.sync_s, options.optimization)
-            progress[v] = Progress(knots, res.knot_values_m)
-            info[v] = {"J_before": res.cost_before, "J_after": res.cost_after, "optimized": res.success, "spline": progress[v].kind}
-        ratio = max(limit_ratio(paths[v], progress[v]) for v in VEHICLES)
-        if ratio <= 1.0:
-            break
-        knots = knots * (math.sqrt(ratio) * 1.03)
-    info["time_stretch"] = float(knots[-1] / sync.knot_times_s[-1])
-    return knots, progress, info
-
-
-def _stop_and_go(path: VehiclePath, knots: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Baseline timing: each segment from rest at eq. (2)'s law, speed dropping to 0 at its end."""
-    a, vmax = path.max_accel_m_s2, path.max_speed_m_s
-    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
-    tau = np.clip(t - knots[seg], 0.0, None)
-    t_acc = vmax / a
-    dist = np.where(tau < t_acc, 0.5 * a * tau**2, 0.5 * a * t_acc**2 + vmax * (tau - t_acc))
-    speed = np.where(tau < t_acc, a * tau, vmax)
-    seg_len = np.diff(path.sync_s)[seg]
-    done = dist >= seg_len
-    s = path.sync_s[seg] + np.minimum(dist, seg_len)
-    speed = np.where(done, 0.0, speed)
-    finished = t >= knots[-1]
-    s = np.where(finished, path.sync_s[-1], s)
-    speed = np.where(finished, 0.0, speed)
-    return s, speed
+    values = []
+    for v in VEHICLES:
+        res = optimize_progress(knots, paths[v].sync_s, options.optimization)
+        values.append(res.knot_values_m)
+        info[v] = {"J_before": res.cost_before, "J_after": res.cost_after, "optimized": res.success}
+    coord = CoordinationPath(np.stack(values), max_blend_m=options.coordination_blend_m)
+    warp = shared_warp([paths[v] for v in VEHICLES], coord, options.warp)
+    info["sync_time_s"] = float(knots[-1])
+    return warp, coord, info
 
 
 def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str, Any]) -> dict[str, Any]:
@@ -326,11 +335,15 @@ def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, 
     follower = "auv" if leader == "asv" else "asv"
     res = scenario.resolution_m
 
-    def lead_path() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def lead_path() -> tuple[SmoothPath, np.ndarray, np.ndarray]:
         found = _search(setup, leader, _reach(scenario, leader), options)
-        curve = _smooth_auv_leader(setup, found.nodes) if leader == "auv" else found.points
-        wp, wp_s = resample_polyline(curve, res)
-        return curve, wp, wp_s
+        if leader == "auv":
+            curve = _smooth_auv_leader(setup, found.nodes)
+        else:
+            curve = _smooth_boat(setup, found.points, lambda p: True, options)
+        count = max(1, int(math.ceil(curve.length_m / res)))
+        wp_s = np.linspace(0.0, curve.length_m, count + 1)
+        return curve, curve.position(wp_s), wp_s
 
     lead_curve, lead_wp, lead_wp_s = clock.measure(f"C{leader.upper()}", lead_path)
     ftask = scenario.task(follower)
@@ -365,26 +378,29 @@ def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, 
     pairing, foll_curve, foll_sync = clock.measure(f"C{follower.upper()}", follow)
 
     def timed() -> tuple[Trajectory, dict[str, Any]]:
-        lead_sync = lead_wp_s[pairing.leader_index]
-        lead_sync = np.minimum(lead_sync, arc_lengths(lead_curve)[-1])
+        lead_sync = np.minimum(lead_wp_s[pairing.leader_index], lead_curve.length_m)
         paths = {
-            leader: VehiclePath(leader, lead_curve, arc_lengths(lead_curve), lead_sync, scenario.task(leader).max_speed_m_s, scenario.task(leader).max_accel_m_s2),
-            follower: VehiclePath(follower, foll_curve, arc_lengths(foll_curve), foll_sync, ftask.max_speed_m_s, ftask.max_accel_m_s2),
+            leader: VehiclePath(leader, lead_curve, lead_sync, scenario.task(leader).max_speed_m_s, scenario.task(leader).max_accel_m_s2),
+            follower: VehiclePath(follower, foll_curve, foll_sync, ftask.max_speed_m_s, ftask.max_accel_m_s2),
         }
-        knots, progress, info = _time_synchronized(paths, options)
-        t = sample_times(float(knots[-1]), options.sample_dt_s)
+        warp, coord, info = _time_synchronized(paths, options)
+        t = sample_times(warp.duration_s, options.sample_dt_s)
+        knot_t = warp.time_at(coord.knot_sigma)
+        knot_t[0], knot_t[-1] = 0.0, warp.duration_s
         pos, vel, yaw, wps = {}, {}, {}, {}
-        for v in VEHICLES:
-            pos[v], vel[v] = sample_vehicle(paths[v], progress[v], t)
-            wps[v] = point_at(paths[v], progress[v](knots))
+        s_at = {}
+        for i, v in enumerate(VEHICLES):
+            m = sample_motion(paths[v], coord, i, warp, t)
+            pos[v], vel[v], s_at[v] = m.position, m.velocity, m.s_m
+            wps[v] = sample_motion(paths[v], coord, i, warp, knot_t).position
         pos["asv"][:, 2] = 0.0
         vel["asv"][:, 2] = 0.0
         wps["asv"][:, 2] = 0.0
-        yaw["asv"] = heading_yaw(vel["asv"], scenario.asv.start_yaw_rad)
-        yaw["auv"] = interpolated_yaw(progress["auv"](t) / max(paths["auv"].length_m, 1e-9), scenario.auv.start_yaw_rad, scenario.auv.goal_yaw_rad)
+        yaw["asv"] = path_yaw(paths["asv"], s_at["asv"], scenario.asv.start_yaw_rad)
+        yaw["auv"] = interpolated_yaw(s_at["auv"] / max(paths["auv"].length_m, 1e-9), scenario.auv.start_yaw_rad, scenario.auv.goal_yaw_rad)
         info["expansions"] = {"pairing": pairing.expansions}
-        info["synchronized_waypoints"] = len(knots)
-        return Trajectory(t, pos, vel, yaw, knots, wps), info
+        info["synchronized_waypoints"] = len(knot_t)
+        return Trajectory(t, pos, vel, yaw, knot_t, wps), info
 
     traj, info = clock.measure("CTRAJ", timed)
     return traj, info
@@ -398,32 +414,9 @@ def _baseline_trajectory(setup: _Setup, leader: str, options: PlannerOptions, cl
     found[follower] = clock.measure(f"C{follower.upper()}", lambda: _search(setup, follower, None, options))
 
     def timed() -> tuple[Trajectory, dict[str, Any]]:
-        paths, knots = {}, {}
-        for v in VEHICLES:
-            task = scenario.task(v)
-            curve = found[v].points
-            cs = arc_lengths(curve)
-            node_s = project_to_curve(curve, cs, found[v].nodes, np.linspace(0, cs[-1], len(found[v].nodes)), window_m=cs[-1] + 1)
-            node_s[0], node_s[-1] = 0.0, cs[-1]
-            node_s = np.unique(node_s)
-            paths[v] = VehiclePath(v, curve, cs, node_s, task.max_speed_m_s, task.max_accel_m_s2)
-            knots[v] = independent_knots(paths[v])
-        duration = max(float(k[-1]) for k in knots.values())
-        t = sample_times(duration, options.sample_dt_s)
-        pos, vel, yaw = {}, {}, {}
-        for v in VEHICLES:
-            s, speed = _stop_and_go(paths[v], knots[v], t)
-            pos[v] = point_at(paths[v], s)
-            from coralguide.trajectory import tangent_at
-
-            vel[v] = tangent_at(paths[v], s) * speed[:, None]
-        pos["asv"][:, 2] = 0.0
-        vel["asv"][:, 2] = 0.0
-        yaw["asv"] = heading_yaw(vel["asv"], scenario.asv.start_yaw_rad)
-        yaw["auv"] = np.full(len(t), scenario.auv.start_yaw_rad)
-        wt = np.array([0.0, duration])
-        wps = {v: np.stack([pos[v][0], pos[v][-1]]) for v in VEHICLES}
-        return Trajectory(t, pos, vel, yaw, wt, wps), {"baseline": True}
+        limits = {v: (scenario.task(v).max_speed_m_s, scenario.task(v).max_accel_m_s2) for v in VEHICLES}
+        start_yaw = {v: scenario.task(v).start_yaw_rad for v in VEHICLES}
+        return baseline_trajectory({v: found[v] for v in VEHICLES}, limits, start_yaw, options.sample_dt_s), {"baseline": True}
 
     return clock.measure("CTRAJ", timed)
 
@@ -443,7 +436,14 @@ def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwat
         clock = _Clock(stopwatch)
         setup = _setup(scenario, options, widen_m=0.1 * attempt)
         build = _baseline_trajectory if options.baseline else _coralguide_trajectory
-        traj, info = build(setup, leader, options, clock)
+        try:
+            traj, info = build(setup, leader, options, clock)
+        except PlanningError as exc:
+            if exc.field != "tether.length_m" or options.baseline:
+                raise
+            clock = _Clock(stopwatch)
+            traj, info = build(_setup(scenario, options, widen_m=0.1 * attempt, turn_margin=1.0), leader, options, clock)
+            info["turn_reserve"] = False
         info["attempt"] = attempt + 1
         plan_dict = _assemble(scenario, leader, traj, info)
         data = parse_plan(plan_dict, f"<plan of {scenario.name}>")

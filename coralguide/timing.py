@@ -7,13 +7,20 @@ which also stops the vehicle wherever it must wait for its partner and slows it 
 the path curves (lateral acceleration). The time each vehicle needs for each
 synchronized segment follows, ``T_sync`` is the larger of the two (eq. 3), and each
 vehicle's segment speed is its segment length over that common duration (eq. 4).
+
+These knot times are the reference clock of both vehicles' progress (``progress``);
+the limits themselves are then enforced exactly, on the smooth trajectory, by the
+shared time scaling of ``warp``. The shares of the acceleration budget below only
+shape the reference.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from coralguide.path import SmoothPath
 
 # Share of the acceleration budget given to speeding up along the path; the rest
 # is left for the normal (turning) acceleration.
@@ -25,36 +32,32 @@ LATERAL_SHARE = 0.5
 class VehiclePath:
     """A vehicle's smoothed geometric path and its synchronized waypoints.
 
-    ``curve`` (P, 3) dense NED points with arc lengths ``curve_s`` (P,); ``sync_s``
-    (M,) the arc-length position at each synchronized waypoint (non-decreasing:
-    equal values mean the vehicle waits).
+    ``path`` the C2 curve (arc length ``s`` in metres); ``sync_s`` (M,) the arc-length
+    position at each synchronized waypoint (non-decreasing: equal values mean the
+    vehicle waits).
     """
 
     name: str
-    curve: np.ndarray
-    curve_s: np.ndarray
+    path: SmoothPath
     sync_s: np.ndarray
     max_speed_m_s: float
     max_accel_m_s2: float
+    grid_step_m: float = 0.05
+    curve_s: np.ndarray = field(init=False, repr=False)  # an even grid along the path
+
+    def __post_init__(self) -> None:
+        self.curve_s = self.path.sample_s(self.grid_step_m)
+        self._kappa: np.ndarray | None = None
 
     @property
     def length_m(self) -> float:
-        return float(self.curve_s[-1])
+        return self.path.length_m
 
     def curvature(self) -> np.ndarray:
-        """Discrete curvature [1/m] at each curve point (turning angle over local length)."""
-        c = self.curve
-        k = np.zeros(len(c))
-        if len(c) < 3:
-            return k
-        d1 = c[1:-1] - c[:-2]
-        d2 = c[2:] - c[1:-1]
-        n1 = np.linalg.norm(d1, axis=1)
-        n2 = np.linalg.norm(d2, axis=1)
-        cosang = np.einsum("ij,ij->i", d1, d2) / np.maximum(n1 * n2, 1e-12)
-        ang = np.arccos(np.clip(cosang, -1.0, 1.0))
-        k[1:-1] = ang / np.maximum(0.5 * (n1 + n2), 1e-9)
-        return k
+        """Curvature [1/m] of the path at ``curve_s``."""
+        if self._kappa is None:
+            self._kappa = self.path.curvature(self.curve_s)
+        return self._kappa
 
 
 def trapezoid_time(distance_m: float, accel_m_s2: float, max_speed_m_s: float) -> float:
@@ -73,8 +76,6 @@ def speed_profile(path: VehiclePath) -> np.ndarray:
     a_t = TANGENTIAL_SHARE * path.max_accel_m_s2
     a_n = LATERAL_SHARE * path.max_accel_m_s2
     kappa = path.curvature()
-    # Spread each curvature peak over its neighbours (a corner sampled at one point).
-    kappa = np.maximum.reduce([kappa, np.roll(kappa, 1), np.roll(kappa, -1)])
     limit = np.minimum(path.max_speed_m_s, np.sqrt(a_n / np.maximum(kappa, 1e-9)))
     limit[0] = limit[-1] = 0.0
     waits = path.sync_s[1:][np.diff(path.sync_s) <= 1e-9]

@@ -1,12 +1,13 @@
-"""Step 4 of Algorithm 1: cubic-spline velocity smoothing and sampling of the timed plan.
+"""Step 4c of Algorithm 1: sampling the timed plan.
 
-Each vehicle moves along its fixed path curve; its progress s(t) is a C2 cubic
-spline through its synchronized knots (clamped: at rest at both ends), so its speed
-profile s'(t) is smooth. Where that spline would run backwards (a vehicle waiting
-between moves makes flat stretches) the monotone piecewise-cubic (PCHIP) interpolant
-is used instead, which never overshoots. If the result breaks a speed or
-acceleration limit anywhere (curvature included), all knot times are stretched and
-the splines rebuilt.
+Each vehicle's position at plan time t is p_v(s_v(sigma(t))): its C2 path (``path``),
+its progress along the C2 coordination path (``coordination``) and the shared C2
+clock (``warp``). The plan
+file samples that one smooth curve every ``dt`` (0.1 s): positions, and velocities
+that are its exact derivative by the chain rule (not a separately smoothed series),
+so a follower of position and velocity setpoints sees one consistent trajectory.
+The boat's yaw is its path's heading (continuous, held while stopped); the AUV's
+turns from its start yaw to its goal yaw with its progress.
 """
 
 from __future__ import annotations
@@ -14,67 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator
 
+from coralguide.coordination import CoordinationPath
 from coralguide.timing import VehiclePath
-
-
-class Progress:
-    """Arc-length progress s(t) [m] of one vehicle; ``kind`` says which interpolant."""
-
-    def __init__(self, knot_times_s: np.ndarray, knot_values_m: np.ndarray) -> None:
-        self.knots = np.asarray(knot_times_s, float)
-        values = np.asarray(knot_values_m, float)
-        spline = CubicSpline(self.knots, values, bc_type="clamped")
-        dense = np.linspace(self.knots[0], self.knots[-1], 20 * len(self.knots))
-        if np.all(spline(dense, 1) >= -1e-9):
-            self._f = spline
-            self.kind = "cubic"
-        else:
-            # PCHIP's slopes, but zero at both ends: the vehicle starts and stops at rest.
-            # A zero end slope stays inside the Fritsch-Carlson monotone region.
-            slopes = PchipInterpolator(self.knots, values).derivative()(self.knots)
-            slopes[0] = slopes[-1] = 0.0
-            self._f = CubicHermiteSpline(self.knots, values, slopes)
-            self.kind = "pchip"
-        self.total_m = float(values[-1])
-
-    def __call__(self, t_s: np.ndarray, derivative: int = 0) -> np.ndarray:
-        t = np.clip(np.asarray(t_s, float), self.knots[0], self.knots[-1])
-        out = self._f(t, derivative)
-        if derivative == 0:
-            out = np.clip(out, 0.0, self.total_m)
-        return np.asarray(out, float)
-
-
-def point_at(path: VehiclePath, s: np.ndarray) -> np.ndarray:
-    """NED points at arc-length positions ``s`` on the path curve."""
-    return np.column_stack([np.interp(s, path.curve_s, path.curve[:, a]) for a in range(3)])
-
-
-def tangent_at(path: VehiclePath, s: np.ndarray) -> np.ndarray:
-    """Unit tangents at arc-length positions ``s`` (the direction of travel).
-
-    Tangents at the curve's points are the mean of the adjacent segment directions and
-    are interpolated linearly in between, so the direction of travel, and with it the
-    velocity, turns continuously along a sampled curve instead of jumping at its points.
-    """
-    d = np.diff(path.curve, axis=0)
-    unit = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
-    vertex = np.vstack([unit[:1], unit[:-1] + unit[1:], unit[-1:]])
-    t = np.column_stack([np.interp(s, path.curve_s, vertex[:, a]) for a in range(3)])
-    return t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
-
-
-def limit_ratio(path: VehiclePath, progress: Progress, samples: int = 2000) -> float:
-    """Largest of speed / v_max and |acceleration| / a_max along the trajectory."""
-    t = np.linspace(progress.knots[0], progress.knots[-1], samples)
-    s = progress(t)
-    v = progress(t, 1)
-    a_t = progress(t, 2)
-    kappa = np.interp(s, path.curve_s, path.curvature())
-    a = np.sqrt(a_t**2 + (kappa * v**2) ** 2)
-    return float(max(np.max(np.abs(v)) / path.max_speed_m_s, np.max(a) / path.max_accel_m_s2))
+from coralguide.warp import Motion, TimeWarp, motion
 
 
 @dataclass
@@ -127,8 +71,13 @@ def interpolated_yaw(fraction: np.ndarray, start_rad: float, goal_rad: float | N
     return start_rad + delta * np.clip(fraction, 0.0, 1.0)
 
 
-def sample_vehicle(path: VehiclePath, progress: Progress, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Positions and velocities of a vehicle at times ``t``."""
-    s = progress(t)
-    v = progress(t, 1)
-    return point_at(path, s), tangent_at(path, s) * v[:, None]
+def sample_motion(path: VehiclePath, coord: CoordinationPath, index: int, warp: TimeWarp, t_s: np.ndarray) -> Motion:
+    """Vehicle ``index``'s exact position, velocity and acceleration at plan times ``t_s``."""
+    sigma, rate, rate_dot = (a[:, 0] for a in warp.derivatives(t_s))
+    return motion(path, coord, index, sigma, rate, rate_dot)
+
+
+def path_yaw(path: VehiclePath, s_m: np.ndarray, start_yaw_rad: float) -> np.ndarray:
+    """The boat's yaw: its path's heading at ``s_m``, unwrapped from its start yaw."""
+    yaw = np.unwrap(np.concatenate([[start_yaw_rad], path.path.heading(s_m)]))[1:]
+    return yaw

@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coralguide.smoothing import arc_lengths
+from path_samples import circle_path, line_path
+
 from coralguide.timing import (
     LATERAL_SHARE,
     TANGENTIAL_SHARE,
@@ -25,17 +26,12 @@ PROPERTY = settings(max_examples=200, deadline=None, derandomize=True, database=
 
 
 def _straight(name: str, length_m: float, sync_s: list[float], v_max: float, a_max: float, step: float = 0.05) -> VehiclePath:
-    n = int(math.ceil(length_m / step)) + 1
-    curve = np.column_stack([np.linspace(0.0, length_m, n), np.zeros(n), np.full(n, 3.0)])
-    return VehiclePath(name, curve, arc_lengths(curve), np.array(sync_s, float), v_max, a_max)
+    return VehiclePath(name, line_path(length_m), np.array(sync_s, float), v_max, a_max, grid_step_m=step)
 
 
 def _circle(radius_m: float, turn_rad: float, v_max: float, a_max: float, step: float = 0.02) -> VehiclePath:
-    n = int(math.ceil(radius_m * turn_rad / step)) + 1
-    ang = np.linspace(0.0, turn_rad, n)
-    curve = np.column_stack([radius_m * np.sin(ang), radius_m * (1 - np.cos(ang)), np.zeros(n)])
-    s = arc_lengths(curve)
-    return VehiclePath("asv", curve, s, np.array([0.0, s[-1]]), v_max, a_max)
+    path = circle_path(radius_m, turn_rad)
+    return VehiclePath("asv", path, np.array([0.0, path.length_m]), v_max, a_max, grid_step_m=step)
 
 
 # ----------------------------------------------------------------------------------
@@ -111,7 +107,7 @@ def test_speed_profile_slows_for_curvature() -> None:
     path = _circle(2.0, math.pi, 0.8, 0.4)
     v = speed_profile(path)
     kappa = path.curvature()
-    np.testing.assert_allclose(kappa[1:-1], 0.5, rtol=1e-3)
+    np.testing.assert_allclose(kappa, 0.5, rtol=1e-3)
     limit = math.sqrt(LATERAL_SHARE * 0.4 * 2.0)
     assert np.max(v) == pytest.approx(limit, rel=1e-3)
     assert np.all(v <= limit * (1 + 1e-3))
