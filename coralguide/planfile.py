@@ -9,8 +9,9 @@ NED metres, seconds and radians unless the name says otherwise:
 - ``seabed``: ``{"depth_m"}`` or a grid ``{"north_m", "east_m", "depths_m"}``.
 - ``tether``: ``length_m``, ``asv_attach`` / ``auv_attach`` (NED offsets of the
   attachment points from each vehicle's reference point), ``lumped_points``.
-- ``limits``: per vehicle ``max_speed`` [m/s], ``max_accel`` [m/s^2], ``clearance``
-  [m kept beyond the body], ``radius`` [m, body as a sphere].
+- ``limits``: per vehicle ``max_speed`` [m/s], ``max_accel`` [m/s^2, total: along
+  and across the path], ``clearance`` [m kept beyond the body], ``radius`` [m, body
+  as a sphere], optionally ``min_turn_radius`` [m, the boat's; 0 or absent: none].
 - ``t``: shared sample times (s, from 0, spacing <= 0.1 s); ``vehicles``: per vehicle
   ``position``, ``velocity`` (NED rows, one per ``t``) and ``yaw`` (0 north,
   clockwise positive).
@@ -50,6 +51,7 @@ class VehicleLimits:
     max_accel_m_s2: float
     clearance_m: float
     radius_m: float
+    min_turn_radius_m: float = 0.0
 
 
 @dataclass
@@ -164,11 +166,15 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         radius = _number(lim.get("radius", 0.0), source, f + "radius")
         if radius < 0:
             raise PlanFileError(source, f + "radius", f"must not be negative, got {radius}")
+        turn = _number(lim.get("min_turn_radius", 0.0), source, f + "min_turn_radius")
+        if turn < 0:
+            raise PlanFileError(source, f + "min_turn_radius", f"must not be negative, got {turn}")
         limits[v] = VehicleLimits(
             max_speed_m_s=_number(_get(lim, "max_speed", source, f), source, f + "max_speed", positive=True),
             max_accel_m_s2=_number(_get(lim, "max_accel", source, f), source, f + "max_accel", positive=True),
             clearance_m=_number(_get(lim, "clearance", source, f), source, f + "clearance"),
             radius_m=radius,
+            min_turn_radius_m=turn,
         )
     t = _array(_get(data, "t", source, ""), source, "t", ())
     if len(t) < 2 or abs(t[0]) > 1e-9 or np.any(np.diff(t) <= 0):

@@ -8,9 +8,22 @@ catenary at every dense instant, and every constraint of the contract is tested:
   the seabed, apart from each other, the ASV on its constant surface level;
 - tether: attachment points no further apart than its length, every lumped point
   clear of obstacles and above the seabed;
-- limits: speed within ``max_speed`` and acceleration within ``max_accel``;
+- limits, measured from the positions alone: speed (each step's distance over its
+  duration) within ``max_speed``; total acceleration (along and across the path: the
+  second divided difference of three consecutive positions, which is a weighted mean
+  of the true acceleration over them) within ``max_accel``; the boat's curvature (the
+  circle through positions ``TURN_BASELINE_M`` of travel before and after each
+  sample) within 1 / ``min_turn_radius``;
+- the velocity column: the exact derivative of the positions, to within
+  ``VELOCITY_TOLERANCE_M_S`` (its mean over each step against the step's distance over
+  its duration: for a smooth trajectory they differ by dt^2 / 12 times the jerk, a
+  millimetre per second here; a sharp corner or a moved sample differs by
+  centimetres to metres per second), and its own speed within ``max_speed``;
 - synchronization: both vehicles at each synchronized waypoint at its time, sample
   spacing at most 0.1 s.
+
+The tolerances on the limits only absorb the plan file's 6-decimal rounding: a
+trajectory within its limits at every instant is within them here.
 
 Violations are merged into time intervals so that a report says what and when.
 """
@@ -25,8 +38,11 @@ from scipy.interpolate import CubicHermiteSpline
 from coralguide.planfile import MAX_SAMPLE_SPACING_S, VEHICLES, PlanData
 from coralguide.tether import catenary_batch
 
-SPEED_TOLERANCE = 1.02
-ACCEL_TOLERANCE = 1.10
+SPEED_TOLERANCE = 1.01
+ACCEL_TOLERANCE = 1.02
+TURN_TOLERANCE = 1.02
+TURN_BASELINE_M = 0.15
+VELOCITY_TOLERANCE_M_S = 0.01
 WAYPOINT_TOLERANCE_M = 0.05
 CHECK_TETHER_POINTS = 64
 
@@ -35,7 +51,7 @@ CHECK_TETHER_POINTS = 64
 class Violation:
     """A constraint broken from ``start_s`` to ``end_s`` (plan time)."""
 
-    kind: str  # collision, seabed, bounds, separation, surface, tether_length, tether_collision, speed, accel, sync, sampling
+    kind: str  # collision, seabed, bounds, separation, surface, tether_length, tether_collision, speed, accel, turn, velocity, sync, sampling
     subject: str  # asv, auv, tether, plan
     start_s: float
     end_s: float
@@ -128,6 +144,66 @@ def inspect(plan: PlanData, dense_dt_s: float = 0.025) -> Inspection:
     return Inspection(td, pos, shapes.points, body_obs, body_bed, tether_obs, tether_bed, shapes.chord_m, sep)
 
 
+def _runs(t_first: np.ndarray, t_last: np.ndarray, bad: np.ndarray, values: np.ndarray) -> list[tuple[float, float, int]]:
+    """(start, end, index of the largest value) of each run of ``bad`` steps."""
+    return [(float(t_first[a]), float(t_last[b]), a + int(np.argmax(values[a : b + 1]))) for a, b in _intervals(t_first, bad)]
+
+
+def turn_curvature(position: np.ndarray, baseline_m: float = TURN_BASELINE_M) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal curvature [1/m] at each sample from the positions alone, and which samples have one.
+
+    The circle through the sample and the samples ``baseline_m`` of horizontal travel
+    before and after it (exact on a circle, the local mean curvature elsewhere). Samples
+    without that much travel on both sides (at the ends) have none.
+    """
+    ne = position[:, :2]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ne, axis=0), axis=1))])
+    idx = np.arange(len(s))
+    lo = np.searchsorted(s, s - baseline_m, side="right") - 1
+    hi = np.searchsorted(s, s + baseline_m, side="left")
+    has = (lo >= 0) & (hi < len(s))
+    kappa = np.zeros(len(s))
+    i, a, b = idx[has], lo[has], hi[has]
+    p, q, r = ne[a], ne[i], ne[b]
+    u, w = q - p, r - p
+    cross = np.abs(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
+    sides = np.linalg.norm(u, axis=1) * np.linalg.norm(r - q, axis=1) * np.linalg.norm(w, axis=1)
+    kappa[has] = 2.0 * cross / np.maximum(sides, 1e-12)
+    return kappa, has
+
+
+def _limit_violations(plan: PlanData, v: str) -> list[Violation]:
+    """Speed, total acceleration and turning from the positions; the velocity column against them."""
+    out: list[Violation] = []
+    lim = plan.limits[v]
+    t = plan.t_s
+    p = plan.position[v]
+    vel = plan.velocity[v]
+    dt = np.diff(t)
+    step_velocity = np.diff(p, axis=0) / dt[:, None]
+    speed = np.linalg.norm(step_velocity, axis=1)
+    for a, b, i in _runs(t[:-1], t[1:], speed > lim.max_speed_m_s * SPEED_TOLERANCE, speed):
+        out.append(Violation("speed", v, a, b, f"{speed[i]:.3f} m/s from the positions, limit {lim.max_speed_m_s:.3f} m/s"))
+    column = np.linalg.norm(vel, axis=1)
+    for a, b, i in _runs(t, t, column > lim.max_speed_m_s * SPEED_TOLERANCE, column):
+        out.append(Violation("speed", v, a, b, f"{column[i]:.3f} m/s, limit {lim.max_speed_m_s:.3f} m/s"))
+    if len(t) >= 3:
+        h1, h2 = dt[:-1, None], dt[1:, None]
+        accel_vec = 2.0 * (step_velocity[1:] - step_velocity[:-1]) / (h1 + h2)
+        accel = np.linalg.norm(accel_vec, axis=1)
+        for a, b, i in _runs(t[:-2], t[2:], accel > lim.max_accel_m_s2 * ACCEL_TOLERANCE, accel):
+            out.append(Violation("accel", v, a, b, f"{accel[i]:.3f} m/s² from the positions, limit {lim.max_accel_m_s2:.3f} m/s²"))
+    mismatch = np.linalg.norm(0.5 * (vel[1:] + vel[:-1]) - step_velocity, axis=1)
+    for a, b, i in _runs(t[:-1], t[1:], mismatch > VELOCITY_TOLERANCE_M_S, mismatch):
+        out.append(Violation("velocity", v, a, b, f"velocity column off the positions' derivative by {mismatch[i]:.3f} m/s (tolerance {VELOCITY_TOLERANCE_M_S} m/s)"))
+    if lim.min_turn_radius_m > 0:
+        kappa, _ = turn_curvature(p)
+        limit = TURN_TOLERANCE / lim.min_turn_radius_m
+        for a, b, i in _runs(t, t, kappa > limit, kappa):
+            out.append(Violation("turn", v, a, b, f"turning radius {1.0 / kappa[i]:.3f} m, limit {lim.min_turn_radius_m:.3f} m"))
+    return out
+
+
 def check_plan(plan: PlanData, dense_dt_s: float = 0.025) -> CheckReport:
     """Every violation of the plan contract, merged into time intervals."""
     report = CheckReport()
@@ -166,17 +242,7 @@ def check_plan(plan: PlanData, dense_dt_s: float = 0.025) -> CheckReport:
     add("tether_seabed", "tether", ins.tether_seabed_m < 0, ins.tether_seabed_m, lambda i: f"{-ins.tether_seabed_m[i]:.3f} m below the seabed")
 
     for v in VEHICLES:
-        lim = plan.limits[v]
-        speed = np.linalg.norm(plan.velocity[v], axis=1)
-        fast = speed > lim.max_speed_m_s * SPEED_TOLERANCE
-        for a, b in _intervals(t, fast):
-            worst = a + int(np.argmax(speed[a : b + 1]))
-            out.append(Violation("speed", v, float(t[a]), float(t[b]), f"{speed[worst]:.3f} m/s, limit {lim.max_speed_m_s:.3f} m/s"))
-        accel = np.linalg.norm(np.diff(plan.velocity[v], axis=0), axis=1) / np.diff(t)
-        hard = accel > lim.max_accel_m_s2 * ACCEL_TOLERANCE
-        for a, b in _intervals(t[:-1], hard):
-            worst = a + int(np.argmax(accel[a : b + 1]))
-            out.append(Violation("accel", v, float(t[a]), float(t[b + 1]), f"{accel[worst]:.3f} m/s², limit {lim.max_accel_m_s2:.3f} m/s²"))
+        out.extend(_limit_violations(plan, v))
 
     for i, wt in enumerate(plan.waypoint_t_s):
         for v in VEHICLES:

@@ -150,6 +150,74 @@ def test_a_plan_flown_too_fast_breaks_speed_and_acceleration() -> None:
     assert {("speed", "asv"), ("speed", "auv"), ("accel", "asv"), ("accel", "auv")} <= kinds
 
 
+def test_a_sample_moved_sideways_breaks_speed_acceleration_and_the_velocity_column(bop_plan: dict) -> None:
+    # One mid-mission AUV sample 0.3 m sideways, the velocity column untouched: 3 m/s
+    # between samples. The positions say so, whatever the velocity column says.
+    plan = copy.deepcopy(bop_plan)
+    i = len(plan["t"]) // 2
+    plan["vehicles"]["auv"]["position"][i][1] += 0.3
+    t_i = plan["t"][i]
+    for kind in ("speed", "accel", "velocity"):
+        found = _violations(plan, kind, "auv")
+        assert len(found) == 1, kind
+        # The steps (or, for the acceleration, the triples of samples) that touch sample i.
+        assert found[0].start_s <= t_i <= found[0].end_s and found[0].end_s - found[0].start_s <= 0.4 + 1e-9
+    assert "from the positions" in _violations(plan, "speed", "auv")[0].detail
+    assert _violations(plan, None, "asv") == []
+
+
+def test_a_velocity_column_that_is_not_the_derivative_is_found() -> None:
+    # Positions untouched, the ASV's velocity column 5 % high for a second.
+    plan = _clean()
+    for i in range(_index(plan, 10.0), _index(plan, 11.0) + 1):
+        plan["vehicles"]["asv"]["velocity"][i] = (1.05 * np.array(plan["vehicles"]["asv"]["velocity"][i])).tolist()
+    found = _violations(plan, "velocity", "asv")
+    assert found and all(9.9 <= v.start_s and v.end_s <= 11.1 + 1e-9 for v in found)
+    assert "tolerance 0.01 m/s" in found[0].detail
+    assert _violations(plan, "speed") == [] and _violations(plan, "accel") == []
+
+
+def test_a_corner_in_the_positions_is_found_even_if_the_velocity_turns_smoothly() -> None:
+    # The curved ASV track, with its positions from t = 12 s replaced by a straight run
+    # in the direction it had at t = 12: the corner in the positions is a jump in
+    # their derivative, an acceleration the synthetic velocities do not show.
+    plan = _clean(shape="curved")
+    k = _index(plan, 12.0)
+    pos = np.array(plan["vehicles"]["asv"]["position"])
+    heading = pos[k] - pos[k - 1]
+    turn = np.array([-heading[1], heading[0], 0.0])
+    pos[k + 1 :] = pos[k] + np.outer(np.arange(1, len(pos) - k), turn)
+    plan["vehicles"]["asv"]["position"] = pos.tolist()
+    found = _violations(plan, "accel", "asv")
+    assert found and found[0].start_s <= 12.0 <= found[0].end_s
+
+
+def test_a_boat_turning_tighter_than_it_can_is_found_with_its_radius() -> None:
+    plan = _clean(shape="curved")  # a 7 m quarter circle
+    plan["limits"]["asv"]["min_turn_radius"] = 6.0
+    assert _violations(plan, "turn") == []
+    plan["limits"]["asv"]["min_turn_radius"] = 7.5
+    found = _violations(plan, "turn", "asv")
+    assert len(found) == 1
+    assert found[0].detail.startswith("turning radius 7.0") and found[0].detail.endswith("limit 7.500 m")
+    # The AUV has no turning radius: its own curve is never a turn violation.
+    assert _violations(plan, "turn", "auv") == []
+
+
+def test_turn_curvature_from_positions_is_exact_on_a_circle_and_zero_on_a_line() -> None:
+    from coralguide.verify import turn_curvature
+
+    ang = np.linspace(0.0, 2.0, 300)
+    circle = np.column_stack([2.5 * np.sin(ang), 2.5 * (1 - np.cos(ang)), np.zeros(300)])
+    kappa, has = turn_curvature(circle)
+    np.testing.assert_allclose(kappa[has], 0.4, rtol=1e-9)
+    assert not has[0] and not has[-1] and has[150]
+    line = np.column_stack([np.linspace(0, 5, 50), np.zeros(50), np.zeros(50)])
+    np.testing.assert_allclose(turn_curvature(line)[0], 0.0, atol=1e-12)
+    # A vehicle standing still has no curvature to measure.
+    assert not turn_curvature(np.zeros((20, 3)))[1].any()
+
+
 def test_a_moved_waypoint_breaks_synchronization() -> None:
     plan = _clean()
     plan["waypoints"][3]["auv"][0] += 1.0
