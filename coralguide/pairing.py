@@ -15,7 +15,9 @@ before the leader's last waypoint: the follower then parks at its goal while the
 leader walks on, allowed from the leader waypoint on where every later pair is
 feasible with the follower parked. A boat's connection (a Dubins path) competes in
 the frontier at its true cost rather than ending the search at once, so a boat that
-passed its goal does not loop back onto it when a direct approach exists.
+passed its goal does not loop back onto it when a direct approach exists; and a
+boat's last stretch is replaced by one direct connection from an earlier pose where
+that is shorter and every pair stays feasible (``_shortcut_to_goal``).
 """
 
 from __future__ import annotations
@@ -214,9 +216,66 @@ def pair_follower(
     leader_index = [s[1] for s in states] + [k_done] + rest
     follower_pts = [follower.position(s[0]) for s in states] + [goal] * (1 + len(rest))
     geometry = list(result.payloads) + [shot_pts] + [goal[None]] * len(rest)
-    return Pairing(
+    pairing = Pairing(
         leader_index=np.array(leader_index),
         follower_points=np.array(follower_pts),
         follower_geometry=geometry,
         expansions=result.expansions,
     )
+    if isinstance(follower, ArcMotion):
+        pairing = _shortcut_to_goal(pairing, [s[0] for s in states], follower, goal, follower_goal_yaw_rad, lead, pairs_ok)
+    return pairing
+
+
+def _step_lengths(pairing: Pairing) -> np.ndarray:
+    return np.array([
+        float(np.linalg.norm(np.diff(np.vstack([a[None], g]), axis=0), axis=1).sum())
+        for a, g in zip(pairing.follower_points[:-1], pairing.follower_geometry)
+    ])
+
+
+def _shortcut_to_goal(pairing: Pairing, poses: list, follower: ArcMotion, goal: np.ndarray, goal_yaw_rad: float | None, lead: np.ndarray, pairs_ok) -> Pairing:
+    """The boat's path with its last stretch replaced by one direct Dubins connection onto
+    the goal where that is shorter and keeps every pair feasible.
+
+    The lattice search reaches the goal's neighbourhood greedily; where its last moves
+    overshoot and loop back (a boat cannot stop beside its goal and turn on the spot),
+    a connection from an earlier pose is often shorter. The follower then covers the
+    connection over the same synchronized steps, at the same share of the remaining
+    length per step as before (a wait stays a wait), and every pair (and each step's
+    midpoint) is checked with the tether again.
+    """
+    lengths = _step_lengths(pairing)
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    remaining = cum[-1] - cum
+    pts = pairing.follower_points
+    bound = remaining[: len(poses)] - np.linalg.norm(pts[: len(poses), :2] - goal[:2], axis=1)
+    best_saving, best = 0.1, None
+    for i in np.argsort(-bound).tolist():
+        if bound[i] <= best_saving:
+            break
+        shot = follower.connect(poses[i], goal, goal_yaw_rad)
+        if shot is None or remaining[i] - shot[0] <= best_saving:
+            continue
+        line = np.vstack([pts[i][None], shot[1]])
+        line_s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+        frac = (cum[i:] - cum[i]) / max(remaining[i], 1e-12)
+        at = np.column_stack([np.interp(frac * line_s[-1], line_s, line[:, a]) for a in range(3)])
+        mid_frac = 0.5 * (frac[:-1] + frac[1:])
+        mids = np.column_stack([np.interp(mid_frac * line_s[-1], line_s, line[:, a]) for a in range(3)])
+        k = pairing.leader_index[i:]
+        lead_mid = 0.5 * (lead[k[:-1]] + lead[k[1:]])
+        if pairs_ok(np.concatenate([lead[k], lead_mid]), np.concatenate([at, mids])).all():
+            best_saving, best = remaining[i] - shot[0], (i, line, line_s, frac * line_s[-1], at)
+    if best is None:
+        return pairing
+    i, line, line_s, at_s, at = best
+    geometry = list(pairing.follower_geometry[:i])
+    for a, b in zip(at_s[:-1], at_s[1:]):
+        inside = line[(line_s > a + 1e-9) & (line_s < b - 1e-9)]
+        end = np.array([[np.interp(b, line_s, line[:, c]) for c in range(3)]])
+        geometry.append(np.vstack([inside, end]))
+    points = np.vstack([pairing.follower_points[:i], at])
+    points[-1] = goal
+    geometry[-1][-1] = goal
+    return Pairing(pairing.leader_index, points, geometry, pairing.expansions)

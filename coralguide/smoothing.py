@@ -201,6 +201,22 @@ def _blended_path(pts: np.ndarray, cum: np.ndarray, corner: np.ndarray, u_in: np
     return SmoothPath(s[keep], np.concatenate(node_p)[keep], np.concatenate(node_t)[keep], np.concatenate(node_k)[keep], (src, here))
 
 
+def _spaced(points: np.ndarray, min_step_m: float) -> np.ndarray:
+    """The points without those closer than ``min_step_m`` (horizontally) to the last one
+    kept, both ends kept: a sliver of a segment would concentrate its vertex's turn."""
+    keep = [0]
+    for i in range(1, len(points)):
+        if float(np.linalg.norm(points[i, :2] - points[keep[-1], :2])) >= min_step_m:
+            keep.append(i)
+    if keep[-1] != len(points) - 1:
+        if len(keep) > 1 and float(np.linalg.norm(points[-1, :2] - points[keep[-1], :2])) < min_step_m:
+            keep[-1] = len(points) - 1
+        else:
+            keep.append(len(points) - 1)
+    out = points[keep]
+    return out if len(out) > 1 or len(points) == 1 else points[[0, -1]]
+
+
 def _moving_average(values: np.ndarray, radius: int) -> np.ndarray:
     """Centred mean over 2 * radius + 1 samples (the caller pads the ends)."""
     c = np.concatenate([[0.0], np.cumsum(values)])
@@ -231,8 +247,7 @@ def smooth_heading(
     until both pass. If none does, the best attempt is kept (the plan check decides):
     one that passes ``path_ok``, then the least over ``max_curvature``.
     """
-    pts = np.asarray(points, float)
-    pts = pts[np.concatenate([[True], np.linalg.norm(np.diff(pts[:, :2], axis=0), axis=1) > 1e-9])]
+    pts = _spaced(np.asarray(points, float), 0.02)
     if len(pts) < 2:
         return SmoothPath.line(pts[0], pts[0])
     seg = np.diff(pts[:, :2], axis=0)

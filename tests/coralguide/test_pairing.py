@@ -45,3 +45,13 @@ def test_with_the_auv_first_the_boat_in_open_water_drives_as_short_a_path_as_pla
     plain = plan(scenario, PlannerOptions(first_vehicle="auv", baseline=True))
     assert ours.report.ok
     assert ours.metrics["LASV"] <= 1.05 * plain.metrics["LASV"]
+
+
+def test_a_boat_that_overshot_its_goal_connects_from_an_earlier_pose_instead_of_looping() -> None:
+    # bop, seed 2, AUV first: the lattice search brings the boat past its goal while it
+    # must wait for the AUV, and its last moves loop back (17 m against 10 m of plain A*).
+    scenario = randomized(load_scenario("bop"), 2)
+    ours = plan(scenario, PlannerOptions(first_vehicle="auv"))
+    plain = plan(scenario, PlannerOptions(first_vehicle="auv", baseline=True))
+    assert ours.report.ok
+    assert ours.metrics["LASV"] <= 1.1 * plain.metrics["LASV"]
