@@ -7,8 +7,9 @@ of them waits while the other moves. Every transition is accepted only if the
 follower's move is collision-free and the tether between the pair is feasible at
 its end and midway (within reach, clear of obstacles and the seabed, vehicles apart).
 The cost is the transition's duration at the vehicles' top speeds plus a weighted
-follower path length, so the result is a fast, short, synchronized pairing in which
-the leader waits when the follower cannot keep up, never a tether violation.
+follower path length, and a comfort term for a tether pulled near its length, so the
+result is a fast, short, synchronized pairing in which the leader waits when the
+follower cannot keep up, never a tether violation.
 
 The search ends with a checked connection onto the follower's goal. It may come
 before the leader's last waypoint: the follower then parks at its goal while the
@@ -61,6 +62,13 @@ class PairingSettings:
     expansions_per_waypoint: int = 100
     min_expansions: int = 10_000
     progress_tiebreak: float = 0.1
+    # Tether comfort: a pair whose attachment points are further apart than this share
+    # of the tether length costs extra, growing to ``comfort_weight`` times the step's
+    # duration at the hard limit (``TetherConstraint.max_chord_ratio``). A plan that
+    # keeps the cable near its length for long is hard to fly with tracking errors of
+    # a few decimetres; where the geometry allows it, the search stays below.
+    comfort_chord_ratio: float = 0.85
+    comfort_weight: float = 1.0
 
 
 def pair_follower(
@@ -88,6 +96,8 @@ def pair_follower(
     goal_list = goal.tolist()
     v1, v2 = leader_speed_m_s, follower_speed_m_s
     w = settings.path_weight
+    asv_attach, auv_attach = np.asarray(tether.asv_attach_ned), np.asarray(tether.auv_attach_ned)
+    comfort_span = max(tether.max_chord_ratio - settings.comfort_chord_ratio, 1e-6)
 
     def pairs_ok(lead_pts: np.ndarray, foll_pts: np.ndarray) -> np.ndarray:
         apart = np.linalg.norm(lead_pts - foll_pts, axis=1) >= settings.min_separation_m
@@ -157,7 +167,13 @@ def pair_follower(
         length2 = np.concatenate(lengths)
         pen2 = np.concatenate(pens)
         length1 = np.where(dk_arr == 1, seg[min(k, last - 1)] if last > 0 else 0.0, 0.0)
-        cost = np.maximum(length1 / v1, length2 / v2) + w * length2 * (1.0 + pen2) / v2
+        duration = np.maximum(length1 / v1, length2 / v2)
+        cost = duration + w * length2 * (1.0 + pen2) / v2
+        if settings.comfort_weight > 0.0:
+            asv_end, auv_end = (le, fe) if leader_is_asv else (fe, le)
+            ratio = np.linalg.norm(auv_end + auv_attach - asv_end - asv_attach, axis=1) / tether.length_m
+            excess = np.clip((ratio - settings.comfort_chord_ratio) / comfort_span, 0.0, 1.0)
+            cost = cost + settings.comfort_weight * excess**2 * duration
         for i in np.flatnonzero(ok):
             out.append(((cand_states[i], k + int(dk_arr[i])), float(cost[i]), geoms[i]))
         return out

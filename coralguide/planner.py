@@ -72,6 +72,10 @@ class PlannerOptions:
     warp: WarpSettings = field(default_factory=WarpSettings)
     boat_window_m: float = 0.5  # half-width of the boat's curvature averaging [m]
     coordination_blend_m: float = 0.3  # largest corner blend of the coordination path [m of progress]
+    # Planning margin on the tether: attachment points at most this share of its length
+    # apart (the check allows the whole length). Lower keeps more slack for tracking
+    # errors, and may leave no pairing; ``pairing.comfort_*`` prefers slack softly.
+    tether_max_chord_ratio: float = 0.95
     heuristic_weight: float = 2.5
     retries: int = 2  # re-plans with wider margins if the check fails
 
@@ -120,7 +124,7 @@ def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_mar
         for v in VEHICLES
     }
     base = scenario.tether_constraint()
-    tether = replace(base, clearance_m=base.clearance_m + 1.5 * widen_m)
+    tether = replace(base, clearance_m=base.clearance_m + 1.5 * widen_m, max_chord_ratio=options.tether_max_chord_ratio)
     cap = max(c.required_m for c in constraints.values()) + options.weights.influence_m + 1.0
     lattice = ClearanceLattice(world, scenario.resolution_m, cap_m=cap)
     auv = scenario.auv
@@ -132,12 +136,12 @@ def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_mar
     return _Setup(scenario, lattice, constraints, tether, motions, starts)
 
 
-def _reach(scenario: Scenario, leader: str) -> TetherReach:
+def _reach(scenario: Scenario, leader: str, options: PlannerOptions) -> TetherReach:
     """Horizontal reach of the tether around the second vehicle's corridor."""
     follower = "auv" if leader == "asv" else "asv"
     auv = scenario.auv
     depth = max(auv.start_ned[2], auv.goal_ned[2]) + scenario.tether.auv_attach_ned[2] - scenario.tether.asv_attach_ned[2]
-    chord = 0.95 * scenario.tether.length_m
+    chord = options.tether_max_chord_ratio * scenario.tether.length_m
     reach = math.sqrt(max(chord**2 - depth**2, 0.25))
     task = scenario.task(follower)
     corridor = np.array([task.start_ned, task.goal_ned], float)
@@ -336,7 +340,7 @@ def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, 
     res = scenario.resolution_m
 
     def lead_path() -> tuple[SmoothPath, np.ndarray, np.ndarray]:
-        found = _search(setup, leader, _reach(scenario, leader), options)
+        found = _search(setup, leader, _reach(scenario, leader, options), options)
         if leader == "auv":
             curve = _smooth_auv_leader(setup, found.nodes)
         else:
@@ -410,7 +414,7 @@ def _baseline_trajectory(setup: _Setup, leader: str, options: PlannerOptions, cl
     scenario = setup.scenario
     follower = "auv" if leader == "asv" else "asv"
     found = {}
-    found[leader] = clock.measure(f"C{leader.upper()}", lambda: _search(setup, leader, _reach(scenario, leader), options))
+    found[leader] = clock.measure(f"C{leader.upper()}", lambda: _search(setup, leader, _reach(scenario, leader, options), options))
     found[follower] = clock.measure(f"C{follower.upper()}", lambda: _search(setup, follower, None, options))
 
     def timed() -> tuple[Trajectory, dict[str, Any]]:
