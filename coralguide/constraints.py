@@ -91,11 +91,28 @@ class TetherConstraint:
         return self.world.clearance(inner, cutoff_m=need).min(axis=-1)
 
     def ok(self, asv_ned: FloatArray, auv_ned: FloatArray, extra_m: float = 0.0) -> NDArray[np.bool_]:
-        """Feasible pairs: within reach and clear along the whole cable."""
+        """Feasible pairs: within reach and clear along the whole cable.
+
+        The same answer as comparing ``clearance`` with the requirement, read in two
+        steps: every fourth lumped point first (clearance is 1-Lipschitz and every other
+        point is within two spacings of one of those, so a cable clear of the
+        requirement by two spacings there is clear, and one too close there is not),
+        then every point only of the cables in between.
+        """
         asv = np.atleast_2d(np.asarray(asv_ned, float))
         auv = np.atleast_2d(np.asarray(auv_ned, float))
         result = self.chord_ok(asv, auv)
-        if result.any():
-            idx = np.flatnonzero(result)
-            result[idx] = self.clearance(asv[idx], auv[idx]) >= self.clearance_m + extra_m
+        if not result.any():
+            return result
+        idx = np.flatnonzero(result)
+        inner = self.shapes(asv[idx], auv[idx]).points[:, 1:-1]
+        need = self.clearance_m + extra_m
+        band = 2.0 * self.point_spacing_m
+        coarse_idx = np.unique(np.concatenate([np.arange(0, inner.shape[1], 4), [inner.shape[1] - 1]]))
+        coarse = self.world.clearance(inner[:, coarse_idx], cutoff_m=need + band + 1.0).min(axis=-1)
+        good = coarse >= need
+        unsure = np.flatnonzero(good & (coarse - band < need))
+        if unsure.size:
+            good[unsure] = self.world.clearance(inner[unsure], cutoff_m=need + 1.0).min(axis=-1) >= need
+        result[idx] = good
         return result
