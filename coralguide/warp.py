@@ -118,20 +118,22 @@ def _alpha_beta(path: VehiclePath, coord: CoordinationPath, index: int, sigma: n
 
 @dataclass
 class _Steps:
-    """The constraints of every grid step j -> j+1, per vehicle: acceleration at the
-    step's midpoint = P x_j+1 + R x_j (P = alpha/2 + beta/dsigma, R = alpha/2 -
-    beta/dsigma), within ``accel``; and the largest x at each grid point."""
+    """The constraints of every grid step j -> j+1: rows |P x_j+1 + R x_j| <= a, and the
+    largest x at each grid point. For each vehicle two rows, its acceleration at either
+    end of the step with x' = (x_j+1 - x_j) / dsigma: at j, P = beta_j / dsigma and
+    R = alpha_j - beta_j / dsigma; at j+1, P = alpha_j+1 + beta_j+1 / dsigma and
+    R = -beta_j+1 / dsigma. (Holding both ends, rather than the midpoint, keeps the
+    passes from zig-zagging between the two vehicles' bounds.)"""
 
-    pp: np.ndarray  # (V, N-1) |P|^2
-    rr: np.ndarray  # (V, N-1) |R|^2
-    pr: np.ndarray  # (V, N-1) P.R
-    accel: np.ndarray  # (V,)
+    pp: np.ndarray  # (rows, N-1) |P|^2
+    rr: np.ndarray  # (rows, N-1) |R|^2
+    pr: np.ndarray  # (rows, N-1) P.R
+    accel: np.ndarray  # (rows,)
     x_max: np.ndarray  # (N,)
 
 
 def _steps(vehicles: list[VehiclePath], coord: CoordinationPath, sigma: np.ndarray, settings: WarpSettings) -> _Steps:
-    ds = np.diff(sigma)
-    mid = 0.5 * (sigma[:-1] + sigma[1:])
+    ds = np.diff(sigma)[:, None]
     pp, rr, pr, accel = [], [], [], []
     # The start and the stop at bounded jerk: sigma = J t^3 / 6 from rest, with J in
     # sigma units such that the faster-moving vehicle's jerk is ``start_jerk_m_s3``.
@@ -150,12 +152,15 @@ def _steps(vehicles: list[VehiclePath], coord: CoordinationPath, sigma: np.ndarr
         across = np.sqrt(np.maximum(np.einsum("ij,ij->i", alpha, alpha) - np.where(b > 1e-12, along**2, 0.0), 0.0))
         # The smallest |alpha x + beta x'| over x' is x |alpha across beta|.
         x_max = np.minimum(x_max, np.where(across > 1e-12, a_lim / np.maximum(across, 1e-12), np.inf))
-        am, bm, _ = _alpha_beta(vp, coord, i, mid)
-        p_vec, r_vec = 0.5 * am + bm / ds[:, None], 0.5 * am - bm / ds[:, None]
-        pp.append(np.einsum("ij,ij->i", p_vec, p_vec))
-        rr.append(np.einsum("ij,ij->i", r_vec, r_vec))
-        pr.append(np.einsum("ij,ij->i", p_vec, r_vec))
-        accel.append(a_lim)
+        rows = (
+            (beta[:-1] / ds, alpha[:-1] - beta[:-1] / ds),  # at the step's start
+            (alpha[1:] + beta[1:] / ds, -beta[1:] / ds),  # at its end
+        )
+        for p_vec, r_vec in rows:
+            pp.append(np.einsum("ij,ij->i", p_vec, p_vec))
+            rr.append(np.einsum("ij,ij->i", r_vec, r_vec))
+            pr.append(np.einsum("ij,ij->i", p_vec, r_vec))
+            accel.append(a_lim)
     return _Steps(np.array(pp), np.array(rr), np.array(pr), np.array(accel), np.minimum(x_max, 1e6))
 
 
@@ -173,14 +178,14 @@ def _passes(steps: _Steps, x_cap: np.ndarray) -> np.ndarray:
     in (x, y) = (x_j, x_j+1). The backward pass keeps the largest x_j from which some
     x_j+1 in [0, K_j+1] is allowed (the largest x of that convex region: the ellipse's
     widest point, or where its boundary meets y = K or y = 0); the forward pass takes
-    the largest allowed x_j+1. Midpoints make the steps second-order accurate. Each
-    vehicle bounds the step on its own and the pair takes the smaller bound.
+    the largest allowed x_j+1. Each row bounds the step on its own and the step takes
+    the smallest bound.
     """
     n = len(x_cap)
     cap = x_cap.tolist()
     pp, rr, pr = steps.pp.tolist(), steps.rr.tolist(), steps.pr.tolist()
     accel2 = (steps.accel**2).tolist()
-    vehicles = range(len(accel2))
+    vehicles = range(len(accel2))  # constraint rows
     reach = cap[:]
     for j in range(n - 2, -1, -1):
         k_next = reach[j + 1]
