@@ -68,7 +68,7 @@ class PairingSettings:
     # keeps the cable near its length for long is hard to fly with tracking errors of
     # a few decimetres; where the geometry allows it, the search stays below.
     comfort_chord_ratio: float = 0.85
-    comfort_weight: float = 1.0
+    comfort_weight: float = 0.0
 
 
 def pair_follower(

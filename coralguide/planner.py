@@ -50,8 +50,8 @@ from coralguide.warp import TimeWarp, WarpSettings, shared_warp
 VEHICLES = ("asv", "auv")
 # The boat's search turns no tighter than this many times its minimum turning radius,
 # so that the curvature smoothing (whose end-drift correction bends the path by up to
-# a few per cent) stays within the radius. Where no pairing exists with that reserve
-# (the boat's wider turns leave the tether no way), the search is repeated without it.
+# a few per cent) stays within the radius. Where no pairing exists with the reserves
+# (this one, and the tether's slack), the plan is searched again without them.
 TURN_RADIUS_MARGIN = 1.05
 
 
@@ -72,9 +72,12 @@ class PlannerOptions:
     warp: WarpSettings = field(default_factory=WarpSettings)
     boat_window_m: float = 0.5  # half-width of the boat's curvature averaging [m]
     coordination_blend_m: float = 0.3  # largest corner blend of the coordination path [m of progress]
-    # Planning margin on the tether: attachment points at most this share of its length
-    # apart (the check allows the whole length). Lower keeps more slack for tracking
-    # errors, and may leave no pairing; ``pairing.comfort_*`` prefers slack softly.
+    # Planning margin on the tether: attachment points at most ``tether_slack_ratio`` of
+    # its length apart (the check allows the whole length), or a little more than the
+    # start and goal pairs themselves need, and never more than ``tether_max_chord_ratio``;
+    # where no pairing keeps that, the plan is made with the maximum. Slack in reserve
+    # for the tracking errors of the vehicles that fly the plan.
+    tether_slack_ratio: float = 0.90
     tether_max_chord_ratio: float = 0.95
     heuristic_weight: float = 2.5
     retries: int = 2  # re-plans with wider margins if the check fails
@@ -117,14 +120,26 @@ class _Setup:
     starts: dict[str, Any]
 
 
-def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_margin: float = TURN_RADIUS_MARGIN) -> _Setup:
+def _planning_chord_ratio(scenario: Scenario, options: PlannerOptions) -> float:
+    """The share of the tether's length the plan keeps the attachment points within."""
+    t = scenario.tether
+    ends = [
+        np.linalg.norm(np.add(scenario.auv.start_ned, t.auv_attach_ned) - np.add(scenario.asv.start_ned, t.asv_attach_ned)),
+        np.linalg.norm(np.add(scenario.auv.goal_ned, t.auv_attach_ned) - np.add(scenario.asv.goal_ned, t.asv_attach_ned)),
+    ]
+    needed = max(ends) / t.length_m + 0.02
+    return min(options.tether_max_chord_ratio, max(options.tether_slack_ratio, needed))
+
+
+def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_margin: float = TURN_RADIUS_MARGIN, chord_ratio: float | None = None) -> _Setup:
     world = scenario.world
     constraints = {
         v: VehicleConstraint(world, scenario.task(v).radius_m, scenario.task(v).clearance_m + widen_m, surface=v == "asv")
         for v in VEHICLES
     }
     base = scenario.tether_constraint()
-    tether = replace(base, clearance_m=base.clearance_m + 1.5 * widen_m, max_chord_ratio=options.tether_max_chord_ratio)
+    ratio = _planning_chord_ratio(scenario, options) if chord_ratio is None else chord_ratio
+    tether = replace(base, clearance_m=base.clearance_m + 1.5 * widen_m, max_chord_ratio=ratio)
     cap = max(c.required_m for c in constraints.values()) + options.weights.influence_m + 1.0
     lattice = ClearanceLattice(world, scenario.resolution_m, cap_m=cap)
     auv = scenario.auv
@@ -136,12 +151,12 @@ def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_mar
     return _Setup(scenario, lattice, constraints, tether, motions, starts)
 
 
-def _reach(scenario: Scenario, leader: str, options: PlannerOptions) -> TetherReach:
+def _reach(scenario: Scenario, leader: str, chord_ratio: float) -> TetherReach:
     """Horizontal reach of the tether around the second vehicle's corridor."""
     follower = "auv" if leader == "asv" else "asv"
     auv = scenario.auv
     depth = max(auv.start_ned[2], auv.goal_ned[2]) + scenario.tether.auv_attach_ned[2] - scenario.tether.asv_attach_ned[2]
-    chord = options.tether_max_chord_ratio * scenario.tether.length_m
+    chord = chord_ratio * scenario.tether.length_m
     reach = math.sqrt(max(chord**2 - depth**2, 0.25))
     task = scenario.task(follower)
     corridor = np.array([task.start_ned, task.goal_ned], float)
@@ -340,7 +355,7 @@ def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, 
     res = scenario.resolution_m
 
     def lead_path() -> tuple[SmoothPath, np.ndarray, np.ndarray]:
-        found = _search(setup, leader, _reach(scenario, leader, options), options)
+        found = _search(setup, leader, _reach(scenario, leader, setup.tether.max_chord_ratio), options)
         if leader == "auv":
             curve = _smooth_auv_leader(setup, found.nodes)
         else:
@@ -414,7 +429,7 @@ def _baseline_trajectory(setup: _Setup, leader: str, options: PlannerOptions, cl
     scenario = setup.scenario
     follower = "auv" if leader == "asv" else "asv"
     found = {}
-    found[leader] = clock.measure(f"C{leader.upper()}", lambda: _search(setup, leader, _reach(scenario, leader, options), options))
+    found[leader] = clock.measure(f"C{leader.upper()}", lambda: _search(setup, leader, _reach(scenario, leader, setup.tether.max_chord_ratio), options))
     found[follower] = clock.measure(f"C{follower.upper()}", lambda: _search(setup, follower, None, options))
 
     def timed() -> tuple[Trajectory, dict[str, Any]]:
@@ -445,9 +460,11 @@ def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwat
         except PlanningError as exc:
             if exc.field != "tether.length_m" or options.baseline:
                 raise
+            # Without the reserves (the boat's wider search turns, the tether's slack).
             clock = _Clock(stopwatch)
-            traj, info = build(_setup(scenario, options, widen_m=0.1 * attempt, turn_margin=1.0), leader, options, clock)
-            info["turn_reserve"] = False
+            relaxed = _setup(scenario, options, widen_m=0.1 * attempt, turn_margin=1.0, chord_ratio=options.tether_max_chord_ratio)
+            traj, info = build(relaxed, leader, options, clock)
+            info["reserves"] = False
         info["attempt"] = attempt + 1
         plan_dict = _assemble(scenario, leader, traj, info)
         data = parse_plan(plan_dict, f"<plan of {scenario.name}>")

@@ -57,11 +57,12 @@ def test_a_boat_that_overshot_its_goal_connects_from_an_earlier_pose_instead_of_
     assert ours.metrics["LASV"] <= 1.1 * plain.metrics["LASV"]
 
 
-def test_a_tighter_planning_margin_on_the_tether_is_kept() -> None:
+def test_the_plan_keeps_slack_in_the_tether_where_its_ends_allow() -> None:
     scenario = load_scenario("bop")
-    loose = plan(scenario, PlannerOptions(first_vehicle="auv"))
-    tight = plan(scenario, PlannerOptions(first_vehicle="auv", tether_max_chord_ratio=0.92))
+    default = plan(scenario, PlannerOptions(first_vehicle="auv"))
+    loose = plan(scenario, PlannerOptions(first_vehicle="auv", tether_slack_ratio=0.95))
     ratio = lambda r: r.report.inspection.chord_m / r.data.tether_length_m  # noqa: E731
-    assert loose.report.ok and tight.report.ok
-    # The start and goal pairs are at 0.87 and 0.91 of the tether: 0.92 is feasible.
-    assert ratio(tight).max() <= 0.92 + 0.01 < ratio(loose).max()
+    assert default.report.ok and loose.report.ok
+    # The goal pair itself is at 0.91 of the tether: the plan keeps within 0.93.
+    assert ratio(default)[-1] == pytest.approx(0.91, abs=0.005)
+    assert ratio(default).max() <= 0.93 + 1e-6 < ratio(loose).max()
