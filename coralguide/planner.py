@@ -53,6 +53,7 @@ VEHICLES = ("asv", "auv")
 # a few per cent) stays within the radius. Where no pairing exists with the reserves
 # (this one, and the tether's slack), the plan is searched again without them.
 TURN_RADIUS_MARGIN = 1.05
+RESERVED_EXPANSIONS = 600
 
 
 class PlanningError(SourcedError, RuntimeError):
@@ -118,6 +119,7 @@ class _Setup:
     tether: TetherConstraint
     motions: dict[str, GridMotion | ArcMotion]
     starts: dict[str, Any]
+    pairing: PairingSettings
 
 
 def _planning_chord_ratio(scenario: Scenario, options: PlannerOptions) -> float:
@@ -148,7 +150,12 @@ def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_mar
         "asv": ArcMotion(constraints["asv"], scenario.resolution_m, turn_margin * scenario.asv.min_turn_radius_m, weights=options.weights),
     }
     starts = {"auv": "start", "asv": (scenario.asv.start_ned[0], scenario.asv.start_ned[1], scenario.asv.start_yaw_rad)}
-    return _Setup(scenario, lattice, constraints, tether, motions, starts)
+    pairing = options.pairing
+    if chord_ratio is None or turn_margin != 1.0:
+        # With the reserves, a pairing that needs many more expansions than usual is
+        # given up early: the plan is then made without them (and the full budget).
+        pairing = replace(pairing, min_expansions=min(pairing.min_expansions, RESERVED_EXPANSIONS), expansions_per_waypoint=min(pairing.expansions_per_waypoint, 20))
+    return _Setup(scenario, lattice, constraints, tether, motions, starts, pairing)
 
 
 def _reach(scenario: Scenario, leader: str, chord_ratio: float) -> TetherReach:
@@ -379,7 +386,7 @@ def _coralguide_trajectory(setup: _Setup, leader: str, options: PlannerOptions, 
                 setup.tether,
                 leader_is_asv=leader == "asv",
                 follower_goal_yaw_rad=ftask.goal_yaw_rad if follower == "asv" else None,
-                settings=options.pairing,
+                settings=setup.pairing,
             )
         except SearchFailed as exc:
             # Tell an unreachable goal apart from a tether that cannot follow.
