@@ -7,10 +7,12 @@
 2. shortcuts and smoothing into one C2 curve per vehicle (``smoothing``, ``path``):
    continuous-curvature Bezier corners for the AUV, curvature averaging for the boat
    (whose turning radius the search keeps, with ``TURN_RADIUS_MARGIN`` in reserve);
-3. trapezoidal timing and synchronization (eqs. 2-4, ``timing``), the reference
-   progress of each vehicle (``progress``) and the optimization of J (``optimize``);
-4. one shared C2 time scaling within every speed and total-acceleration limit
-   (``warp``) and sampling every 0.1 s (``trajectory``);
+3. trapezoidal timing and synchronization (eqs. 2-4, ``timing``) and the
+   optimization of J over the synchronized knots (``optimize``, on the reference
+   progress of ``progress``);
+4. the synchronization as one C2 curve of both vehicles' progress (``coordination``),
+   one time-optimal C2 clock along it within every speed and total-acceleration limit
+   (``warp``), and sampling every 0.1 s (``trajectory``);
 
 then verifies the result with the same checker as ``coralguide check``. A plan that
 fails the check is re-planned with wider margins; one that still fails is refused.
@@ -30,6 +32,7 @@ from coralguide import __version__
 from coralguide.astar import SearchFailed
 from coralguide.baseline import baseline_trajectory
 from coralguide.constraints import TetherConstraint, VehicleConstraint
+from coralguide.coordination import CoordinationPath
 from coralguide.errors import SourcedError
 from coralguide.grid import ClearanceLattice
 from coralguide.metrics import plan_metrics
@@ -38,7 +41,6 @@ from coralguide.optimize import OptimizationSettings, optimize_progress
 from coralguide.pairing import Pairing, PairingSettings, pair_follower
 from coralguide.path import SmoothPath
 from coralguide.planfile import FORMAT, VERSION, PlanData, parse_plan, to_json_safe
-from coralguide.coordination import CoordinationPath
 from coralguide.scenario import Scenario
 from coralguide.search import PathResult, TetherReach, search_path
 from coralguide.smoothing import arc_lengths, blend_corners, shortcut, smooth_heading
@@ -51,7 +53,8 @@ VEHICLES = ("asv", "auv")
 # The boat's search turns no tighter than this many times its minimum turning radius,
 # so that the curvature smoothing (whose end-drift correction bends the path by up to
 # a few per cent) stays within the radius. Where no pairing exists with the reserves
-# (this one, and the tether's slack), the plan is searched again without them.
+# (this one, and the tether's slack) within RESERVED_EXPANSIONS, the plan is searched
+# again without them.
 TURN_RADIUS_MARGIN = 1.05
 RESERVED_EXPANSIONS = 600
 
