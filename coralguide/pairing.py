@@ -195,14 +195,21 @@ def pair_follower(
         park_ok[:-1] &= pairs_ok(0.5 * (lead[:-1] + lead[1:]), parked[:-1])
     park_from = np.logical_and.accumulate(park_ok[::-1])[::-1]
 
+    shots: dict = {}
+
     def finish(state):
         s2, k = state
         if not park_from[k]:
             return None
-        if isinstance(follower, ArcMotion):
-            shot = follower.connect(s2, goal, follower_goal_yaw_rad, reach_m=8.0 * follower.step)
-        else:
-            shot = follower.connect(s2, goal)
+        # The connection depends on the follower's state only, which the search pairs
+        # with many leader waypoints in turn.
+        fk = follower.key(s2)
+        if fk not in shots:
+            if isinstance(follower, ArcMotion):
+                shots[fk] = follower.connect(s2, goal, follower_goal_yaw_rad, reach_m=8.0 * follower.step)
+            else:
+                shots[fk] = follower.connect(s2, goal)
+        shot = shots[fk]
         if shot is None:
             return None
         length, pts = shot
