@@ -23,6 +23,7 @@ from coralguide.world import World
 _SHOT_PENALTY_LIMIT = 0.05
 _SHOT_EVERY = 6
 _OVERHEAD_CELL_M = 0.25
+_OVERHEAD_GRID_CELLS = 40_000  # sites up to 50 m x 50 m read every cell at once
 
 
 @dataclass(frozen=True)
@@ -66,18 +67,44 @@ class TetherReach:
     def _overhead(self, ne: np.ndarray) -> np.ndarray:
         """Water-column penalty, read on a 25 cm grid and cached (a soft cost needs no more)."""
         cells = np.rint(ne / _OVERHEAD_CELL_M).astype(np.int64)
+        grid = self._grid()
+        if grid is not None:
+            lo, values = grid
+            idx = cells - lo
+            if np.all((idx >= 0) & (idx < np.array(values.shape))):
+                return values[idx[:, 0], idx[:, 1]]
         keys = list(map(tuple, cells.tolist()))
         cache = self._cache
         missing = [i for i, k in enumerate(keys) if k not in cache]
         if missing:
-            centres = cells[missing] * _OVERHEAD_CELL_M
-            depths = np.asarray(self.cable_depths_m)
-            column = np.concatenate([np.repeat(centres, len(depths), axis=0), np.tile(depths, len(centres))[:, None]], axis=1)
-            near = self.world.obstacle_distance(column, cutoff_m=self.overhead_radius_m).reshape(len(centres), len(depths)).min(axis=1)
-            values = self.overhead_weight * np.maximum(1.0 - near / self.overhead_radius_m, 0.0) ** 2
+            values = self._column_penalty(cells[missing])
             for i, v in zip(missing, values.tolist()):
                 cache[keys[i]] = v
         return np.array([cache[k] for k in keys])
+
+    def _column_penalty(self, cells: np.ndarray) -> np.ndarray:
+        """The penalty of the water column below each 25 cm cell's centre."""
+        centres = cells * _OVERHEAD_CELL_M
+        depths = np.asarray(self.cable_depths_m)
+        column = np.concatenate([np.repeat(centres, len(depths), axis=0), np.tile(depths, len(centres))[:, None]], axis=1)
+        near = self.world.obstacle_distance(column, cutoff_m=self.overhead_radius_m).reshape(len(centres), len(depths)).min(axis=1)
+        return self.overhead_weight * np.maximum(1.0 - near / self.overhead_radius_m, 0.0) ** 2
+
+    def _grid(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lowest cell, every cell's penalty) over a small site, read in one query on
+        first use (cheaper than the searches' many small ones); None on a large site."""
+        if "grid" not in self._cache:
+            b = self.world.bounds
+            lo = np.floor(np.array([b.north_m[0], b.east_m[0]]) / _OVERHEAD_CELL_M).astype(np.int64) - 1
+            hi = np.ceil(np.array([b.north_m[1], b.east_m[1]]) / _OVERHEAD_CELL_M).astype(np.int64) + 1
+            shape = hi - lo + 1
+            grid = None
+            if int(np.prod(shape)) <= _OVERHEAD_GRID_CELLS:
+                ii, jj = np.meshgrid(np.arange(shape[0]), np.arange(shape[1]), indexing="ij")
+                cells = np.column_stack([ii.ravel(), jj.ravel()]) + lo
+                grid = (lo, self._column_penalty(cells).reshape(tuple(shape)))
+            self._cache["grid"] = grid
+        return self._cache["grid"]
 
 
 @dataclass
