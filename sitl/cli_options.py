@@ -1,5 +1,5 @@
 """The built-in simulator's options of ``coralguide sitl`` (``--fast-boot``,
-``--estimation-error``, ``--sea-state``, ``--fault``), as ``coralguide/cli.py`` registers them.
+``--estimation-error``, ``--sea-state``, ``--fault``, ``--link``), as ``coralguide/cli.py`` registers them.
 
 ``simulator_kwargs(args)`` is what ``sitl.command.run_sitl`` takes; checking the values is
 ``run_sitl``'s job (errors name the option and the fix).
@@ -18,6 +18,7 @@ def simulator_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         "estimation_error": args.estimation_error,
         "sea_state": float(args.sea_state),
         "faults": tuple(args.fault or ()),
+        "links": tuple(getattr(args, "link", None) or ()),
     }
 
 
@@ -32,4 +33,6 @@ def given_simulator_options(args: argparse.Namespace) -> list[str]:
         given.append("--sea-state")
     if args.fault:
         given.append("--fault")
+    if getattr(args, "link", None):
+        given.append("--link")
     return given

@@ -11,6 +11,7 @@ from sitl.dvl_a50 import DvlA50Server
 from sitl.faults import parse_faults
 from sitl.mavlink import AutopilotOptions
 from sitl.mavlink.estimator import EstimationErrorConfig
+from sitl.mavlink.impairment import parse_links
 from sitl.physics.waves import significant_wave_height_m
 from sitl.runner import DEFAULT_ENDPOINTS, SimulatorConfig, SimulatorRunner, open_endpoints
 
@@ -54,6 +55,25 @@ def parse_dvl(text: str | None) -> tuple[str, int] | None:
     return host, int(port_text)
 
 
+_EVERY_INTERFACE = ("0.0.0.0", "", "::", "*")
+
+
+def listening_warnings(asv: Sequence[str], auv: Sequence[str], dvl: tuple[str, int] | None) -> list[str]:
+    """A warning for each socket that would listen on every network interface (0.0.0.0): anyone on
+    the network could then command the vehicles. Every default binds 127.0.0.1."""
+    warnings = []
+    for vehicle, specs in (("asv", asv), ("auv", auv)):
+        for spec in specs:
+            kind, _, rest = spec.partition(":")
+            host = rest.rpartition(":")[0]
+            if kind.lower() in ("udpin", "udp", "tcpin", "tcp") and host in _EVERY_INTERFACE:
+                warnings.append(f"warning: --{vehicle} {spec} listens on every network interface: anyone on the network "
+                                "can command the vehicle (use 127.0.0.1 unless another machine must connect)")
+    if dvl is not None and dvl[0] in _EVERY_INTERFACE:
+        warnings.append(f"warning: --dvl {dvl[0]}:{dvl[1]} serves the DVL on every network interface")
+    return warnings
+
+
 def run_sitl(
     scenario: Scenario,
     *,
@@ -71,10 +91,11 @@ def run_sitl(
     estimation_error: str = "off",
     sea_state: float = 0.0,
     faults: Sequence[str] = (),
+    links: Sequence[str] = (),
 ) -> int:
     """Run the simulator for ``scenario`` until SIGINT/SIGTERM, ``stop`` or ``duration_s``.
 
-    Returns the process exit code (0). Raises ValueError on a bad endpoint, fault,
+    Returns the process exit code (0). Raises ValueError on a bad endpoint, fault, link,
     estimation preset or sea state (the message names the option).
     """
     try:
@@ -86,10 +107,13 @@ def run_sitl(
     except ValueError as exc:
         raise ValueError(f"--sea-state: {exc}") from None
     parse_faults(faults)
+    parse_links(links)
     config = SimulatorConfig(speedup=speedup, current_ned=current, current_variation=current_variation, seed=seed,
                              fast_boot=fast_boot, estimation_error=None if estimation_error == "off" else estimation_error,
-                             sea_state=sea_state, faults=tuple(faults))  # fmt: skip
+                             sea_state=sea_state, faults=tuple(faults), links=tuple(links))  # fmt: skip
     specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
+    for warning in listening_warnings(specs["asv"], specs["auv"], dvl):
+        out(warning)
     endpoints = open_endpoints(specs)
     server = None
     if dvl is not None:
@@ -160,6 +184,7 @@ def run_ardupilot(
     try:
         with start_ardupilot(sitl_dir, scenario, physics=Physics(physics), current=current, seed=seed, options=PairOptions(speedup=speedup)) as session:
             out(session.describe())
+            out("  note: ArduPilot SITL's own TCP ports listen on every interface (the binaries offer no bind address)")
             out("  Ctrl-C stops both binaries")
             elapsed = 0.0
             while not stop.is_set() and (duration_s is None or elapsed < duration_s):

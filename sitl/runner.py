@@ -25,6 +25,7 @@ from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
 from sitl.mavlink.estimator import DvlDeadReckoningEstimate, EstimationErrorConfig, Estimator, GpsFollowingEstimate
 from sitl.mavlink.frames import SimFrame
+from sitl.mavlink.impairment import ImpairedEndpoint, link_stats, parse_links
 from sitl.mavlink.link_gate import GatedEndpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
 from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
@@ -39,6 +40,7 @@ FIRMWARE = {"auv": "ArduSub (BlueROV2)", "asv": "ArduRover (BlueBoat)"}
 # If the loop falls this far behind the wall clock it stops trying to catch up.
 _MAX_LAG_S = 0.5
 _ESTIMATOR_STREAM = 0xE57  # the estimate models' seed stream, apart from the world's
+_LINK_STREAM = 0x11C  # the impaired links' seed stream
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,9 @@ class SimulatorConfig:
     the estimates are the truth. Seeded from ``seed``.
     ``faults``: fault specs (``sitl.faults``: "auv:leak@120", "gps-loss@90+30") injected
     from the start; more can be injected while running through ``runner.faults``.
+    ``links``: impaired links (``sitl.mavlink.impairment``: "loss=0.2,delay=0.1,rate=57600" for
+    both vehicles, "auv:..." for one), on every endpoint of the vehicle, both directions, seeded
+    from ``seed``; ``runner.link_stats()`` counts what they did.
     """
 
     speedup: float = 1.0
@@ -73,6 +78,7 @@ class SimulatorConfig:
     sea_state: float = 0.0
     estimation_error: EstimationErrorConfig | str | None = None
     faults: tuple[str, ...] = ()
+    links: tuple[str, ...] = ()
 
 
 @dataclass
@@ -112,6 +118,7 @@ class SimulatorRunner:
         if unknown:
             raise ValueError(f"params for unknown vehicles {sorted(unknown)}; use 'asv' or 'auv'")
         initial_faults = parse_faults(config.faults)
+        impairments = parse_links(config.links, source="links")
         self.scenario = scenario
         self.config = config
         current: tuple[float, float, float] | OrnsteinUhlenbeckCurrent | None = config.current_ned
@@ -124,8 +131,17 @@ class SimulatorRunner:
         origin = scenario.origin
         options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
         common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)
-        # Every endpoint behind a gate the link faults can silence or close.
-        self.endpoints: dict[str, list[GatedEndpoint]] = {v: [GatedEndpoint(e) for e in endpoints.get(v, ())] for v in VEHICLES}
+        # Every endpoint behind a gate the link faults can silence or close (and an impaired link if asked).
+        def wrap(vehicle: str, index: int, endpoint: MavlinkEndpoint) -> MavlinkEndpoint:
+            if vehicle not in impairments:
+                return endpoint
+            seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, VEHICLES.index(vehicle), index]).generate_state(1)[0])
+            return ImpairedEndpoint(endpoint, impairments[vehicle], clock=lambda: self.world.time_s, seed=seed)  # type: ignore[arg-type]
+
+        self.endpoints: dict[str, list[GatedEndpoint]] = {
+            v: [GatedEndpoint(wrap(v, i, e)) for i, e in enumerate(endpoints.get(v, ()))] for v in VEHICLES  # type: ignore[arg-type]
+        }
+        self.impairments = impairments
         self.autopilots: dict[str, SimAutopilot] = {
             "auv": ArduSubAutopilot(
                 self.world.vehicle("auv"), list(self.endpoints["auv"]), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})),
@@ -199,12 +215,21 @@ class SimulatorRunner:
         self.stats.wall_s += self._wall_clock() - wall0
         return self.stats
 
+    def link_stats(self) -> dict[str, dict[str, dict[str, float]]]:
+        """What each impaired link did: ``{vehicle: {"up"|"down": counters}}`` (``up``: to the vehicle)."""
+        return link_stats(self.endpoints)
+
+    def signing_stats(self) -> dict[str, dict[str, int]]:
+        """Per vehicle, what MAVLink2 signing let in and kept out (``SimAutopilot.signing_counts``)."""
+        return {v: dict(a.signing_counts) for v, a in self.autopilots.items()}  # type: ignore[attr-defined]
+
     def describe(self) -> list[str]:
         """One line per vehicle: firmware, system id and what to connect to."""
         lines = []
         for vehicle in VEHICLES:
             urls = ", ".join(e.client_url for e in self.endpoints[vehicle]) or "(no endpoint)"
-            lines.append(f"{vehicle.upper()} {FIRMWARE[vehicle]}, system id {SYSTEM_IDS[vehicle]}: {urls}")
+            link = f"; link {self.impairments[vehicle].describe()}" if vehicle in self.impairments else ""
+            lines.append(f"{vehicle.upper()} {FIRMWARE[vehicle]}, system id {SYSTEM_IDS[vehicle]}: {urls}{link}")
         if self.dvl is not None:
             host, port = self.dvl.address
             lines.append(f"AUV DVL (Water Linked A50 JSON over TCP): {host}:{port}")

@@ -19,6 +19,7 @@ Port 0 picks a free port; ``client_url`` tells a client what to connect to.
 
 from __future__ import annotations
 
+import hashlib
 import socket
 import time
 from dataclasses import dataclass
@@ -42,11 +43,43 @@ class Peer:
 
 @dataclass
 class SigningConfig:
-    """MAVLink2 signing state shared by every parser of an endpoint (None key = off)."""
+    """MAVLink2 signing of a vehicle (None key = off). ``state`` is the one pymavlink signing
+    state every parser of every endpoint of the vehicle shares, as ArduPilot keeps one table of
+    signing streams for all its links: a packet replayed on another connection is as old there."""
 
     secret_key: bytes | None = None
     initial_timestamp: int = 0
     accept_unsigned: Callable[[mavlink2.MAVLink, int], bool] | None = None
+    state: mavlink2.MAVLinkSigning | None = None
+
+    def __post_init__(self) -> None:
+        if self.secret_key is not None and self.state is None:
+            self.state = mavlink2.MAVLinkSigning()
+            self.state.secret_key = self.secret_key
+            self.state.timestamp = self.initial_timestamp
+            self.state.allow_unsigned_callback = self.accept_unsigned
+
+
+class _Parser(mavlink2.MAVLink):
+    """pymavlink's parser with the signature checked as MAVLink's C library does it."""
+
+    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:  # noqa: N803 - pymavlink's names
+        """The signature first, then the timestamp. pymavlink records a packet's timestamp before it
+        checks the signature, so one forged packet with a late timestamp would make every genuine
+        packet of that stream "old" from then on; ArduPilot (mavlink_signature_check) checks first."""
+        signing = self.signing
+        digest = hashlib.sha256(signing.secret_key + bytes(msgbuf[:-6])).digest()[:6]
+        if digest != bytes(msgbuf[-6:]):
+            return False
+        low, high = self.mav_sign_unpacker.unpack(msgbuf[-12:-6])
+        timestamp = low + (high << 32)
+        stream = (msgbuf[-13], srcSystem, srcComponent)
+        last = signing.stream_timestamps.get(stream)
+        if (last is not None and timestamp <= last) or (last is None and timestamp + 6000 * 1000 < signing.timestamp):
+            return False  # a replay, or a new stream more than a minute old
+        signing.stream_timestamps[stream] = timestamp
+        signing.timestamp = max(signing.timestamp, timestamp)
+        return True
 
 
 class MavlinkEndpoint(Protocol):
@@ -73,16 +106,14 @@ def _reachable(host: str) -> str:
 
 
 def _new_parser(signing: SigningConfig) -> mavlink2.MAVLink:
-    parser = mavlink2.MAVLink(None, 0, 0)
+    parser = _Parser(None, 0, 0)
     parser.robust_parsing = True
     _apply_signing(parser, signing)
     return parser
 
 
 def _apply_signing(parser: mavlink2.MAVLink, signing: SigningConfig) -> None:
-    parser.signing.secret_key = signing.secret_key
-    parser.signing.allow_unsigned_callback = signing.accept_unsigned if signing.secret_key else None
-    parser.signing.timestamp = max(parser.signing.timestamp, signing.initial_timestamp)
+    parser.signing = signing.state if signing.state is not None else mavlink2.MAVLinkSigning()
 
 
 def _parse(parser: mavlink2.MAVLink, data: bytes) -> list[mavlink2.MAVLink_message]:

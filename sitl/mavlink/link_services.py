@@ -34,12 +34,24 @@ class LinkServicesMixin:
             initial_timestamp=int(msg.initial_timestamp),
             accept_unsigned=(lambda _mav, msg_id: msg_id == mavlink2.MAVLINK_MSG_ID_RADIO_STATUS) if enabled else None,
         )
+        self._signing_config = config
         for channel in self._channels:
             channel.endpoint.set_signing(config)
             if enabled:
                 channel.enable_signing(key, int(msg.initial_timestamp))
             else:
                 channel.disable_signing()
+
+    @property
+    def signing_counts(self) -> dict[str, int]:
+        """What signing let in and kept out since the key was set (all zero without a key):
+        ``good`` signatures, ``bad`` ones (forged, or replayed with an old timestamp), ``rejected``
+        packets (unsigned or badly signed, dropped) and ``unsigned`` ones let in (RADIO_STATUS)."""
+        config = getattr(self, "_signing_config", None)
+        state = config.state if config is not None else None
+        if state is None:
+            return {"good": 0, "bad": 0, "rejected": 0, "unsigned": 0}
+        return {"good": state.goodsig_count, "bad": state.badsig_count, "rejected": state.reject_count, "unsigned": state.unsigned_count}
 
     def _on_timesync(self, channel: Channel, msg: Any) -> None:
         if msg.tc1 != 0:

@@ -97,6 +97,9 @@ def test_sitl_injects_faults_from_the_command_line_and_says_so():
         (["--estimation-error", "perfect"], "--estimation-error: estimation error preset 'perfect'"),
         (["--sea-state", "9"], "--sea-state: sea state 9 is outside 0..6"),
         (["--ardupilot", "/nonexistent", "--fault", "leak@1"], "--fault: for the built-in simulator"),
+        (["--link", "loss=1.5"], "--link 'loss=1.5': loss=1.5: a probability between 0 and 1"),
+        (["--link", "rov:loss=0.1"], "vehicle 'rov' is not auv"),
+        (["--ardupilot", "/nonexistent", "--link", "loss=0.1"], "--link: for the built-in simulator"),
     ],
 )
 def test_sitl_refuses_bad_simulator_options_with_exit_code_2(args, message):
@@ -104,3 +107,14 @@ def test_sitl_refuses_bad_simulator_options_with_exit_code_2(args, message):
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 2, (out, err)
     assert message in err and "Traceback" not in err
+
+
+def test_sitl_impairs_the_links_it_is_told_to_and_warns_of_every_interface():
+    proc = _start("open", "--asv", "tcpin:0.0.0.0:0", "--auv", "tcpin:127.0.0.1:0", "--dvl", "off", "--speedup", "0",
+                  "--duration", "2", "--fast-boot", "--link", "loss=0.2,delay=100ms", "--link", "auv:rate=57600")  # fmt: skip
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "warning: --asv tcpin:0.0.0.0:0 listens on every network interface" in out
+    assert "--auv tcpin:127.0.0.1:0 listens" not in out
+    assert re.search(r"ASV ArduRover.*link loss 20%, delay 100 ms", out), out
+    assert re.search(r"AUV ArduSub.*link 57600 baud \(5760 B/s", out), out
