@@ -31,7 +31,9 @@ from typing import Callable, Iterable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from hardware.clock import VehicleClock
+from hardware.inbound import InboundScreen
 from hardware.link_stats import LinkStats, LinkStatsSnapshot
+from hardware.mavlink_parser import new_parser
 from hardware.signing import SigningKey, signing_timestamp
 from hardware.transport import ConnectionSpec, LinkClosed, Transport, open_transport, parse_connection
 
@@ -45,6 +47,7 @@ _NOT_A_VEHICLE = {mavlink2.MAV_TYPE_GCS, mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, m
 
 MessageCallback = Callable[[mavlink2.MAVLink_message, float], None]
 TapCallback = Callable[[str, bytes, "mavlink2.MAVLink_message | None", int], None]
+SendGuard = Callable[[mavlink2.MAVLink_message], "str | None"]  # why a message must not be sent, or None
 
 
 @dataclass(frozen=True)
@@ -174,13 +177,13 @@ class MavlinkLink:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._signing_required = False
+        self.screen = InboundScreen()  # what reaches the subscribers (hardware.inbound)
+        self._send_guards: list[SendGuard] = []
 
     # ------------------------------------------------------------------ set-up
 
     def _new_parser(self) -> mavlink2.MAVLink:
-        mav = mavlink2.MAVLink(None, self.options.gcs_system_id, self.options.gcs_component_id)
-        mav.robust_parsing = True
-        return mav
+        return new_parser(self.options.gcs_system_id, self.options.gcs_component_id)
 
     def start(self) -> "MavlinkLink":
         """Open the transport (or keep trying on the link's thread) and start the thread."""
@@ -252,7 +255,8 @@ class MavlinkLink:
     def stats_snapshot(self) -> LinkStatsSnapshot:
         with self._subs_lock:
             dropped = sum(s.dropped for s in self._subscriptions)
-        return self.stats.snapshot(connected=self.connected, now_wall_s=self._wall(), system_id=self._system_id, dropped=dropped)
+        return self.stats.snapshot(connected=self.connected, now_wall_s=self._wall(), system_id=self._system_id, dropped=dropped,
+                                   screened=dict(self.screen.counts))
 
     # ------------------------------------------------------------------ subscriptions and hooks
 
@@ -298,6 +302,20 @@ class MavlinkLink:
     def remove_periodic(self, name: str) -> None:
         self._periodic = [p for p in self._periodic if p.name != name]
 
+    def add_send_guard(self, guard: SendGuard) -> None:
+        """``guard(msg)`` sees every message before it is sent (from any thread); a reason it returns
+        refuses the message: ``send`` drops it, counts it in ``stats.refused`` and returns False."""
+        self._send_guards.append(guard)
+
+    def report(self, kind: str, text: str) -> None:
+        """Tell the link's event listeners something about this link (e.g. its telemetry was slowed)."""
+        self._emit(kind, text, self._system_id)
+
+    def feed(self, data: bytes, wall_s: float | None = None) -> None:
+        """Parse ``data`` as if the transport had just delivered it (replays, tests; the link's own
+        thread does this for the transport)."""
+        self._receive(data, self._wall() if wall_s is None else wall_s)
+
     # ------------------------------------------------------------------ signing
 
     def enable_signing(self, key: SigningKey, *, require: bool = True, link_id: int = 0) -> None:
@@ -333,7 +351,16 @@ class MavlinkLink:
         self._last_tx_frame = bytes(data)
 
     def send(self, msg: mavlink2.MAVLink_message) -> bool:
-        """Pack and send one message; False if the link is down (the message is dropped)."""
+        """Pack and send one message; False if the link is down or a send guard refused it (dropped)."""
+        for guard in self._send_guards:
+            try:
+                refusal = guard(msg)
+            except Exception as exc:  # noqa: BLE001 - a guard that fails refuses: it is there for safety
+                log.exception("send guard failed on %s", msg.get_type())
+                refusal = f"guard failed: {exc}"
+            if refusal is not None:
+                self.stats.refused += 1
+                return False
         with self._tx_lock:
             try:
                 self._tx.send(msg)
@@ -462,6 +489,8 @@ class MavlinkLink:
         self.stats.count_sequence(src_system, src_component, msg.get_seq())
         if self._taps:
             self._tap("rx", bytes(msg.get_msgbuf()), msg)
+        if self.screen.check(msg, msg_type, self._system_id, wall_s) is not None:
+            return  # received (and recorded) but not believed: counted in screen.counts, reported below
         if msg_type == "HEARTBEAT":
             self._on_heartbeat(msg, src_system, src_component, wall_s)
         own = self._system_id is not None and src_system == self._system_id
@@ -537,6 +566,9 @@ class MavlinkLink:
                 and silence_wall > self.options.silence_min_wall_s):
             self._silent = True
             self._emit("lost", f"{self.name}: nothing heard for {silence:.1f} s", self._system_id)
+        line = self.screen.due_report(self.name, wall_s)
+        if line is not None:
+            self._emit("dropped", line, self._system_id)
         for ticker in list(self._tickers):
             try:
                 ticker(wall_s)

@@ -37,6 +37,8 @@ class LinkStatsSnapshot:
     rtt_ms: float | None
     reconnects: int
     dropped_by_subscribers: int
+    refused: int = 0  # messages a send guard kept from being sent
+    screened: dict[str, int] | None = None  # inbound messages dropped by the link's screen, by reason (hardware.inbound)
 
 
 @dataclass
@@ -49,6 +51,7 @@ class LinkStats:
     bad_frames: int = 0
     unsigned_rejected: int = 0
     reconnects: int = 0
+    refused: int = 0
     rtt_ms: float | None = None
     last_heartbeat_wall_s: float | None = None
     _senders: dict[tuple[int, int], _SenderSeq] = field(default_factory=dict)
@@ -77,7 +80,8 @@ class LinkStats:
                 lost += sender.lost
         return received, lost
 
-    def snapshot(self, *, connected: bool, now_wall_s: float, system_id: int | None, dropped: int) -> LinkStatsSnapshot:
+    def snapshot(self, *, connected: bool, now_wall_s: float, system_id: int | None, dropped: int,
+                 screened: dict[str, int] | None = None) -> LinkStatsSnapshot:
         """The counters now; loss and heartbeat age are about ``system_id`` (the vehicle)."""
         received, lost = self.loss_of(system_id)
         total = received + lost
@@ -96,4 +100,6 @@ class LinkStats:
             rtt_ms=self.rtt_ms,
             reconnects=self.reconnects,
             dropped_by_subscribers=dropped,
+            refused=self.refused,
+            screened=screened,
         )

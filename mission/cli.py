@@ -32,6 +32,8 @@ def _common_flight_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--boat-guidance", choices=("velocity", "position"), default="velocity",
                    help="fly the boat by heading and speed with position feedback (default) or by streamed positions")
     p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
+    p.add_argument("--link-rate", type=float, metavar="BAUD",
+                   help="the links' radio rate (e.g. 57600): telemetry intervals are lowered to fit it (default: probed when packets are lost)")
     p.add_argument("--no-log", action="store_true", help="do not write a run log")
     p.add_argument("--foxglove", nargs="?", const="", metavar="HOST:PORT",
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
@@ -83,6 +85,13 @@ def _signing_key(args: argparse.Namespace) -> "SigningKey | None":
     if getattr(args, "signing_passphrase", None):
         return SigningKey.from_passphrase(args.signing_passphrase)
     return None
+
+
+def _link_rate(args: argparse.Namespace) -> float | None:
+    rate = getattr(args, "link_rate", None)
+    if rate is not None and rate <= 0:
+        raise ValueError(f"--link-rate {rate:g}: the radio's baud rate, e.g. 57600")
+    return rate
 
 
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
@@ -140,7 +149,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold, dvl=args.dvl)
+                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -215,6 +224,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
         options = _executor_options(args, registration="origin", on_done="disarm")
+        link_rate = _link_rate(args)
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -235,7 +245,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         endpoints = sim.endpoints
         print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
         dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
-        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl)
+        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl,
+                                 link_rate_baud=link_rate)
         if log_path is not None:
             print(f"run log: {log_path}")
         live = _live_server(args)

@@ -30,6 +30,7 @@ from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.approach import ApproachError, ApproachTrack
+from mission.envelope import EnvelopeGuards, EnvelopeOptions
 from mission.estimation import AutopilotEstimator, BoatCrossCheck, CrossCheck, CrossCheckResult, RovCrossCheck
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
 from mission.failsafes import Action, FailsafeMonitor, FailsafeOptions, Trigger, VehicleWatch
@@ -60,6 +61,7 @@ class ExecutorOptions:
     sync: SyncOptions = field(default_factory=SyncOptions)
     tether: TetherLimits = field(default_factory=TetherLimits)
     boat: BoatGuidanceOptions = field(default_factory=BoatGuidanceOptions)
+    envelope: EnvelopeOptions = field(default_factory=EnvelopeOptions)  # the setpoint envelope in front of the links
     force_arm: bool = False
     approach_tolerance_m: float = 0.3
     approach_settle_s: float = 20.0
@@ -148,7 +150,10 @@ class MissionExecutor:
         self._returning = False
         for vehicle, adapter in adapters.items():
             adapter.on_statustext(lambda text, v=vehicle: self._on_statustext(v, text))
-            adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot") else "info", v))
+            adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot", "dropped") else "info", v))
+        # The setpoint envelope (mission.envelope): every target any code sends is judged on its way to the link.
+        self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
+            "failsafe", text, "error", v, failsafe="envelope", **data))
 
     # ------------------------------------------------------------------ operator commands (any thread)
 
@@ -482,6 +487,9 @@ class MissionExecutor:
             states, estimates = self._estimates()
             tether = self._tether(estimates)
             trigger = self._check_failsafes(states, estimates, tether, now_v, approach=approach)
+            if trigger is None and (trigger := self.envelope.trigger()) is not None:  # targets refused for too long (mission.envelope)
+                self._triggered.append(trigger.text)
+                self._event("failsafe", f"{trigger.text}: {trigger.action.value}", "critical", trigger.vehicle, failsafe="envelope", action=trigger.action.value)
             if trigger is not None:
                 return self._on_failsafe(trigger)
             command = self._next_command()

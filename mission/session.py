@@ -2,7 +2,9 @@
 
 ``VehicleSession`` is what ``coralguide run``, ``demo`` and ``tui`` share: it opens one link
 per vehicle (``hardware.link``), wraps them in the ArduRover and ArduSub adapters, and
-optionally sets up MAVLink2 signing on both once they are heard. Listening on all
+optionally sets up MAVLink2 signing on both once they are heard, and fits each vehicle's
+telemetry to its link (``hardware.telemetry_fit``: to ``link_rate_baud`` when given, else by
+probing when the link loses packets). Listening on all
 interfaces (``udpin:0.0.0.0:...``) is allowed, since that is how a topside hears BlueOS,
 but it is said out loud.
 """
@@ -19,6 +21,7 @@ from hardware.ardusub import ArduSubAdapter
 from hardware.frames import GeoPoint
 from hardware.link import LinkOptions, MavlinkLink
 from hardware.signing import SigningKey
+from hardware.telemetry_fit import FitOptions, TelemetryFitter, capacity_of_baud
 from hardware.transport import parse_connection
 
 log = logging.getLogger(__name__)
@@ -32,6 +35,8 @@ class SessionOptions:
     signing_key: SigningKey | None = None
     boat_hold_mode: str = "HOLD"
     dvl: str | None = None  # HOST:PORT of the ROV's Water Linked A50 (its independent dead reckoning)
+    link_rate_baud: float | None = None  # both links' radio rate (--link-rate): telemetry is fitted into it
+    fit_telemetry: bool = True  # lower the telemetry rates when a link saturates (hardware.telemetry_fit)
 
 
 class VehicleSession:
@@ -50,6 +55,9 @@ class VehicleSession:
             "asv": ArduRoverAdapter(self.links["asv"], plan_origin=plan_origin, name="asv", hold_mode=options.boat_hold_mode),
             "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv"),
         }
+        capacity = capacity_of_baud(options.link_rate_baud) if options.link_rate_baud else None
+        self.fitters = {v: TelemetryFitter(a.link, a.streams, FitOptions(capacity_bytes_s=capacity))
+                        for v, a in self.adapters.items()} if options.fit_telemetry else {}
 
         self.dvl = None
         if options.dvl:
