@@ -42,9 +42,12 @@ def _common_flight_options(p: argparse.ArgumentParser) -> None:
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     """Register ``run``, ``demo`` and ``upload`` on an argparse subparsers object."""
     p = sub.add_parser("run", help="fly a plan on both vehicles in GUIDED, synchronized, with the tether watched")
-    p.add_argument("plan", help="plan file (JSON) from `coralguide plan`")
-    p.add_argument("--asv", required=True, metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200")
-    p.add_argument("--auv", required=True, metavar="CONN", help="ROV, as --asv")
+    p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --resume)")
+    p.add_argument("--asv", metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200 "
+                   "(required, except with --resume: the log's)")
+    p.add_argument("--auv", metavar="CONN", help="ROV, as --asv")
+    p.add_argument("--resume", metavar="RUN.mcap", help="finish the mission of this run log (its executor was killed): reattach, "
+                   "re-register the ROV from the log, replan from where both are, fly the rest")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
                    help="where the ROV is now: at its plan start (default), by its EKF origin, or at plan N,E metres")
@@ -111,6 +114,14 @@ def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
     if r.failsafes:
         out("failsafes: " + "; ".join(dict.fromkeys(r.failsafes)))
     out(f"replans (RFRQ): {r.replans}")
+    refused = {v: {k: n for k, n in c.items() if k != "accepted"} for v, c in outcome.executor.envelope.counts().items()}
+    if any(refused.values()):
+        out("setpoints refused by the envelope: " + "; ".join(f"{v} {sum(c.values())} ({dict(c)})" for v, c in refused.items() if c))
+    for vehicle, adapter in outcome.executor.adapters.items():
+        link = adapter.link.stats_snapshot()
+        if link.screened or link.bad_frames or link.unsigned_rejected:
+            out(f"{vehicle}: inbound dropped: {link.bad_frames} bad frames ({link.unsigned_rejected} unsigned or badly signed), "
+                f"screened {dict(link.screened or {})}")
 
 
 def _log_target(args: argparse.Namespace, scenario: str) -> "Path | None":
@@ -144,9 +155,25 @@ def cmd_run(args: argparse.Namespace) -> int:
     from mission.flight import fly
     from mission.session import SessionOptions
 
-    plan = load_plan(args.plan)
+    prepare, log_metadata, registration = None, {}, args.auv_registration
     try:
-        options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
+        if args.resume:
+            from mission.resume import ResumePoint, describe, reattach
+
+            if args.plan:
+                raise ValueError("--resume takes the plan from the run log: give no plan file")
+            point = ResumePoint.from_log(args.resume)
+            args.asv, args.auv = args.asv or point.endpoints.get("asv"), args.auv or point.endpoints.get("auv")
+            print(describe(point))
+            plan, prepare, registration = point.plan, reattach(point), "keep"
+            log_metadata = {"resumed_from": str(args.resume), "resumed_plan_id": point.plan_id}
+        elif not args.plan:
+            raise ValueError("give the plan file to fly, or --resume RUN.mcap")
+        if not args.asv or not args.auv:
+            raise ValueError("--asv and --auv are required (with --resume: when the log does not name them)")
+        if not args.resume:
+            plan = load_plan(args.plan)
+        options = _executor_options(args, registration=registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
                                  boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
@@ -158,7 +185,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"run log: {log_path}")
     live = _live_server(args)
     try:
-        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live,
+        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live, prepare=prepare, log_metadata=log_metadata,
                       warn=lambda text: print(f"warning: {text}", file=sys.stderr))
     finally:
         if live is not None:

@@ -51,9 +51,10 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         ask: Ask = input, progress: bool = True, bus: EventBus | None = None, log_path: Path | None = None,
         log_metadata: dict | None = None, live=None,
         on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
-        warn: Callable[[str], None] = print) -> FlightOutcome:
+        warn: Callable[[str], None] = print, prepare: Callable[[VehicleSession], PlanData] | None = None) -> FlightOutcome:
     """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
-    With ``log_path`` every frame, snapshot and event goes to that MCAP run log."""
+    With ``log_path`` every frame, snapshot and event goes to that MCAP run log. ``prepare(session)``,
+    once the links are up, gives the plan to fly instead (``--resume``: ``mission.resume.reattach``)."""
     bus = bus or EventBus()
     confirm = (lambda _gate, _q: True) if yes else prompt_confirm(ask)
     origin = plan_origin(plan)
@@ -62,12 +63,15 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
     with VehicleSession(session_options, origin, warn=warn) as session:
         for problem in session.setup_signing():
             warn(problem)
+        if prepare is not None:
+            plan = prepare(session)
         executor = MissionExecutor(session.adapters, plan, options=executor_options, bus=bus, confirm=confirm)
         if session.dvl is not None:
             executor.attach_dvl(session.dvl)
         recorder_feed = None
         if log_path is not None:
-            metadata = run_metadata(plan, asv=session_options.asv, auv=session_options.auv, **(log_metadata or {}))
+            metadata = run_metadata(plan, asv=session_options.asv, auv=session_options.auv, gcs_system_id=session_options.gcs_system_id,
+                                    **(log_metadata or {}))
             _, recorder_feed = record_run(bus, log_path, plan, metadata=metadata, live=live,
                                           parameters=lambda: executor.preflight_parameters)
         executor.attach_frames()

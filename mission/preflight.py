@@ -69,7 +69,8 @@ class PreflightReport:
 @dataclass(frozen=True)
 class PreflightOptions:
     """``auv_registration``: "start" (the ROV is at its plan start now, horizontally), "origin"
-    (trust its EKF origin), or "N,E" (it is at that plan-frame position now)."""
+    (trust its EKF origin), "N,E" (it is at that plan-frame position now), or "keep" (the frame map
+    the ROV's adapter already has: ``--resume`` set it from the run log)."""
 
     link_timeout_s: float = 15.0  # wall
     ekf_timeout_s: float = 120.0  # vehicle seconds: real SITL needs 20-45 s after boot
@@ -203,6 +204,9 @@ class Preflight:
         origin = state.ekf_origin or self.plan_origin
         by_origin = FrameMap.from_origins(origin, self.plan_origin)
         how = self.options.auv_registration
+        if how == "keep" and rov.frame_map is not None:  # --resume (mission.resume): registered from the log
+            self._add("registration", "auv", True, f"kept ({rov.frame_map.how}): plan = EKF + {tuple(round(x, 2) for x in rov.frame_map.offset_ned)} m")
+            return
         if how == "origin":
             frame_map, text = by_origin, "by its EKF origin"
         else:

@@ -4,7 +4,8 @@ The ground station (the executor) and the simulator each get a Python interprete
 own, as they would on two machines, so neither's work slows the other's clock. The child
 opens TCP servers on free loopback ports (as SITL's 5760/5770), reports their URLs through a
 pipe, and runs until told to stop, until ``max_wall_s`` has passed, or until its parent goes
-away (it never outlives the process that started it).
+away (it never outlives the process that started it). ``inject("auv:link-drop+30")`` hands the
+running simulator a fault (``sitl.faults``), applied at once in simulated time.
 """
 
 from __future__ import annotations
@@ -63,6 +64,13 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
         checks[0] += 1
         if checks[0] % 50:
             return False
+        while conn.poll():
+            kind, payload = conn.recv()
+            if kind == "fault":
+                try:
+                    runner.faults.inject(payload)
+                except ValueError:
+                    pass  # the parent checked it (SimulatorChild.inject parses it first)
         return stop.is_set() or os.getppid() != parent or time.monotonic() > deadline
 
     try:
@@ -116,6 +124,13 @@ class SimulatorChild:
             self._process.kill()
             self._process.join(timeout=timeout_s)
         return self.summary
+
+    def inject(self, fault: str) -> None:
+        """Inject ``fault`` (``[VEHICLE:]KIND[:ARG][@T][+D]``, see ``sitl.faults``) into the running simulator."""
+        from sitl.faults import parse_fault
+
+        parse_fault(fault, source="fault")
+        self._parent_conn.send(("fault", fault))
 
     @property
     def pid(self) -> int | None:

@@ -48,6 +48,7 @@ class Flight:
     sim_summary: dict
     executor: MissionExecutor
     proxies: dict[str, LoopbackProxy] = field(default_factory=dict)
+    log_dropped: int = 0  # items the recorder's bounded queue dropped
 
     @property
     def truth(self) -> dict:
@@ -60,10 +61,12 @@ class Flight:
 
 @contextmanager
 def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0,
-              fast_boot: bool = True) -> Iterator[SimulatorChild]:
+              fast_boot: bool = True, links: tuple[str, ...] = ()) -> Iterator[SimulatorChild]:
     config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot}
     if params:
         config["params"] = params
+    if links:
+        config["links"] = tuple(links)
     child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s))
     child.start()
     try:
@@ -76,35 +79,38 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
                  current=None, params=None, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
                  during: Callable[[MissionExecutor, dict[str, LoopbackProxy], list[MissionSnapshot]], None] | None = None,
                  confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
-                 log_path: Path | None = None, stop_on_hold: bool = False) -> Flight:
+                 log_path: Path | None = None, stop_on_hold: bool = False, links: tuple[str, ...] = (),
+                 session: dict | None = None) -> Flight:
     """Plan (unless ``data`` is given), simulate, fly, record, analyse. ``during`` runs on its
     own thread while the mission flies (to cut a link, send operator commands). With
     ``stop_on_hold`` a hold before the plan's end stops the executor at once (the test fails
-    on the result, with the reason, instead of waiting for an operator who will not come)."""
+    on the result, with the reason, instead of waiting for an operator who will not come).
+    ``links``: the simulator's impaired links (``--link`` specs); ``session``: more
+    ``SessionOptions`` fields (a signing key, the link rate)."""
     data = data or planned(scenario, first)
 
     @contextmanager
     def vehicles():
-        with simulator(scenario, speedup=speedup, current=current, params=params) as sim:
+        with simulator(scenario, speedup=speedup, current=current, params=params, links=links) as sim:
             yield {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}, lambda: sim.summary or {}
 
     return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
-                  log_path=log_path, stop_on_hold=stop_on_hold)
+                  log_path=log_path, stop_on_hold=stop_on_hold, session=session)
 
 
 def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
            during=None, confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
-           log_path: Path | None = None, stop_on_hold: bool = False) -> Flight:
+           log_path: Path | None = None, stop_on_hold: bool = False, session: dict | None = None) -> Flight:
     """Fly ``data`` on whatever ``vehicles()`` starts: a context manager yielding the two
     connection URLs and a function giving the simulator's summary once it stopped."""
     if stop_on_hold and during is None:
         during = _stop_on_hold
     with tempfile.TemporaryDirectory() as scratch:
         path = log_path or Path(scratch) / "run.mcap"
-        return _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path)
+        return _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path, session or {})
 
 
-def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path) -> Flight:
+def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path, session_extra) -> Flight:
     events: list[MissionEvent] = []
     snapshots: list[MissionSnapshot] = []
     bus = EventBus()
@@ -115,10 +121,12 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path)
         for v, proxy in proxies.items():
             urls[v] = proxy.url
         try:
-            with VehicleSession(SessionOptions(asv=urls["asv"], auv=urls["auv"]), plan_origin(data)) as session:
+            with VehicleSession(SessionOptions(asv=urls["asv"], auv=urls["auv"], **session_extra), plan_origin(data)) as session:
+                problems = session.setup_signing()
+                assert not problems, problems
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)
-                record_run(bus, log_path, data, metadata=run_metadata(data, command_line=["tests"]),
-                           parameters=lambda: executor.preflight_parameters)
+                _, recorder_feed = record_run(bus, log_path, data, metadata=run_metadata(data, command_line=["tests"]),
+                                              parameters=lambda: executor.preflight_parameters)
                 executor.attach_frames()
                 helper = None
                 if during is not None:
@@ -138,7 +146,7 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path)
     bus.close()
     assert executor.result is not None, "the executor did not finish"
     analysis = analyze(load_mcap(log_path)).summary
-    return Flight(data, executor.result, analysis, events, snapshots, summary_of(), executor, proxies)
+    return Flight(data, executor.result, analysis, events, snapshots, summary_of(), executor, proxies, recorder_feed.dropped)
 
 
 def _stop_on_hold(executor: MissionExecutor, _proxies, snapshots: list[MissionSnapshot]) -> None:

@@ -65,7 +65,7 @@ def _fields_of(msg_id: int) -> st.SearchStrategy:
         parts = []
         for name, kind in zip(cls.fieldnames, cls.fieldtypes):
             n = lengths.get(name, 0)
-            one = _FLOATS.get(kind) or _INTS.get(kind)
+            one = _FLOATS[kind] if kind in _FLOATS else _INTS.get(kind)
             if kind == "char":
                 parts.append(st.binary(max_size=n or 1))
             elif kind == "uint8_t" and n:
