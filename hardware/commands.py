@@ -5,7 +5,9 @@ ArduPilot answers every COMMAND_LONG with exactly one COMMAND_ACK naming the com
 arrive interleaved with newer ones, so each ACK is matched to the oldest outstanding
 command *of the same id* that it answers. A command with no answer is re-sent (with
 ``confirmation`` counting up, as the MAVLink spec asks) up to ``retries`` times, then
-it ends as ``timed_out``. Results are pymavlink's MAV_RESULT values.
+it ends as ``timed_out``. Results are pymavlink's MAV_RESULT values. On a link that loses
+packets the command is tried as often as it takes to get through with 99.9 % odds at the loss
+measured so far (``attempts_for_loss``: 7 tries at 20 % each way), never fewer than asked.
 
 ``send`` returns a ``PendingCommand`` at once (usable from the link's own thread, e.g.
 in a reconnect hook, with ``add_done_callback``); ``run`` waits for the outcome and must
@@ -14,6 +16,7 @@ not be called from the link's thread.
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import deque
 from dataclasses import dataclass
@@ -24,6 +27,16 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from hardware.link import AUTOPILOT_COMPONENT_ID, MavlinkLink
 
 RESULT_NAMES = {value: entry.name.removeprefix("MAV_RESULT_") for value, entry in mavlink2.enums["MAV_RESULT"].items()}
+MAX_ATTEMPTS = 8
+
+
+def attempts_for_loss(loss: float, *, odds: float = 0.999) -> int:
+    """Tries a command needs to be answered with ``odds`` when a fraction ``loss`` of the packets is lost
+    each way (the command and its ACK both have to get through), at most ``MAX_ATTEMPTS``."""
+    through = (1.0 - min(max(loss, 0.0), 0.95)) ** 2
+    if through >= 1.0:
+        return 1
+    return min(MAX_ATTEMPTS, max(1, math.ceil(math.log(1.0 - odds) / math.log(1.0 - through))))
 
 
 @dataclass(frozen=True)
@@ -120,6 +133,9 @@ class CommandClient:
             raise ValueError(f"COMMAND_LONG takes 7 parameters, got {len(params)}")
         timeout = self._default_timeout_s if timeout_s is None else timeout_s
         tries = self._default_retries if retries is None else retries
+        received, lost = self._link.stats.loss_of(self._link.system_id)
+        if lost and received + lost >= 50:  # enough packets to judge the loss by
+            tries = max(tries, attempts_for_loss(lost / (received + lost)) - 1)
         pending = PendingCommand(command, padded, timeout, tries, self._wall() + timeout)
         with self._lock:
             self._pending.setdefault(command, deque()).append(pending)

@@ -213,14 +213,19 @@ class VehicleAdapter(ABC):
         state = self.wait_vehicle_s(lambda s: s.ekf_origin is not None, timeout_s, floor_s=0.3)
         return state.ekf_origin if state else None
 
-    def set_origin(self, origin: GeoPoint, *, timeout_s: float = 3.0) -> GeoPoint | None:
-        """SET_GPS_GLOBAL_ORIGIN (ArduPilot takes one per boot); the origin the vehicle then reports."""
+    def set_origin(self, origin: GeoPoint, *, timeout_s: float = 3.0, attempts: int = 4) -> GeoPoint | None:
+        """SET_GPS_GLOBAL_ORIGIN (ArduPilot takes one per boot); the origin the vehicle then reports.
+        Sent again (the same origin: harmless) while no origin comes back, as a lossy link may drop either."""
         target = self.link.system_id
         if target is None:
             return None
-        self.link.send(mavlink2.MAVLink_set_gps_global_origin_message(
-            target, int(round(origin.lat_deg * 1e7)), int(round(origin.lon_deg * 1e7)), int(round(origin.alt_m * 1000)), 0))
-        return self.read_origin(timeout_s=timeout_s)
+        for _ in range(attempts):
+            self.link.send(mavlink2.MAVLink_set_gps_global_origin_message(
+                target, int(round(origin.lat_deg * 1e7)), int(round(origin.lon_deg * 1e7)), int(round(origin.alt_m * 1000)), 0))
+            found = self.read_origin(timeout_s=timeout_s / attempts)
+            if found is not None:
+                return found
+        return None
 
     def change_speed(self, speed_m_s: float) -> CommandOutcome:
         """MAV_CMD_DO_CHANGE_SPEED (ground speed) for the vehicle's waypoint navigation."""

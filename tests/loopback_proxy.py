@@ -4,7 +4,8 @@
 client to the upstream TCP server (a simulated vehicle). ``drop(seconds)`` stops forwarding
 both ways for a while with the sockets left open (a radio out of range); ``close(seconds)``
 closes every connection and the listening socket, and listens again on the same port after
-``seconds`` (the vehicle's endpoint closed and reopened). Its thread stops with ``stop()``.
+``seconds`` (the vehicle's endpoint closed and reopened); ``inject(data)`` hands every client bytes the
+vehicle never sent. Its thread stops with ``stop()``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ class LoopbackProxy:
         self._drop_until = 0.0
         self._closed_until = 0.0
         self._lock = threading.Lock()
+        self._send_lock = threading.Lock()  # a frame injected never lands inside one forwarded
         self._stop = threading.Event()
         self.forwarded_bytes = 0
         self._thread = threading.Thread(target=self._run, daemon=True, name="loopback-proxy")
@@ -56,6 +58,17 @@ class LoopbackProxy:
                 self._listener.close()
                 self._listener = None
             self._closed_until = time.monotonic() + seconds
+
+    def inject(self, data: bytes) -> None:
+        """Send ``data`` to every client as if the vehicle had sent it (a stranger on the vehicle's network)."""
+        with self._lock:
+            clients = [client for client, _ in self._pairs]
+        for client in clients:
+            try:
+                with self._send_lock:
+                    client.sendall(data)
+            except OSError:
+                pass
 
     def stop(self) -> None:
         self._stop.set()
@@ -118,7 +131,8 @@ class LoopbackProxy:
         if time.monotonic() < self._drop_until:
             return  # out of range: the bytes are lost
         try:
-            other.sendall(data)
+            with self._send_lock:
+                other.sendall(data)
             self.forwarded_bytes += len(data)
         except OSError:
             pass
