@@ -85,7 +85,7 @@ class InboundScreen:
         self._clock_jumps = clock_jumps
         self._clock_reported_s = -1e9
         self._clock_reported = 0
-        self._vehicle: tuple[int, int] | None = None  # (MAV_TYPE, MAV_AUTOPILOT) of the vehicle
+        self._vehicles: dict[int, tuple[int, int]] = {}  # system id -> (MAV_TYPE, MAV_AUTOPILOT) first heard
 
     @property
     def dropped(self) -> int:
@@ -103,16 +103,15 @@ class InboundScreen:
             return "unknown"
         if not _finite(msg):
             return "non_finite"
-        if own is None or msg.get_srcSystem() != own:
-            return None
-        component = msg.get_srcComponent()
+        system, component = msg.get_srcSystem(), msg.get_srcComponent()
         if msg_type == "HEARTBEAT" and msg.type not in _NOT_A_VEHICLE and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID:
-            identity = (int(msg.type), int(msg.autopilot))
             if component == _AUTOPILOT or msg.autopilot == mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA:
-                if self._vehicle is None:
-                    self._vehicle = identity
-                elif identity != self._vehicle:
+                identity = (int(msg.type), int(msg.autopilot))
+                first = self._vehicles.setdefault(system, identity)  # the first autopilot heard with this id is the vehicle
+                if identity != first:
                     return "conflict"
+        if own is None or system != own:
+            return None
         if component != _AUTOPILOT:
             return None
         if _implausible(msg, msg_type):
