@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
+from functools import lru_cache
+from operator import attrgetter
+from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -33,14 +36,30 @@ MAX_SPEED_M_S = 100.0
 _LAT_E7, _LON_E7 = 90 * 10**7, 180 * 10**7
 
 
+@lru_cache(maxsize=None)
+def _float_fields(msg_class: type) -> tuple[Callable[[object], tuple], bool, bool] | None:
+    """(a getter of the class's float fields, whether one field alone, whether any is an array); None: no floats."""
+    lengths = dict(zip(msg_class.ordered_fieldnames, msg_class.array_lengths))
+    names = [n for n, t in zip(msg_class.fieldnames, msg_class.fieldtypes) if t in ("float", "double")]
+    if not names:
+        return None
+    return attrgetter(*names), len(names) == 1, any(lengths.get(n, 0) for n in names)
+
+
 def _finite(msg: mavlink2.MAVLink_message) -> bool:
-    for name in msg.get_fieldnames():
-        value = getattr(msg, name, None)
-        if isinstance(value, float) and not math.isfinite(value):
-            return False
-        if isinstance(value, list) and any(isinstance(v, float) and not math.isfinite(v) for v in value):
-            return False
-    return True
+    fields = _float_fields(type(msg))
+    if fields is None:
+        return True
+    getter, single, arrays = fields
+    values = (getter(msg),) if single else getter(msg)
+    if arrays:
+        values = [v for value in values for v in (value if isinstance(value, (list, tuple)) else (value,))]
+    try:
+        if math.isfinite(sum(values)):  # a NaN or an infinity anywhere makes the sum one
+            return True
+    except TypeError:
+        pass
+    return all(not isinstance(v, float) or math.isfinite(v) for v in values)  # huge finite doubles may sum to infinity
 
 
 def _lat_lon_ok(lat_e7: int, lon_e7: int) -> bool:

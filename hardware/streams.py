@@ -6,7 +6,9 @@ UNSUPPORTED, or nothing at all) gets the old REQUEST_DATA_STREAM for all streams
 highest rate asked instead. A message the firmware does not have (FAILED: e.g. SIM_STATE
 on a real vehicle) is simply not there. The requests are sent again after every
 reconnection and reboot (an ArduPilot forgets intervals at boot), without waiting on the
-link's thread: the outcomes arrive through the command client's callbacks.
+link's thread: the outcomes arrive through the command client's callbacks; at most one round a
+second (``min_round_s``), the last one deferred rather than dropped, so a stranger whose packets
+make the vehicle's clock jump back and forth cannot turn each into a dozen commands.
 """
 
 from __future__ import annotations
@@ -47,14 +49,29 @@ class StreamReport:
 class StreamRequester:
     """Requests and re-requests one vehicle's message intervals."""
 
-    def __init__(self, link: MavlinkLink, commands: CommandClient, rates_hz: Mapping[int, float]) -> None:
+    def __init__(self, link: MavlinkLink, commands: CommandClient, rates_hz: Mapping[int, float], *, min_round_s: float = 1.0) -> None:
         self._link = link
         self._commands = commands
         self._rates_hz = dict(rates_hz)
         self._lock = threading.Lock()
         self.report = StreamReport({})
         self.rounds = 0
-        link.on_reconnect(self.request)
+        self.min_round_s = min_round_s  # wall
+        self._last_round_wall = -1e9
+        self._deferred = False
+        link.on_reconnect(self._on_reconnect)
+        link.add_ticker(self._tick)
+
+    def _on_reconnect(self) -> None:
+        if self._link.wall_clock() - self._last_round_wall >= self.min_round_s:
+            self.request()
+        else:
+            self._deferred = True
+
+    def _tick(self, wall_s: float) -> None:
+        if self._deferred and wall_s - self._last_round_wall >= self.min_round_s:
+            self._deferred = False
+            self.request()
 
     @property
     def rates_hz(self) -> dict[int, float]:
@@ -75,6 +92,7 @@ class StreamRequester:
     def request(self) -> None:
         """Send every request now (non-blocking; safe on the link's thread)."""
         self.rounds += 1
+        self._last_round_wall = self._link.wall_clock()
         with self._lock:
             rates = dict(self._rates_hz)
         self.report = StreamReport({})

@@ -101,3 +101,21 @@ def test_commands_on_a_lossy_link_get_more_tries(vehicles):
             voice.mav.seq = (voice.mav.seq + 1) % 256
     pending = rov.commands.send(mavlink2.MAV_CMD_DO_SET_MODE, 1, 4, retries=1)
     assert pending.retries == attempts_for_loss(0.2) - 1
+
+
+def test_a_clock_jumping_back_and_forth_does_not_turn_into_a_flood_of_stream_requests():
+    import time
+
+    v = memory_vehicles(ORIGIN)
+    try:
+        rov = v.adapters["auv"]
+        genuine, impostor = VehicleVoice(1, boot_ms=500_000), VehicleVoice(1, boot_ms=5_000)
+        before = rov.streams.rounds
+        for i in range(40):  # each jump back is a "reboot" of the ROV, as the link sees it
+            rov.link.feed((genuine if i % 2 == 0 else impostor).local_position((0, 0, 0)))
+        assert rov.link.clock.reboots >= 19
+        assert rov.streams.rounds - before <= 1, "one round at once, the rest deferred"
+        time.sleep(1.5)
+        assert rov.streams.rounds - before == 2, "the deferred round went out a second later"
+    finally:
+        v.close()
