@@ -33,6 +33,8 @@ def _common_flight_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--boat-guidance", choices=("velocity", "position"), default="velocity",
                    help="fly the boat by heading and speed with position feedback (default) or by streamed positions")
     p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
+    p.add_argument("--link-rate", type=float, metavar="BAUD",
+                   help="the links' radio rate (e.g. 57600): telemetry intervals are lowered to fit it (default: probed when packets are lost)")
     p.add_argument("--no-log", action="store_true", help="do not write a run log")
     p.add_argument("--foxglove", nargs="?", const="", metavar="HOST:PORT",
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
@@ -41,9 +43,12 @@ def _common_flight_options(p: argparse.ArgumentParser) -> None:
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     """Register ``run``, ``demo`` and ``upload`` on an argparse subparsers object."""
     p = sub.add_parser("run", help="fly a plan on both vehicles in GUIDED, synchronized, with the tether watched")
-    p.add_argument("plan", help="plan file (JSON) from `coralguide plan`")
-    p.add_argument("--asv", required=True, metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200")
-    p.add_argument("--auv", required=True, metavar="CONN", help="ROV, as --asv")
+    p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --resume)")
+    p.add_argument("--asv", metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200 "
+                   "(required, except with --resume: the log's)")
+    p.add_argument("--auv", metavar="CONN", help="ROV, as --asv")
+    p.add_argument("--resume", metavar="RUN.mcap", help="finish the mission of this run log (its executor was killed): reattach, "
+                   "re-register the ROV from the log, replan from where both are, fly the rest")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
                    help="where the ROV is now: at its plan start (default), by its EKF origin, or at plan N,E metres")
@@ -86,6 +91,13 @@ def _signing_key(args: argparse.Namespace) -> "SigningKey | None":
     return None
 
 
+def _link_rate(args: argparse.Namespace) -> float | None:
+    rate = getattr(args, "link_rate", None)
+    if rate is not None and rate <= 0:
+        raise ValueError(f"--link-rate {rate:g}: the radio's baud rate, e.g. 57600")
+    return rate
+
+
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
                       force_arm: bool = False, unattended: bool = False) -> "ExecutorOptions":
     from mission.executor import ExecutorOptions
@@ -103,6 +115,14 @@ def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
     if r.failsafes:
         out("failsafes: " + "; ".join(dict.fromkeys(r.failsafes)))
     out(f"replans (RFRQ): {r.replans}")
+    refused = {v: {k: n for k, n in c.items() if k != "accepted"} for v, c in outcome.executor.envelope.counts().items()}
+    if any(refused.values()):
+        out("setpoints refused by the envelope: " + "; ".join(f"{v} {sum(c.values())} ({dict(c)})" for v, c in refused.items() if c))
+    for vehicle, adapter in outcome.executor.adapters.items():
+        link = adapter.link.stats_snapshot()
+        if link.screened or link.bad_frames or link.unsigned_rejected:
+            out(f"{vehicle}: inbound dropped: {link.bad_frames} bad frames ({link.unsigned_rejected} unsigned or badly signed), "
+                f"screened {dict(link.screened or {})}")
 
 
 def _log_target(args: argparse.Namespace, scenario: str) -> "Path | None":
@@ -136,12 +156,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     from mission.flight import fly
     from mission.session import SessionOptions
 
-    plan = load_plan(args.plan)
+    prepare, log_metadata, registration = None, {}, args.auv_registration
     try:
-        options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
+        if args.resume:
+            from mission.resume import ResumePoint, describe, reattach
+
+            if args.plan:
+                raise ValueError("--resume takes the plan from the run log: give no plan file")
+            point = ResumePoint.from_log(args.resume)
+            args.asv, args.auv = args.asv or point.endpoints.get("asv"), args.auv or point.endpoints.get("auv")
+            print(describe(point))
+            plan, prepare, registration = point.plan, reattach(point), "keep"
+            log_metadata = {"resumed_from": str(args.resume), "resumed_plan_id": point.plan_id}
+        elif not args.plan:
+            raise ValueError("give the plan file to fly, or --resume RUN.mcap")
+        if not args.asv or not args.auv:
+            raise ValueError("--asv and --auv are required (with --resume: when the log does not name them)")
+        if not args.resume:
+            plan = load_plan(args.plan)
+        options = _executor_options(args, registration=registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm, unattended=args.yes)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold, dvl=args.dvl)
+                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -150,7 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"run log: {log_path}")
     live = _live_server(args)
     try:
-        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live,
+        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live, prepare=prepare, log_metadata=log_metadata,
                       warn=lambda text: print(f"warning: {text}", file=sys.stderr))
     finally:
         if live is not None:
@@ -216,6 +252,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
         options = _executor_options(args, registration="origin", on_done="disarm", unattended=True)
+        link_rate = _link_rate(args)
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -236,7 +273,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         endpoints = sim.endpoints
         print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
         dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
-        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl)
+        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl,
+                                 link_rate_baud=link_rate)
         if log_path is not None:
             print(f"run log: {log_path}")
         live = _live_server(args)

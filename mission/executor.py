@@ -30,6 +30,7 @@ from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.approach import ApproachError, ApproachTrack
+from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
 from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
@@ -106,7 +107,10 @@ class MissionExecutor:
         self._obstacles_lock = threading.Lock()
         for vehicle, adapter in adapters.items():
             adapter.on_statustext(lambda text, v=vehicle: self._on_statustext(v, text))
-            adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot") else "info", v))
+            adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot", "dropped") else "info", v))
+        # The setpoint envelope (mission.envelope): every target any code sends is judged on its way to the link.
+        self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
+            "failsafe", text, "error", v, failsafe="envelope", **data))
 
     # ------------------------------------------------------------------ operator commands (any thread)
 
@@ -374,6 +378,9 @@ class MissionExecutor:
             states, estimates = self._estimates()
             tether = self._tether(estimates)
             trigger = self._check_failsafes(states, estimates, tether, now_v, approach=approach)
+            if trigger is None and (trigger := self.envelope.trigger()) is not None:  # targets refused for too long (mission.envelope)
+                self._triggered.append(trigger.text)
+                self._event("failsafe", f"{trigger.text}: {trigger.action.value}", "critical", trigger.vehicle, failsafe="envelope", action=trigger.action.value)
             if trigger is not None:
                 return self._on_failsafe(trigger)
             command = self._next_command()

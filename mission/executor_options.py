@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from mission.envelope import EnvelopeOptions
 from mission.events import MissionState
 from mission.failsafes import FailsafeOptions
 from mission.guidance import BoatGuidanceOptions
@@ -23,6 +24,7 @@ class ExecutorOptions:
     sync: SyncOptions = field(default_factory=SyncOptions)
     tether: TetherLimits = field(default_factory=TetherLimits)
     boat: BoatGuidanceOptions = field(default_factory=BoatGuidanceOptions)
+    envelope: EnvelopeOptions = field(default_factory=EnvelopeOptions)  # the setpoint envelope in front of the links
     force_arm: bool = False
     approach_tolerance_m: float = 0.3
     approach_settle_s: float = 20.0
