@@ -94,6 +94,10 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.fly:  # flown, not just planned: mission/sweep, with the built-in simulator handed in
+        from mission.sweep.cli import cmd_fly
+
+        return cmd_fly(args, _start_simulator_child)
     from coralguide.evaluate import evaluate, format_table
 
     table = evaluate(runs=args.runs, scenarios=args.scenarios, seed0=args.seed0, stopwatch=time.perf_counter,
@@ -173,6 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", nargs="+", default=None, help="scenarios to evaluate (default: open bop turbine bop_turbine)")
     p.add_argument("--seed0", type=int, default=0, help="first seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
+    from mission.sweep.cli import add_fly_arguments
+
+    add_fly_arguments(p)
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("export", help="write one QGroundControl / Mission Planner mission per vehicle")

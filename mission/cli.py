@@ -67,6 +67,8 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--seed", type=int, help="randomise starts and goals, as `coralguide plan --seed`")
     p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
+    p.add_argument("--current-variation", metavar="STD,TIME", help="let the current wander: standard deviation m/s, correlation time s")
+    p.add_argument("--sim-seed", type=int, default=0, help="seed of the simulator's sensor noise and current variation (default 0)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     _common_flight_options(p)
     p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
@@ -211,6 +213,9 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
 
     try:
         current = _parse_current(args.current)
+        from mission.sweep.spec import parse_variation
+
+        variation = parse_variation(args.current_variation)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
         options = _executor_options(args, registration="origin", on_done="disarm")
@@ -229,7 +234,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     plan = parse_plan(result.plan, str(plan_path))
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
           f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
-    config = {"speedup": args.speedup, "current_ned": current}
+    config = {"speedup": args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed}
     with start_simulator(args.scenario, args.seed, config) as sim:
         endpoints = sim.endpoints
         print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))

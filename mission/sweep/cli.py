@@ -1,0 +1,158 @@
+"""``coralguide evaluate --fly``: its options and what it does.
+
+``coralguide/cli.py`` adds these options to ``evaluate`` and, with ``--fly``, calls
+``cmd_fly`` with the function that starts the built-in simulator (``mission`` never imports
+``sitl``). Writes ``DIR/runs.csv`` (a row per run), ``DIR/summary.json`` and
+``DIR/summary.txt``, ``DIR/sweep.json`` (the sweep's options, for ``--resume``) and the
+failing runs' logs in ``DIR/logs/``. Exit codes: 0 every flown run passed, 1 some did not,
+2 bad input, 130 stopped by Ctrl-C (what finished is kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+# Only argparse at import time: `coralguide plan` builds this parser too and must stay light.
+EXIT_OK, EXIT_FAILURES, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def add_fly_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``--fly`` options of ``coralguide evaluate``."""
+    g = p.add_argument_group("flown evaluation (--fly): with --fly, --runs is the total number of runs, "
+                                "spread over --scenarios in turn, and run i has seed --seed0 + i")
+    g.add_argument("--fly", action="store_true", help="fly every run with the executor on the built-in simulator, not just plan it")
+    g.add_argument("--current-max", type=float, default=0.3, metavar="M_S", help="largest current, m/s; each run draws a magnitude up to it and a direction (default 0.3)")
+    g.add_argument("--current-variation", metavar="STD,TIME", help="let each run's current wander: standard deviation m/s, correlation time s (e.g. 0.05,60)")
+    g.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second of each simulator (default 10)")
+    g.add_argument("--workers", type=int, help="runs at once in a process pool (default: all cores)")
+    g.add_argument("--dask", metavar="SCHEDULER", help="run on this Dask distributed scheduler (tcp://HOST:PORT) instead of a local pool")
+    g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
+    g.add_argument("--keep-logs", action="store_true", help="keep every run's MCAP log, not only the failing runs'")
+    g.add_argument("--resume", action="store_true", help="continue the sweep in --out DIR: fly only the runs not yet in its table")
+
+
+def _out_dir(args: argparse.Namespace) -> Path:
+    if args.out:
+        return Path(args.out)
+    if args.resume:
+        raise ValueError("--resume: name the sweep's folder with --out DIR")
+    return Path("runs") / f"sweep-{time.strftime('%Y%m%d-%H%M%S', time.gmtime())}"
+
+
+def _check_resume(out: Path, options_dict: dict[str, Any], resume: bool) -> None:
+    saved = out / "sweep.json"
+    table = out / "runs.csv"
+    if not resume:
+        if table.exists():
+            raise ValueError(f"{table} exists: add --resume to continue that sweep, or give another --out")
+        return
+    if not saved.exists():
+        raise ValueError(f"--resume: {saved} not found; is {out} a sweep's folder?")
+    before = json.loads(saved.read_text())
+    differ = [k for k in options_dict if k != "runs" and before.get(k) != options_dict[k]]
+    if differ:
+        raise ValueError(f"--resume: {out} was a sweep with other options ({', '.join(f'{k} {before.get(k)!r}' for k in differ)}); "
+                         "give the same options, or another --out")
+
+
+def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, stream=None) -> int:
+    """Run the sweep ``args`` describes; ``start_simulator(scenario, seed, config)`` starts one simulator."""
+    import functools
+
+    from mission.sweep.flight import fly_run
+    from mission.sweep.progress import SweepProgress
+    from mission.sweep.spec import SweepOptions, draw_runs, parse_variation
+    from mission.sweep.summary import format_summary, summarise
+    from mission.sweep.sweep import StopRequest, install_sigint, run_sweep
+    from mission.sweep.table import RunTable, TableError, read_rows
+
+    from coralguide.evaluate import PAPER_SCENARIOS
+
+    stream = stream or sys.stderr
+    try:
+        options = SweepOptions(scenarios=tuple(args.scenarios or PAPER_SCENARIOS), runs=args.runs, seed0=args.seed0,
+                               current_max_m_s=args.current_max, current_variation=parse_variation(args.current_variation),
+                               speedup=args.speedup)
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f"--workers {args.workers}: must be at least 1")
+        if args.workers is not None and args.dask:
+            raise ValueError("--workers is for the local pool; a Dask cluster runs one run per worker thread")
+        out = _out_dir(args)
+        _check_resume(out, options.to_dict(), args.resume)
+        _check_scenarios(options.scenarios)
+    except ValueError as exc:
+        print(f"coralguide evaluate: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sweep.json").write_text(json.dumps(options.to_dict(), indent=2) + "\n")
+    table_path = out / "runs.csv"
+    earlier = read_rows(table_path)
+    specs = draw_runs(options, skip=[r["run"] for r in earlier])
+    task = functools.partial(fly_run, start_simulator=start_simulator, out_dir=str(out), keep_logs=args.keep_logs)
+    backend = _backend(args, task)
+    print(f"sweep: {len(specs)} run(s) to fly of {options.runs} ({len(earlier)} on file) over {', '.join(options.scenarios)}, "
+          f"currents up to {options.current_max_m_s:g} m/s, speed-up {options.speedup:g}, on a {backend.description}; "
+          f"table {table_path}", file=stream)
+    stop = StopRequest()
+    restore = install_sigint(stop)
+    progress = SweepProgress(len(specs) + len(earlier), already=len(earlier),
+                             failed_already=sum(1 for r in earlier if not r["passed"] and r["outcome"] != "plan-failed"), stream=stream)
+    try:
+        with RunTable(table_path) as table:
+            def on_row(row: dict) -> None:
+                table.append(row)
+                progress.update(row)
+            result = run_sweep(specs, backend, on_row=on_row, stop=stop, note=progress.note)
+    except TableError as exc:
+        print(f"coralguide evaluate: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    finally:
+        progress.close()
+        restore()
+    rows = read_rows(table_path)
+    summary = summarise(rows)
+    summary["this_session"] = {"runs": len(result.rows), "wall_s": round(result.wall_s, 1),
+                               "missions_per_minute": round(result.missions_per_minute, 3) if result.missions_per_minute else None,
+                               "slots": backend.slots, "backend": backend.description, "interrupted": result.interrupted,
+                               "dropped_runs": result.dropped, "not_started": result.not_started}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    text = format_summary(summary)
+    (out / "summary.txt").write_text(text + "\n")
+    if getattr(args, "json", False):
+        print(json.dumps(summary, indent=2))
+    else:
+        print(text)
+    mpm = summary["this_session"]["missions_per_minute"]
+    print(f"this session: {len(result.rows)} run(s) in {result.wall_s:.0f} s" + (f" ({mpm:.2f} missions per minute)" if mpm else "")
+          + f"; table {table_path}, summary {out / 'summary.json'}", file=stream)
+    if result.interrupted:
+        print(f"stopped by Ctrl-C: {len(rows)} of {options.runs} runs on file"
+              + (f", {len(result.dropped)} in flight dropped" if result.dropped else "")
+              + f"; continue with the same command and --resume --out {out}", file=stream)
+        return EXIT_INTERRUPTED
+    flown_failed = [r for r in rows if not r["passed"] and r["outcome"] != "plan-failed"]
+    return EXIT_OK if not flown_failed else EXIT_FAILURES
+
+
+def _check_scenarios(names) -> None:
+    from coralguide.errors import SourcedError
+    from coralguide.scenario import load_scenario
+
+    for name in names:
+        try:
+            load_scenario(name)
+        except (SourcedError, OSError) as exc:
+            raise ValueError(f"--scenarios {name}: {exc}") from None
+
+
+def _backend(args: argparse.Namespace, task):
+    from mission.sweep.backends import DaskBackend, PoolBackend
+
+    if args.dask:
+        return DaskBackend(task, args.dask)
+    return PoolBackend(task, args.workers)

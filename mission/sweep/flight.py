@@ -1,0 +1,188 @@
+"""One run of a sweep: draw the scenario, plan, fly it on its own simulator, analyse, one row.
+
+``fly_run`` is what every worker calls (in a pool process or on a Dask worker). It flies
+exactly what ``coralguide demo`` flies for the run's replay command (``mission.flight.fly``
+with the demo's executor options), on a simulator started by the ``start_simulator``
+callable the composition root hands in (``start_simulator(scenario, seed, config)``, a
+context manager with ``endpoints`` and, once stopped, ``summary``), with two differences
+a sweep needs: nobody is there to answer a hold, so a hold before the plan's end ends the
+run (outcome ``held``), and every run has a wall-clock bound (outcome ``timeout``).
+
+A run passes when the mission completed, the simulator counted no collision, seabed
+contact or tether snag, and the true tether chord (SIM_STATE) never exceeded its length.
+A failing run keeps its MCAP log; a passing one only with ``keep_logs``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Callable
+
+from mission.sweep.spec import RunSpec
+
+VEHICLES = ("asv", "auv")
+AXES = ("n", "e", "d")
+StartSimulator = Callable[[str, "int | None", dict], Any]
+# Wall-clock bound of a run: preflight, arming and the approach take up to a couple of
+# simulated minutes on top of the plan; a loaded machine runs the simulator slower than asked.
+_WALL_MARGIN_S, _SIM_ALLOWANCE_S, _SLOWDOWN = 60.0, 150.0, 4.0
+
+
+def fly_run(spec: RunSpec, start_simulator: StartSimulator, out_dir: str | Path, keep_logs: bool = False) -> dict[str, Any]:
+    """Fly ``spec`` and return its row (``mission.sweep.table.COLUMNS``); never raises for a
+    problem of the run itself (the row's outcome says it: planned-only ``plan-failed``,
+    ``held``, ``aborted``, ``failed``, ``timeout``, ``error``)."""
+    started = time.monotonic()
+    row = base_row(spec)
+    log_path = Path(out_dir) / "logs" / f"{spec.name}.mcap"
+    try:
+        data = _plan(spec, row)
+        if data is not None:
+            _fly(spec, data, start_simulator, log_path, row)
+    except Exception as exc:  # noqa: BLE001 - one broken run must not end the sweep
+        row["outcome"], row["reason"] = "error", f"{type(exc).__name__}: {exc}"
+        row["traceback"] = traceback.format_exc(limit=6)
+    row["passed"] = _passed(row)
+    if log_path.exists():
+        if row["passed"] and not keep_logs:
+            log_path.unlink()
+        else:
+            row["log"] = str(log_path)
+    row["wall_s"] = round(time.monotonic() - started, 2)
+    return row
+
+
+def base_row(spec: RunSpec) -> dict[str, Any]:
+    """The row's columns known before the run: what was drawn, and the replay command."""
+    n, e, d = spec.current_ned_m_s
+    return {"run": spec.index, "seed": spec.seed, "scenario": spec.scenario, "first": spec.first,
+            "current_n_m_s": n, "current_e_m_s": e, "current_d_m_s": d, "current_speed_m_s": round(spec.current_speed_m_s, 3),
+            "current_variation": (f"{spec.current_variation[0]:g},{spec.current_variation[1]:g}" if spec.current_variation else ""),
+            "speedup": spec.speedup, "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
+
+
+def _plan(spec: RunSpec, row: dict[str, Any]):
+    from coralguide.errors import SourcedError
+    from coralguide.planfile import parse_plan
+    from coralguide.planner import PlannerOptions, plan
+    from coralguide.scenario import load_scenario, randomized
+
+    try:
+        scenario = randomized(load_scenario(spec.scenario), spec.seed)
+        result = plan(scenario, PlannerOptions(first_vehicle=spec.first))
+    except SourcedError as exc:  # no valid draw, or no plan: the planner's failure, not the flight's
+        row["outcome"], row["reason"] = "plan-failed", str(exc)
+        return None
+    data = parse_plan(result.plan, spec.name)
+    row["plan_duration_s"] = round(float(data.t_s[-1]), 2)
+    row["waypoints"] = len(data.waypoint_t_s)
+    return data
+
+
+def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, row: dict[str, Any]) -> None:
+    from mission.events import EventBus, MissionState
+    from mission.executor import ExecutorOptions
+    from mission.flight import fly
+    from mission.preflight import PreflightOptions
+    from mission.session import SessionOptions
+
+    options = ExecutorOptions(rate_hz=spec.rate_hz, preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    bound_s = _WALL_MARGIN_S + _SLOWDOWN * (float(data.t_s[-1]) + _SIM_ALLOWANCE_S) / spec.speedup
+    bus = EventBus()
+    watch = _Watchdog(bound_s)
+    bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
+    with start_simulator(spec.scenario, spec.seed, spec.simulator_config()) as sim:
+        session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv)
+        outcome = fly(data, session, options, yes=True, progress=False, bus=bus, log_path=log_path,
+                      log_metadata={"simulator": f"built-in, speed-up {spec.speedup:g}", "current_ned": str(spec.current_ned_m_s),
+                                    "sweep_run": spec.index, "seed": spec.seed},
+                      on_executor=lambda executor, _session: watch.start(executor), warn=lambda _text: None)
+        watch.finish()
+    summary = sim.summary or {}
+    result = outcome.result
+    row["replans"] = result.replans
+    row["failsafes"] = "; ".join(dict.fromkeys(result.failsafes))
+    if watch.why is not None:
+        row["outcome"], row["reason"] = watch.why
+    elif result.state is MissionState.DONE:
+        row["outcome"], row["reason"] = "completed", result.reason
+    else:
+        row["outcome"], row["reason"] = result.state.value, result.reason
+    row["collisions"] = int(summary.get("collisions", 0)) if summary else None
+    row["seabed_contacts"] = int(summary.get("seabed_contacts", 0)) if summary else None
+    row["tether_snags"] = int(summary.get("tether_snags", 0)) if summary else None
+    row["sim_s"] = round(float(summary["sim_s"]), 1) if "sim_s" in summary else None
+    row["log_dropped"] = outcome.log_dropped
+    row["pilot_input_lost"] = watch.pilot_input_lost
+    _analysed(log_path, row)
+
+
+def _analysed(log_path: Path, row: dict[str, Any]) -> None:
+    """The figures of ``coralguide analyze --json``'s ground truth (``sources.truth``)."""
+    from logs.analysis import analyze
+    from logs.rundata import load_mcap
+
+    summary = analyze(load_mcap(log_path)).summary
+    row["flown_s"] = summary.get("flown_s")
+    truth = summary.get("sources", {}).get("truth") or {}
+    tether = truth.get("tether") or {}
+    row["tether_ratio_max"] = tether.get("ratio_max")
+    row["tether_slack_min_m"] = tether.get("slack_min_m")
+    row["tether_obstacle_min_m"] = tether.get("tether_obstacle_min_m")
+    for vehicle in VEHICLES:
+        stats = (truth.get("deviation") or {}).get(vehicle) or {}
+        for i, axis in enumerate(AXES):
+            row[f"{vehicle}_mean_abs_{axis}_mm"] = stats["mean_abs_mm"][i] if stats.get("mean_abs_mm") else None
+            row[f"{vehicle}_max_abs_{axis}_mm"] = stats["max_abs_mm"][i] if stats.get("max_abs_mm") else None
+        row[f"{vehicle}_max_3d_mm"] = stats.get("max_3d_mm")
+    arrivals = (truth.get("arrivals") or {}).get("summary") or {}
+    row["skew_max_abs_s"] = arrivals.get("max_abs_skew_s")
+    row["skew_mean_abs_s"] = arrivals.get("mean_abs_skew_s")
+    row["arrivals_with_both"] = arrivals.get("with_both")
+
+
+def _passed(row: dict[str, Any]) -> bool:
+    ratio = row.get("tether_ratio_max")
+    return (row["outcome"] == "completed" and row.get("collisions") == 0 and row.get("seabed_contacts") == 0
+            and row.get("tether_snags") == 0 and ratio is not None and ratio <= 1.0)
+
+
+class _Watchdog:
+    """Ends a run nobody attends: at a hold before the plan's end, or past its wall-clock bound."""
+
+    def __init__(self, bound_s: float) -> None:
+        self.bound_s = bound_s
+        self.why: tuple[str, str] | None = None
+        self._executor = None
+        self._done = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.pilot_input_lost = False  # ArduSub's pilot-input failsafe fired: no MANUAL_CONTROL for 3 vehicle s
+
+    def start(self, executor) -> None:
+        self._executor = executor
+        self._thread = threading.Thread(target=self._bound, name="sweep-watchdog", daemon=True)
+        self._thread.start()
+
+    def on_snapshot(self, snapshot) -> None:
+        if self.why is None and self._executor is not None and snapshot.state.value == "holding" \
+                and snapshot.plan_time_s < snapshot.plan_duration_s - 1e-6 and snapshot.reason != "mission complete":
+            self.why = ("held", snapshot.reason or "held before the plan's end")
+            self._executor.stop()
+
+    def on_event(self, event) -> None:
+        if event.kind == "statustext" and event.vehicle == "auv" and "lost manual control" in event.text.lower():
+            self.pilot_input_lost = True
+
+    def _bound(self) -> None:
+        if not self._done.wait(self.bound_s) and self.why is None:
+            self.why = ("timeout", f"not finished within {self.bound_s:.0f} s of wall time")
+            self._executor.stop()
+
+    def finish(self) -> None:
+        self._done.set()
+        if self._thread is not None:
+            self._thread.join(1.0)

@@ -1,0 +1,126 @@
+"""What each run of a sweep flies, drawn from its seed, and the command that replays it.
+
+Run ``i`` of a sweep has seed ``seed0 + i`` and scenario ``scenarios[i % len(scenarios)]``.
+The seed alone decides everything else: the starts and goals (``coralguide.scenario.
+randomized(scenario, seed)``, as ``coralguide plan --seed``), the vehicle planned first, the
+current (horizontal, magnitude uniform in [0, current_max_m_s], direction uniform; NED m/s,
+rounded to mm/s so that the replay command carries it exactly) and the simulator's noise
+seed. The first vehicle and the current come from a generator of their own (the seed with
+a salt), so they are not correlated with the starts and goals.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+_SALT = 0x5EE9  # separates this draw from randomized()'s generator on the same seed
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """The parameters of a sweep that every run shares. Speed-up: simulated seconds per
+    wall second; rate: setpoints per vehicle second."""
+
+    scenarios: tuple[str, ...]
+    runs: int
+    seed0: int = 0
+    current_max_m_s: float = 0.3
+    current_variation: tuple[float, float] | None = None  # (std m/s, correlation time s)
+    speedup: float = 10.0
+    rate_hz: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not self.scenarios:
+            raise ValueError("--scenarios: name at least one scenario")
+        if self.runs < 1:
+            raise ValueError(f"--runs {self.runs}: must be at least 1")
+        if not 0.0 <= self.current_max_m_s <= 2.0:
+            raise ValueError(f"--current-max {self.current_max_m_s:g}: must be 0-2 m/s")
+        if self.speedup <= 0:
+            raise ValueError(f"--speedup {self.speedup:g}: must be positive")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["scenarios"] = list(self.scenarios)
+        d["current_variation"] = list(self.current_variation) if self.current_variation else None
+        return d
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: everything needed to fly it again."""
+
+    index: int
+    seed: int
+    scenario: str
+    first: str  # "asv" | "auv"
+    current_ned_m_s: tuple[float, float, float]
+    current_variation: tuple[float, float] | None
+    speedup: float
+    rate_hz: float
+
+    @property
+    def current_speed_m_s(self) -> float:
+        return math.hypot(*self.current_ned_m_s)
+
+    @property
+    def name(self) -> str:
+        return f"run-{self.index:05d}-{_slug(self.scenario)}-seed{self.seed}"
+
+    def simulator_config(self) -> dict[str, Any]:
+        """The ``SimulatorConfig`` fields of this run (what ``coralguide demo`` sets from its options)."""
+        return {"speedup": self.speedup, "current_ned": self.current_ned_m_s, "current_variation": self.current_variation,
+                "seed": self.seed}
+
+    def replay_command(self) -> str:
+        """The ``coralguide demo`` command that flies this run again (same plan, current and noise).
+        ``--current=`` with the equals sign: a value starting with a minus is not an option."""
+        n, e, d = self.current_ned_m_s
+        parts = ["coralguide", "demo", self.scenario, "--seed", str(self.seed), "--first", self.first,
+                 f"--current={n:g},{e:g},{d:g}", "--sim-seed", str(self.seed), "--speedup", f"{self.speedup:g}"]
+        if self.current_variation is not None:
+            parts += ["--current-variation", f"{self.current_variation[0]:g},{self.current_variation[1]:g}"]
+        if self.rate_hz != 10.0:
+            parts += ["--rate", f"{self.rate_hz:g}"]
+        return " ".join(parts)
+
+
+def draw_run(options: SweepOptions, index: int) -> RunSpec:
+    """Run ``index`` of the sweep ``options`` describes (deterministic)."""
+    seed = options.seed0 + index
+    scenario = options.scenarios[index % len(options.scenarios)]
+    rng = np.random.default_rng([seed, _SALT])
+    first = ("asv", "auv")[int(rng.integers(2))]
+    speed = float(rng.uniform(0.0, options.current_max_m_s))
+    heading = float(rng.uniform(0.0, 2.0 * math.pi))
+    current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)
+    return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz)
+
+
+def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:
+    """Every run of the sweep but those in ``skip`` (indices already done), in order."""
+    done = set(skip)
+    return [draw_run(options, i) for i in range(options.runs) if i not in done]
+
+
+def parse_variation(text: str | None) -> tuple[float, float] | None:
+    """"STD,TIME" (m/s, s) -> how the current wanders (None for a steady one); ValueError naming the option."""
+    if text is None:
+        return None
+    try:
+        std, tau = (float(x) for x in text.split(","))
+    except ValueError:
+        raise ValueError(f"--current-variation {text!r}: expected STD,TIME, e.g. 0.05,60 (m/s, seconds)") from None
+    if not (0.0 <= std <= 2.0 and tau > 0.0):
+        raise ValueError(f"--current-variation {text!r}: STD must be 0-2 m/s and TIME positive")
+    return std, tau
+
+
+def _slug(scenario: str) -> str:
+    stem = scenario.replace("\\", "/").rsplit("/", 1)[-1]
+    stem = stem[:-5] if stem.endswith(".toml") else stem
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in stem)
