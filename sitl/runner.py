@@ -28,8 +28,12 @@ VEHICLES = ("auv", "asv")
 DEFAULT_ENDPOINTS = {"auv": "tcpin:127.0.0.1:5760", "asv": "tcpin:127.0.0.1:5770"}
 SYSTEM_IDS = {"auv": 1, "asv": 2}
 FIRMWARE = {"auv": "ArduSub (BlueROV2)", "asv": "ArduRover (BlueBoat)"}
-# If the loop falls this far behind the wall clock it stops trying to catch up.
-_MAX_LAG_S = 0.5
+# If the loop falls this far behind the wall clock, in simulated seconds, it stops trying to
+# catch up. Counted in simulated time: catching up runs the vehicles' clocks flat out, and at
+# speed-up K a lag of L wall seconds would be a burst of K*L simulated seconds in which the
+# ground station (pacing its heartbeats and pilot input on its estimate of that clock) cannot
+# keep up, and the vehicles' GCS and pilot-input failsafes fire.
+_MAX_LAG_SIM_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -155,7 +159,7 @@ class SimulatorRunner:
                 ahead = target - self._wall_clock()
                 if ahead > 0:
                     self._sleep(ahead)
-                elif -ahead > _MAX_LAG_S:
+                elif -ahead * speedup > _MAX_LAG_SIM_S:
                     # The machine cannot keep this speed-up: run on, without bursts.
                     pace_sim0, pace_wall0 = self.world.time_s, self._wall_clock()
                     self.stats.lag_resets += 1

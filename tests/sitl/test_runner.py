@@ -160,3 +160,31 @@ def test_the_current_wanders_around_its_mean_when_asked_to():
     assert parse_variation("0.05,60") == (0.05, 60.0)
     with pytest.raises(ValueError, match="--current-variation"):
         parse_variation("0.05")
+
+
+@pytest.mark.parametrize("stall_wall_s", [0.04, 0.3, 2.0])
+def test_a_stalled_loop_never_catches_up_in_a_burst_of_more_than_half_a_simulated_second(stall_wall_s):
+    """At speed-up 10 a stall of 0.3 wall s is 3 simulated s: caught up flat out, the ground
+    station could not pace its heartbeats and pilot input through it (the failsafes fire)."""
+    wall = [0.0]
+    endpoints = open_endpoints({"asv": ["udpin:127.0.0.1:0"], "auv": ["udpin:127.0.0.1:0"]})
+    config = SimulatorConfig(speedup=10.0)
+
+    def sleep(s: float) -> None:
+        wall[0] += s
+
+    with SimulatorRunner(load_scenario("open"), endpoints, config, wall_clock=lambda: wall[0], sleep=sleep) as runner:
+        tick, trace = runner.tick, []
+
+        def slow_tick() -> None:
+            tick()
+            wall[0] += 1e-4 + (stall_wall_s if len(trace) == 100 else 0.0)  # one tick stalls the loop
+            trace.append((wall[0], runner.world.time_s))
+
+        runner.tick = slow_tick
+        runner.run(lambda: len(trace) >= 300)
+    # the most simulated time run within any 10 ms of wall time after the stall
+    burst = max(s1 - s0 for (w0, s0) in trace[100:] for (w1, s1) in trace[100:] if 0 <= w1 - w0 <= 0.01)
+    assert burst <= 0.5 + 2 * runner.dt_s, f"{burst:.2f} simulated s in 10 ms of wall time after a {stall_wall_s} s stall"
+    (w0, s0), (w1, s1) = trace[200], trace[-1]
+    assert (s1 - s0) / (w1 - w0) == pytest.approx(10.0, rel=0.05), "and after it, paced at the speed-up again"
