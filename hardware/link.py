@@ -517,6 +517,10 @@ class MavlinkLink:
         vehicle_s = self.clock.now_s(wall_s)
         for periodic in list(self._periodic):
             if vehicle_s is not None:
+                if periodic.next_vehicle_s is not None and periodic.next_vehicle_s > vehicle_s + periodic.period_s:
+                    # The clock's estimate stepped back (its fit had overshot, as when a simulator's pace
+                    # drops): do not wait for the vehicle to reach the overshoot, or its failsafes fire.
+                    periodic.next_vehicle_s = vehicle_s
                 due = periodic.next_vehicle_s is None or vehicle_s >= periodic.next_vehicle_s
                 if due:
                     periodic.next_vehicle_s = vehicle_s + periodic.period_s

@@ -158,3 +158,32 @@ def test_signed_link_refuses_unsigned_frames_but_accepts_signed_ones():
         assert wait_for(lambda: len(fake.of_type("HEARTBEAT")) > count, 3.0)
         sent = fake.of_type("HEARTBEAT")[-1]
         assert sent.get_msgbuf()[2] & mavlink2.MAVLINK_IFLAG_SIGNED, "the link must sign what it sends"
+
+
+class _SteppedClock:
+    """A vehicle-clock estimate the test sets: VehicleClock's fit can run ahead of the vehicle
+    (a simulator whose pace drops on a loaded machine) and is then corrected, stepping back."""
+
+    known, rate, reboots, last_vehicle_s = True, 10.0, 0, None
+
+    def __init__(self) -> None:
+        self.value = 100.0
+
+    def now_s(self, wall_s=None):
+        return self.value
+
+    def observe(self, vehicle_s, wall_s=None):
+        return False
+
+
+def test_a_periodic_message_does_not_wait_out_an_estimate_that_stepped_back():
+    # nothing on the other side: the link only keeps its schedule
+    with MavlinkLink("udpin:127.0.0.1:0") as link:
+        clock = link.clock = _SteppedClock()
+        fired = []
+        link.add_periodic("probe", 0.25, lambda: fired.append(clock.value))
+        assert wait_for(lambda: fired)
+        clock.value = 104.0  # the estimate runs 4 s ahead of the vehicle ...
+        assert wait_for(lambda: fired[-1] == 104.0)
+        clock.value = 100.5  # ... and is corrected: pilot input is due now, not at 104.25
+        assert wait_for(lambda: fired[-1] == 100.5, 2.0), "waited for the vehicle to reach the overshoot"
