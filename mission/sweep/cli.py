@@ -119,7 +119,8 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
     summary["this_session"] = {"runs": len(result.rows), "wall_s": round(result.wall_s, 1),
                                "missions_per_minute": round(result.missions_per_minute, 3) if result.missions_per_minute else None,
                                "slots": backend.slots, "backend": backend.description, "interrupted": result.interrupted,
-                               "dropped_runs": result.dropped, "not_started": result.not_started}
+                               "dropped_runs": result.dropped, "not_started": result.not_started,
+                               "backend_error": result.backend_error}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     text = format_summary(summary)
     (out / "summary.txt").write_text(text + "\n")
@@ -130,6 +131,10 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
     mpm = summary["this_session"]["missions_per_minute"]
     print(f"this session: {len(result.rows)} run(s) in {result.wall_s:.0f} s" + (f" ({mpm:.2f} missions per minute)" if mpm else "")
           + f"; table {table_path}, summary {out / 'summary.json'}", file=stream)
+    if result.backend_error is not None:
+        print(f"coralguide evaluate: error: the sweep stopped early ({result.backend_error}): {len(rows)} of {options.runs} runs "
+              f"on file; continue with the same command and --resume --out {out}", file=sys.stderr)
+        return EXIT_FAILURES
     if result.interrupted:
         print(f"stopped by Ctrl-C: {len(rows)} of {options.runs} runs on file"
               + (f", {len(result.dropped)} in flight dropped" if result.dropped else "")

@@ -4,7 +4,8 @@
 flight), appends each finished row to the table at once and updates the progress. A
 ``StopRequest`` (Ctrl-C, via ``install_sigint``) asked once stops submitting and lets the
 runs in flight finish; asked twice it drops them (their rows are lost, everything finished
-is kept). A task that raised (a worker died) still gives a row, outcome ``error``.
+is kept). A task that raised (a worker died) still gives a row, outcome ``error``; a backend
+that cannot take more runs (a broken pool, a lost cluster) ends the sweep like a stop.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class SweepResult:
     dropped: list[int] = field(default_factory=list)            # runs in flight when the sweep was stopped hard
     not_started: int = 0
     interrupted: bool = False
+    backend_error: str | None = None                           # why no more runs could be started
     wall_s: float = 0.0
 
     @property
@@ -76,9 +78,15 @@ def run_sweep(specs: Iterable[RunSpec], backend: Backend, *, on_row: Callable[[d
             if stop.count >= 2:
                 result.dropped = sorted(spec.index for spec in in_flight.values())
                 break
-            while not stop.requested and queue and len(in_flight) < backend.slots:
-                spec = queue.pop()
-                in_flight[backend.submit(spec)] = spec
+            while not stop.requested and queue and len(in_flight) < backend.slots and result.backend_error is None:
+                spec = queue[-1]
+                try:
+                    in_flight[backend.submit(spec)] = spec
+                except Exception as exc:  # noqa: BLE001 - a broken pool or a lost cluster: keep what finished
+                    result.backend_error = f"{type(exc).__name__}: {exc}"
+                    note(f"cannot start run {spec.index} ({result.backend_error}): no new runs")
+                    break
+                queue.pop()
             if not in_flight:
                 break
             for future in backend.wait_any(list(in_flight), poll_s):

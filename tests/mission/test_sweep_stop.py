@@ -119,3 +119,20 @@ def test_a_run_whose_worker_failed_still_has_a_row():
     failed = [r for r in rows if r["run"] == 4]
     assert len(rows) == 10 and failed and failed[0]["outcome"] == "error" and "worker died" in failed[0]["reason"]
     assert failed[0]["replay"].startswith("coralguide demo open --seed 4 ")
+
+
+def test_a_backend_that_breaks_ends_the_sweep_keeping_what_finished():
+    class BreakingBackend(GatedBackend):
+        def submit(self, spec):
+            if len(self.submitted) == 3:
+                raise RuntimeError("A process in the process pool was terminated abruptly")
+            return super().submit(spec)
+
+    backend, stop = BreakingBackend(slots=2), StopRequest()
+    thread, rows, out = _sweep_in_thread(backend, stop)
+    backend.release(3)
+    thread.join(10)
+    assert not thread.is_alive()
+    result = out["result"]
+    assert sorted(r["run"] for r in rows) == [0, 1, 2] and "terminated abruptly" in result.backend_error
+    assert result.not_started == 7
