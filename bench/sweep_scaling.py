@@ -13,6 +13,7 @@ figures move with its load: the bench prints the load average before and after e
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import os
@@ -31,7 +32,8 @@ def _sweep(out: Path, workers: int, args: argparse.Namespace) -> dict:
     argv = ["evaluate", "--fly", "--runs", str(args.runs), "--scenarios", *args.scenarios, "--current-max", str(args.current_max),
             "--speedup", str(args.speedup), "--workers", str(workers), "--out", str(out)]
     load_before = os.getloadavg()[0]
-    cmd_fly(build_parser().parse_args(argv), _start_simulator_child, stream=io.StringIO())
+    with contextlib.redirect_stdout(io.StringIO()):  # the summary is in the folder; this prints the figures
+        cmd_fly(build_parser().parse_args(argv), _start_simulator_child, stream=io.StringIO())
     summary = json.loads((out / "summary.json").read_text())
     this = summary["this_session"]
     print(f"{workers} worker(s): {this['runs']} runs in {this['wall_s']:.0f} s = {this['missions_per_minute']:.2f} missions per minute; "

@@ -107,6 +107,8 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
             def on_row(row: dict) -> None:
                 table.append(row)
                 progress.update(row)
+                if row.get("traceback"):  # a bug of ours, not the mission's: say where
+                    progress.note(f"run {row['run']}: {row['traceback']}")
             result = run_sweep(specs, backend, on_row=on_row, stop=stop, note=progress.note)
     except TableError as exc:
         print(f"coralguide evaluate: error: {exc}", file=sys.stderr)
