@@ -1,6 +1,7 @@
 """One flight from the command line: connect, run the executor, show progress, handle Ctrl-C.
 
-``fly`` is what ``coralguide run`` and ``coralguide demo`` share. The executor runs on its own
+``fly`` is what ``coralguide run`` and ``coralguide demo`` share; ``prepared_flight`` (connected
+vehicles, an executor not started yet, the run log) is what ``fly`` and the TUI share. The executor runs on its own
 thread; the main thread waits for it and owns the terminal: Ctrl-C makes both vehicles hold,
 then asks the operator what next (resume, return to the start, abort and disarm, or quit
 leaving both holding). With ``--yes`` nobody is asked: confirmations are yes and Ctrl-C
@@ -10,13 +11,14 @@ aborts (both hold, then disarm).
 from __future__ import annotations
 
 import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 from coralguide.planfile import PlanData
 from hardware.frames import GeoPoint
-from mission.events import EventBus
+from mission.events import EventBus, Subscriber
 from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
 from mission.progress import ProgressDisplay
 from mission.recording import record_run, run_metadata
@@ -47,18 +49,26 @@ def plan_origin(plan: PlanData) -> GeoPoint:
     return GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
 
 
-def fly(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *, yes: bool,
-        ask: Ask = input, progress: bool = True, bus: EventBus | None = None, log_path: Path | None = None,
-        log_metadata: dict | None = None, live=None,
-        on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
-        warn: Callable[[str], None] = print) -> FlightOutcome:
-    """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
-    With ``log_path`` every frame, snapshot and event goes to that MCAP run log."""
+@dataclass
+class PreparedFlight:
+    """Both vehicles connected, an executor built on them (not started), the run log open."""
+
+    executor: MissionExecutor
+    session: VehicleSession
+    bus: EventBus
+    log_path: Path | None = None
+    recorder_feed: Subscriber | None = None
+
+
+@contextmanager
+def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *,
+                    confirm: Callable[[str, str], bool], bus: EventBus | None = None, log_path: Path | None = None,
+                    log_metadata: dict | None = None, live=None, warn: Callable[[str], None] = print) -> Iterator[PreparedFlight]:
+    """Connect both vehicles (signing if asked), build the executor with ``confirm`` as its
+    hook, open the run log on its bus; on the way out close the bus (and so the log) and the
+    links. Running the executor is the caller's: ``fly`` at once, the TUI on a key press."""
     bus = bus or EventBus()
-    confirm = (lambda _gate, _q: True) if yes else prompt_confirm(ask)
     origin = plan_origin(plan)
-    if progress:
-        ProgressDisplay(bus)
     with VehicleSession(session_options, origin, warn=warn) as session:
         for problem in session.setup_signing():
             warn(problem)
@@ -69,8 +79,28 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
             _, recorder_feed = record_run(bus, log_path, plan, metadata=metadata, live=live,
                                           parameters=lambda: executor.preflight_parameters)
         executor.attach_frames()
+        try:
+            yield PreparedFlight(executor, session, bus, log_path, recorder_feed)
+        finally:
+            bus.close()
+
+
+def fly(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *, yes: bool,
+        ask: Ask = input, progress: bool = True, bus: EventBus | None = None, log_path: Path | None = None,
+        log_metadata: dict | None = None, live=None,
+        on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
+        warn: Callable[[str], None] = print) -> FlightOutcome:
+    """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
+    With ``log_path`` every frame, snapshot and event goes to that MCAP run log."""
+    bus = bus or EventBus()
+    confirm = (lambda _gate, _q: True) if yes else prompt_confirm(ask)
+    if progress:
+        ProgressDisplay(bus)
+    with prepared_flight(plan, session_options, executor_options, confirm=confirm, bus=bus, log_path=log_path,
+                         log_metadata=log_metadata, live=live, warn=warn) as flight:
+        executor = flight.executor
         if on_executor is not None:
-            on_executor(executor, session)
+            on_executor(executor, flight.session)
         worker = threading.Thread(target=executor.run, name="coralguide-executor", daemon=True)
         worker.start()
         interrupted = False
@@ -85,10 +115,14 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
                 interrupted = True
                 choice = _ask_after_interrupt(ask)
                 {"r": executor.resume, "b": executor.return_to_start, "a": executor.abort}.get(choice, executor.stop)()
-        bus.close()
-    assert executor.result is not None
-    dropped = recorder_feed.dropped if recorder_feed is not None else 0
-    return FlightOutcome(executor.result, executor, log_path, dropped)
+    return flight_outcome(flight)
+
+
+def flight_outcome(flight: PreparedFlight) -> FlightOutcome:
+    """What ``fly`` returns, for a flight that has ended (its bus closed)."""
+    assert flight.executor.result is not None
+    dropped = flight.recorder_feed.dropped if flight.recorder_feed is not None else 0
+    return FlightOutcome(flight.executor.result, flight.executor, flight.log_path, dropped)
 
 
 def _ask_after_interrupt(ask: Ask) -> str:
