@@ -1,0 +1,491 @@
+"""``ConsoleApp``: the operator's console (textual).
+
+Three screens in one (a switcher under the same status, alarm and question bars): the
+console (mission, both vehicles, tether gauge, top and side views, latest events), the
+preflight checklist and the event log. The app redraws from the model on its own loop,
+``refresh_hz`` times a second and at once when a feed nudges it; the views, the costliest
+part, at most ``plot_hz``. Feeds never wait for it. From 120 x 36 cells on it takes the
+room: both views, longer panels and log.
+
+Keys are in the footer (only those that can act now) and in the help (``?``). Commands go
+to the ``control``: a ``LiveControl`` (an executor) or a ``ReplayControl`` (a recorded run).
+Arming, returning to the start, aborting and quitting a running mission ask to confirm.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any, Callable
+
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.message import Message
+from textual.widgets import ContentSwitcher, Footer, Input, Static
+
+from mission.tui.control import ARM_GATES
+from mission.tui.model import FINISHED_STATES, ConsoleModel, ConsoleView, level_rank
+from mission.tui.scene import SIDE, TOP
+from mission.tui.screens import ChoiceScreen, ConfirmScreen, HelpScreen
+from mission.tui.widgets import (AlarmBar, ChecklistPanel, EventList, MissionPanel, PlanView, PromptBar, StatusBar,
+                                 TetherPanel, VehiclePanel, LEGEND_NARROW, LEGEND_WIDE)
+
+SCREENS = ("console", "preflight", "events")
+SCREEN_TITLES = {"console": "console", "preflight": "preflight", "events": "event log"}
+VIEW_MODES = ("top", "side", "both")
+FOCUS_CYCLE = (None, "asv", "auv")
+LEVEL_CYCLE = ("debug", "info", "warning", "error")
+KIND_CYCLE: tuple[frozenset[str] | None, ...] = (
+    None, frozenset({"statustext"}), frozenset({"failsafe", "hold", "link"}), frozenset({"state", "command", "arming"}),
+    frozenset({"preflight"}), frozenset({"replan", "sync", "tether", "info"}))
+WIDE_COLS, WIDE_ROWS = 120, 36
+PAUSABLE = frozenset({"approach", "running"})
+HOLDABLE = frozenset({"approach", "running", "paused"})
+RETURNABLE = frozenset({"approach", "running", "paused", "holding"})
+
+
+class Nudge(Message):
+    """Something the operator must see now (posted from a feed's thread)."""
+
+
+class ConsoleApp(App):
+    """The console over a ``ConsoleModel``; ``control`` acts (see the module docstring)."""
+
+    TITLE = "CoralGuide console"
+    ENABLE_COMMAND_PALETTE = False
+    CSS = """
+    Screen { layout: vertical; }
+    #top-bars { height: auto; }
+    #switcher { height: 1fr; }
+    #console { height: 1fr; }
+    #left { width: 42; height: 1fr; overflow-y: auto; scrollbar-size-vertical: 1; }
+    #mission { height: 4; }
+    #asv, #auv { height: 6; }
+    .-wide #asv, .-wide #auv, #asv.-focused, #auv.-focused { height: 8; }
+    #tether { height: 3; }
+    #right { width: 1fr; height: 1fr; }
+    #views { height: 1fr; }
+    #views PlanView { border: none; border-top: solid $primary-darken-1; border-title-style: bold; border-subtitle-align: right; }
+    #legend { height: 1; padding: 0 1; text-wrap: nowrap; text-overflow: ellipsis; }
+    #recent { height: 6; overflow: hidden; }
+    .-wide #left { width: 56; }
+    .-wide #recent { height: 14; }
+    #preflight, #events { height: 1fr; }
+    #events-filter { display: none; height: 3; }
+    #events-filter.-shown { display: block; }
+    """
+    BINDINGS = [
+        Binding("p", "preflight", "Preflight"),
+        Binding("a", "arm", "Arm"),
+        Binding("s", "start", "Start"),
+        Binding("space", "pause_resume", "Pause/Resume", key_display="␣"),
+        Binding("h", "hold", "Hold"),
+        Binding("r", "resume", "Resume"),
+        Binding("b", "back", "Back to start"),
+        Binding("x", "abort", "Abort"),
+        Binding("plus,equals_sign", "faster", "Faster", key_display="+"),
+        Binding("minus", "slower", "Slower", key_display="-"),
+        Binding("f", "focus_vehicle", "Focus"),
+        Binding("v", "toggle_views", "Views"),
+        Binding("tab", "next_screen", "Screens", priority=True),
+        Binding("1", "show_screen('console')", "Console", show=False),
+        Binding("2", "show_screen('preflight')", "Preflight list", show=False),
+        Binding("3", "show_screen('events')", "Event log", show=False),
+        Binding("slash", "filter", "Filter", show=False),
+        Binding("l", "cycle_level", "Level", show=False),
+        Binding("k", "cycle_kinds", "Kinds", show=False),
+        Binding("escape", "clear_filter", "Clear filter", show=False),
+        Binding("question_mark", "help", "Help", key_display="?"),
+        Binding("q", "quit_console", "Quit"),
+        Binding("ctrl+q", "quit_console", "Quit", show=False, priority=True),
+        Binding("ctrl+c", "interrupt", "Hold now", show=False, priority=True),
+    ]
+
+    def __init__(self, model: ConsoleModel, control: Any = None, *, mode: str = "live", refresh_hz: float = 4.0,
+                 plot_hz: float = 2.0, wall_clock: Callable[[], float] = time.monotonic, title: str | None = None) -> None:
+        super().__init__()
+        self.model = model
+        self.control = control
+        self.mode = mode
+        self.refresh_hz = refresh_hz
+        self.plot_hz = plot_hz
+        self._wall = wall_clock
+        self.title = title or self.TITLE
+        self.current_screen = "console"
+        self.view_mode = "top"
+        self.focus_vehicle: str | None = None
+        self.wide = False
+        self._seen_version = -1
+        self._plotted_version = -1
+        self._last_plot = -1e9
+        self._view: ConsoleView | None = None
+        self._notified_seq = 0
+        self._alarm_keys: frozenset[str] = frozenset()
+        self._binding_state: tuple = ()
+        self._quitting = False
+        self._main_screen = None
+
+    # ------------------------------------------------------------------ layout
+
+    @property
+    def live(self) -> bool:
+        return bool(getattr(self.control, "live", False))
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="top-bars"):
+            yield StatusBar(id="status")
+            yield AlarmBar(id="alarms")
+            yield PromptBar(id="prompt")
+        with ContentSwitcher(id="switcher", initial="console"):
+            with Horizontal(id="console"):
+                with Vertical(id="left"):
+                    mission = MissionPanel(id="mission")
+                    mission.border_title = "mission"
+                    yield mission
+                    yield VehiclePanel("asv", id="asv")
+                    yield VehiclePanel("auv", id="auv")
+                    tether = TetherPanel(id="tether")
+                    tether.border_title = "tether"
+                    yield tether
+                with Vertical(id="right"):
+                    with Horizontal(id="views"):
+                        top = PlanView(TOP, id="top")
+                        top.border_title = "top view: N up, E right [m]"
+                        yield top
+                        side = PlanView(SIDE, id="side")
+                        yield side
+                    yield Static(LEGEND_NARROW, id="legend")
+                    recent = EventList(limit=14, id="recent")
+                    recent.border_title = "events (newest first)"
+                    yield recent
+            with VerticalScroll(id="preflight"):
+                checklist = ChecklistPanel(id="checklist", fixed=False)
+                checklist.border_title = "preflight checklist"
+                yield checklist
+            with Vertical(id="events"):
+                yield Input(placeholder="filter: words that every shown event contains", id="events-filter")
+                with VerticalScroll():
+                    log = EventList(limit=1000, id="log", fixed=False)
+                    log.border_title = "event log (newest first)"
+                    yield log
+        yield Footer(compact=True, show_command_palette=False)
+
+    def _q(self, selector, expect_type=None):
+        """A widget of the console's own screen (not of a dialog over it)."""
+        screen = self._main_screen if self._main_screen is not None else self.screen
+        return screen.query_one(selector, expect_type) if expect_type is not None else screen.query_one(selector)
+
+    def on_mount(self) -> None:
+        self._main_screen = self.screen
+        self._layout_for(self.size.width, self.size.height)
+        self.set_interval(1.0 / self.refresh_hz, self.refresh_console)
+        self.refresh_console(force=True)
+
+    def on_resize(self, event) -> None:
+        if self._main_screen is not None:
+            self._layout_for(event.size.width, event.size.height)
+
+    def _layout_for(self, width: int, height: int) -> None:
+        wide = width >= WIDE_COLS and height >= WIDE_ROWS
+        if wide != self.wide or self._view is None:
+            self.wide = wide
+            self._main_screen.set_class(wide, "-wide")
+            self.view_mode = "both" if wide else "top"
+            self._q("#legend", Static).update(LEGEND_WIDE if wide else LEGEND_NARROW)
+            self._apply_view_mode()
+            self._seen_version = -1
+
+    def _apply_view_mode(self) -> None:
+        top, side = self._q("#top", PlanView), self._q("#side", PlanView)
+        top.display = self.view_mode in ("top", "both")
+        side.display = self.view_mode in ("side", "both")
+        self._plotted_version = -1
+
+    # ------------------------------------------------------------------ drawing
+
+    def on_nudge(self, _message: Nudge) -> None:
+        self.refresh_console()
+
+    def nudge(self) -> None:
+        """Thread-safe, never blocks: ask for a redraw now."""
+        try:
+            self.post_message(Nudge())
+        except Exception:  # noqa: BLE001 - the app may be closing
+            pass
+
+    def refresh_console(self, force: bool = False) -> None:
+        """Redraw what changed (the views at most ``plot_hz``); alarms every time."""
+        alarms = self.model.alarms()
+        keys = frozenset(a.key + a.text for a in alarms)
+        if keys != self._alarm_keys or force:
+            self._alarm_keys = keys
+            for screen in self.screen_stack:
+                for bar in screen.query(AlarmBar):
+                    bar.show_alarms(alarms)
+        version = self.model.version
+        if version != self._seen_version or force:
+            self._seen_version = version
+            view = self.model.view()
+            self._view = view
+            self._draw_text(view)
+            self._notify_new(view)
+        view = self._view
+        now = self._wall()
+        due = force or now - self._last_plot >= 1.0 / self.plot_hz
+        if view is not None and self._plotted_version != view.version and due:
+            self._plotted_version = view.version
+            self._last_plot = now
+            if self.current_screen == "console":
+                for plot in (self._q("#top", PlanView), self._q("#side", PlanView)):
+                    if plot.display:
+                        plot.focus_vehicle = self.focus_vehicle
+                        plot.show(view)
+        self._refresh_keys()
+
+    def _draw_text(self, view: ConsoleView) -> None:
+        self._q(StatusBar).show(view, mode=self._mode_text(), screen=SCREEN_TITLES[self.current_screen])
+        self._q(PromptBar).show(view, live=self.live)
+        if self.current_screen == "console":
+            hint = "press p to run preflight" if self.live else ""
+            self._q(MissionPanel).show(view, live=self.live, idle_hint=hint)
+            for v in ("asv", "auv"):
+                panel = self._q(f"#{v}", VehiclePanel)
+                panel.display = self.focus_vehicle in (None, v)
+                panel.set_class(self.focus_vehicle == v, "-focused")
+                panel.show(view, link_alarm_s=self.model.link_alarm_s, wide=self.wide or self.focus_vehicle == v)
+            self._q(TetherPanel).show(view)
+            recent = self._q("#recent", EventList)
+            recent.limit = 13 if self.wide else 5
+            recent.compact = not self.wide
+            recent.show(view)
+            side = self._q("#side", PlanView)
+            if view.plan is not None:
+                from mission.tui.scene import section_of
+
+                title = f"side view: along {section_of(view.plan).bearing_deg:.0f} deg, depth down [m]"
+                if str(side.border_title) != title:
+                    side.border_title = title
+        elif self.current_screen == "preflight":
+            self._q(ChecklistPanel).show(view)
+        else:
+            self._q("#log", EventList).show(view)
+
+    def _mode_text(self) -> str:
+        if self.live:
+            return "live"
+        describe = getattr(self.control, "describe", None)
+        return describe() if callable(describe) else self.mode
+
+    def _notify_new(self, view: ConsoleView) -> None:
+        """A toast, on any screen, for each new error or critical event."""
+        fresh = [e for e in view.events if e.get("seq", 0) > self._notified_seq]
+        if view.events:
+            self._notified_seq = max(self._notified_seq, view.events[0].get("seq", 0))
+        for event in reversed(fresh[:5]):
+            if level_rank(event.get("level")) >= level_rank("error") or (event.get("kind") == "failsafe" and not (event.get("data") or {}).get("cleared")):
+                who = f"{event['vehicle']}: " if event.get("vehicle") else ""
+                self.notify(f"{who}{event.get('text', '')}", title=str(event.get("kind", "")), severity="error", timeout=8)
+
+    # ------------------------------------------------------------------ which keys act now
+
+    def _state(self) -> str:
+        return self._view.state if self._view is not None else "idle"
+
+    def _pending(self) -> str | None:
+        return self.control.pending_gate if self.live else None
+
+    def _refresh_keys(self) -> None:
+        state = (self._state(), self._pending(), self.live and self.control.started, self.current_screen)
+        if state != self._binding_state:
+            self._binding_state = state
+            self.refresh_bindings()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        state, pending = self._state(), self._pending()
+        live = self.live
+        started = live and self.control.started and not self.control.finished
+        if action == "preflight":
+            return live and not self.control.started
+        if action == "arm":
+            return live and pending in ARM_GATES
+        if action == "start":
+            return live and pending == "start"
+        if action == "pause_resume":
+            return (live and pending is None and (state in PAUSABLE or state == "paused")) or (not live and self.control is not None)
+        if action == "hold":
+            return live and state in HOLDABLE
+        if action == "resume":
+            return live and pending is None and state == "holding"
+        if action == "back":
+            return live and pending is None and state in RETURNABLE
+        if action == "abort":
+            return started and state not in FINISHED_STATES
+        if action in ("faster", "slower"):
+            return not live and self.control is not None
+        if action in ("filter", "cycle_level", "cycle_kinds", "clear_filter"):
+            return self.current_screen == "events"
+        return True
+
+    # ------------------------------------------------------------------ operator actions
+
+    def action_preflight(self) -> None:
+        if self.control.preflight():
+            self.action_show_screen("preflight")
+            self.notify("preflight running: nothing moves; then a to arm", timeout=4)
+
+    def action_arm(self) -> None:
+        prompt = self.control.gate.pending
+        if prompt is None or prompt.gate not in ARM_GATES:
+            return
+        what = "Arm both vehicles" if prompt.gate == "arm" else "Arm again"
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.control.arm()
+                self.notify("arming: GUIDED, then arm; both hold where they are", timeout=4)
+        self.push_screen(ConfirmScreen(f"{what}?", prompt.question), answered)
+
+    def action_start(self) -> None:
+        if self.control.start():
+            self.action_show_screen("console")
+            self.notify("started: both fly to the plan's start, then the plan", timeout=4)
+
+    def action_pause_resume(self) -> None:
+        if not self.live:
+            self.control.toggle_pause()
+            self.refresh_console(force=True)
+            return
+        if self._state() == "paused":
+            self.control.resume()
+        else:
+            self.control.pause()
+
+    def action_hold(self) -> None:
+        self.control.hold()
+        self.notify("hold: both into their hold modes (r resume, b back, x abort)", timeout=4)
+
+    def action_resume(self) -> None:
+        self.control.resume()
+
+    def action_back(self) -> None:
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.control.return_to_start()
+        self.push_screen(ConfirmScreen("Back to the start?", "Both vehicles replan from where they are and fly back to their starts."), answered)
+
+    def action_abort(self) -> None:
+        pending = self._pending()
+        if pending in ("arm", "start"):
+            what = "arming" if pending == "arm" else "starting"
+            question = ("Nothing has moved; both stay disarmed." if pending == "arm"
+                        else "Nothing has moved; both vehicles are disarmed again.")
+
+            def declined(yes: bool | None) -> None:
+                if yes:
+                    self.control.abort(disarm=True)
+            self.push_screen(ConfirmScreen(f"End the mission without {what}?", question), declined)
+            return
+
+        def chosen(choice: str | None) -> None:
+            if choice in ("disarm", "hold"):
+                self.control.abort(disarm=choice == "disarm")
+                self.notify(f"abort: both hold, then {'disarm' if choice == 'disarm' else 'stay holding'}", severity="warning", timeout=5)
+        self.push_screen(ChoiceScreen("Abort the mission?", "Both vehicles go into their hold modes first.",
+                                      [("d", "disarm", "abort, then disarm both"), ("h", "hold", "abort, leave both holding")]), chosen)
+
+    def action_interrupt(self) -> None:
+        if self.live and self._state() in HOLDABLE:
+            self.control.interrupt()
+            self.notify("both hold (r resume, b back to start, x abort, q quit)", severity="warning", timeout=6)
+        else:
+            self.notify("q quits the console", timeout=3)
+
+    def action_faster(self) -> None:
+        self.control.faster()
+        self.refresh_console(force=True)
+
+    def action_slower(self) -> None:
+        self.control.slower()
+        self.refresh_console(force=True)
+
+    def action_quit_console(self) -> None:
+        if self._quitting:
+            return
+        running = self.live and self.control.started and not self.control.finished
+        if not running:
+            self._quitting = True
+            self.exit()
+            return
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self._quitting = True
+                self.notify("stopping: both vehicles hold ...", severity="warning", timeout=30)
+                threading.Thread(target=self._stop_then_exit, name="tui-quit", daemon=True).start()
+        self.push_screen(ConfirmScreen("Quit the console?", "The mission stops here: both vehicles hold (they stay armed)."), answered)
+
+    def _stop_then_exit(self) -> None:
+        self.control.stop()
+        self.call_from_thread(self.exit)
+
+    # ------------------------------------------------------------------ screens, focus, views, help
+
+    def action_show_screen(self, name: str) -> None:
+        self.current_screen = name
+        self._q(ContentSwitcher).current = name
+        self._plotted_version = -1
+        self.refresh_console(force=True)
+
+    def action_next_screen(self) -> None:
+        self.action_show_screen(SCREENS[(SCREENS.index(self.current_screen) + 1) % len(SCREENS)])
+
+    def action_focus_vehicle(self) -> None:
+        self.focus_vehicle = FOCUS_CYCLE[(FOCUS_CYCLE.index(self.focus_vehicle) + 1) % len(FOCUS_CYCLE)]
+        self._plotted_version = -1
+        self.refresh_console(force=True)
+
+    def action_toggle_views(self) -> None:
+        self.view_mode = VIEW_MODES[(VIEW_MODES.index(self.view_mode) + 1) % len(VIEW_MODES)]
+        self._apply_view_mode()
+        self.refresh_console(force=True)
+
+    def action_help(self) -> None:
+        self.push_screen(HelpScreen(live=self.live))
+
+    def action_filter(self) -> None:
+        box = self._q("#events-filter", Input)
+        box.add_class("-shown")
+        box.focus()
+
+    def on_input_changed(self, event: Input.Changed) -> None:
+        self._q("#log", EventList).filter_text = event.value
+        self.refresh_console(force=True)
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        self.set_focus(None)
+
+    def action_clear_filter(self) -> None:
+        box = self._q("#events-filter", Input)
+        box.value = ""
+        box.remove_class("-shown")
+        self.set_focus(None)
+        log = self._q("#log", EventList)
+        log.filter_text, log.min_level, log.kinds = "", "debug", None
+        self._describe_filter()
+
+    def action_cycle_level(self) -> None:
+        log = self._q("#log", EventList)
+        log.min_level = LEVEL_CYCLE[(LEVEL_CYCLE.index(log.min_level) + 1) % len(LEVEL_CYCLE)]
+        self._describe_filter()
+
+    def action_cycle_kinds(self) -> None:
+        log = self._q("#log", EventList)
+        log.kinds = KIND_CYCLE[(KIND_CYCLE.index(log.kinds) + 1) % len(KIND_CYCLE)]
+        self._describe_filter()
+
+    def _describe_filter(self) -> None:
+        log = self._q("#log", EventList)
+        kinds = "all kinds" if log.kinds is None else ", ".join(sorted(log.kinds))
+        log.border_title = f"event log (newest first) - level >= {log.min_level}, {kinds}" + (f", '{log.filter_text}'" if log.filter_text else "")
+        self.refresh_console(force=True)
