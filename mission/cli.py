@@ -1,4 +1,4 @@
-"""``coralguide run``, ``demo`` and ``upload``: their options and what they do.
+"""``coralguide run``, ``demo``, ``tui`` and ``upload``: their options and what they do.
 
 ``coralguide/cli.py`` (the composition root) registers these parsers and, for ``demo``,
 hands in the function that starts the built-in simulator, which ``mission`` never imports.
@@ -23,9 +23,10 @@ if TYPE_CHECKING:
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT = 0, 1, 2
 
 
-def _common_flight_options(p: argparse.ArgumentParser) -> None:
+def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> None:
     p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="setpoint rate in vehicle time, 1-50 Hz (default 10)")
-    p.add_argument("--yes", action="store_true", help="confirm everything (CI): no prompts; Ctrl-C then aborts and disarms")
+    if yes:
+        p.add_argument("--yes", action="store_true", help="confirm everything (CI): no prompts; Ctrl-C then aborts and disarms")
     p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id, as MAV_GCS_SYSID / SYSID_MYGCS expect (default 255)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink2 signing key file (32 bytes or 64 hex digits): set up on both, required of both")
     p.add_argument("--signing-passphrase", metavar="TEXT", help="MAVLink2 signing key as SHA-256 of a passphrase (as MAVProxy)")
@@ -52,6 +53,20 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     _common_flight_options(p)
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("tui", help="the operator's console (textual): watch and control a mission, or replay a run log")
+    p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --replay)")
+    p.add_argument("--asv", metavar="CONN", help="boat connection, as for `coralguide run`")
+    p.add_argument("--auv", metavar="CONN", help="ROV connection, as --asv")
+    p.add_argument("--replay", metavar="RUN.mcap", help="play a recorded run log in the console instead (no vehicles)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="K", help="with --replay: K times the recorded pace (default 1)")
+    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
+    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E", help="as for `coralguide run`")
+    p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
+    p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
+    p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
+    _common_flight_options(p, yes=False)
+    p.set_defaults(func=cmd_tui)
+
     p = sub.add_parser("upload", help="upload each vehicle's part of a plan as its own AUTO mission (MAVSDK); not synchronized")
     p.add_argument("plan", help="plan file (JSON)")
     p.add_argument("--asv", required=True, metavar="CONN", help="boat connection")
@@ -68,6 +83,7 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
+    p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
     _common_flight_options(p)
     p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
 
@@ -159,6 +175,52 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if outcome.result.completed else EXIT_INCOMPLETE
 
 
+def cmd_tui(args: argparse.Namespace) -> int:
+    """The console on live vehicles, or (``--replay``) on a recorded run."""
+    if args.replay:
+        if args.plan or args.asv or args.auv:
+            print("coralguide tui: error: --replay plays a run log alone: give no plan, --asv or --auv with it", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if not args.speed > 0:
+            print(f"coralguide tui: error: --speed {args.speed:g}: must be positive (1 = as recorded)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        from mission.tui.run import run_replay
+
+        return run_replay(args.replay, speed=args.speed)
+    if not (args.plan and args.asv and args.auv):
+        print("coralguide tui: error: give a plan file, --asv CONN and --auv CONN (or --replay RUN.mcap)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from coralguide.planfile import load_plan
+    from hardware.signing import SigningKeyError
+    from mission.session import SessionOptions
+    from mission.tui.run import run_live
+
+    plan = load_plan(args.plan)
+    try:
+        options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
+                                    apply_params=args.apply_params, force_arm=args.force_arm)
+        session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
+                                 boat_hold_mode=args.boat_hold)
+    except (ValueError, SigningKeyError) as exc:
+        print(f"coralguide tui: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    log_path = _log_target(args, plan.scenario)
+    live = _live_server(args)
+    try:
+        outcome = run_live(plan, session, options, log_path=log_path, live=live,
+                           warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+    finally:
+        if live is not None:
+            live.close()
+    if outcome is None:
+        print("no mission flown (the console closed before preflight)")
+        return EXIT_INCOMPLETE
+    _report(outcome, print)
+    if log_path is not None:
+        print(f"run log: {log_path} (coralguide analyze {log_path}; coralguide tui --replay {log_path})")
+    return EXIT_OK if outcome.result.completed else EXIT_INCOMPLETE
+
+
 def cmd_upload(args: argparse.Namespace) -> int:
     from coralguide.planfile import load_plan
     from mission.upload import WARNING, UploadError, upload
@@ -237,13 +299,22 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         if log_path is not None:
             print(f"run log: {log_path}")
         live = _live_server(args)
+        metadata = {"simulator": f"built-in, speed-up {args.speedup:g}", "current_ned": str(current)}
+        warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
         try:
-            outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live,
-                          log_metadata={"simulator": f"built-in, speed-up {args.speedup:g}", "current_ned": str(current)},
-                          warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+            if args.tui:
+                from mission.tui.run import run_live
+
+                outcome = run_live(plan, session, options, log_path=log_path, log_metadata=metadata, live=live, warn=warn,
+                                   title=f"CoralGuide console - demo '{scenario.name}' on the built-in simulator")
+            else:
+                outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn)
         finally:
             if live is not None:
                 live.close()
+    if outcome is None:
+        print("no mission flown (the console closed before preflight)")
+        return EXIT_INCOMPLETE
     summary = sim.summary or {}
     _report(outcome, print)
     tether_ok = True
