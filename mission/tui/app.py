@@ -21,6 +21,7 @@ from typing import Any, Callable
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.css.query import NoMatches
 from textual.message import Message
 from textual.widgets import ContentSwitcher, Footer, Input, Static
 
@@ -216,6 +217,14 @@ class ConsoleApp(App):
 
     def refresh_console(self, force: bool = False) -> None:
         """Redraw what changed (the views at most ``plot_hz``); alarms every time."""
+        if self._main_screen is None or not self._main_screen.is_attached:
+            return
+        try:
+            self._refresh_console(force)
+        except NoMatches:  # the widgets are fixed at compose: only a console being taken down lacks them
+            return
+
+    def _refresh_console(self, force: bool) -> None:
         alarms = self.model.alarms()
         keys = frozenset(a.key + a.text for a in alarms)
         if keys != self._alarm_keys or force:

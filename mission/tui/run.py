@@ -3,12 +3,14 @@
 
 Live, the vehicles are connected and the executor built before the console opens (the
 same ``prepared_flight`` as ``coralguide run``); the executor starts only on the operator's
-preflight key. Quitting while a mission flies stops it with both vehicles holding; so does
+preflight key. The console draws in a process of its own (``mission.tui.remote``). Quitting while a mission flies stops it with both vehicles holding; so does
 the console failing for any reason.
 """
 
 from __future__ import annotations
 
+import logging
+import subprocess
 import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -76,19 +78,57 @@ def live_console(flight: PreparedFlight, gate: OperatorGate, plan: PlanData, *, 
 
 def run_live(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *,
              log_path: Path | None = None, log_metadata: dict | None = None, live=None,
-             warn: Callable[[str], None] = print, title: str | None = None) -> FlightOutcome | None:
+             warn: Callable[[str], None] = print, title: str | None = None, in_process: bool = False) -> FlightOutcome | None:
     """Open the console on both vehicles (recording the run to ``log_path`` if given); the
-    mission's outcome, or None when the operator quit before running preflight."""
+    mission's outcome, or None when the operator quit before running preflight.
+
+    The console draws in a process of its own (``mission.tui.remote``) that inherits the
+    terminal; this one flies. ``in_process`` draws here instead (one interpreter lock for
+    both: measurably worse for the setpoint stream, see bench/executor_jitter.py)."""
     gate = OperatorGate()
     with prepared_flight(plan, session_options, executor_options, confirm=gate.confirm, log_path=log_path,
                          log_metadata=log_metadata, live=live, warn=warn) as flight:
-        console = live_console(flight, gate, plan, title=title)
-        try:
-            with responsive_threads():
-                console.app.run()
-        finally:
-            console.close()
+        if in_process:
+            console = live_console(flight, gate, plan, title=title)
+            try:
+                with responsive_threads():
+                    console.app.run()
+            finally:
+                console.close()
+        else:
+            _run_console_process(flight, gate, plan, title)
     return None if flight.executor.result is None else flight_outcome(flight)
+
+
+def _run_console_process(flight: PreparedFlight, gate: OperatorGate, plan: PlanData, title: str | None) -> None:
+    from mission.tui.remote import ConsoleHost, spawn_console
+
+    control = LiveControl(flight.executor, gate)
+    proc, sock = spawn_console(title=title)
+    host = ConsoleHost(sock, control, flight.bus, flight.session.adapters, plan)
+    root = logging.getLogger()
+    quiet = logging.NullHandler() if not root.handlers else None  # no stray log lines over the console's screen
+    if quiet is not None:
+        root.addHandler(quiet)
+    try:
+        while proc.poll() is None:
+            try:
+                host.watch(until=lambda: proc.poll() is not None)
+            except KeyboardInterrupt:  # only before the console owns the terminal
+                control.interrupt()
+    finally:
+        if control.started and not control.finished:
+            control.stop()
+        gate.close()
+        host.close()
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        if quiet is not None:
+            root.removeHandler(quiet)
 
 
 def run_replay(path: str | Path, *, speed: float = 1.0) -> int:
