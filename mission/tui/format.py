@@ -197,7 +197,7 @@ def vehicle_lines(vehicle: str, status: dict[str, Any] | None, *, link_alarm_s: 
     position, plan_position = _vec(estimate.get("position_ned")), _vec(plan.get("position_ned"))
     text.append("NED  " + (" ".join(f"{x:6.1f}" for x in position) if position else "     -      -      -"))
     depth = _num(status.get("depth_m"))
-    if vehicle == "auv" or depth is not None:
+    if vehicle == "auv":
         text.append(f"  depth {fmt(depth, '.2f', ' m')}")
     text.append("\n")
     text.append("plan " + (" ".join(f"{x:6.1f}" for x in plan_position) if plan_position else "     -      -      -"))

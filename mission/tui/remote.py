@@ -9,7 +9,8 @@ another, joined by a socket pair carrying JSON lines:
 - flight -> console: ``{"t": "plan", "plan": {...}, "plan_id": 0}``, ``{"t": "snapshot", "d": ...}``
   (the ``/mission/state`` dict, at most ``snapshot_hz`` a second, every state change),
   ``{"t": "event", "d": ...}`` (``/mission/events``), ``{"t": "standby", "d": {vehicle: ...}}``,
-  ``{"t": "control", "started": bool, "finished": bool, "gate": str|null, "question": str}``;
+  ``{"t": "control", "started": bool, "finished": bool, "gate": str|null, "question": str}``,
+  ``{"t": "screenshot", "path": "/abs/file.svg"}`` (save the screen);
 - console -> flight: ``{"t": "cmd", "name": "preflight"|"arm"|"start"|"pause"|"resume"|"hold"|
   "return_to_start"|"interrupt"|"abort"|"stop", "disarm": bool}``.
 
@@ -182,6 +183,10 @@ class ConsoleHost:
         self.control.stop()
         self.send_control()
 
+    def screenshot(self, path: str) -> None:
+        """Ask the console to save its screen as SVG at ``path`` (documentation, bug reports)."""
+        self.link.send({"t": "screenshot", "path": os.path.abspath(path)})
+
     def watch(self, until: Callable[[], bool], poll_s: float = 0.5) -> None:
         """Until ``until()``: tell the console when the executor has ended."""
         finished = False
@@ -211,6 +216,7 @@ class RemoteControl:
         self.plan: PlanData | None = None
         self.plan_ready = threading.Event()
         self.on_change: Callable[[], None] | None = None
+        self.on_screenshot: Callable[[str], None] | None = None
         self.link = _LineSocket(sock, self._on_message, name="console")
         self.link.start()
 
@@ -225,6 +231,9 @@ class RemoteControl:
             if self.model is not None:
                 self.model.set_plan(self.plan, int(message.get("plan_id") or 0))
             self.plan_ready.set()
+        elif kind == "screenshot":
+            if self.on_screenshot is not None:
+                self.on_screenshot(str(message.get("path")))
         elif kind == "control":
             self.started, self.finished = bool(message.get("started")), bool(message.get("finished"))
             gate = message.get("gate")
@@ -327,6 +336,7 @@ def console_main(argv: list[str] | None = None) -> int:
         return 2
     app = ConsoleApp(model, control, mode="live", title=args.title)
     control.on_change = app.nudge
+    control.on_screenshot = lambda path: app.call_from_thread(app.save_screenshot, os.path.basename(path), os.path.dirname(path))
     try:
         if args.headless_s is None:
             app.run()
