@@ -13,7 +13,7 @@ at its normal rates, both views, 160 x 48, textual's headless driver: everything
 to a terminal); and with the console in its own process, as ``coralguide tui`` runs it
 (``mission.tui.remote``), so the jitter figures compare like with like.
 
-    python bench/executor_jitter.py [--seconds 12] [--rates 10 20 50] [--tui]
+    python bench/executor_jitter.py [--seconds 12] [--rates 10 20 50] [--tui] [--repeat N]
 """
 
 from __future__ import annotations
@@ -167,12 +167,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=12.0)
     parser.add_argument("--rates", type=float, nargs="+", default=[10.0, 20.0, 50.0])
+    parser.add_argument("--repeat", type=int, default=1, help="measure every configuration this many times, interleaved (a loaded machine)")
     parser.add_argument("--tui", action="store_true", help="measure each rate again with the operator's console open (here, then in its own process)")
     args = parser.parse_args()
     data = parse_plan(plan(load_scenario("bop"), PlannerOptions()).plan, "bop")
     print("rate   console      setpoints   jitter p50 / p99 ms   bare sleep loop p50 / p99 ms   process CPU   telemetry in   view draws")
     for rate in args.rates:
-        for tui in (("", "in-process", "process") if args.tui else ("",)):
+        for tui in (("", "in-process", "process") if args.tui else ("",)) * max(1, args.repeat):
             r = measure(rate, args.seconds, data, tui=tui)
             draws = f"{r['view_draws_per_s']:4.1f}/s" if tui == "in-process" else ("(other process)" if tui else "-")
             print(f"{rate:4.0f} Hz  {tui or '-':11s}  {r['n']:6d}      {r['p50']:6.2f} / {r['p99']:6.2f}        "

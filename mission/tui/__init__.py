@@ -9,6 +9,7 @@ Modules: ``model`` (what the console knows, fed from any thread), ``gate`` (the
 executor's confirmation hook answered by key presses), ``feeds`` (the bus and the idle
 vehicles into the model), ``control`` (the operator's commands), ``scene`` (geometry of
 the top and side views), ``format`` (the panels' text), ``widgets``, ``screens``,
-``app`` (``ConsoleApp``), ``replay`` (a run log played back) and ``run`` (the commands'
+``app`` (``ConsoleApp``), ``remote`` (the console in a process of its own, joined to the
+flying one by a socket pair), ``replay`` (a run log played back) and ``run`` (the commands'
 entry points). ``textual`` is imported by ``widgets``, ``screens`` and ``app`` only.
 """
