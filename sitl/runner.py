@@ -13,14 +13,22 @@ times real time (0: as fast as the machine goes).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping, Sequence
+
+import numpy as np
 
 from coralguide.scenario import Scenario
 from sitl.dvl_a50 import DvlA50Server
+from sitl.faults import FaultEvent, FaultInjector, FaultTargets, parse_faults
 from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
+from sitl.mavlink.estimator import DvlDeadReckoningEstimate, EstimationErrorConfig, Estimator, GpsFollowingEstimate
+from sitl.mavlink.frames import SimFrame
+from sitl.mavlink.link_gate import GatedEndpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
+from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
+from sitl.physics.waves import WaveParams
 from sitl.world import SimWorld
 
 VEHICLES = ("auv", "asv")
@@ -28,8 +36,13 @@ VEHICLES = ("auv", "asv")
 DEFAULT_ENDPOINTS = {"auv": "tcpin:127.0.0.1:5760", "asv": "tcpin:127.0.0.1:5770"}
 SYSTEM_IDS = {"auv": 1, "asv": 2}
 FIRMWARE = {"auv": "ArduSub (BlueROV2)", "asv": "ArduRover (BlueBoat)"}
-# If the loop falls this far behind the wall clock it stops trying to catch up.
-_MAX_LAG_S = 0.5
+# If the loop falls this far behind the wall clock, in simulated seconds, it stops trying to
+# catch up. Counted in simulated time: catching up runs the vehicles' clocks flat out, and at
+# speed-up K a lag of L wall seconds would be a burst of K*L simulated seconds in which the
+# ground station (pacing its heartbeats and pilot input on its estimate of that clock) cannot
+# keep up, and the vehicles' GCS and pilot-input failsafes fire.
+_MAX_LAG_SIM_S = 0.5
+_ESTIMATOR_STREAM = 0xE57  # the estimate models' seed stream, apart from the world's
 
 
 @dataclass(frozen=True)
@@ -40,6 +53,15 @@ class SimulatorConfig:
     ``control_rate_hz``: how often the autopilots run (their main loop, the telemetry
     scheduler's resolution); the physics runs at its own, higher rate inside the world.
     ``params``: per-vehicle parameter overrides ({"auv": {"FS_PILOT_TIMEOUT": 5}}).
+    ``fast_boot``: the vehicles' start-up (EKF alignment, GPS fix, origin) within about a
+    second of simulated time instead of the firmware's tens of seconds, for tests that
+    do not test start-up (``AutopilotOptions.fast()``); ``autopilot_options`` wins if given.
+    ``sea_state``: WMO code 0 (flat) .. 6 of the waves the boat rides (``physics.waves``).
+    ``estimation_error``: how the autopilots' position estimates err (``mavlink.estimator``):
+    an ``EstimationErrorConfig`` or a preset name ("off", "realistic", "poor"); None is off,
+    the estimates are the truth. Seeded from ``seed``.
+    ``faults``: fault specs (``sitl.faults``: "auv:leak@120", "gps-loss@90+30") injected
+    from the start; more can be injected while running through ``runner.faults``.
     """
 
     speedup: float = 1.0
@@ -51,6 +73,10 @@ class SimulatorConfig:
     control_rate_hz: float = 50.0
     params: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     autopilot_options: AutopilotOptions | None = None
+    fast_boot: bool = False
+    sea_state: float = 0.0
+    estimation_error: EstimationErrorConfig | str | None = None
+    faults: tuple[str, ...] = ()
 
 
 @dataclass
@@ -80,6 +106,7 @@ class SimulatorRunner:
         wall_clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
         dvl: DvlA50Server | None = None,
+        on_fault: Callable[[FaultEvent], None] | None = None,
     ) -> None:
         if config.speedup < 0:
             raise ValueError("speedup must be positive (or 0 for as fast as possible)")
@@ -88,24 +115,35 @@ class SimulatorRunner:
         unknown = set(config.params) - set(VEHICLES)
         if unknown:
             raise ValueError(f"params for unknown vehicles {sorted(unknown)}; use 'asv' or 'auv'")
+        initial_faults = parse_faults(config.faults)
         self.scenario = scenario
         self.config = config
         current: tuple[float, float, float] | OrnsteinUhlenbeckCurrent | None = config.current_ned
         if config.current_variation is not None:
             std, tau = config.current_variation
             current = OrnsteinUhlenbeckCurrent(config.current_ned or (0.0, 0.0, 0.0), std, tau, seed=config.seed)
-        self.world = SimWorld(scenario, current=current, seed=config.seed)
+        waves = WaveParams(sea_state=config.sea_state) if config.sea_state > 0 else None
+        estimators, auv_sensors, asv_sensors = _estimators(scenario, config)
+        self.world = SimWorld(scenario, current=current, seed=config.seed, waves=waves, auv_sensors=auv_sensors, asv_sensors=asv_sensors)
         origin = scenario.origin
-        common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=config.autopilot_options)
+        options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
+        common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)
+        # Every endpoint behind a gate the link faults can silence or close.
+        self.endpoints: dict[str, list[GatedEndpoint]] = {v: [GatedEndpoint(e) for e in endpoints.get(v, ())] for v in VEHICLES}
         self.autopilots: dict[str, SimAutopilot] = {
             "auv": ArduSubAutopilot(
-                self.world.vehicle("auv"), list(endpoints.get("auv", ())), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})), **common
+                self.world.vehicle("auv"), list(self.endpoints["auv"]), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})),
+                estimator=estimators["auv"], **common
             ),
             "asv": ArduRoverAutopilot(
-                self.world.vehicle("asv"), list(endpoints.get("asv", ())), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})), **common
+                self.world.vehicle("asv"), list(self.endpoints["asv"]), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})),
+                estimator=estimators["asv"], **common
             ),
         }
-        self.endpoints = {v: list(endpoints.get(v, ())) for v in VEHICLES}
+        # Faults on demand: thread-safe inject()/clear(), applied at the start of each tick.
+        self.faults = FaultInjector(FaultTargets(self.world.vehicles, self.autopilots, self.endpoints), on_event=on_fault)
+        for fault in initial_faults:
+            self.faults.inject(fault)
         # The ROV's DVL, also served as a Water Linked A50 speaks it (TCP JSON).
         self.dvl = dvl
         self.dt_s = 1.0 / config.control_rate_hz
@@ -122,7 +160,8 @@ class SimulatorRunner:
         return self.world.time_s
 
     def tick(self) -> None:
-        """Advance the world by one control period, then run both autopilots."""
+        """Apply the faults due, advance the world by one control period, then run both autopilots."""
+        self.faults.apply(self.world.time_s)
         self.world.step(self.dt_s)
         for event in self.world.drain_events():
             self._report(event)
@@ -130,8 +169,9 @@ class SimulatorRunner:
         for autopilot in self.autopilots.values():
             autopilot.update(now)
         if self.dvl is not None:
-            auv = self.world.vehicle("auv")
-            self.dvl.update(now, auv.sensors().dvl, auv.truth().attitude_rpy_rad)
+            auv = self.world.auv
+            if auv.dvl_state != DVL_DROPOUT:  # a DVL that drops out answers nothing at all
+                self.dvl.update(now, auv.sensors().dvl, auv.truth().attitude_rpy_rad)
         self.stats.ticks += 1
 
     def _report(self, event: SimEvent) -> None:
@@ -155,7 +195,7 @@ class SimulatorRunner:
                 ahead = target - self._wall_clock()
                 if ahead > 0:
                     self._sleep(ahead)
-                elif -ahead > _MAX_LAG_S:
+                elif -ahead * speedup > _MAX_LAG_SIM_S:
                     # The machine cannot keep this speed-up: run on, without bursts.
                     pace_sim0, pace_wall0 = self.world.time_s, self._wall_clock()
                     self.stats.lag_resets += 1
@@ -189,6 +229,30 @@ class SimulatorRunner:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _estimators(scenario: Scenario, config: SimulatorConfig) -> tuple[dict[str, Estimator | None], SensorConfig | None, SensorConfig | None]:
+    """Each vehicle's estimate model, and the sensor configurations the models share with
+    the physics (the ROV's DVL scale error, the boat's slowly varying GPS error)."""
+    chosen = config.estimation_error
+    if chosen is None:
+        return {"auv": None, "asv": None}, None, None
+    est = EstimationErrorConfig.preset(chosen) if isinstance(chosen, str) else chosen
+    rov_rng, boat_rng = (np.random.default_rng(s) for s in np.random.SeedSequence([config.seed, _ESTIMATOR_STREAM]).spawn(2))
+    estimators: dict[str, Estimator | None] = {"auv": None, "asv": None}
+    auv_sensors = asv_sensors = None
+    if est.rov is not None:
+        rov = DvlDeadReckoningEstimate(est.rov, rov_rng)
+        auv_sensors = SensorConfig.auv()
+        auv_sensors = replace(auv_sensors, dvl=replace(auv_sensors.dvl, scale_factor=1.0 + rov.scale_error))
+        estimators["auv"] = rov
+    if est.boat is not None:
+        b = est.boat
+        asv_sensors = SensorConfig.asv()
+        gps = replace(asv_sensors.gps, horizontal_sigma_m=b.gps_sigma_m, correlation_time_s=b.gps_tau_s, white_sigma_m=b.gps_white_m)
+        asv_sensors = replace(asv_sensors, gps=gps)
+        estimators["asv"] = GpsFollowingEstimate(b, boat_rng, SimFrame(scenario.origin))
+    return estimators, auv_sensors, asv_sensors
 
 
 def open_endpoints(specs: Mapping[str, Sequence[str]]) -> dict[str, list[MavlinkEndpoint]]:

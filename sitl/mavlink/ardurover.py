@@ -6,30 +6,41 @@ What differs from the common layer (sources: ``Rover/GCS_MAVLink_Rover.cpp``,
 
 - HEARTBEAT type SURFACE_BOAT while FRAME_CLASS is 2 (GROUND_ROVER otherwise); boot in
   INITIALISING (16, system_status CALIBRATING) then INITIAL_MODE (MANUAL).
-- The EKF origin comes from the GPS, ``gps_origin_delay_s`` after the first 3D fix
-  ("EKF3 IMU0 is using GPS"); until then position modes fail with "Flight mode change
-  failed" and SET_GPS_GLOBAL_ORIGIN is refused (EKF3 configured for GPS).
+- The GPS has a 3D fix ``gps_fix_s`` after boot; the EKF origin comes from it
+  ``gps_origin_delay_s`` later ("EKF3 IMU0 is using GPS"); until then position modes
+  fail with "Flight mode change failed", arming with "GPS 1: Bad fix" / "AHRS: waiting
+  for home", and SET_GPS_GLOBAL_ORIGIN is refused (EKF3 configured for GPS).
 - GUIDED: boats loiter at the entry point; targets per ``targets.rover_local_ned`` /
   ``rover_global_int``; heading/speed and turn-rate targets lapse after 3 s ("target
   not received last 3secs, stopping", then loiter); reaching a position target sends
   MISSION_ITEM_REACHED 0 once.
 - GCS failsafe (FS_GCS_ENABLE, default off) then FS_ACTION after FS_TIMEOUT.
+- EKF failsafe (ekf_check): armed, two test ratios over FS_EKF_THRESH or no position for
+  1 s -> "EKF variance", and in a position mode FS_EKF_ACTION 1 HOLD / 2 report ("EKF
+  failsafe"), "EKF failsafe cleared" after. Battery BATT_FS_*_ACT: 1 RTL, 2 Hold,
+  3/4 SmartRTL (none here: RTL or Hold), 5 disarm.
 - MANUAL_CONTROL y steering, z throttle (both -1000..1000), from the GCS system id.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from sitl.interface import ControlKind, Demand
-from sitl.mavlink import autopilot as ap
+from sitl.interface import ControlKind, Demand, SensorFrame
+from sitl.mavlink import arming as arm
+from sitl.mavlink import commands as cmds
 from sitl.mavlink import telemetry as tm
-from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverGcsFailsafe
+from sitl.mavlink import telemetry_builder as tb
+from sitl.mavlink.autopilot import SimAutopilot
+from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverEkfFailsafe, RoverGcsFailsafe
 from sitl.mavlink.frames import Geodetic
 from sitl.mavlink.mission_run import MissionRun
+from sitl.mavlink.navigation import Aiding
 from sitl.mavlink.modes import (
     CUSTOM_MODE_ENABLED, GUIDED_ENABLED, MANUAL_INPUT_ENABLED, ROVER_AUTO, ROVER_GUIDED, ROVER_HOLD,
     ROVER_INITIALISING, ROVER_LOITER, ROVER_MANUAL, ROVER_MODES, ROVER_RTL, SAFETY_ARMED, ModeSpec,
@@ -45,24 +56,27 @@ GUIDED_TARGET_TIMEOUT_S = 3.0
 SEVERITY_NOTICE = 5
 INT16_MAX = 32767
 _MIS_DONE_MODES = {0: ROVER_HOLD, 1: ROVER_LOITER, 3: ROVER_MANUAL}
+# Rover's FailsafeAction (BATT_FS_*_ACT) and their priority, most urgent first (Rover.h)
+BATT_FS_NONE, BATT_FS_RTL, BATT_FS_HOLD, BATT_FS_SMARTRTL, BATT_FS_SMARTRTL_HOLD, BATT_FS_TERMINATE = 0, 1, 2, 3, 4, 5
 
 
 def _clamp(value: float) -> float:
     return max(-1.0, min(1.0, value))
 
 
-class ArduRoverAutopilot(ap.SimAutopilot):
+class ArduRoverAutopilot(SimAutopilot):
     """BlueBoat on ArduRover. See ``SimAutopilot`` for the constructor and ``update``."""
 
     FIRMWARE_NAME = "ArduRover"
     VERSION = (4, 5, 7)
     MODES = ROVER_MODES
     BOOT_MODE = ROVER_INITIALISING
+    BATTERY_FS_PRIORITIES = (BATT_FS_TERMINATE, BATT_FS_RTL, BATT_FS_SMARTRTL_HOLD, BATT_FS_SMARTRTL, BATT_FS_HOLD, BATT_FS_NONE)
     TELEMETRY_IDS = (
-        ap.MSG_SYS_STATUS, ap.MSG_SYSTEM_TIME, ap.MSG_GPS_RAW_INT, ap.MSG_RAW_IMU, ap.MSG_SCALED_IMU2,
-        ap.MSG_SCALED_PRESSURE, ap.MSG_ATTITUDE, ap.MSG_LOCAL_POSITION_NED, ap.MSG_GLOBAL_POSITION_INT,
-        ap.MSG_MISSION_CURRENT, ap.MSG_VFR_HUD, ap.MSG_POSITION_TARGET_GLOBAL_INT, ap.MSG_POSITION_TARGET_LOCAL_NED,
-        ap.MSG_BATTERY_STATUS, ap.MSG_SIMSTATE, ap.MSG_SIM_STATE, ap.MSG_EKF_STATUS_REPORT,
+        tb.MSG_SYS_STATUS, tb.MSG_SYSTEM_TIME, tb.MSG_GPS_RAW_INT, tb.MSG_RAW_IMU, tb.MSG_SCALED_IMU2,
+        tb.MSG_SCALED_PRESSURE, tb.MSG_ATTITUDE, tb.MSG_LOCAL_POSITION_NED, tb.MSG_GLOBAL_POSITION_INT,
+        tb.MSG_MISSION_CURRENT, tb.MSG_VFR_HUD, tb.MSG_POSITION_TARGET_GLOBAL_INT, tb.MSG_POSITION_TARGET_LOCAL_NED,
+        tb.MSG_BATTERY_STATUS, tb.MSG_SIMSTATE, tb.MSG_SIM_STATE, tb.MSG_EKF_STATUS_REPORT,
     )  # fmt: skip
 
     # ------------------------------------------------------------------ identity
@@ -89,7 +103,7 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         return mode
 
     def system_status(self) -> int:
-        if self._gcs_fs.triggered:
+        if self._gcs_fs.triggered or self._ekf_fs.active or self._battery_fs.level:
             return 5  # CRITICAL
         if self._mode == ROVER_INITIALISING:
             return 2  # CALIBRATING
@@ -99,12 +113,21 @@ class ArduRoverAutopilot(ap.SimAutopilot):
 
     def _on_boot(self) -> None:
         self._gcs_fs = RoverGcsFailsafe()
-        self._first_fix_s: float | None = None
-        self._fix_ok_s: float | None = None
+        self._ekf_fs = RoverEkfFailsafe()
+        self._gps_detected = False
         self._gps_time_valid = False
         self._wp_reached_sent = False
 
     # ------------------------------------------------------------------ navigation
+
+    def _aiding_start_delay_s(self) -> float:
+        return self.options.gps_origin_delay_s
+
+    def _sensor_view(self, sensors: SensorFrame) -> SensorFrame:
+        """Until ``gps_fix_s`` after boot the receiver has no fix yet."""
+        if sensors.gps is not None and self._uptime_s < self.options.gps_fix_s:
+            return replace(sensors, gps=None)
+        return sensors
 
     def _update_navigation(self) -> None:
         now = self._now or 0.0
@@ -112,28 +135,24 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         if self._mode == ROVER_INITIALISING and self._uptime_s >= self.options.initialising_s:
             initial = self.params.get_int("INITIAL_MODE")
             self._mode = initial if initial in self.MODES and self.MODES[initial].simulated else ROVER_MANUAL
-            self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+            self._hold_ned = np.asarray(self._state.position_ned, dtype=float).copy()
             self._broadcast(self._heartbeat())
-        nav.started = self._uptime_s >= self.options.ekf_start_s
+        if not self._gps_detected and self._uptime_s >= self.options.gps_detect_s:
+            self._gps_detected = True
+            self.send_text(SEVERITY_INFO, "GPS 1: detected as u-blox at 230400 baud")
         gps = self._sensors.gps
         has_fix = gps is not None and gps.fix_type >= 3
         if has_fix:
             self._gps_time_valid = True
-            self._fix_ok_s = now
-            if self._first_fix_s is None:
-                self._first_fix_s = now
-        if (
-            nav.origin is None and has_fix and nav.started and self._first_fix_s is not None
-            and now - self._first_fix_s >= self.options.gps_origin_delay_s
-        ):  # fmt: skip
-            self.send_text(SEVERITY_INFO, "EKF3 IMU0 is using GPS")
-            self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))  # type: ignore[union-attr]
-        nav.horizontal_ok = (
-            nav.started and nav.origin is not None and self._fix_ok_s is not None
-            and now - self._fix_ok_s <= self.options.dead_reckon_s
-        )  # fmt: skip
+        change = nav.aiding.update(now, has_fix, nav.started and nav.aligned)
+        if change is Aiding.AIDING:
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} is using GPS"))
+            if nav.origin is None and gps is not None:
+                self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
+        elif change is Aiding.NONE:
+            self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         if nav.home is None and nav.position_ok():
-            where = nav.location(self._truth.position_ned)
+            where = nav.location(self._state.position_ned)
             if where is not None:
                 self._set_home(where)
 
@@ -146,7 +165,7 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         return int((self.options.unix_time_at_zero_s + (self._now or 0.0)) * 1e6)
 
     def _build_firmware(self, msg_id: int) -> Any:
-        if msg_id == ap.MSG_GPS_RAW_INT:
+        if msg_id == tb.MSG_GPS_RAW_INT:
             return tm.gps_raw_int(self._unix_time_us(), self._sensors.gps)
         return None
 
@@ -182,14 +201,18 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         return self._mode == ROVER_AUTO
 
     def _prearm_failures(self) -> list[tuple[int, str]]:
-        failures: list[tuple[int, str]] = []
-        if not self.nav.started:
-            failures.append((ap.CHECK_INS, "AHRS: EKF3 not started"))
+        ahrs = self._boot_seq.prearm_failure()
+        failures: list[tuple[int, str]] = [ahrs] if ahrs is not None else []
+        gps = self._sensors.gps
+        if gps is None or gps.fix_type < 3:
+            failures.append((arm.CHECK_GPS, "GPS 1: Bad fix"))
+        elif self.nav.home is None:
+            failures.append((arm.CHECK_GPS, "AHRS: waiting for home"))
         spec = self.MODES[self._mode]
         if spec.requires_position and not self.nav.position_ok():
             failures.append((0, "Need Position Estimate"))  # gps_checks report whatever ARMING_CHECK says
         if self.params.get("WP_SPEED") <= 0.0:
-            failures.append((ap.CHECK_PARAMETERS, "WP_SPEED too low"))
+            failures.append((arm.CHECK_PARAMETERS, "WP_SPEED too low"))
         return failures
 
     def _arm_text(self) -> str:
@@ -226,7 +249,7 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         demand = super()._mode_demand(spec)
         if spec.number == ROVER_RTL and self.nav.home is not None and self.nav.ekf is not None:
             target = self.nav.ekf.geodetic_to_sim(self.nav.home)
-            target[2] = float(self._truth.position_ned[2])
+            target[2] = float(self._state.position_ned[2])
             demand.kind, demand.target_position_ned = ControlKind.POSITION, target
         if spec.number in (ROVER_GUIDED, ROVER_LOITER) and not self.is_boat():
             demand.kind = ControlKind.STOP  # rovers stop where boats loiter
@@ -236,20 +259,35 @@ class ArduRoverAutopilot(ap.SimAutopilot):
 
     def _run_failsafes(self) -> None:
         now = self._now or 0.0
-        rc_timeout = self.params.get("RC_OVERRIDE_TIME")
+        p = self.params
+        rc_timeout = p.get("RC_OVERRIDE_TIME")
         if self._manual_time_s is not None and rc_timeout > 0 and now - self._manual_time_s > rc_timeout:
             self._manual = (0.0, 0.0, 0.0, 0.0)
-        out = self._gcs_fs.update(
+        self._apply(self._gcs_fs.update(
             now, self._gcs_last_seen_s,
-            enable=self.params.get_int("FS_GCS_ENABLE"), gcs_timeout_s=self.params.get("FS_GCS_TIMEOUT"),
-            fs_timeout_s=self.params.get("FS_TIMEOUT"), fs_action=self.params.get_int("FS_ACTION"),
-            fs_options=self.params.get_int("FS_OPTIONS"), mode=self._mode,
-        )  # fmt: skip
-        for severity, text in out.texts:
-            self.send_text(severity, text)
-        for mode in out.modes:
-            if self._set_mode(mode):
-                break
+            enable=p.get_int("FS_GCS_ENABLE"), gcs_timeout_s=p.get("FS_GCS_TIMEOUT"),
+            fs_timeout_s=p.get("FS_TIMEOUT"), fs_action=p.get_int("FS_ACTION"),
+            fs_options=p.get_int("FS_OPTIONS"), mode=self._mode,
+        ))  # fmt: skip
+        if not self._slow_checks_due():
+            return
+        velocity, position, compass = self._test_ratios()
+        self._apply(self._ekf_fs.update(
+            now, armed=self._armed, has_origin=self.nav.origin is not None, thresh=p.get("FS_EKF_THRESH"),
+            action=p.get_int("FS_EKF_ACTION"), velocity_ratio=velocity, position_ratio=position, compass_ratio=compass,
+            position_ok=self.nav.horizontal_ok, mode_requires_position=self.MODES[self._mode].requires_position,
+        ))  # fmt: skip
+        self._check_battery()
+
+    def _battery_action(self, action: int) -> None:
+        """Rover::handle_battery_failsafe: RTL, Hold, SmartRTL (none here: RTL, then Hold), Terminate."""
+        if action in (BATT_FS_RTL, BATT_FS_SMARTRTL):
+            if not self._set_mode(ROVER_RTL):
+                self._set_mode(ROVER_HOLD)
+        elif action in (BATT_FS_HOLD, BATT_FS_SMARTRTL_HOLD):
+            self._set_mode(ROVER_HOLD)
+        elif action == BATT_FS_TERMINATE:
+            self._disarm()
 
     # ------------------------------------------------------------------ pilot input
 
@@ -299,50 +337,50 @@ class ArduRoverAutopilot(ap.SimAutopilot):
         if g.times_out and now - self._guided_time_s > GUIDED_TARGET_TIMEOUT_S:
             self.send_text(SEVERITY_WARNING, "target not received last 3secs, stopping")
             self._guided = None
-            self._hold_ned = np.asarray(self._truth.position_ned, dtype=float).copy()
+            self._hold_ned = np.asarray(self._state.position_ned, dtype=float).copy()
             return
         if g.kind is ControlKind.POSITION and g.position_ned is not None and not self._wp_reached_sent:
-            here = np.asarray(self._truth.position_ned, dtype=float)
+            here = np.asarray(self._state.position_ned, dtype=float)
             if float(np.hypot(*(here[:2] - np.asarray(g.position_ned)[:2]))) <= self._mission_reached_radius_m():
                 self._wp_reached_sent = True
-                self._broadcast(ap.mavlink2.MAVLink_mission_item_reached_message(0))
+                self._broadcast(mavlink2.MAVLink_mission_item_reached_message(0))
 
     # ------------------------------------------------------------------ commands
 
-    def _firmware_command(self, cmd: ap._Command) -> int | None:
+    def _firmware_command(self, cmd: cmds.Command) -> int | None:
         p = cmd.params
         c = cmd.command
-        if c == ap.CMD_DO_CHANGE_SPEED:
+        if c == cmds.CMD_DO_CHANGE_SPEED:
             if p[0] in (2.0, 3.0) or not 0.0 <= p[0] <= 3.0:
-                return ap.DENIED
+                return cmds.DENIED
             if not (math.isfinite(p[1]) and p[1] > 0.0) or not self.MODES[self._mode].autopilot:
-                return ap.FAILED
+                return cmds.FAILED
             self._speed_override_m_s = p[1]
-            return ap.ACCEPTED
-        if c == ap.CMD_DO_REPOSITION:
+            return cmds.ACCEPTED
+        if c == cmds.CMD_DO_REPOSITION:
             return self._do_reposition(cmd)
-        if c == ap.CMD_MISSION_START:
+        if c == cmds.CMD_MISSION_START:
             if p[0] != 0.0 or p[1] != 0.0:
-                return ap.DENIED
-            return ap.ACCEPTED if self._set_mode(ROVER_AUTO) else ap.FAILED
-        if c == ap.CMD_NAV_RETURN_TO_LAUNCH:
-            return ap.ACCEPTED if self._set_mode(ROVER_RTL) else ap.FAILED
+                return cmds.DENIED
+            return cmds.ACCEPTED if self._set_mode(ROVER_AUTO) else cmds.FAILED
+        if c == cmds.CMD_NAV_RETURN_TO_LAUNCH:
+            return cmds.ACCEPTED if self._set_mode(ROVER_RTL) else cmds.FAILED
         return None
 
-    def _do_reposition(self, cmd: ap._Command) -> int:
+    def _do_reposition(self, cmd: cmds.Command) -> int:
         change_mode = math.isfinite(cmd.params[1]) and int(cmd.params[1]) & 1
         if self._mode != ROVER_GUIDED and not change_mode:
-            return ap.DENIED
+            return cmds.DENIED
         location = cmd.location()
         if location is None or (location[0] == 0.0 and location[1] == 0.0):
-            return ap.DENIED
+            return cmds.DENIED
         if self.nav.ekf is None or (self._mode != ROVER_GUIDED and not self._set_mode(ROVER_GUIDED)):
-            return ap.FAILED
+            return cmds.FAILED
         target = self.nav.ekf.geodetic_to_sim(Geodetic(location[0], location[1], self.nav.ekf.origin.alt_m))
-        target[2] = float(self._truth.position_ned[2])
+        target[2] = float(self._state.position_ned[2])
         if math.isfinite(cmd.params[0]) and cmd.params[0] > 0.0:
             self._speed_override_m_s = cmd.params[0]
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
         self._guided_time_s = self._now or 0.0
         self._wp_reached_sent = False
-        return ap.ACCEPTED
+        return cmds.ACCEPTED

@@ -61,8 +61,12 @@ async def _fly_by_keys(console, flight) -> None:
         assert all(_armed(flight).values())
 
         await pilot.press("s")
-        await wait_for(pilot, lambda: _state(console) == "running" and (console.model.view().snapshot or {}).get("plan_time_s", 0) > 2.0,
-                       120, "the plan running past 2 s")
+        try:
+            await wait_for(pilot, lambda: _state(console) == "running" and (console.model.view().snapshot or {}).get("plan_time_s", 0) > 2.0,
+                           120, "the plan running past 2 s")
+        except AssertionError:
+            view = console.model.view()
+            raise AssertionError(f"{view.state}: {view.reason}; " + "; ".join(e["text"] for e in view.events[:8])) from None
         await wait_for_text(pilot, app, "RUNNING", 10)
 
         await pilot.press("space")
