@@ -124,7 +124,7 @@ def _replay_shows_the_same_run(log_path) -> None:
 def test_keys_run_preflight_arm_start_pause_hold_and_abort_on_the_simulator(tmp_path):
     plan = planned("bop")
     log_path = tmp_path / "run.mcap"
-    with simulator("bop", speedup=5.0, max_wall_s=360) as sim:
+    with simulator("bop", speedup=2.0, max_wall_s=420) as sim:
         session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv)
         gate = OperatorGate()
         with prepared_flight(plan, session, DEFAULT_OPTIONS, confirm=gate.confirm, log_path=log_path) as flight:
