@@ -188,7 +188,11 @@ def test_blended_path_is_c2_by_arc_length_through_the_polyline_ends(pts: np.ndar
     # Parametrized by arc length, shorter than the polyline by the cut corners.
     s = _fine(path)
     assert path.length_m <= arc_lengths(pts)[-1] + 1e-9
-    assert np.linalg.norm(np.diff(path.position(s), axis=0), axis=1).sum() == pytest.approx(path.length_m, rel=1e-4)
+    chords = np.linalg.norm(np.diff(path.position(s), axis=0), axis=1).sum()
+    # A chord of an arc of curvature k and length h is short by k^2 h^3 / 24: sharp blends sum that.
+    h, kappa = np.diff(s), path.curvature(s)
+    deficit = float(np.sum(np.maximum(kappa[:-1], kappa[1:]) ** 2 * h**3) / 24.0)
+    assert path.length_m - 2.0 * deficit - 1e-6 <= chords <= path.length_m + 1e-9
     # Every point within max_delta of the polyline.
     _, dense = path.samples(0.02)
     assert np.all(_distance_to_polyline(dense, pts) <= max_delta + 1e-9)
