@@ -165,7 +165,8 @@ def test_a_run_without_ground_truth_is_judged_by_its_estimate(tmp_path) -> None:
             rec.write_state(snapshot(model, float(m), 0), int(model.log_ns(m)))
     s = analyze(load_mcap(path)).summary
     assert set(s["sources"]) == {"estimate"} and s["estimate_vs_truth"] is None
-    assert s["sources"]["estimate"]["deviation"]["auv"]["samples"] > 400
+    flown_s = float(model.data[0].t_s[-1])  # every state of the plan's run is judged
+    assert s["sources"]["estimate"]["deviation"]["auv"]["samples"] >= 0.95 * flown_s * model.state_rate_hz
 
 
 def test_a_run_that_never_flew_its_plan_says_so(tmp_path) -> None:

@@ -141,6 +141,15 @@ def test_a_damaged_chunk_is_skipped_with_a_warning(logs, capsys, tmp_path) -> No
     assert code == 0 and "warning:" in out and "damaged" in out and str(path) in out
 
 
+def _frame_start_after(tlog: bytes, offset: int) -> int:
+    """Where the first tlog record (8-byte time, then one MAVLink frame) at or after ``offset`` begins."""
+    at = 0
+    while at < offset:
+        length, signed = tlog[at + 9], tlog[at + 8] == 0xFD and tlog[at + 10] & 0x01
+        at += 8 + (12 + length + (13 if signed else 0) if tlog[at + 8] == 0xFD else 8 + length)
+    return at
+
+
 def test_tlog_errors(logs, capsys, tmp_path) -> None:
     d, _ = logs
     code, _, err = _run(capsys, "analyze", str(d / "flight.tlog"))
@@ -151,7 +160,7 @@ def test_tlog_errors(logs, capsys, tmp_path) -> None:
     assert code == 2 and "not a MAVLink telemetry log" in err
     whole = (d / "flight.tlog").read_bytes()
     cut = tmp_path / "cut.tlog"
-    cut.write_bytes(whole[: len(whole) // 2 + 5])
+    cut.write_bytes(whole[: _frame_start_after(whole, len(whole) // 2) + 8 + 5])  # 5 bytes into a frame
     code, out, _ = _run(capsys, "analyze", str(cut), "--plan", str(d / "plan.json"), "--plan-start", "1765780001")
     assert code == 0 and "cut short" in out
     code, _, err = _run(capsys, "analyze", str(d / "run.mcap"), "--plan", str(tmp_path / "missing.json"))
