@@ -94,6 +94,10 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    if args.fly:  # flown, not just planned: mission/sweep, with the built-in simulator handed in
+        from mission.sweep.cli import cmd_fly
+
+        return cmd_fly(args, _start_simulator_child)
     from coralguide.evaluate import evaluate, format_table
 
     table = evaluate(runs=args.runs, scenarios=args.scenarios, seed0=args.seed0, stopwatch=time.perf_counter,
@@ -176,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", nargs="+", default=None, help="scenarios to evaluate (default: open bop turbine bop_turbine)")
     p.add_argument("--seed0", type=int, default=0, help="first seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
+    from mission.sweep.cli import add_fly_arguments
+
+    add_fly_arguments(p)
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("export", help="write one QGroundControl / Mission Planner mission per vehicle")
@@ -201,6 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--estimation-error", metavar="PRESET", default="off", help="how the autopilots' position estimates err: off (default), realistic, poor")
     p.add_argument("--sea-state", type=float, default=0.0, metavar="CODE", help="WMO sea state 0 (flat; default) .. 6 of the waves the boat rides")
     p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see the README)")
+    p.add_argument("--link", action="append", metavar="[VEHICLE:]SPEC",
+                   help="impaired link, e.g. loss=0.2,delay=0.1,jitter=0.05,rate=57600 (both vehicles, or auv:/asv:; see the README)")
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")

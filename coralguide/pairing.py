@@ -7,8 +7,18 @@ of them waits while the other moves. Every transition is accepted only if the
 follower's move is collision-free and the tether between the pair is feasible at
 its end and midway (within reach, clear of obstacles and the seabed, vehicles apart).
 The cost is the transition's duration at the vehicles' top speeds plus a weighted
-follower path length, so the result is a fast, short, synchronized pairing in which
-the leader waits when the follower cannot keep up, never a tether violation.
+follower path length, and a comfort term for a tether pulled near its length, so the
+result is a fast, short, synchronized pairing in which the leader waits when the
+follower cannot keep up, never a tether violation.
+
+The search ends with a checked connection onto the follower's goal. It may come
+before the leader's last waypoint: the follower then parks at its goal while the
+leader walks on, allowed from the leader waypoint on where every later pair is
+feasible with the follower parked. A boat's connection (a Dubins path) competes in
+the frontier at its true cost rather than ending the search at once, so a boat that
+passed its goal does not loop back onto it when a direct approach exists; and a
+boat's last stretch is replaced by one direct connection from an earlier pose where
+that is shorter and every pair stays feasible (``_shortcut_to_goal``).
 """
 
 from __future__ import annotations
@@ -52,6 +62,13 @@ class PairingSettings:
     expansions_per_waypoint: int = 100
     min_expansions: int = 10_000
     progress_tiebreak: float = 0.1
+    # Tether comfort: a pair whose attachment points are further apart than this share
+    # of the tether length costs extra, growing to ``comfort_weight`` times the step's
+    # duration at the hard limit (``TetherConstraint.max_chord_ratio``). A plan that
+    # keeps the cable near its length for long is hard to fly with tracking errors of
+    # a few decimetres; where the geometry allows it, the search stays below.
+    comfort_chord_ratio: float = 0.85
+    comfort_weight: float = 0.0
 
 
 def pair_follower(
@@ -79,6 +96,8 @@ def pair_follower(
     goal_list = goal.tolist()
     v1, v2 = leader_speed_m_s, follower_speed_m_s
     w = settings.path_weight
+    asv_attach, auv_attach = np.asarray(tether.asv_attach_ned), np.asarray(tether.auv_attach_ned)
+    comfort_span = max(tether.max_chord_ratio - settings.comfort_chord_ratio, 1e-6)
 
     def pairs_ok(lead_pts: np.ndarray, foll_pts: np.ndarray) -> np.ndarray:
         apart = np.linalg.norm(lead_pts - foll_pts, axis=1) >= settings.min_separation_m
@@ -148,7 +167,13 @@ def pair_follower(
         length2 = np.concatenate(lengths)
         pen2 = np.concatenate(pens)
         length1 = np.where(dk_arr == 1, seg[min(k, last - 1)] if last > 0 else 0.0, 0.0)
-        cost = np.maximum(length1 / v1, length2 / v2) + w * length2 * (1.0 + pen2) / v2
+        duration = np.maximum(length1 / v1, length2 / v2)
+        cost = duration + w * length2 * (1.0 + pen2) / v2
+        if settings.comfort_weight > 0.0:
+            asv_end, auv_end = (le, fe) if leader_is_asv else (fe, le)
+            ratio = np.linalg.norm(auv_end + auv_attach - asv_end - asv_attach, axis=1) / tether.length_m
+            excess = np.clip((ratio - settings.comfort_chord_ratio) / comfort_span, 0.0, 1.0)
+            cost = cost + settings.comfort_weight * excess**2 * duration
         for i in np.flatnonzero(ok):
             out.append(((cand_states[i], k + int(dk_arr[i])), float(cost[i]), geoms[i]))
         return out
@@ -161,21 +186,37 @@ def pair_follower(
         # it the search expands every (cell, k) combination of a plateau.
         return settings.heuristic_weight * (max(remaining[k] / v1, d2 / v2) + w * d2 / v2) + settings.progress_tiebreak * remaining[k] / v1
 
+    # The follower may reach its goal before the leader ends: it then waits there while
+    # the leader goes on, which is allowed from leader waypoint k on when every later
+    # pair (and each move's midpoint) is feasible with the follower parked at its goal.
+    parked = np.repeat(goal[None], last + 1, 0)
+    park_ok = pairs_ok(lead, parked)
+    if last > 0:
+        park_ok[:-1] &= pairs_ok(0.5 * (lead[:-1] + lead[1:]), parked[:-1])
+    park_from = np.logical_and.accumulate(park_ok[::-1])[::-1]
+
+    shots: dict = {}
+
     def finish(state):
         s2, k = state
-        if k != last:
+        if not park_from[k]:
             return None
-        if isinstance(follower, ArcMotion):
-            shot = follower.connect(s2, goal, follower_goal_yaw_rad, reach_m=8.0 * follower.step)
-        else:
-            shot = follower.connect(s2, goal)
+        # The connection depends on the follower's state only, which the search pairs
+        # with many leader waypoints in turn.
+        fk = follower.key(s2)
+        if fk not in shots:
+            if isinstance(follower, ArcMotion):
+                shots[fk] = follower.connect(s2, goal, follower_goal_yaw_rad, reach_m=8.0 * follower.step)
+            else:
+                shots[fk] = follower.connect(s2, goal)
+        shot = shots[fk]
         if shot is None:
             return None
         length, pts = shot
-        lead_rep = np.repeat(lead[last][None], len(pts), 0)
+        lead_rep = np.repeat(lead[k][None], len(pts), 0)
         if not pairs_ok(lead_rep, pts).all():
             return None
-        return length / v2 * (1.0 + w), pts
+        return length / v2 * (1.0 + w) + remaining[k] / v1, (pts, k)
 
     def key(state):
         return (follower.key(state[0]), state[1])
@@ -188,14 +229,76 @@ def pair_follower(
         key=key,
         finish=finish,
         max_expansions=max(settings.min_expansions, settings.expansions_per_waypoint * len(lead)),
+        defer_finish=isinstance(follower, ArcMotion),
     )
     states = result.states
-    leader_index = [s[1] for s in states] + [last]
-    follower_pts = [follower.position(s[0]) for s in states] + [goal]
-    geometry = list(result.payloads) + [result.finish_payload]
-    return Pairing(
+    shot_pts, k_done = result.finish_payload
+    # The shot ends at the goal with the leader still at waypoint k_done; the leader
+    # then walks its remaining waypoints with the follower parked.
+    rest = list(range(k_done + 1, last + 1))
+    leader_index = [s[1] for s in states] + [k_done] + rest
+    follower_pts = [follower.position(s[0]) for s in states] + [goal] * (1 + len(rest))
+    geometry = list(result.payloads) + [shot_pts] + [goal[None]] * len(rest)
+    pairing = Pairing(
         leader_index=np.array(leader_index),
         follower_points=np.array(follower_pts),
         follower_geometry=geometry,
         expansions=result.expansions,
     )
+    if isinstance(follower, ArcMotion):
+        pairing = _shortcut_to_goal(pairing, [s[0] for s in states], follower, goal, follower_goal_yaw_rad, lead, pairs_ok)
+    return pairing
+
+
+def _step_lengths(pairing: Pairing) -> np.ndarray:
+    return np.array([
+        float(np.linalg.norm(np.diff(np.vstack([a[None], g]), axis=0), axis=1).sum())
+        for a, g in zip(pairing.follower_points[:-1], pairing.follower_geometry)
+    ])
+
+
+def _shortcut_to_goal(pairing: Pairing, poses: list, follower: ArcMotion, goal: np.ndarray, goal_yaw_rad: float | None, lead: np.ndarray, pairs_ok) -> Pairing:
+    """The boat's path with its last stretch replaced by one direct Dubins connection onto
+    the goal where that is shorter and keeps every pair feasible.
+
+    The lattice search reaches the goal's neighbourhood greedily; where its last moves
+    overshoot and loop back (a boat cannot stop beside its goal and turn on the spot),
+    a connection from an earlier pose is often shorter. The follower then covers the
+    connection over the same synchronized steps, at the same share of the remaining
+    length per step as before (a wait stays a wait), and every pair (and each step's
+    midpoint) is checked with the tether again.
+    """
+    lengths = _step_lengths(pairing)
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    remaining = cum[-1] - cum
+    pts = pairing.follower_points
+    bound = remaining[: len(poses)] - np.linalg.norm(pts[: len(poses), :2] - goal[:2], axis=1)
+    best_saving, best = 0.1, None
+    for i in np.argsort(-bound).tolist():
+        if bound[i] <= best_saving:
+            break
+        shot = follower.connect(poses[i], goal, goal_yaw_rad)
+        if shot is None or remaining[i] - shot[0] <= best_saving:
+            continue
+        line = np.vstack([pts[i][None], shot[1]])
+        line_s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))])
+        frac = (cum[i:] - cum[i]) / max(remaining[i], 1e-12)
+        at = np.column_stack([np.interp(frac * line_s[-1], line_s, line[:, a]) for a in range(3)])
+        mid_frac = 0.5 * (frac[:-1] + frac[1:])
+        mids = np.column_stack([np.interp(mid_frac * line_s[-1], line_s, line[:, a]) for a in range(3)])
+        k = pairing.leader_index[i:]
+        lead_mid = 0.5 * (lead[k[:-1]] + lead[k[1:]])
+        if pairs_ok(np.concatenate([lead[k], lead_mid]), np.concatenate([at, mids])).all():
+            best_saving, best = remaining[i] - shot[0], (i, line, line_s, frac * line_s[-1], at)
+    if best is None:
+        return pairing
+    i, line, line_s, at_s, at = best
+    geometry = list(pairing.follower_geometry[:i])
+    for a, b in zip(at_s[:-1], at_s[1:]):
+        inside = line[(line_s > a + 1e-9) & (line_s < b - 1e-9)]
+        end = np.array([[np.interp(b, line_s, line[:, c]) for c in range(3)]])
+        geometry.append(np.vstack([inside, end]))
+    points = np.vstack([pairing.follower_points[:i], at])
+    points[-1] = goal
+    geometry[-1][-1] = goal
+    return Pairing(pairing.leader_index, points, geometry, pairing.expansions)

@@ -1,4 +1,4 @@
-"""``coralguide run``, ``demo`` and ``upload``: their options and what they do.
+"""``coralguide run``, ``demo``, ``tui`` and ``upload``: their options and what they do.
 
 ``coralguide/cli.py`` (the composition root) registers these parsers and, for ``demo``,
 hands in the function that starts the built-in simulator, which ``mission`` never imports.
@@ -23,15 +23,19 @@ if TYPE_CHECKING:
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT = 0, 1, 2
 
 
-def _common_flight_options(p: argparse.ArgumentParser) -> None:
+def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> None:
     p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="setpoint rate in vehicle time, 1-50 Hz (default 10)")
-    p.add_argument("--yes", action="store_true", help="confirm everything (CI): no prompts; Ctrl-C then aborts and disarms")
+    if yes:
+        p.add_argument("--yes", action="store_true",
+                       help="confirm everything (CI): no prompts; a hold nobody resumes aborts after 30 s; Ctrl-C aborts and disarms")
     p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id, as MAV_GCS_SYSID / SYSID_MYGCS expect (default 255)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink2 signing key file (32 bytes or 64 hex digits): set up on both, required of both")
     p.add_argument("--signing-passphrase", metavar="TEXT", help="MAVLink2 signing key as SHA-256 of a passphrase (as MAVProxy)")
     p.add_argument("--boat-guidance", choices=("velocity", "position"), default="velocity",
                    help="fly the boat by heading and speed with position feedback (default) or by streamed positions")
     p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
+    p.add_argument("--link-rate", type=float, metavar="BAUD",
+                   help="the links' radio rate (e.g. 57600): telemetry intervals are lowered to fit it (default: probed when packets are lost)")
     p.add_argument("--no-log", action="store_true", help="do not write a run log")
     p.add_argument("--foxglove", nargs="?", const="", metavar="HOST:PORT",
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
@@ -40,9 +44,12 @@ def _common_flight_options(p: argparse.ArgumentParser) -> None:
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     """Register ``run``, ``demo`` and ``upload`` on an argparse subparsers object."""
     p = sub.add_parser("run", help="fly a plan on both vehicles in GUIDED, synchronized, with the tether watched")
-    p.add_argument("plan", help="plan file (JSON) from `coralguide plan`")
-    p.add_argument("--asv", required=True, metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200")
-    p.add_argument("--auv", required=True, metavar="CONN", help="ROV, as --asv")
+    p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --resume)")
+    p.add_argument("--asv", metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200 "
+                   "(required, except with --resume: the log's)")
+    p.add_argument("--auv", metavar="CONN", help="ROV, as --asv")
+    p.add_argument("--resume", metavar="RUN.mcap", help="finish the mission of this run log (its executor was killed): reattach, "
+                   "re-register the ROV from the log, replan from where both are, fly the rest")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
                    help="where the ROV is now: at its plan start (default), by its EKF origin, or at plan N,E metres")
@@ -52,6 +59,20 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("--dvl", metavar="HOST:PORT", help="the ROV's Water Linked A50 (e.g. 192.168.2.95:16171): an independent dead reckoning to check its autopilot by")
     _common_flight_options(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("tui", help="the operator's console (textual): watch and control a mission, or replay a run log")
+    p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --replay)")
+    p.add_argument("--asv", metavar="CONN", help="boat connection, as for `coralguide run`")
+    p.add_argument("--auv", metavar="CONN", help="ROV connection, as --asv")
+    p.add_argument("--replay", metavar="RUN.mcap", help="play a recorded run log in the console instead (no vehicles)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="K", help="with --replay: K times the recorded pace (default 1)")
+    p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
+    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E", help="as for `coralguide run`")
+    p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
+    p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
+    p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
+    _common_flight_options(p, yes=False)
+    p.set_defaults(func=cmd_tui)
 
     p = sub.add_parser("upload", help="upload each vehicle's part of a plan as its own AUTO mission (MAVSDK); not synchronized")
     p.add_argument("plan", help="plan file (JSON)")
@@ -68,7 +89,10 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--seed", type=int, help="randomise starts and goals, as `coralguide plan --seed`")
     p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
+    p.add_argument("--current-variation", metavar="STD,TIME", help="let the current wander: standard deviation m/s, correlation time s")
+    p.add_argument("--sim-seed", type=int, default=0, help="seed of the simulator's sensor noise and current variation (default 0)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
+    p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
     _common_flight_options(p)
     p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
 
@@ -85,15 +109,22 @@ def _signing_key(args: argparse.Namespace) -> "SigningKey | None":
     return None
 
 
+def _link_rate(args: argparse.Namespace) -> float | None:
+    rate = getattr(args, "link_rate", None)
+    if rate is not None and rate <= 0:
+        raise ValueError(f"--link-rate {rate:g}: the radio's baud rate, e.g. 57600")
+    return rate
+
+
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
-                      force_arm: bool = False) -> "ExecutorOptions":
+                      force_arm: bool = False, unattended: bool = False) -> "ExecutorOptions":
     from mission.executor import ExecutorOptions
     from mission.guidance import BoatGuidanceOptions
     from mission.preflight import PreflightOptions
 
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
-                           force_arm=force_arm, on_done=on_done)
+                           force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None)
 
 
 def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
@@ -102,6 +133,14 @@ def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
     if r.failsafes:
         out("failsafes: " + "; ".join(dict.fromkeys(r.failsafes)))
     out(f"replans (RFRQ): {r.replans}")
+    refused = {v: {k: n for k, n in c.items() if k != "accepted"} for v, c in outcome.executor.envelope.counts().items()}
+    if any(refused.values()):
+        out("setpoints refused by the envelope: " + "; ".join(f"{v} {sum(c.values())} ({dict(c)})" for v, c in refused.items() if c))
+    for vehicle, adapter in outcome.executor.adapters.items():
+        link = adapter.link.stats_snapshot()
+        if link.screened or link.bad_frames or link.unsigned_rejected:
+            out(f"{vehicle}: inbound dropped: {link.bad_frames} bad frames ({link.unsigned_rejected} unsigned or badly signed), "
+                f"screened {dict(link.screened or {})}")
 
 
 def _log_target(args: argparse.Namespace, scenario: str) -> "Path | None":
@@ -135,12 +174,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     from mission.flight import fly
     from mission.session import SessionOptions
 
-    plan = load_plan(args.plan)
+    prepare, log_metadata, registration = None, {}, args.auv_registration
     try:
-        options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
-                                    apply_params=args.apply_params, force_arm=args.force_arm)
+        if args.resume:
+            from mission.resume import ResumePoint, describe, reattach
+
+            if args.plan:
+                raise ValueError("--resume takes the plan from the run log: give no plan file")
+            point = ResumePoint.from_log(args.resume)
+            args.asv, args.auv = args.asv or point.endpoints.get("asv"), args.auv or point.endpoints.get("auv")
+            print(describe(point))
+            plan, prepare, registration = point.plan, reattach(point), "keep"
+            log_metadata = {"resumed_from": str(args.resume), "resumed_plan_id": point.plan_id}
+        elif not args.plan:
+            raise ValueError("give the plan file to fly, or --resume RUN.mcap")
+        if not args.asv or not args.auv:
+            raise ValueError("--asv and --auv are required (with --resume: when the log does not name them)")
+        if not args.resume:
+            plan = load_plan(args.plan)
+        options = _executor_options(args, registration=registration, on_done=args.on_done,
+                                    apply_params=args.apply_params, force_arm=args.force_arm, unattended=args.yes)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold, dvl=args.dvl)
+                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -149,7 +204,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"run log: {log_path}")
     live = _live_server(args)
     try:
-        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live,
+        outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live, prepare=prepare, log_metadata=log_metadata,
                       warn=lambda text: print(f"warning: {text}", file=sys.stderr))
     finally:
         if live is not None:
@@ -157,6 +212,52 @@ def cmd_run(args: argparse.Namespace) -> int:
     _report(outcome, print)
     if log_path is not None:
         print(f"run log: {log_path} (coralguide analyze {log_path})")
+    return EXIT_OK if outcome.result.completed else EXIT_INCOMPLETE
+
+
+def cmd_tui(args: argparse.Namespace) -> int:
+    """The console on live vehicles, or (``--replay``) on a recorded run."""
+    if args.replay:
+        if args.plan or args.asv or args.auv:
+            print("coralguide tui: error: --replay plays a run log alone: give no plan, --asv or --auv with it", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        if not args.speed > 0:
+            print(f"coralguide tui: error: --speed {args.speed:g}: must be positive (1 = as recorded)", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        from mission.tui.run import run_replay
+
+        return run_replay(args.replay, speed=args.speed)
+    if not (args.plan and args.asv and args.auv):
+        print("coralguide tui: error: give a plan file, --asv CONN and --auv CONN (or --replay RUN.mcap)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    from coralguide.planfile import load_plan
+    from hardware.signing import SigningKeyError
+    from mission.session import SessionOptions
+    from mission.tui.run import run_live
+
+    plan = load_plan(args.plan)
+    try:
+        options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
+                                    apply_params=args.apply_params, force_arm=args.force_arm)
+        session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
+                                 boat_hold_mode=args.boat_hold)
+    except (ValueError, SigningKeyError) as exc:
+        print(f"coralguide tui: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    log_path = _log_target(args, plan.scenario)
+    live = _live_server(args)
+    try:
+        outcome = run_live(plan, session, options, log_path=log_path, live=live,
+                           warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+    finally:
+        if live is not None:
+            live.close()
+    if outcome is None:
+        print("no mission flown (the console closed before preflight)")
+        return EXIT_INCOMPLETE
+    _report(outcome, print)
+    if log_path is not None:
+        print(f"run log: {log_path} (coralguide analyze {log_path}; coralguide tui --replay {log_path})")
     return EXIT_OK if outcome.result.completed else EXIT_INCOMPLETE
 
 
@@ -212,9 +313,13 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
 
     try:
         current = _parse_current(args.current)
+        from mission.sweep.spec import parse_variation
+
+        variation = parse_variation(args.current_variation)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
-        options = _executor_options(args, registration="origin", on_done="disarm")
+        options = _executor_options(args, registration="origin", on_done="disarm", unattended=not args.tui)  # in the console the operator resumes holds
+        link_rate = _link_rate(args)
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -230,22 +335,32 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     plan = parse_plan(result.plan, str(plan_path))
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
           f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
-    config = {"speedup": args.speedup, "current_ned": current}
+    config = {"speedup": args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed}
     with start_simulator(args.scenario, args.seed, config) as sim:
         endpoints = sim.endpoints
         print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
         dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
-        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl)
+        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl,
+                                 link_rate_baud=link_rate)
         if log_path is not None:
             print(f"run log: {log_path}")
         live = _live_server(args)
+        metadata = {"simulator": f"built-in, speed-up {args.speedup:g}", "current_ned": str(current)}
+        warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
         try:
-            outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live,
-                          log_metadata={"simulator": f"built-in, speed-up {args.speedup:g}", "current_ned": str(current)},
-                          warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+            if args.tui:
+                from mission.tui.run import run_live
+
+                outcome = run_live(plan, session, options, log_path=log_path, log_metadata=metadata, live=live, warn=warn,
+                                   title=f"CoralGuide console - demo '{scenario.name}' on the built-in simulator")
+            else:
+                outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn)
         finally:
             if live is not None:
                 live.close()
+    if outcome is None:
+        print("no mission flown (the console closed before preflight)")
+        return EXIT_INCOMPLETE
     summary = sim.summary or {}
     _report(outcome, print)
     tether_ok = True
