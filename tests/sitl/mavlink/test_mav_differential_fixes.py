@@ -54,8 +54,19 @@ def _sub_ready(loop: Loop) -> None:
     assert loop.step_until(lambda: loop.autopilot.nav.position_ok(), 5.0)
 
 
-def test_rov_reports_no_local_position_until_its_ekf_fuses_the_dvl(sub: Loop) -> None:
-    """sub.boot.data_stream_all_2hz: an origin alone is not a position (EKF3 getPosNE)."""
+def test_rov_reports_no_local_position_until_its_ekf_fuses_the_dvl() -> None:
+    """sub.boot.data_stream_all_2hz: an origin alone is not a position (EKF3 getPosNE).
+    The DVL is fused 3 s after the yaw alignment, so the origin (at 1.5 s) comes first."""
+    sub = _loop(ArduSubAutopilot, KinematicVehicle(), 1, ekf_start_s=1.0, extnav_delay_s=3.0)
+    try:
+        _origin_before_the_dvl(sub)
+    finally:
+        sub.client.close()
+        sub.autopilot.close()
+    assert sub.autopilot.handler_errors == 0
+
+
+def _origin_before_the_dvl(sub: Loop) -> None:
     stream_manual_control(sub)
     sub.collect(1.5)
     sub.client.mav.set_gps_global_origin_send(1, int(ORIGIN[0] * 1e7), int(ORIGIN[1] * 1e7), 0)
