@@ -57,6 +57,7 @@ SEVERITY_NOTICE = 5
 INT16_MAX = 32767
 _MIS_DONE_MODES = {0: ROVER_HOLD, 1: ROVER_LOITER, 3: ROVER_MANUAL}
 ROVER_DOCK = 8
+HOME_MINCHANGE_M = 0.5  # Rover defines.h DISTANCE_HOME_MINCHANGE
 # Rover's FailsafeAction (BATT_FS_*_ACT) and their priority, most urgent first (Rover.h)
 BATT_FS_NONE, BATT_FS_RTL, BATT_FS_HOLD, BATT_FS_SMARTRTL, BATT_FS_SMARTRTL_HOLD, BATT_FS_TERMINATE = 0, 1, 2, 3, 4, 5
 
@@ -152,10 +153,24 @@ class ArduRoverAutopilot(SimAutopilot):
                 self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
         elif change is Aiding.NONE:
             self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
-        if nav.home is None and nav.position_ok():
-            where = nav.location(self._state.position_ned)
-            if where is not None:
-                self._set_home(where)
+        self._update_home()
+
+    def _update_home(self) -> None:
+        """Rover::update_home: the first position sets home; while disarmed (and unless a
+        DO_SET_HOME locked it) home follows the vehicle once it is DISTANCE_HOME_MINCHANGE
+        away, each time writing the mission's home item back (step boat.mission.download_empty)."""
+        nav = self.nav
+        if not nav.position_ok() or nav.ekf is None:
+            return
+        if nav.home is not None:
+            if self._armed or self._home_locked:
+                return
+            home_ned = nav.ekf.geodetic_to_sim(nav.home)
+            if float(np.hypot(*(np.asarray(self._state.position_ned)[:2] - home_ned[:2]))) < HOME_MINCHANGE_M:
+                return
+        where = nav.location(self._state.position_ned)
+        if where is not None:
+            self._set_home(where)
 
     def _accepts_external_origin(self) -> bool:
         return self.params.get_int("EK3_SRC1_POSXY") != 3
@@ -206,9 +221,6 @@ class ArduRoverAutopilot(SimAutopilot):
 
     def _in_auto(self) -> bool:
         return self._mode == ROVER_AUTO
-
-    def _home_rewritten_while_disarmed(self) -> bool:
-        return not self._armed
 
     def _prearm_failures(self) -> list[tuple[int, str]]:
         ahrs = self._boot_seq.prearm_failure()
@@ -277,7 +289,7 @@ class ArduRoverAutopilot(SimAutopilot):
             now, self._gcs_last_seen_s,
             enable=p.get_int("FS_GCS_ENABLE"), gcs_timeout_s=p.get("FS_GCS_TIMEOUT"),
             fs_timeout_s=p.get("FS_TIMEOUT"), fs_action=p.get_int("FS_ACTION"),
-            fs_options=p.get_int("FS_OPTIONS"), mode=self._mode,
+            fs_options=p.get_int("FS_OPTIONS"), mode=self._mode, radio_check=p.get_int("FS_THR_ENABLE") != 0,
         ))  # fmt: skip
         if not self._slow_checks_due():
             return

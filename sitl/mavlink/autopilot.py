@@ -196,6 +196,8 @@ class SimAutopilot(
         self.vehicle.set_demand(self.estimator.to_physics(self._demand()))
         self._poll_mission()
         self._send_param_lists(dt_s)
+        for channel in self._channels:
+            channel.release_texts(now_s)
         self._send_due()
         for channel in self._channels:
             channel.flush()
@@ -210,12 +212,12 @@ class SimAutopilot(
         """STATUSTEXT to every channel; texts over 50 characters go in chunks, as ArduPilot does."""
         encoded = text.encode("ascii", errors="replace").decode("ascii")
         if len(encoded) <= STATUSTEXT_CHUNK:
-            self._broadcast(tm.statustext(severity, encoded))
+            self._broadcast_text(tm.statustext(severity, encoded))
             return
         self._text_id = self._text_id % 65535 + 1
         chunks = [encoded[i : i + STATUSTEXT_CHUNK] for i in range(0, len(encoded), STATUSTEXT_CHUNK)]
         for seq, chunk in enumerate(chunks):
-            self._broadcast(tm.statustext(severity, chunk, message_id=self._text_id, chunk_seq=seq))
+            self._broadcast_text(tm.statustext(severity, chunk, message_id=self._text_id, chunk_seq=seq))
 
     def set_leak(self, wet: bool) -> None:
         """The leak detector reads wet (True) or dry; the firmware's leak failsafe acts on it."""
@@ -346,6 +348,7 @@ class SimAutopilot(
             channel.param_queue.clear()
         self._mode = self.BOOT_MODE
         self._armed = False
+        self._home_locked = False  # a DO_SET_HOME locks home until reboot (AP_AHRS::set_home(loc, lock))
         self._boot_seq = BootSequence(self.options)
         self._battery_fs = BatteryFailsafe(self.BATTERY_FS_PRIORITIES)
         aiding = AidingMonitor(self._aiding_start_delay_s(), self.options.dead_reckon_s, self.options.reacquire_s)
@@ -415,6 +418,11 @@ class SimAutopilot(
     def _broadcast(self, msg: mavlink2.MAVLink_message) -> None:
         for channel in self._channels:
             channel.send(msg)
+
+    def _broadcast_text(self, msg: mavlink2.MAVLink_message) -> None:
+        """STATUSTEXT to every channel, held for a channel that cannot send (GCS statustext queue)."""
+        for channel in self._channels:
+            channel.send_text(msg, self._now or 0.0)
 
     def _ack(self, channel: Channel, command: int, result: int, sender: tuple[int, int]) -> None:
         channel.send(mavlink2.MAVLink_command_ack_message(command, result, 0, 0, sender[0] & 0xFF, sender[1] & 0xFF))

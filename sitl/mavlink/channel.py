@@ -13,12 +13,16 @@ from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from sitl.mavlink.endpoint import MavlinkEndpoint
+from sitl.mavlink.endpoint import MavlinkEndpoint, TcpServerEndpoint
 from sitl.mavlink.streams import MessageScheduler, StreamGroup
 
 AUTOPILOT_COMPONENT_ID = 1
 # Packets of one loop are sent together, in datagrams no larger than an Ethernet MTU allows.
 MAX_DATAGRAM_BYTES = 1400
+# GCS::StatusTextQueue: a STATUSTEXT waits for a channel that cannot send; older than this it
+# is pruned (GCS_Common.cpp StatusTextQueue::prune), and the queue holds this many.
+TEXT_HOLD_S = 5.0
+TEXT_QUEUE_LENGTH = 30
 
 
 class Channel:
@@ -40,6 +44,7 @@ class Channel:
         self._encoder = mavlink2.MAVLink(None, system_id, AUTOPILOT_COMPONENT_ID)
         self._queue: list[bytes] = []
         self._queued_bytes = 0
+        self._held_texts: deque[tuple[float, mavlink2.MAVLink_message]] = deque(maxlen=TEXT_QUEUE_LENGTH)
 
     def set_system_id(self, system_id: int) -> None:
         """Send as ``system_id`` from now on."""
@@ -70,6 +75,30 @@ class Channel:
             self.flush()
         self._queue.append(packet)
         self._queued_bytes += len(packet)
+
+    def can_send(self) -> bool:
+        """Whether a packet sent now reaches anyone: a TCP server with no client connected has
+        no room (SITL's UARTDriver::txspace is 0 while no client is connected)."""
+        endpoint = getattr(self.endpoint, "inner", self.endpoint)
+        return not isinstance(endpoint, TcpServerEndpoint) or bool(endpoint.peers())
+
+    def send_text(self, msg: mavlink2.MAVLink_message, now_s: float) -> None:
+        """A STATUSTEXT: sent now, or held (after any held before it) until the channel can send."""
+        if self._held_texts or not self.can_send():
+            self._held_texts.append((now_s, msg))
+            self.release_texts(now_s)
+            return
+        self.send(msg)
+
+    def release_texts(self, now_s: float) -> None:
+        """Send the held STATUSTEXTs younger than ``TEXT_HOLD_S`` once the channel can send
+        (a client reconnecting gets what was said in the last seconds); drop older ones."""
+        while self._held_texts and now_s - self._held_texts[0][0] > TEXT_HOLD_S:
+            self._held_texts.popleft()
+        if not self._held_texts or not self.can_send():
+            return
+        while self._held_texts:
+            self.send(self._held_texts.popleft()[1])
 
     def flush(self) -> None:
         """Hand the queued packets to the endpoint as one write (one UDP datagram).

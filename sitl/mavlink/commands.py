@@ -178,6 +178,7 @@ class CommandMixin:
             if where is None:
                 return FAILED
             self._set_home(where)
+            self._home_locked = True  # set_home(..., lock=true): Rover's update_home leaves it
             return ACCEPTED
         location = cmd.location()
         if location is None or self.nav.ekf is None:
@@ -186,5 +187,6 @@ class CommandMixin:
         if np.hypot(*self.nav.ekf.geodetic_to_sim(home)[:2] - self.nav.ekf.to_sim(np.zeros(3))[:2]) > ORIGIN_MAX_DISTANCE_M:
             return FAILED
         self._set_home(home)
+        self._home_locked = True
         return ACCEPTED
 

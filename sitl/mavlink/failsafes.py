@@ -109,6 +109,12 @@ class RoverGcsFailsafe:
     FS_ACTION: 0 nothing, 1 RTL, 2 Hold, 3 SmartRTL or RTL, 4 SmartRTL or Hold (this
     simulator has no SmartRTL, so 3 behaves as 1 and 4 as 2). Unlike ArduSub it does
     not look at the arming state.
+
+    ``radio_check``: FS_THR_ENABLE is on. The firmware's one ``failsafe_trigger`` serves the
+    radio check (read_radio, 50 Hz, first in the scheduler table) and the GCS check (10 Hz)
+    and announces the failsafe with the name of whichever check runs first once FS_TIMEOUT
+    has passed: the radio check, whenever it runs ("Radio Failsafe" for a GCS loss, as real
+    ArduRover 4.7 says: step boat.fs.gcs_lost_hold). Clearing happens in the GCS check.
     """
 
     HOLD = 4
@@ -131,6 +137,7 @@ class RoverGcsFailsafe:
         fs_action: int,
         fs_options: int,
         mode: int,
+        radio_check: bool = False,
     ) -> FailsafeOutcome:
         out = FailsafeOutcome()
         if enable == 0 or last_gcs_seen_s is None:
@@ -145,7 +152,7 @@ class RoverGcsFailsafe:
         in_hold_ok = mode != self.HOLD or bool(fs_options & 1)
         if not self.triggered and lost and now_s - self._start_s > fs_timeout_s and mode != self.RTL and in_hold_ok:
             self.triggered = True
-            out.texts.append((SEVERITY_WARNING, "GCS Failsafe"))
+            out.texts.append((SEVERITY_WARNING, "Radio Failsafe" if radio_check else "GCS Failsafe"))
             if mode == self.AUTO and enable == 2:
                 out.texts.append((SEVERITY_WARNING, "Failsafe - Continuing Auto Mode"))
             elif fs_action in (1, 3):

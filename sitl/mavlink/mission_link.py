@@ -47,8 +47,6 @@ class MissionMixin:
         if name in ("MISSION_ITEM", "MISSION_ITEM_INT") and any(
                 r.get_type() == "MISSION_ACK" and r.type == 0 for r in replies):
             self.send_text(SEVERITY_INFO, "Flight plan received")  # MissionItemProtocol_Waypoints::complete
-        if name == "MISSION_CLEAR_ALL" and self._home_rewritten_while_disarmed() and self.nav.home is not None:
-            self.mission.home_written = True
         for reply in replies:
             channel.send(reply)
         if self.mission.changed:
@@ -60,11 +58,6 @@ class MissionMixin:
         if text not in self._mission_warnings_sent:
             self._mission_warnings_sent.add(text)
             self.send_text(SEVERITY_WARNING, text)
-
-    def _home_rewritten_while_disarmed(self) -> bool:
-        """ArduRover's update_home moves home with the vehicle while disarmed, writing the home
-        item back at once after a MISSION_CLEAR_ALL (ArduSub's does not: step sub.mission.download_empty)."""
-        return False
 
     def _guided_request(self, msg: Any) -> mavlink2.MAVLink_message:
         """GCS_MAVLINK::handle_mission_item with current 2 (fly here, the old "guided"
@@ -115,8 +108,9 @@ class MissionMixin:
         """AUTO: follow the mission (see ``mission_run``); report arrivals, end as the firmware does."""
         run = self._mission_run
         if not self._in_auto():
-            run.target_ned = None
+            run.target_ned, run.announced_seq = None, None  # AUTO again: the current item is said again
             return
+        self._announce_mission_item(run)  # real ArduSub / ArduRover 4.7 say it disarmed too (step boat.mission.start_disarmed)
         if not self._mission_allowed_to_run():
             return
         events = run.advance(
@@ -129,6 +123,12 @@ class MissionMixin:
                 self._mission_reached_text(event.seq, event.distance_m)
             else:
                 self._mission_done()
+        self._announce_mission_item(run)
+
+    def _announce_mission_item(self, run: MissionRun) -> None:
+        text = run.to_announce(self.mission.items, self._mission_item_ned)
+        if text is not None:
+            self.send_text(SEVERITY_INFO, text)
 
     def _mission_reached_text(self, seq: int, distance_m: float) -> None:
         self.send_text(SEVERITY_INFO, f"Reached command #{seq}")

@@ -19,6 +19,8 @@ from sitl.interface import Vec3
 from sitl.mavlink.mission import NAV_LOITER_UNLIM, NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT, MissionItem
 
 _FLOWN = (NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_RETURN_TO_LAUNCH)
+# AP_Mission::Mission_Command::type(): the name in "Mission: <seq> <type>"
+TYPE_NAMES = {NAV_WAYPOINT: "WP", NAV_LOITER_UNLIM: "LoitUnlim", NAV_RETURN_TO_LAUNCH: "RTL"}
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,17 @@ class MissionRun:
     started: bool = False
     complete: bool = False
     target_ned: Vec3 | None = None
+    announced_seq: int | None = None  # the item "Mission: <seq> <type>" was said for
+
+    def to_announce(self, items: list[MissionItem], item_ned: Callable[[MissionItem], Vec3 | None]) -> str | None:
+        """AP_Mission::start_command's "Mission: <seq> <type>" when the current item is new
+        (said on entering AUTO, armed or not, and at each item started); else None."""
+        if self.complete or len(items) <= 1 or not self._select(items, item_ned):
+            return None
+        if self.announced_seq == self.seq:
+            return None
+        self.announced_seq = self.seq
+        return f"Mission: {self.seq} {TYPE_NAMES[items[self.seq].command]}"
 
     def advance(
         self,

@@ -16,7 +16,7 @@ pytestmark = pytest.mark.timeout(30)
 
 SET_MODE, ARM, SET_INTERVAL = 176, 400, 511
 SUB_ALT_HOLD, SUB_GUIDED, SUB_SURFACE = 2, 4, 9
-ROVER_MANUAL, ROVER_DOCK, ROVER_GUIDED = 0, 8, 15
+ROVER_MANUAL, ROVER_DOCK, ROVER_AUTO, ROVER_GUIDED = 0, 8, 10, 15
 MSG_HOME_POSITION = 242
 SIM = SimFrame(Origin(*ORIGIN))
 
@@ -155,12 +155,35 @@ def test_cleared_mission_counts_no_home_until_the_rov_sets_home_again(sub: Loop)
     assert _count(sub, 1) == 1
 
 
-def test_boat_keeps_its_home_item_after_a_clear(boat: Loop) -> None:
-    """boat.mission.download_empty: Rover's update_home rewrites it while disarmed."""
+def test_boat_writes_its_home_item_back_once_it_moves_half_a_metre(boat: Loop) -> None:
+    """boat.mission.download_empty: Rover's update_home (disarmed) re-sets home, and with it
+    the mission's home item, only once the boat is DISTANCE_HOME_MINCHANGE (0.5 m) away."""
     assert boat.run_until(of_type("GPS_GLOBAL_ORIGIN"), 6.0) is not None
+    boat.collect(0.5)
     boat.client.mav.mission_clear_all_send(2, 1, 0)
     assert boat.run_until(of_type("MISSION_ACK"), 1.0).type == 0
+    assert _count(boat, 2) == 0
+    boat.vehicle.position[0] += 0.3
+    boat.collect(0.5)
+    assert _count(boat, 2) == 0
+    boat.vehicle.position[0] += 0.3
+    assert boat.run_until(of_type("HOME_POSITION"), 1.0) is not None
     assert _count(boat, 2) == 1
+
+
+def test_auto_says_which_item_it_starts_even_disarmed(boat: Loop) -> None:
+    """boat.mission.start_disarmed: AP_Mission::start_command says "Mission: 1 WP" on entering
+    AUTO (real ArduRover 4.7 does so disarmed), and again each time AUTO is entered."""
+    assert boat.run_until(of_type("GPS_GLOBAL_ORIGIN"), 6.0) is not None
+    assert _upload(boat, 2, use_int=True)[1] == 0
+    for _ in range(2):
+        mark = boat.mark()
+        assert command(boat, SET_MODE, 1, ROVER_AUTO, target_system=2).result == 0
+        boat.collect(0.5)
+        assert texts(boat.received[mark:]).count("Mission: 1 WP") == 1
+        assert command(boat, SET_MODE, 1, ROVER_MANUAL, target_system=2).result == 0
+    heartbeat = boat.run_until(of_type("HEARTBEAT"), 1.5)
+    assert heartbeat is not None and not heartbeat.base_mode & 128  # never armed
 
 
 def test_dock_is_refused_for_want_of_a_target(boat: Loop) -> None:
@@ -173,3 +196,41 @@ def test_dock_is_refused_for_want_of_a_target(boat: Loop) -> None:
 def test_boat_mission_end_loiters_by_default(boat: Loop) -> None:
     """boat.param.read_guidance: Rover::init_ardupilot makes MIS_DONE_BEHAVE 1 (loiter) on a boat."""
     assert boat.autopilot.params.get_int("MIS_DONE_BEHAVE") == 1
+
+
+class _NoClient:
+    """Stands in for the ground station while its TCP connection is closed."""
+
+    def recv_match(self, blocking: bool = False) -> None:
+        return None
+
+
+def _away_then_back(loop: Loop, endpoint, away_s: float) -> list[str]:
+    """Close the client, say something while nobody is connected, stay away ``away_s``
+    simulated seconds, reconnect: the texts the new connection gets in its first second."""
+    url = endpoint.client_url
+    loop.client.close()
+    loop.client = _NoClient()
+    assert loop.step_until(lambda: not endpoint.peers(), 2.0)
+    loop.autopilot.send_text(4, "said while away")
+    loop.collect(away_s)
+    loop.client = connect_client(url)
+    return [t for t in texts(loop.collect(1.0)) if t == "said while away"]
+
+
+@pytest.mark.parametrize("away_s, delivered", [(3.0, ["said while away"]), (6.0, [])])
+def test_statustext_waits_up_to_5_s_for_a_tcp_client_to_reconnect(away_s: float, delivered: list[str]) -> None:
+    """sub.fs.link_closed: GCS_MAVLINK queues a STATUSTEXT while the port has no room (SITL's
+    TCP port has none while no client is connected) and prunes it after 5 s."""
+    endpoint = open_endpoint("tcpin:127.0.0.1:0")
+    vehicle = KinematicVehicle()
+    autopilot = ArduSubAutopilot(vehicle, [endpoint], system_id=1, origin=ORIGIN, options=AutopilotOptions.fast())
+    loop = Loop(vehicle, autopilot, connect_client(endpoint.client_url))
+    try:
+        loop.collect(0.5)
+        assert endpoint.peers()
+        assert _away_then_back(loop, endpoint, away_s) == delivered
+    finally:
+        loop.client.close()
+        autopilot.close()
+    assert autopilot.handler_errors == 0

@@ -53,6 +53,19 @@ def test_rover_gcs_failsafe_waits_fs_timeout_then_holds() -> None:
     assert (6, "GCS Failsafe Cleared") in cleared.texts
 
 
+def test_rover_gcs_loss_is_announced_by_the_radio_check_when_it_is_enabled() -> None:
+    """boat.fs.gcs_lost_hold: real ArduRover 4.7 says "Radio Failsafe" for a GCS loss while
+    FS_THR_ENABLE is on (one failsafe_trigger, the radio check runs first); cleared as GCS."""
+    kw = dict(enable=1, gcs_timeout_s=5.0, fs_timeout_s=1.5, fs_action=2, fs_options=0)
+    for radio_check, name in ((True, "Radio Failsafe"), (False, "GCS Failsafe")):
+        fs = RoverGcsFailsafe()
+        fs.update(10.0, 0.0, mode=MANUAL, radio_check=radio_check, **kw)
+        out = fs.update(11.6, 0.0, mode=MANUAL, radio_check=radio_check, **kw)
+        assert out.modes == (HOLD,) and [t for _, t in out.texts] == [name]
+        cleared = fs.update(12.0, 11.9, mode=HOLD, radio_check=radio_check, **kw)
+        assert [t for _, t in cleared.texts] == ["GCS Failsafe Cleared"]
+
+
 def test_rover_gcs_failsafe_variants() -> None:
     rtl = RoverGcsFailsafe()
     rtl.update(10.0, 0.0, enable=1, gcs_timeout_s=5.0, fs_timeout_s=1.0, fs_action=1, fs_options=0, mode=MANUAL)

@@ -163,7 +163,8 @@ def test_gcs_failsafe_holds_the_boat(loop: Loop) -> None:
     _ready(loop)
     loop.collect(2.0)
     stop()
-    msg = loop.run_until(lambda m: m.get_type() == "STATUSTEXT" and m.text == "GCS Failsafe", 10.0)
+    # FS_THR_ENABLE is on (the default): the radio check runs first and names the failsafe
+    msg = loop.run_until(lambda m: m.get_type() == "STATUSTEXT" and m.text == "Radio Failsafe", 10.0)
     assert msg is not None
     assert loop.run_until(of_type("HEARTBEAT", custom_mode=HOLD), 1.5).system_status == 5
     stream_heartbeats(loop)
