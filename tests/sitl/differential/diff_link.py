@@ -87,6 +87,7 @@ class ProbeLink:
         self.speedup = max(speedup, 1.0)
         self.connect_timeout_s = connect_timeout_s
         self.heartbeat = True  # send GCS heartbeats
+        self.resume_after_silence: tuple[bool, Any] | None = None  # (heartbeat, pilot) for the next step
         self.pilot: tuple[int, int, int, int] | dict[int, int] | None = NEUTRAL_SUB_PILOT if sub else None
         self.time_s = -1.0
         self.mode: int | None = None

@@ -44,7 +44,7 @@ STEP_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]] 
     "message_interval": (("message", "interval_us"), (), ("ack", "rates_hz")),
     "data_stream": (("stream", "rate_hz", "messages"), (), ("rates_hz",)),
     "mission_upload": (("items",), ("use_int",), ("value",)),
-    "mission_download": ((), (), ("value",)),
+    "mission_download": ((), ("home",), ("value",)),
     "mission_clear": ((), (), ("value",)),
     "silence": ((), ("heartbeat", "pilot"), ("mode", "armed", "texts")),
     "disconnect": (("for_s",), (), ("mode", "armed", "texts")),
@@ -139,6 +139,10 @@ def _load_step(path: Path, index: int, raw: Mapping[str, Any], scenario: str, ve
     if not window >= 0:
         raise _fail(path, where, f"window_s {window} must be >= 0")
     spec = {k: v for k, v in raw.items() if k not in COMMON_FIELDS}
+    if kind == "mission_download" and spec.get("home", "either") != "either":
+        raise _fail(path, where, f"home = {spec['home']!r}: the only choice is \"either\" (item 0 not judged)")
+    if kind == "mission_download" and "home" in spec and "why" not in raw:
+        raise _fail(path, where, "judges no home item without saying why (add why = \"...\")")
     title = str(raw.get("title", raw["id"]))
     if tol and "why" not in raw:
         raise _fail(path, where, "gives a tolerance without saying why (add why = \"...\")")

@@ -476,7 +476,11 @@ def _mission_download(link: ProbeLink, step: Step, budget: Budget) -> Answer:
         items.append([item.seq, item.command, item.frame])
     link.send(lambda mav: mav.mission_ack_send(link.sysid, 1, 0, 0))
     answer = _finish(link, step, Answer(), start, budget)
-    answer.value = {"count": count, "items": items}
+    if step.get("home") == "either":
+        # item 0 is home, written back whenever the firmware re-sets home: only the rest is judged
+        answer.value = {"items_after_home": [i for i in items if i[0] > 0], "count_after_home": max(count - 1, 0)}
+    else:
+        answer.value = {"count": count, "items": items}
     return answer
 
 
@@ -493,18 +497,15 @@ def _mission_clear(link: ProbeLink, step: Step, budget: Budget) -> Answer:
 
 def _silence(link: ProbeLink, step: Step, budget: Budget) -> Answer:
     """No GCS heartbeat (``heartbeat = false``) and/or no pilot input (``pilot = false``) for
-    the window; both come back at its end."""
-    pilot = link.pilot
+    the window; both come back when the next step starts (``play``), so that what the vehicle
+    says on their return falls in that step's window and not between two steps."""
+    link.resume_after_silence = (True, link.pilot)
     start = link.time_s
     if not step.get("heartbeat", True):
         link.heartbeat = False
     if not step.get("pilot", True):
         link.pilot = None
-    try:
-        answer = _finish(link, step, Answer(), start, budget)
-    finally:
-        link.heartbeat, link.pilot = True, pilot
-    return answer
+    return _finish(link, step, Answer(), start, budget)
 
 
 def _disconnect(link: ProbeLink, step: Step, budget: Budget) -> Answer:
@@ -578,6 +579,8 @@ def play(link: ProbeLink, step: Step, budget: Budget) -> Answer:
     try:
         if step.do != "connect":
             link.sync(budget.wall_s(2.0))
+        if link.resume_after_silence is not None:
+            (link.heartbeat, link.pilot), link.resume_after_silence = link.resume_after_silence, None
         link.step_wall_start_s = time.monotonic()
         return PLAYERS[step.do](link, step, budget)
     except (LinkTimeout, ValueError, OSError) as exc:
