@@ -3,8 +3,10 @@
 ``InboundScreen.check(msg, ...)`` returns why a message must be dropped, or None. Dropped are:
 
 - ``unknown``: a message id the dialect does not know (pymavlink's ``UNKNOWN_<id>``);
-- ``non_finite``: a NaN or infinite float in any field (no autopilot sends one; the decoder and
-  everything above it would carry it into estimates and setpoints);
+- ``non_finite``: a NaN or infinite float in any field (the decoder and everything above it
+  would carry it into estimates and setpoints), except the fields where MAVLink defines NaN as
+  "unknown" and ArduPilot sends it (``NAN_MEANS_UNKNOWN``: HOME_POSITION's quaternion and its
+  local x, y, z before the EKF has an origin; a gimbal's unknown rates), which nothing reads;
 - ``implausible``: the vehicle's own position, velocity, attitude, origin or home outside what
   any vehicle can report (latitudes beyond ±90°, positions beyond 100 km, speeds over 100 m/s);
 - ``conflict``: a HEARTBEAT of the vehicle's system id and autopilot component whose MAV_TYPE or
@@ -36,11 +38,22 @@ MAX_SPEED_M_S = 100.0
 _LAT_E7, _LON_E7 = 90 * 10**7, 180 * 10**7
 
 
+# Float fields where the MAVLink definition makes NaN mean "unknown", as real ArduPilot 4.7 SITL
+# sends them (seen on both vehicles); nothing of ours reads them.
+NAN_MEANS_UNKNOWN: dict[str, frozenset[str]] = {
+    "HOME_POSITION": frozenset({"q", "x", "y", "z", "approach_x", "approach_y", "approach_z"}),
+    "GIMBAL_DEVICE_ATTITUDE_STATUS": frozenset({"angular_velocity_x", "angular_velocity_y", "angular_velocity_z",
+                                                "delta_yaw", "delta_yaw_velocity"}),
+    "ATTITUDE_QUATERNION": frozenset({"repr_offset_q"}),
+}
+
+
 @lru_cache(maxsize=None)
 def _float_fields(msg_class: type) -> tuple[Callable[[object], tuple], bool, bool] | None:
     """(a getter of the class's float fields, whether one field alone, whether any is an array); None: no floats."""
     lengths = dict(zip(msg_class.ordered_fieldnames, msg_class.array_lengths))
-    names = [n for n, t in zip(msg_class.fieldnames, msg_class.fieldtypes) if t in ("float", "double")]
+    unknown_ok = NAN_MEANS_UNKNOWN.get(msg_class.msgname, frozenset())
+    names = [n for n, t in zip(msg_class.fieldnames, msg_class.fieldtypes) if t in ("float", "double") and n not in unknown_ok]
     if not names:
         return None
     return attrgetter(*names), len(names) == 1, any(lengths.get(n, 0) for n in names)

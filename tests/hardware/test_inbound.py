@@ -42,6 +42,19 @@ def test_the_screen_drops_what_cannot_be_true_and_counts_it(vehicles):
     assert counts == {"non_finite": 1, "implausible": 3, "unknown": 1}
 
 
+def test_nan_where_mavlink_means_unknown_passes_and_home_is_learnt(vehicles):
+    """Real ArduPilot 4.7 sends HOME_POSITION with its quaternion (and, before an EKF origin, its
+    local x, y, z) NaN: the home is still learnt; a NaN latitude-carrying field elsewhere is not."""
+    boat = vehicles.adapters["asv"]
+    voice = vehicles.voices["asv"]
+    nan = math.nan
+    home = mavlink2.MAVLink_home_position_message(565500000, 22500000, 1000, nan, nan, nan, [nan] * 4, nan, nan, nan, 0)
+    boat.link.feed(voice.pack(home))
+    assert boat.state().home is not None and boat.state().home.lat_deg == pytest.approx(56.55)
+    boat.link.feed(voice.pack(mavlink2.MAVLink_attitude_message(voice.boot_ms, nan, 0.0, 1.0, 0, 0, 0)))
+    assert boat.link.stats_snapshot().screened == {"non_finite": 1}
+
+
 def test_a_second_vehicle_claiming_the_id_is_dropped_and_reported(vehicles):
     boat = vehicles.adapters["asv"]
     events = []
