@@ -63,6 +63,7 @@ def _deviation_rows(get: Callable[..., list[Any]]) -> list[Row]:
 
 def _arrival_rows(get: Callable[..., list[Any]]) -> list[Row]:
     return [
+        ("waypoints both move into", get("arrivals", "summary", "both_moving")),
         ("waypoints with both arrivals", get("arrivals", "summary", "with_both")),
         ("mean skew", get("arrivals", "summary", "mean_skew_s")),
         ("mean |skew|", get("arrivals", "summary", "mean_abs_skew_s")),

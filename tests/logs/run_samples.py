@@ -35,12 +35,12 @@ MISSION0_S = 100.0
 
 
 @lru_cache(maxsize=4)
-def planned(scenario: str = "bop") -> dict[str, Any]:
+def planned(scenario: str = "bop", first: str | None = None) -> dict[str, Any]:
     """A CoralGuide plan dict (JSON-safe) for a built-in scenario."""
-    from coralguide.planner import plan
+    from coralguide.planner import PlannerOptions, plan
     from coralguide.scenario import load_scenario
 
-    return to_json_safe(plan(load_scenario(scenario), stopwatch=time.perf_counter).plan)
+    return to_json_safe(plan(load_scenario(scenario), PlannerOptions(first_vehicle=first), stopwatch=time.perf_counter).plan)
 
 
 def shifted_rest(plan: dict[str, Any], from_s: float, shift_ned: tuple[float, float, float]) -> dict[str, Any]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from run_samples import MISSION0_S, FlightModel, write_run
+from run_samples import MISSION0_S, FlightModel, write_run, planned
 
 from coralguide.metrics import plan_metrics
 from coralguide.planfile import parse_plan
@@ -83,6 +83,22 @@ def test_arrival_skew_is_in_mission_seconds(flown) -> None:
     assert np.all(np.abs(skews + model.auv_lag_s) < 0.1)
     assert np.allclose([r["asv_late_s"] for r in interior], 0.0, atol=0.1)
     assert np.allclose([r["auv_late_s"] for r in interior], model.auv_lag_s, atol=0.1)
+
+
+def test_a_vehicle_parked_at_a_waypoint_has_no_arrival_there(tmp_path) -> None:
+    """Open water, the AUV first: the boat reaches its goal early and waits there while the
+    AUV walks on; those waypoints are the boat's "parked" ones and carry no skew."""
+    model = FlightModel(plan=planned("open", "auv"))
+    write_run(tmp_path / "run.mcap", model)
+    summary = analyze(load_mcap(tmp_path / "run.mcap")).summary["sources"]["truth"]["arrivals"]
+    boat = np.asarray(model.data[0].waypoints["asv"])
+    parked = np.linalg.norm(np.diff(boat, axis=0), axis=1) < 0.05
+    assert parked.sum() >= 5, "the plan has the boat waiting at its goal"
+    rows = summary["waypoints"]
+    assert [bool(r.get("asv_parked")) for r in rows] == parked.tolist()
+    assert not any("skew_s" in r for r in rows if r.get("asv_parked"))
+    assert summary["summary"]["both_moving"] == int((~parked).sum())
+    assert summary["summary"]["with_both"] >= summary["summary"]["both_moving"] - 1
 
 
 def test_estimate_against_ground_truth(flown) -> None:

@@ -24,8 +24,9 @@ def test_plan_flown_in_step_within_20_cm(scenario, first):
     truth = flight.truth
     assert truth["tether"]["ratio_max"] <= 1.0, f"true tether chord {truth['tether']['ratio_max']:.3f} of its length"
     arrivals = truth["arrivals"]
-    assert arrivals["summary"]["with_both"] >= len(flight.plan.waypoint_t_s) - 2, "arrivals at the synchronized waypoints not all seen"
-    worst = max(arrivals["waypoints"], key=lambda w: abs(w["skew_s"]) if w["skew_s"] is not None else -1)
+    # Waypoints where a vehicle's plan parks it (a follower waiting at its goal) have no arrival.
+    assert arrivals["summary"]["with_both"] >= arrivals["summary"]["both_moving"] - 1, "arrivals at the synchronized waypoints not all seen"
+    worst = max((w for w in arrivals["waypoints"] if "skew_s" in w), key=lambda w: abs(w["skew_s"]))
     print(f"{scenario}/{first}: worst skew {worst['skew_s']:.2f} s at waypoint {worst['index']}; tether {truth['tether']['ratio_max']:.2f}")
     assert arrivals["summary"]["max_abs_skew_s"] <= 1.0, f"waypoint {worst['index']}: arrival skew {worst['skew_s']:.2f} s"
     for vehicle in ("asv", "auv"):
