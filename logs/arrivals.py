@@ -9,10 +9,11 @@ interpolated between the two samples around it, on the mission clock and the pla
 clock. A vehicle that stops short of a final waypoint "arrives" at its closest
 approach (the first sample within ``CLOSE_M`` of its closest distance); one still
 closing in when the plan's samples end has not arrived. The first
-waypoint (the start) is not an arrival, nor is a waypoint where a vehicle's plan keeps it
-where it was at the previous one (within ``PARKED_M``: a follower parked at its goal, or
-waiting, while its partner walks on): the row says ``{v}_parked`` and has no skew, and the
-summary counts the waypoints both vehicles move into (``both_moving``).
+waypoint (the start) is not an arrival, nor is one a vehicle's plan reaches slowly: at less
+than ``SLOW_M_S`` on average from the previous waypoint (parked at its goal, or creeping
+while its partner walks on). There an arrival time says little (a few centimetres of
+tracking error are seconds), so the row says ``{v}_slow`` and has no skew; the summary
+counts the waypoints both vehicles move into (``both_moving``).
 
 Skew is ``arrival(ASV) - arrival(AUV)`` in mission seconds (positive: the AUV was
 first); lateness is the plan time of the arrival minus the waypoint's time.
@@ -28,7 +29,7 @@ from logs.deviation import MOVING_M_S, PlanCurves, Samples
 
 WINDOW_S = 10.0
 CLOSE_M = 0.02
-PARKED_M = 0.05
+SLOW_M_S = 0.1
 _BACK_S = 1.0
 
 
@@ -87,8 +88,9 @@ def arrivals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict
             for v, s in samples.items():
                 if pid not in lookup[v]:
                     continue
-                if np.linalg.norm(c.plan.waypoints[v][i] - c.plan.waypoints[v][i - 1]) < PARKED_M:
-                    row[f"{v}_parked"] = True
+                step_m = float(np.linalg.norm(c.plan.waypoints[v][i] - c.plan.waypoints[v][i - 1]))
+                if step_m < SLOW_M_S * float(wt[i] - wt[i - 1]):
+                    row[f"{v}_slow"] = True
                     continue
                 direction = _direction(c, v, float(wt[i]))
                 if direction is None:
@@ -103,7 +105,7 @@ def arrivals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict
                 row["skew_s"] = round(got["asv"][0] - got["auv"][0], 3)
             rows.append(row)
     skews = np.array([r["skew_s"] for r in rows if "skew_s" in r])
-    both_moving = sum(1 for r in rows if not any(r.get(f"{v}_parked") for v in samples))
+    both_moving = sum(1 for r in rows if not any(r.get(f"{v}_slow") for v in samples))
     summary: dict[str, Any] = {"waypoints": len(rows), "both_moving": both_moving, "with_both": int(skews.size)}
     if skews.size:
         worst = max((r for r in rows if "skew_s" in r), key=lambda r: abs(r["skew_s"]))

@@ -9,6 +9,7 @@ did not, 2 bad input.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,9 @@ def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> N
     p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
     p.add_argument("--link-rate", type=float, metavar="BAUD",
                    help="the links' radio rate (e.g. 57600): telemetry intervals are lowered to fit it (default: probed when packets are lost)")
+    p.add_argument("--current-reserve", type=float, metavar="M_S",
+                   help="keep speed in hand for a water current up to M_S m/s: the plan's clock runs slower so that neither "
+                        "vehicle needs more than its max_speed through the water (default 0; demo: its --current)")
     p.add_argument("--no-log", action="store_true", help="do not write a run log")
     p.add_argument("--foxglove", nargs="?", const="", metavar="HOST:PORT",
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
@@ -117,14 +121,15 @@ def _link_rate(args: argparse.Namespace) -> float | None:
 
 
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
-                      force_arm: bool = False, unattended: bool = False) -> "ExecutorOptions":
+                      force_arm: bool = False, unattended: bool = False, current_reserve: float | None = None) -> "ExecutorOptions":
     from mission.executor import ExecutorOptions
     from mission.guidance import BoatGuidanceOptions
     from mission.preflight import PreflightOptions
 
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
-                           force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None)
+                           force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None,
+                           current_reserve_m_s=current_reserve if current_reserve is not None else (args.current_reserve or 0.0))
 
 
 def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
@@ -318,7 +323,10 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         variation = parse_variation(args.current_variation)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
-        options = _executor_options(args, registration="origin", on_done="disarm", unattended=not args.tui)  # in the console the operator resumes holds
+        reserve = args.current_reserve if args.current_reserve is not None else (
+            math.hypot(*current[:2]) + (variation[0] * 2.0 if variation else 0.0) if current else 0.0)  # the demo knows its water
+        options = _executor_options(args, registration="origin", on_done="disarm", unattended=not args.tui,  # in the console the operator resumes holds
+                                    current_reserve=reserve)
         link_rate = _link_rate(args)
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)

@@ -41,7 +41,7 @@ from mission.executor_options import ExecutorOptions, MissionResult
 from mission.preflight import Preflight, PreflightItem, PreflightReport
 from mission.replan import replan, yaw_or
 from mission.snapshot import vehicle_snapshot
-from mission.sync import ClockGovernor
+from mission.sync import ClockGovernor, plan_rate_for_current
 from mission.tether_monitor import TetherMonitor
 from mission.vehicle_control import VehicleControl
 
@@ -85,7 +85,10 @@ class MissionExecutor:
         self._commands: queue.Queue[str] = queue.Queue()
         self._paused = False
         self.replans = 0
-        self.governor = ClockGovernor(options.sync)
+        sync = options.sync
+        if options.current_reserve_m_s > 0:  # speed in hand against a current (mission.sync)
+            sync = replace(sync, max_rate=min(sync.max_rate, plan_rate_for_current(plan, options.current_reserve_m_s)))
+        self.governor = ClockGovernor(sync)
         self.tether = TetherMonitor(plan, options.tether)
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
         self.estimates = VehicleEstimates((plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"]),
@@ -431,8 +434,7 @@ class MissionExecutor:
             if t >= track.duration_s - 1e-9:
                 ended_at = ended_at if ended_at is not None else now_v
                 tolerance = o.approach_tolerance_m if approach else o.goal_tolerance_m
-                arrived = all(estimates[v] is not None and np.linalg.norm(np.asarray(estimates[v].position_ned) - points[v].position_ned) <= tolerance
-                              for v in VEHICLES)
+                arrived = all(self._settled(estimates[v], points[v].position_ned, tolerance) for v in VEHICLES)
                 settle = o.approach_settle_s if approach else o.goal_settle_s
                 if arrived or now_v - ended_at >= settle:
                     if not arrived:
@@ -441,6 +443,16 @@ class MissionExecutor:
                                     "warning")
                     return COMPLETE
             self._wait_tick(now_v + period)
+
+    def _settled(self, estimate: Kinematics | None, target_ned: np.ndarray, tolerance_m: float) -> bool:
+        """Within ``tolerance_m`` of ``target_ned`` and at rest there: a vehicle still closing in
+        would start the plan behind it (a lag the synchronization then has to take out)."""
+        if estimate is None or estimate.position_ned is None:
+            return False
+        if np.linalg.norm(np.asarray(estimate.position_ned) - target_ned) > tolerance_m:
+            return False
+        v = estimate.velocity_ned
+        return v is None or float(np.linalg.norm(np.asarray(v)[:2])) <= self.options.settled_speed_m_s
 
     def _wait_tick(self, next_v: float) -> None:
         """Sleep until the vehicle clock reaches ``next_v`` (bounded, in wall time)."""

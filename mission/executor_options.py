@@ -25,8 +25,10 @@ class ExecutorOptions:
     tether: TetherLimits = field(default_factory=TetherLimits)
     boat: BoatGuidanceOptions = field(default_factory=BoatGuidanceOptions)
     envelope: EnvelopeOptions = field(default_factory=EnvelopeOptions)  # the setpoint envelope in front of the links
+    current_reserve_m_s: float = 0.0  # fly the plan's clock slow enough to hold it in a current this strong
     force_arm: bool = False
-    approach_tolerance_m: float = 0.3
+    approach_tolerance_m: float = 0.15
+    settled_speed_m_s: float = 0.08  # horizontal: at rest at the start or the goal
     approach_settle_s: float = 20.0
     goal_tolerance_m: float = 0.5
     goal_settle_s: float = 15.0
@@ -42,6 +44,8 @@ class ExecutorOptions:
             raise ValueError(f"--rate {self.rate_hz:g}: the setpoint rate must be 1-50 Hz (10 is the default)")
         if self.on_done not in ("hold", "disarm"):
             raise ValueError("on_done must be 'hold' or 'disarm'")
+        if not 0.0 <= self.current_reserve_m_s < 2.0:
+            raise ValueError(f"--current-reserve {self.current_reserve_m_s:g}: the current to keep speed in hand for, 0 to 2 m/s")
 
 
 @dataclass

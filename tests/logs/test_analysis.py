@@ -85,19 +85,21 @@ def test_arrival_skew_is_in_mission_seconds(flown) -> None:
     assert np.allclose([r["auv_late_s"] for r in interior], model.auv_lag_s, atol=0.1)
 
 
-def test_a_vehicle_parked_at_a_waypoint_has_no_arrival_there(tmp_path) -> None:
+def test_a_vehicle_slow_into_a_waypoint_has_no_arrival_there(tmp_path) -> None:
     """Open water, the AUV first: the boat reaches its goal early and waits there while the
-    AUV walks on; those waypoints are the boat's "parked" ones and carry no skew."""
+    AUV walks on; those waypoints are the boat's "slow" ones and carry no skew."""
     model = FlightModel(plan=planned("open", "auv"))
     write_run(tmp_path / "run.mcap", model)
     summary = analyze(load_mcap(tmp_path / "run.mcap")).summary["sources"]["truth"]["arrivals"]
-    boat = np.asarray(model.data[0].waypoints["asv"])
-    parked = np.linalg.norm(np.diff(boat, axis=0), axis=1) < 0.05
-    assert parked.sum() >= 5, "the plan has the boat waiting at its goal"
+    plan = model.data[0]
+    speed = {v: np.linalg.norm(np.diff(np.asarray(plan.waypoints[v]), axis=0), axis=1) / np.diff(plan.waypoint_t_s) for v in ("asv", "auv")}
+    slow = speed["asv"] < 0.1
+    assert slow.sum() >= 5, "the plan has the boat waiting at its goal"
     rows = summary["waypoints"]
-    assert [bool(r.get("asv_parked")) for r in rows] == parked.tolist()
-    assert not any("skew_s" in r for r in rows if r.get("asv_parked"))
-    assert summary["summary"]["both_moving"] == int((~parked).sum())
+    assert [bool(r.get("asv_slow")) for r in rows] == slow.tolist()
+    assert [bool(r.get("auv_slow")) for r in rows] == (speed["auv"] < 0.1).tolist()
+    assert not any("skew_s" in r for r in rows if r.get("asv_slow") or r.get("auv_slow"))
+    assert summary["summary"]["both_moving"] == int((~slow & (speed["auv"] >= 0.1)).sum())
     assert summary["summary"]["with_both"] >= summary["summary"]["both_moving"] - 1
 
 

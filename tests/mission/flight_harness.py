@@ -9,11 +9,12 @@ simulator's own collision counters, never by what the executor believes.
 
 from __future__ import annotations
 
+import math
 import tempfile
 import threading
 from contextlib import contextmanager
 from pathlib import Path
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Iterator
 
 from coralguide.planfile import PlanData, parse_plan
@@ -31,6 +32,9 @@ from mission.recording import record_run, run_metadata
 from sitl.child import SimulatorChild, SimulatorSpec
 
 DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm", unattended_hold_s=20.0)
+# For tests in which the operator resumes a hold themself: nobody aborts for them meanwhile.
+OPERATOR_OPTIONS = replace(DEFAULT_OPTIONS, unattended_hold_s=None)
+CONTACT_WORDS = ("hit obstacle", "touched seabed", "Tether snag", "Tether touching seabed")  # sitl.physics contact texts
 
 
 def planned(scenario: str, first: str | None = None) -> PlanData:
@@ -49,6 +53,22 @@ class Flight:
     executor: MissionExecutor
     proxies: dict[str, LoopbackProxy] = field(default_factory=dict)
     log_dropped: int = 0  # items the recorder's bounded queue dropped
+
+    def contacts(self) -> tuple[list[str], list[str]]:
+        """The simulator's contact reports (collisions, seabed, snags: its STATUSTEXTs) from before
+        the executor began arming, and from then on. A disarmed boat drifts in a current during
+        preflight, and may touch an obstacle before the mission has moved anything."""
+        armed_at = next((e.log_time_s for e in self.events if e.kind == "state" and e.text.startswith("arming")), math.inf)
+        reports = [e for e in self.events if e.kind == "statustext" and any(w in e.text for w in CONTACT_WORDS)]
+        return [e.text for e in reports if e.log_time_s < armed_at], [e.text for e in reports if e.log_time_s >= armed_at]
+
+    def assert_no_contact_in_flight(self) -> None:
+        """Nothing touched anything once arming began, and every contact the simulator counted is
+        one it reported before (so the reports are complete)."""
+        before, during = self.contacts()
+        assert not during, f"contacts during the mission: {during}"
+        counted = sum(int(self.sim_summary.get(k, 0)) for k in ("collisions", "seabed_contacts", "tether_snags"))
+        assert counted == len(before), f"the simulator counted {counted} contacts, reported {before}"
 
     @property
     def truth(self) -> dict:

@@ -20,7 +20,7 @@ from contextlib import contextmanager
 import pytest
 
 from campaign import SPEEDUP, STALL_TOLERANT, record
-from flight_harness import fly_on, planned, simulator, wait_for_state
+from flight_harness import OPERATOR_OPTIONS, fly_on, planned, simulator, wait_for_state
 from hardware.ardusub import ArduSubAdapter
 from hardware.frames import GeoPoint
 from hardware.link import LinkOptions, MavlinkLink
@@ -98,7 +98,7 @@ def test_the_rovs_link_cut_for_30_s(tmp_path):
             seen["disarmed_s"] = next((t for t, armed in list(watcher.armed) if t and t >= seen.get("cut_s", 1e9) and not armed), None)
             watcher.close()
 
-    flight = fly_on(lambda: _vehicles("open", sims), data, proxied=("auv",), during=during, confirm=confirm, timeout_s=300,
+    flight = fly_on(lambda: _vehicles("open", sims), data, proxied=("auv",), during=during, confirm=confirm, timeout_s=300, options=OPERATOR_OPTIONS,
                     log_path=tmp_path / "cut30.mcap")
     assert flight.result.completed, flight.result.reason
     detect = next(e for e in flight.events if e.kind == "failsafe" and e.data.get("failsafe") == "link" and e.vehicle == "auv")
@@ -113,7 +113,7 @@ def test_the_rovs_link_cut_for_30_s(tmp_path):
     assert "rearm" in gates, "the operator confirmed arming the ROV again"
     states = [s.state.value for s in flight.snapshots]
     assert "running" in states[states.index("holding"):], "it ran again after the hold"
-    assert flight.sim_summary["collisions"] == 0 and flight.sim_summary["tether_snags"] == 0
+    flight.assert_no_contact_in_flight()
     record("link cut 30 s (ROV)", f"detected {detect.vehicle_time_s - seen['cut_s']:.2f} s after the cut, boat held {took:.2f} s after "
            f"detection; ROV's own pilot-input failsafe: 'Lost manual control' {seen['lost_manual_s'] - seen['cut_s']:.1f} s, disarmed "
            f"{seen['disarmed_s'] - seen['cut_s']:.1f} s after the cut; reported by the executor when heard again; rearmed on "

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from coralguide.planfile import parse_plan
-from flight_harness import fly_scenario, planned, wait_for_state
+from flight_harness import OPERATOR_OPTIONS, fly_scenario, planned, wait_for_state
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.frames import GeoPoint
@@ -40,7 +40,7 @@ def test_link_cut_for_5_s_both_hold_then_resume_and_complete():
         resumed["at"] = snapshots[-1].plan_time_s
         executor.resume()
 
-    flight = fly_scenario("open", first="asv", speedup=SPEEDUP, proxied=("auv",), during=cut_and_resume)
+    flight = fly_scenario("open", first="asv", speedup=SPEEDUP, proxied=("auv",), during=cut_and_resume, options=OPERATOR_OPTIONS)
     assert flight.result.completed, flight.result.reason
     detect = next(e for e in flight.events if e.kind == "failsafe" and e.data.get("failsafe") == "link")
     assert "auv" in detect.text and detect.vehicle == "auv"
@@ -52,7 +52,7 @@ def test_link_cut_for_5_s_both_hold_then_resume_and_complete():
     assert "unreachable" in rov_hold.text
     states = [s.state.value for s in flight.snapshots]
     assert states.index("holding") < len(states) - 1 - states[::-1].index("running"), "it ran again after holding"
-    assert flight.sim_summary["collisions"] == 0 and flight.sim_summary["tether_snags"] == 0
+    flight.assert_no_contact_in_flight()
 
 
 def test_a_vehicle_that_refuses_to_arm_is_a_clear_error_and_nothing_moves():

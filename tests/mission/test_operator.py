@@ -66,4 +66,4 @@ def test_an_obstacle_reported_ahead_is_planned_around():
     new_plan = parse_plan(replanned.data["plan"], "replan")
     assert len(new_plan.world.obstacles) == len(flight_plan.world.obstacles) + 1
     assert check_plan(new_plan).ok
-    assert flight.sim_summary["collisions"] == 0
+    flight.assert_no_contact_in_flight()
