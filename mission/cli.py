@@ -323,8 +323,9 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         variation = parse_variation(args.current_variation)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
-        reserve = args.current_reserve if args.current_reserve is not None else (
-            math.hypot(*current[:2]) + (variation[0] * 2.0 if variation else 0.0) if current else 0.0)  # the demo knows its water
+        reserve = args.current_reserve
+        if reserve is None:  # the demo knows its water: the current, and twice how far it wanders
+            reserve = (math.hypot(*current[:2]) if current else 0.0) + (2.0 * variation[0] if variation else 0.0)
         options = _executor_options(args, registration="origin", on_done="disarm", unattended=not args.tui,  # in the console the operator resumes holds
                                     current_reserve=reserve)
         link_rate = _link_rate(args)

@@ -328,8 +328,10 @@ class MissionExecutor:
         far = {v: float(np.linalg.norm(np.asarray(here[v]) - targets[v].position_ned)) for v in VEHICLES}
         if max(far.values()) > self.options.approach_tolerance_m:
             try:
-                approach = ApproachTrack(self._track.plan, here, {v: targets[v].position_ned for v in VEHICLES},
-                                         {v: targets[v].yaw_rad for v in VEHICLES})
+                # A vehicle that drifted out of the plan's bounds (disarmed, in a current) starts its
+                # leg at the nearest point inside them: the setpoint envelope sends nothing outside.
+                approach = ApproachTrack(self._track.plan, {v: self._into_bounds(p) for v, p in here.items()},
+                                         {v: targets[v].position_ned for v in VEHICLES}, {v: targets[v].yaw_rad for v in VEHICLES})
             except ApproachError as exc:
                 self._event("failsafe", str(exc), "error")
                 if self._replan_to(str(exc)):
@@ -443,6 +445,12 @@ class MissionExecutor:
                                     "warning")
                     return COMPLETE
             self._wait_tick(now_v + period)
+
+    def _into_bounds(self, position_ned) -> np.ndarray:
+        b = self._track.plan.world.bounds
+        n, e, d = (float(x) for x in position_ned)
+        return np.array([min(max(n, b.north_m[0]), b.north_m[1]), min(max(e, b.east_m[0]), b.east_m[1]),
+                         min(max(d, 0.0), b.max_depth_m)])
 
     def _settled(self, estimate: Kinematics | None, target_ned: np.ndarray, tolerance_m: float) -> bool:
         """Within ``tolerance_m`` of ``target_ned`` and at rest there: a vehicle still closing in

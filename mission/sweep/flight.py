@@ -89,9 +89,15 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     from mission.preflight import PreflightOptions
     from mission.session import SessionOptions
 
-    options = ExecutorOptions(rate_hz=spec.rate_hz, preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
+    from mission.sync import plan_rate_for_current
+
+    # As `coralguide demo` (the row's replay command): the executor knows the run's water.
+    reserve = spec.current_speed_m_s + (2.0 * spec.current_variation[0] if spec.current_variation else 0.0)
+    options = ExecutorOptions(rate_hz=spec.rate_hz, preflight=PreflightOptions(auv_registration="origin"), on_done="disarm",
+                              current_reserve_m_s=reserve)
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    bound_s = _WALL_MARGIN_S + _SLOWDOWN * (float(data.t_s[-1]) + _SIM_ALLOWANCE_S) / spec.speedup
+    plan_s = float(data.t_s[-1]) / (plan_rate_for_current(data, reserve) if reserve > 0 else 1.0)
+    bound_s = _WALL_MARGIN_S + _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) / spec.speedup
     bus = EventBus()
     watch = _Watchdog(bound_s)
     bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
@@ -143,6 +149,7 @@ def _analysed(log_path: Path, row: dict[str, Any]) -> None:
     row["skew_max_abs_s"] = arrivals.get("max_abs_skew_s")
     row["skew_mean_abs_s"] = arrivals.get("mean_abs_skew_s")
     row["arrivals_with_both"] = arrivals.get("with_both")
+    row["arrivals_both_moving"] = arrivals.get("both_moving")
 
 
 def _passed(row: dict[str, Any]) -> bool:

@@ -30,7 +30,8 @@ COLUMN_TYPES: dict[str, type] = dict([
     ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT),
     ("tether_ratio_max", _FLOAT), ("tether_slack_min_m", _FLOAT), ("tether_obstacle_min_m", _FLOAT),
     *_DEVIATION, ("asv_max_3d_mm", _FLOAT), ("auv_max_3d_mm", _FLOAT),
-    ("skew_max_abs_s", _FLOAT), ("skew_mean_abs_s", _FLOAT), ("arrivals_with_both", _INT), ("waypoints", _INT),
+    ("skew_max_abs_s", _FLOAT), ("skew_mean_abs_s", _FLOAT), ("arrivals_with_both", _INT), ("arrivals_both_moving", _INT),
+    ("waypoints", _INT),
     ("replans", _INT), ("failsafes", _STR), ("plan_duration_s", _FLOAT), ("flown_s", _FLOAT), ("sim_s", _FLOAT),
     ("wall_s", _FLOAT), ("log_dropped", _INT), ("pilot_input_lost", _BOOL), ("log", _STR), ("replay", _STR),
 ])

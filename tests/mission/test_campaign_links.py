@@ -70,7 +70,14 @@ def test_57600_baud_the_telemetry_is_fitted_and_the_setpoints_keep_their_rate(tm
                           log_path=log, options=OPTIONS, stop_on_hold=True)
     assert flight.result.completed, flight.result.reason
     fitted = [e for e in flight.events if e.kind == "link" and "to fit 5760 B/s" in e.text]
-    assert {e.vehicle for e in fitted} == {"asv", "auv"}, "both vehicles' telemetry was fitted to the radio"
+    # The ROV's telemetry plus our setpoints and pilot input overfill 60 % of the radio: fitted.
+    # The boat's may fit as asked (we send it less); then it must have stayed within the budget.
+    assert "auv" in {e.vehicle for e in fitted}, "the ROV's telemetry was fitted to the radio"
+    stamped = [s.vehicle_time_s for s in flight.snapshots if s.vehicle_time_s is not None]
+    span_s = stamped[-1] - stamped[0]
+    for vehicle in {"asv", "auv"} - {e.vehicle for e in fitted}:
+        rx = flight.executor.adapters[vehicle].link.stats_snapshot().bytes_received / span_s
+        assert rx <= 1.1 * 0.6 * 5760, f"{vehicle}: {rx:.0f} B/s of telemetry, not fitted to a 5760 B/s radio"
     running = [s for s in flight.snapshots if s.state.value == "running"]
     t0, t1 = running[0].vehicle_time_s, running[-1].vehicle_time_s
     rates = {}
@@ -88,7 +95,7 @@ def test_57600_baud_the_telemetry_is_fitted_and_the_setpoints_keep_their_rate(tm
         snap = flight.executor.adapters[vehicle].link.stats_snapshot()
         assert snap.dropped_by_subscribers == 0
     assert flight.log_dropped == 0
-    factors = {e.vehicle: e.text.split("telemetry at ")[1].split("x")[0] for e in fitted}
+    factors = {e.vehicle: e.text.split("telemetry at ")[1].split("x")[0] for e in fitted}  # the last fit of each
     rtt = {v: flight.executor.adapters[v].link.stats.rtt_ms for v in ("asv", "auv")}
     record("57 600 baud cap", f"telemetry fitted to {factors} of the rates asked; setpoints "
            + ", ".join(f"{v} {r:.2f}/s" for v, r in rates.items()) + " (10 asked); radio overflow "

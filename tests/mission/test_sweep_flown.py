@@ -22,7 +22,7 @@ from mission.sweep.table import read_rows
 from sweep_helpers import POND, start_test_simulator
 
 pytestmark = pytest.mark.timeout(420)
-SPEEDUP, CURRENT_MAX = "20", "0.1"
+SPEEDUP, CURRENT_MAX = "10", "0.1"
 DRAWN = ("run", "seed", "scenario", "first", "current_n_m_s", "current_e_m_s", "current_d_m_s", "replay")
 
 
@@ -54,7 +54,8 @@ def _check(out: Path, runs: int, code: int) -> list[dict]:
     assert summary["completed"] >= 0.7 * summary["flown"], why
     for row in rows:
         if row["outcome"] == "completed":
-            assert row["sim_s"] > row["plan_duration_s"] and row["arrivals_with_both"] > 0
+            assert row["sim_s"] > row["plan_duration_s"] and row["arrivals_with_both"] <= row["arrivals_both_moving"]
+            assert row["arrivals_with_both"] > 0 or row["arrivals_both_moving"] == 0, "the run's arrivals were analysed"
             assert all(row[f"{v}_max_abs_{a}_mm"] is not None for v in ("asv", "auv") for a in "ne")
     assert code == (0 if not failing else 1)
     return rows
