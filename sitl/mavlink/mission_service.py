@@ -87,9 +87,12 @@ class MissionService:
         out: list[mavlink2.MAVLink_message] = []
         sysid, compid = reply.to
         if reply.request_seq is not None:
-            # MissionItemProtocol::queued_request_send asks with MISSION_REQUEST (not _INT) and
-            # takes either item message in reply (real ArduPilot 4.7: step sub.mission.upload_int)
-            out.append(mavlink2.MAVLink_mission_request_message(sysid, compid, reply.request_seq, MISSION_TYPE_MISSION))
+            # Real ArduPilot (MissionItemProtocol::queued_request_send) asks with the old
+            # MISSION_REQUEST; this simulator asks with MISSION_REQUEST_INT, on purpose: MAVSDK's
+            # mission_raw (coralguide upload) cancels the second vehicle's upload when asked with
+            # MISSION_REQUEST (tests/mission/test_upload.py). Listed in the differential suite's
+            # differences.toml (mission-request-int); both item messages are taken in reply.
+            out.append(mavlink2.MAVLink_mission_request_int_message(sysid, compid, reply.request_seq, MISSION_TYPE_MISSION))
         if reply.ack is not None:
             out.append(self._ack(reply.to, reply.ack))
             if reply.ack == MissionResult.ACCEPTED and self.items is not stored_before:

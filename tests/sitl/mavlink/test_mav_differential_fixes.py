@@ -127,11 +127,12 @@ def _upload(loop: Loop, system: int, use_int: bool) -> tuple[list[str], int]:
     return kinds, loop.run_until(of_type("MISSION_ACK"), 1.0).type
 
 
-def test_uploads_are_asked_with_mission_request_and_announced(sub: Loop) -> None:
-    """sub.mission.upload_int / upload_float_items: MISSION_REQUEST, "Flight plan received",
-    and the warning about MISSION_ITEM once per boot."""
+def test_uploads_are_announced_and_the_old_item_message_warned_about(sub: Loop) -> None:
+    """sub.mission.upload_int / upload_float_items: "Flight plan received", and the warning
+    about MISSION_ITEM once per boot. Items are asked with MISSION_REQUEST_INT, where the
+    firmware uses MISSION_REQUEST (deliberate: differences.toml, mission-request-int)."""
     _sub_ready(sub)
-    assert _upload(sub, 1, use_int=True) == (["MISSION_REQUEST", "MISSION_REQUEST"], 0)
+    assert _upload(sub, 1, use_int=True) == (["MISSION_REQUEST_INT", "MISSION_REQUEST_INT"], 0)
     assert "Flight plan received" in texts(sub.received)
     for _ in range(2):
         assert _upload(sub, 1, use_int=False)[1] == 0

@@ -109,7 +109,7 @@ def _upload(loop: Loop, points: list[tuple[float, float]]) -> int:
     mav = loop.client.mav
     mav.mission_count_send(2, 1, len(points) + 1, 0)
     for seq in range(len(points) + 1):
-        req = loop.run_until(lambda m: m.get_type() == "MISSION_REQUEST", 2.0)  # as ArduPilot asks during uploads
+        req = loop.run_until(lambda m: m.get_type() == "MISSION_REQUEST_INT", 2.0)  # the firmware asks with MISSION_REQUEST (differences.toml)
         assert req is not None and req.seq == seq
         north, east = points[seq - 1] if seq else (0.0, 0.0)
         where = SIM.to_geodetic(np.array([north, east, 0.0]))
@@ -148,7 +148,7 @@ def _ready_auto(loop: Loop) -> None:
 def test_mission_protocol_errors(loop: Loop) -> None:
     mav = loop.client.mav
     mav.mission_count_send(2, 1, 3, 0)
-    assert loop.run_until(of_type("MISSION_REQUEST", seq=0), 1.0) is not None
+    assert loop.run_until(of_type("MISSION_REQUEST_INT", seq=0), 1.0) is not None
     mav.mission_item_int_send(2, 1, 1, 3, 16, 0, 1, 0, 0, 0, 0, 1, 1, 0.0, 0)  # out of order
     assert loop.run_until(of_type("MISSION_ACK"), 1.0).type == 13  # INVALID_SEQUENCE
     mav.mission_count_send(2, 1, 5, 1)  # a fence: not stored here
