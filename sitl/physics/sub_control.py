@@ -54,7 +54,7 @@ class SubControlParams:
     pilot_throttle_deadzone: float = 0.1  # THR_DZ, as a fraction of the stick
     pilot_yaw_rate_max_rad_s: float = math.radians(4.5 * 45.0)  # ACRO_YAW_P * full stick
     pos_xy_p: float = 1.0  # PSC_POSXY_P
-    vel_xy_p: float = 1.0  # PSC_VELXY_P
+    vel_xy_p: float = 6.0  # PSC_VELXY_P (ArduSub 4.7 default, as real SITL reports it)
     vel_xy_i: float = 0.5  # PSC_VELXY_I
     vel_xy_d: float = 0.0  # PSC_VELXY_D
     vel_xy_imax_m_s2: float = 10.0  # PSC_VELXY_IMAX

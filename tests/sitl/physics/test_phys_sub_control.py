@@ -171,6 +171,29 @@ def test_guided_posvel_tracks_a_moving_target_with_bounded_lag() -> None:
     assert np.mean(errs) > 1e-3
 
 
+def test_guided_posvel_holds_a_turning_target_as_the_firmware_does() -> None:
+    """0.4 m/s around a 2 m circle (a plan's turns at the ROV's cruise speed). With ArduSub 4.7's
+    velocity gain (PSC_VELXY_P 6, as real SITL reports it) the mean lag is about 0.14 m; with
+    the 1.0 it had here before it was 0.36 m, twice the real firmware's lag on the same physics
+    (differential: bench/ardupilot_fidelity.py, ROV 202 vs 89 mm)."""
+    w = _world()
+    radius, speed = 2.0, 0.4
+    rate = speed / radius
+
+    def target(t: float) -> tuple[np.ndarray, np.ndarray]:
+        return (np.array([radius * math.sin(rate * t), radius * (1.0 - math.cos(rate * t)), 5.0]),
+                np.array([speed * math.cos(rate * t), speed * math.sin(rate * t), 0.0]))
+
+    errs = []
+    for _ in range(600):
+        position, velocity = target(w.time_s)
+        w.auv.set_demand(Demand(kind=K.POSVEL, armed=True, target_position_ned=position, target_velocity_ned=velocity))
+        w.step(0.1)
+        if w.time_s > 20.0:
+            errs.append(float(np.linalg.norm(_pos(w) - target(w.time_s)[0])))
+    assert np.mean(errs) < 0.2 and max(errs) < 0.3, (np.mean(errs), max(errs))
+
+
 def test_guided_yaw_target_turns_at_the_auto_yaw_slew_rate() -> None:
     w = _world()
     w.auv.set_demand(Demand(kind=K.POSITION, armed=True, target_position_ned=np.array([0.0, 0.0, 5.0]), target_yaw_rad=math.radians(90.0)))
