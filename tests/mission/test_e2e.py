@@ -17,7 +17,7 @@ from flight_harness import DEFAULT_OPTIONS, fly_scenario
 pytestmark = pytest.mark.timeout(300)
 CURRENT_M_S = 0.2  # from the east: across the paper's scenarios, not onto the monopile the boat waits beside
 MAX_SKEW_S = 2.5
-# Issue 7 asks 200 mm of both; flown today the ROV keeps 20-100 mm, the boat 60-230 mm
+# Issue 7 asks 200 mm of both; flown today the ROV keeps 15-45 mm, the boat 50-260 mm
 # (its worst axis where it waits at its goal, or stops, in the current).
 MAX_MEAN_MM = {"asv": 300.0, "auv": 200.0}
 CASES = [(s, f) for s in ("open", "bop", "turbine", "bop_turbine") for f in ("asv", "auv")]
@@ -37,7 +37,7 @@ def test_plan_flown_in_step_within_20_cm(scenario, first):
     assert arrivals["summary"]["with_both"] >= arrivals["summary"]["both_moving"] - 1, "arrivals at the synchronized waypoints not all seen"
     worst = max((w for w in arrivals["waypoints"] if "skew_s" in w), key=lambda w: abs(w["skew_s"]))
     print(f"{scenario}/{first}: worst skew {worst['skew_s']:.2f} s at waypoint {worst['index']}; tether {truth['tether']['ratio_max']:.2f}")
-    # Issue 7 asks 1 s; flown today: mean |skew| 0.3-0.6 s, the worst waypoint 1-2.2 s (a
+    # Issue 7 asks 1 s; flown today: mean |skew| 0.25-0.45 s, the worst waypoint 0.9-2.2 s (a
     # vehicle speeding up from rest, or the boat overshooting a stop in the current).
     assert arrivals["summary"]["max_abs_skew_s"] <= MAX_SKEW_S, f"waypoint {worst['index']}: arrival skew {worst['skew_s']:.2f} s"
     for vehicle in ("asv", "auv"):
