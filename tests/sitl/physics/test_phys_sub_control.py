@@ -159,8 +159,9 @@ def test_guided_velocity_follows_the_velocity_with_lag() -> None:
 
 def test_guided_velocity_has_no_position_loop_so_it_lags_the_path_as_ardusub_does() -> None:
     """ModeGuided::guided_vel_control_run: the velocity as sent, the position target kept on
-    the vehicle: real ArduSub 4.7 makes 1.6-1.9 m of the 2.4 m of 8 s at 0.3 m/s, on its own
-    physics and on this project's (differential step sub.guided.local_ned.vel_streamed)."""
+    the vehicle: real ArduSub 4.7 makes 1.6 m of the 2.4 m of 8 s at 0.3 m/s on its own
+    physics and 2.0 m on this project's through the JSON bridge (differential step
+    sub.guided.local_ned.vel_streamed); with the firmware's PSC_VELXY_P 6 the built-in ROV 2.1 m."""
     w = _world()
     start = _pos(w).copy()
     speeds = []
@@ -169,8 +170,10 @@ def test_guided_velocity_has_no_position_loop_so_it_lags_the_path_as_ardusub_doe
         w.step(0.5)
         speeds.append(w.auv.truth().velocity_ned[0])
     moved = _pos(w)[0] - start[0]
-    assert 1.4 < moved < 2.1, moved
-    assert all(b >= a - 1e-3 for a, b in zip(speeds, speeds[1:])) and max(speeds) < 0.3  # no catching up
+    assert 1.4 < moved < 2.3, moved
+    # no catching up: the speed never passes the one sent (a dip of millimetres per second after
+    # the quick rise the firmware's gain gives is allowed)
+    assert all(b >= a - 0.01 for a, b in zip(speeds, speeds[1:])) and max(speeds) < 0.3
 
 
 def test_guided_posvel_tracks_a_moving_target_with_bounded_lag() -> None:
