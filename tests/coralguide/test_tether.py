@@ -66,12 +66,12 @@ def test_curve_length_matches_the_tether_length(p1: np.ndarray, p2: np.ndarray, 
 @PROPERTY
 @given(point, point, slack)
 def test_points_are_equidistant_in_arc_length(p1: np.ndarray, p2: np.ndarray, factor: float) -> None:
-    # Subdividing every arc between neighbouring lumped points 40 times: each piece of
+    # Subdividing every arc between neighbouring lumped points 200 times: each piece of
     # the fine polyline must then be as long as the arc it stands for, L / (N - 1).
     _slack_pair(p1, p2)
     length = np.linalg.norm(p2 - p1) * factor
     assume(length > 0.05)
-    n, k = 12, 40
+    n, k = 12, 200  # a 40-piece polyline fell 1.1 % short of a deep U's arc
     coarse = catenary_points(p1, p2, length, n)
     fine = catenary_points(p1, p2, length, k * (n - 1) + 1)
     np.testing.assert_allclose(fine[::k], coarse, rtol=0, atol=1e-7)
