@@ -13,7 +13,9 @@ Without a known capacity the link is probed: a window that loses more than ``pro
 the telemetry. If the loss then falls by half or more the link was saturated, and what it carried
 becomes its capacity estimate; if not, the loss is not the telemetry's doing (a lossy radio
 loses as much of less): the rates are restored and the link is not probed again for
-``probe_holdoff_s`` unless the loss grows. Each decision is reported on the link (``report``).
+``probe_holdoff_s`` unless the loss grows. A window in which nothing was heard for ``silence_s`` (a
+cut link: its gap is counted as loss when packets come back) is not judged at all. Each decision is
+reported on the link (``report``).
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ class FitOptions:
 
     capacity_bytes_s: float | None = None
     utilization: float = 0.6
+    silence_s: float = 1.0  # vehicle seconds with nothing heard: a cut, whose windows are not judged
     window_s: float = 4.0  # vehicle seconds per judgement
     min_factor: float = 0.05  # never below this share of the rates first asked
     raise_below: float = 0.5  # raise the rates again when the telemetry takes less than this share of its budget
@@ -82,6 +85,7 @@ class TelemetryFitter:
         self._probe_windows = 0
         self._holdoff_until_s = -1.0
         self._holdoff_loss = 1.0
+        self._interrupted = False
         link.add_ticker(self._tick)
 
     # ------------------------------------------------------------------ the link's thread
@@ -94,6 +98,9 @@ class TelemetryFitter:
         if not self._link.connected:
             self._window_start = None
             return
+        silence = self._link.silence_vehicle_s()
+        if silence is not None and silence > self.options.silence_s:
+            self._interrupted = True  # a cut, not congestion: its windows say nothing of the link's capacity
         now = self._now_s(wall_s)
         stats = self._link.stats
         received, lost = stats.loss_of(self._link.system_id)
@@ -106,6 +113,9 @@ class TelemetryFitter:
         if span < self.options.window_s:
             return
         self._window_start = sample
+        if self._interrupted:  # the window held a silence (or the gap's loss counted when it ended)
+            self._interrupted = False
+            return
         got, gone = received - start[3], lost - start[4]
         st = self.state
         st.rx_bytes_s = (sample[1] - start[1]) / span

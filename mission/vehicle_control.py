@@ -19,6 +19,7 @@ from hardware.vehicle import VehicleAdapter
 from mission.failsafes import FailsafeOptions
 
 VEHICLES = ("asv", "auv")
+HEARTBEAT_WAIT_S = 2.5  # vehicle seconds: autopilots beat at 1 Hz
 Emit = Callable[..., None]  # emit(kind, text, level, vehicle, **data)
 
 
@@ -69,6 +70,13 @@ class VehicleControl:
             self.expect[vehicle]["guided"] = True
         for vehicle in ("auv", "asv"):
             adapter = self.adapters[vehicle]
+            # Judge arming by a heartbeat heard now, not the last one before a link cut (the
+            # vehicle's own failsafe may have disarmed it meanwhile).
+            asked_wall = adapter.link.wall_clock()
+            fresh = adapter.wait_vehicle_s(lambda _s, a=adapter: (a.link.stats.last_heartbeat_wall_s or -1.0) >= asked_wall,
+                                           HEARTBEAT_WAIT_S)
+            if fresh is None:
+                return f"no heartbeat from {vehicle} within {HEARTBEAT_WAIT_S:g} s of its time"
             if not adapter.state().armed:
                 if not ask("rearm", f"{vehicle} is disarmed. Arm it again to resume?"):
                     return f"{vehicle} stays disarmed (not confirmed)"

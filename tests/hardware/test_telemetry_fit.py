@@ -44,8 +44,13 @@ class _Link:
     tickers: list = field(default_factory=list)
     reports: list = field(default_factory=list)
 
+    silent_s: float = 0.0
+
     def add_ticker(self, ticker):
         self.tickers.append(ticker)
+
+    def silence_vehicle_s(self):
+        return self.silent_s
 
     def report(self, kind, text):
         self.reports.append((kind, text))
@@ -60,7 +65,7 @@ class _Streams:
 
 
 def _fly(options: FitOptions, *, asked_bytes_s, capacity_bytes_s: float | None, random_loss: float = 0.0,
-         our_bytes_s: float = 800.0, seconds: float = 120.0, seed: int = 0):
+         our_bytes_s: float = 800.0, seconds: float = 120.0, seed: int = 0, cut: tuple[float, float] | None = None):
     """The link for ``seconds`` of vehicle time, in 0.25 s steps; per step what the vehicle sent and what arrived
     (B/s). ``asked_bytes_s``: what the vehicle sends at the rates first asked (a number, or of the time)."""
     import random
@@ -70,6 +75,7 @@ def _fly(options: FitOptions, *, asked_bytes_s, capacity_bytes_s: float | None, 
     fitter = TelemetryFitter(link, streams, options)
     history = []
     owed = room = 0.0  # fractions of packets carried over between steps
+    missed = 0
     for _ in range(int(seconds / 0.25)):
         link.clock.t += 0.25
         asked = asked_bytes_s(link.clock.t) if callable(asked_bytes_s) else asked_bytes_s
@@ -81,6 +87,13 @@ def _fly(options: FitOptions, *, asked_bytes_s, capacity_bytes_s: float | None, 
             carried = min(sent, int(room))
             room -= carried
         arrived = sum(1 for _ in range(carried) if rng.random() >= random_loss)
+        if cut is not None and cut[0] <= link.clock.t < cut[1]:  # nothing crosses; the gap is counted when it ends
+            missed += sent
+            link.silent_s += 0.25
+            sent = arrived = 0
+        elif missed:
+            link.stats.lost += missed
+            missed, link.silent_s = 0, 0.0
         link.stats.received += arrived
         link.stats.lost += sent - arrived
         link.stats.bytes_received += arrived * PACKET
@@ -133,3 +146,10 @@ def test_rates_come_back_up_when_the_link_has_room_again():
 def test_a_negative_link_rate_is_refused_with_the_option_named():
     with pytest.raises(ValueError, match="--link-rate"):
         FitOptions(capacity_bytes_s=-1)
+
+
+def test_a_cut_link_is_not_taken_for_congestion():
+    """5 s with nothing heard, then the gap counted as loss at once: no probe, no fit; the
+    telemetry stays at the rates asked (a cut's windows say nothing of the link's capacity)."""
+    fitter, link, streams, _ = _fly(FitOptions(), asked_bytes_s=2000.0, capacity_bytes_s=None, cut=(30.0, 35.0), seconds=90.0)
+    assert streams.factor == pytest.approx(1.0) and fitter.state.adjustments == 0, link.reports
