@@ -3,8 +3,9 @@
 A tank plan on the firmware's own physics (its vectored sub and motorboat) and a paper
 plan (bop) through the JSON bridge on this project's world, each also flown on the built-in
 simulator: both complete, and each vehicle's mean deviation per axis (by SIM_STATE) is within
-2x of the built-in simulator's through the bridge (3x on the firmware's own, different, hulls) (deviations below 50 mm, a fraction of one 10 Hz setpoint step
-at these speeds, count as equal). Real SITL's ROV boots on the surface: the executor's
+2x of the built-in simulator's through the bridge, 3x on the firmware's own (different) hulls
+(deviations below 50 mm, a fraction of one 10 Hz setpoint step at these speeds, count as
+equal). Real SITL's ROV boots on the surface: the executor's
 approach dives it to the plan's start; its EKF origin comes from SITL's simulated GPS, so
 the ROV is registered by its origin (the other frame path, origin set by this tool, is the
 built-in simulator's).
