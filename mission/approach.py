@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from coralguide.planfile import PlanData
+from coralguide.world import Bounds
+from mission.events import Kinematics
 from mission.plan_track import PlanPoint
 
 
@@ -109,3 +111,22 @@ class ApproachTrack:
 
     def distance_m(self, vehicle: str) -> float:
         return self._legs[vehicle].length_m
+
+
+def into_bounds(bounds: Bounds, position_ned) -> np.ndarray:
+    """The nearest point to ``position_ned`` inside the plan's ``bounds`` (a ``coralguide.world``
+    box): where the leg of a vehicle that drifted out of them starts."""
+    n, e, d = (float(x) for x in position_ned)
+    return np.array([min(max(n, bounds.north_m[0]), bounds.north_m[1]), min(max(e, bounds.east_m[0]), bounds.east_m[1]),
+                     min(max(d, 0.0), bounds.max_depth_m)])
+
+
+def settled(estimate: Kinematics | None, target_ned: np.ndarray, tolerance_m: float, max_speed_m_s: float) -> bool:
+    """Within ``tolerance_m`` of ``target_ned`` and at rest there (horizontally slower than
+    ``max_speed_m_s``): a vehicle still closing in would start the plan behind it."""
+    if estimate is None or estimate.position_ned is None:
+        return False
+    if np.linalg.norm(np.asarray(estimate.position_ned) - target_ned) > tolerance_m:
+        return False
+    v = estimate.velocity_ned
+    return v is None or float(np.linalg.norm(np.asarray(v)[:2])) <= max_speed_m_s

@@ -29,7 +29,7 @@ from coralguide.planfile import PlanData
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
-from mission.approach import ApproachError, ApproachTrack
+from mission.approach import ApproachError, ApproachTrack, into_bounds, settled
 from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
@@ -330,7 +330,7 @@ class MissionExecutor:
             try:
                 # A vehicle that drifted out of the plan's bounds (disarmed, in a current) starts its
                 # leg at the nearest point inside them: the setpoint envelope sends nothing outside.
-                approach = ApproachTrack(self._track.plan, {v: self._into_bounds(p) for v, p in here.items()},
+                approach = ApproachTrack(self._track.plan, {v: into_bounds(self._track.plan.world.bounds, p) for v, p in here.items()},
                                          {v: targets[v].position_ned for v in VEHICLES}, {v: targets[v].yaw_rad for v in VEHICLES})
             except ApproachError as exc:
                 self._event("failsafe", str(exc), "error")
@@ -436,7 +436,7 @@ class MissionExecutor:
             if t >= track.duration_s - 1e-9:
                 ended_at = ended_at if ended_at is not None else now_v
                 tolerance = o.approach_tolerance_m if approach else o.goal_tolerance_m
-                arrived = all(self._settled(estimates[v], points[v].position_ned, tolerance) for v in VEHICLES)
+                arrived = all(settled(estimates[v], points[v].position_ned, tolerance, o.settled_speed_m_s) for v in VEHICLES)
                 settle = o.approach_settle_s if approach else o.goal_settle_s
                 if arrived or now_v - ended_at >= settle:
                     if not arrived:
@@ -445,22 +445,6 @@ class MissionExecutor:
                                     "warning")
                     return COMPLETE
             self._wait_tick(now_v + period)
-
-    def _into_bounds(self, position_ned) -> np.ndarray:
-        b = self._track.plan.world.bounds
-        n, e, d = (float(x) for x in position_ned)
-        return np.array([min(max(n, b.north_m[0]), b.north_m[1]), min(max(e, b.east_m[0]), b.east_m[1]),
-                         min(max(d, 0.0), b.max_depth_m)])
-
-    def _settled(self, estimate: Kinematics | None, target_ned: np.ndarray, tolerance_m: float) -> bool:
-        """Within ``tolerance_m`` of ``target_ned`` and at rest there: a vehicle still closing in
-        would start the plan behind it (a lag the synchronization then has to take out)."""
-        if estimate is None or estimate.position_ned is None:
-            return False
-        if np.linalg.norm(np.asarray(estimate.position_ned) - target_ned) > tolerance_m:
-            return False
-        v = estimate.velocity_ned
-        return v is None or float(np.linalg.norm(np.asarray(v)[:2])) <= self.options.settled_speed_m_s
 
     def _wait_tick(self, next_v: float) -> None:
         """Sleep until the vehicle clock reaches ``next_v`` (bounded, in wall time)."""
