@@ -63,6 +63,11 @@ class LinkOptions:
     reconnect_period_s: float = 0.5  # wall
     timesync_period_s: float = 2.0  # wall
     poll_s: float = 0.005  # wall: longest a read waits before the periodic work runs
+    # Wall seconds the reader may fall behind (this process stalled: a busy host, a long garbage
+    # collection) before silence is counted only up to its last look, and after which the
+    # reader itself is taken as stuck and silence counts to now.
+    reader_behind_s: float = 0.1
+    reader_stuck_s: float = 2.0
     subscription_maxlen: int = 512
 
 
@@ -168,6 +173,7 @@ class MavlinkLink:
         self._foreign_autopilots: set[int] = set()
         self._vehicle_type: int | None = None
         self._last_rx_wall_s: float | None = None
+        self._reader_tick_wall_s: float | None = None  # the reader's last pass over the socket
         self._silent = False
         self._connected = False
         self._ever_connected = False
@@ -247,10 +253,16 @@ class MavlinkLink:
         return None if wall is None else wall * self.clock.rate
 
     def silence_wall_s(self) -> float | None:
-        """How long (wall seconds) nothing has come from the vehicle."""
+        """How long (wall seconds) nothing has come from the vehicle, as far as the reader has
+        looked: while it is behind (this process was stalled and what arrived meanwhile waits
+        unread in the socket), up to its last pass, unless it is stuck."""
         if self._last_rx_wall_s is None:
             return None
-        return self._wall() - self._last_rx_wall_s
+        now = self._wall()
+        tick = self._reader_tick_wall_s
+        if tick is not None and self.options.reader_behind_s < now - tick <= self.options.reader_stuck_s:
+            now = max(tick, self._last_rx_wall_s)
+        return now - self._last_rx_wall_s
 
     def stats_snapshot(self) -> LinkStatsSnapshot:
         with self._subs_lock:
@@ -451,6 +463,7 @@ class MavlinkLink:
                         self._next_reconnect_wall_s = now + self.options.reconnect_period_s
                 self._stop.wait(self.options.poll_s * 4)
                 self._housekeeping(self._wall())
+                self._reader_tick_wall_s = self._wall()
                 continue
             try:
                 data = transport.recv(self.options.poll_s)
@@ -463,6 +476,7 @@ class MavlinkLink:
             if data:
                 self._receive(data, self._wall())
             self._housekeeping(self._wall())
+            self._reader_tick_wall_s = self._wall()
 
     def _receive(self, data: bytes, wall_s: float) -> None:
         self.stats.bytes_received += len(data)

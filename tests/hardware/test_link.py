@@ -1,5 +1,6 @@
 """The link against a scripted MAVLink peer on loopback UDP."""
 
+import threading
 import time
 
 import pytest
@@ -121,6 +122,32 @@ def test_silence_is_detected_and_recovery_reported():
         fake.silent = False
         assert wait_for(lambda: link.connected, 3.0)
         assert "restored" in events
+
+
+def test_silence_counts_what_the_reader_has_looked_at_until_the_reader_is_stuck():
+    """This process stalled (a busy host, a long garbage collection): what the vehicle sent
+    meanwhile waits unread in the socket, so it is not silence; a reader stuck past
+    ``reader_stuck_s`` is, and the vehicle is heard again once it reads."""
+    blocked, release = threading.Event(), threading.Event()
+
+    def stall_the_reader_once(_msg, _wall_s):
+        if not blocked.is_set():
+            blocked.set()
+            release.wait(5.0)
+
+    options = LinkOptions(reader_behind_s=0.1, reader_stuck_s=1.0)
+    with FakeVehicle(FakeBehaviour(telemetry_hz=50.0)) as fake, MavlinkLink(fake.url, options=options) as link:
+        assert wait_for(lambda: link.connected)
+        link.subscribe("ATTITUDE", callback=stall_the_reader_once, maxlen=0)
+        assert blocked.wait(3.0)
+        time.sleep(0.6)
+        behind = link.silence_wall_s()
+        time.sleep(0.8)
+        stuck = link.silence_wall_s()
+        release.set()
+        assert wait_for(lambda: link.silence_wall_s() < 0.1, 3.0)
+    assert behind < 0.1, f"{behind:.2f} s of silence while the vehicle kept sending to a stalled reader"
+    assert stuck > 1.0, f"a reader stuck 1.4 s reported only {stuck:.2f} s of silence"
 
 
 def test_garbage_and_a_second_autopilot_are_counted_not_fatal():

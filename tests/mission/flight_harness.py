@@ -9,6 +9,7 @@ simulator's own collision counters, never by what the executor believes.
 
 from __future__ import annotations
 
+import gc
 import math
 import tempfile
 import threading
@@ -125,9 +126,18 @@ def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIO
     connection URLs and a function giving the simulator's summary once it stopped."""
     if stop_on_hold and during is None:
         during = _stop_on_hold
-    with tempfile.TemporaryDirectory() as scratch:
-        path = log_path or Path(scratch) / "run.mcap"
-        return _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path, session or {})
+    # The suite's heap so far (hundreds of thousands of objects) is frozen out of the garbage
+    # collector: a full collection over it pauses this process for ~0.3 s, which at a
+    # speed-up of 5-10 is seconds of vehicle time without a GCS heartbeat (a fresh
+    # `coralguide fly` process has no such heap).
+    gc.collect()
+    gc.freeze()
+    try:
+        with tempfile.TemporaryDirectory() as scratch:
+            path = log_path or Path(scratch) / "run.mcap"
+            return _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path, session or {})
+    finally:
+        gc.unfreeze()
 
 
 def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path, session_extra) -> Flight:

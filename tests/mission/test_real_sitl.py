@@ -27,7 +27,6 @@ from sitl.ardupilot_params import Physics
 from sitl.ardupilot_session import start_ardupilot
 
 pytestmark = pytest.mark.timeout(400)
-SPEEDUP = 5.0
 FLOOR_MM = 50.0
 
 
@@ -39,23 +38,25 @@ def sitl_dir() -> str:
     return folder
 
 
-def _on_ardupilot(sitl_dir: str, scenario: str, physics: Physics, workdir):
+def _on_ardupilot(sitl_dir: str, scenario: str, physics: Physics, speedup: float, workdir):
     @contextmanager
     def vehicles():
         with start_ardupilot(sitl_dir, load_scenario(scenario), physics=physics, workdir=workdir,
-                             options=PairOptions(speedup=SPEEDUP)) as session:
+                             options=PairOptions(speedup=speedup)) as session:
             yield {"asv": session.asv_url, "auv": session.auv_url}, lambda: {}
             session.check()
     return vehicles
 
 
-@pytest.mark.parametrize("scenario, physics", [("tank", Physics.BUILTIN), ("bop", Physics.JSON)])
-def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, scenario, physics, tmp_path):
+# The firmware's own physics runs free at its speed-up (no lockstep): a stall of this process
+# of 1/K of ArduSub's 5 s GCS-heartbeat failsafe disarms it, so that run is at 3x (1.7 s).
+@pytest.mark.parametrize("scenario, physics, speedup", [("tank", Physics.BUILTIN, 3.0), ("bop", Physics.JSON, 5.0)])
+def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, scenario, physics, speedup, tmp_path):
     data = planned(scenario)
-    real = fly_on(_on_ardupilot(sitl_dir, scenario, physics, tmp_path), data, timeout_s=300.0, stop_on_hold=True)
+    real = fly_on(_on_ardupilot(sitl_dir, scenario, physics, speedup, tmp_path), data, timeout_s=300.0, stop_on_hold=True)
     assert real.result.completed, f"{real.result.state}: {real.result.reason}"
     assert real.truth["tether"]["ratio_max"] <= 1.0 or physics is Physics.BUILTIN  # SITL's own physics has no tether
-    reference = fly_scenario(scenario, data=data, speedup=SPEEDUP, stop_on_hold=True)
+    reference = fly_scenario(scenario, data=data, speedup=speedup, stop_on_hold=True)
     assert reference.result.completed, reference.result.reason
     for vehicle in ("asv", "auv"):
         got = real.truth["deviation"][vehicle]["mean_abs_mm"]
