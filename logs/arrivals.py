@@ -6,7 +6,12 @@ or the direction it comes from when the plan stops there), first upward crossing
 its samples whose plan time lies from the previous waypoint's time (at most ``WINDOW_S``
 before) to ``WINDOW_S`` after (no limit after the last waypoint). The crossing instant is
 interpolated between the two samples around it, on the mission clock and the plan
-clock. A vehicle that stops short of a final waypoint "arrives" at its closest
+clock. At a waypoint where its plan stops it (the last, or one it then leaves slowly, as
+defined below) a vehicle also arrives when it first comes within ``ARRIVED_M`` of it: one
+that pulls up 3 cm short has arrived, not when a current or an integrator has crept it over
+the line seconds later. That instant is carried on by the time its plan itself takes over
+its last ``ARRIVED_M`` (slow as a plan comes to rest), so that a vehicle flying its plan
+exactly arrives at the waypoint's time by either rule. One that stops short of a final waypoint "arrives" at its closest
 approach (the first sample within ``CLOSE_M`` of its closest distance); one still
 closing in when the plan's samples end has not arrived. The first
 waypoint (the start) is not an arrival, nor is one a vehicle's plan reaches slowly: at less
@@ -29,6 +34,7 @@ from logs.deviation import MOVING_M_S, PlanCurves, Samples
 
 WINDOW_S = 10.0
 CLOSE_M = 0.02
+ARRIVED_M = 0.05
 SLOW_M_S = 0.1
 _BACK_S = 1.0
 
@@ -42,11 +48,31 @@ def _direction(curves: PlanCurves, vehicle: str, t_s: float) -> np.ndarray | Non
     return back[0] / length if length > 1e-3 else None
 
 
-def _arrival(samples: Samples, idx: np.ndarray, waypoint: np.ndarray, direction: np.ndarray, last: bool) -> tuple[float, float] | None:
+def _last_stretch_s(curves: PlanCurves, vehicle: str, t0_s: float, t1_s: float, waypoint: np.ndarray) -> float:
+    """Plan seconds the plan takes over its last ``ARRIVED_M`` into ``waypoint`` (reached at ``t1_s``)."""
+    grid = np.linspace(t0_s, t1_s, 400)
+    outside = np.flatnonzero(np.linalg.norm(curves.position(vehicle, grid) - waypoint, axis=1) > ARRIVED_M)
+    return float(t1_s - grid[outside[-1]]) if outside.size else float(t1_s - t0_s)
+
+
+def _arrival(samples: Samples, idx: np.ndarray, waypoint: np.ndarray, direction: np.ndarray, last: bool,
+             stretch_s: float | None) -> tuple[float, float] | None:
+    """(mission, plan) time of the arrival; ``stretch_s`` (a waypoint where the plan stops the
+    vehicle) is its plan's own time over the last ``ARRIVED_M``."""
     if idx.size == 0:
         return None
     s = (samples.position_ned[idx] - waypoint) @ direction
     up = np.flatnonzero((s[:-1] < 0) & (s[1:] >= 0))
+    near = np.empty(0, int)
+    if stretch_s is not None:
+        near = np.flatnonzero(np.linalg.norm(samples.position_ned[idx] - waypoint, axis=1) <= ARRIVED_M)
+    if near.size and (not up.size or near[0] <= up[0]):
+        j = near[0]
+        lo, hi = idx[max(j - 5, 0)], idx[min(j + 5, idx.size - 1)]
+        span = samples.mission_s[hi] - samples.mission_s[lo]
+        rate = (samples.plan_time_s[hi] - samples.plan_time_s[lo]) / span if span > 0 else 1.0
+        k = idx[j]
+        return float(samples.mission_s[k] + stretch_s / max(rate, 0.05)), float(samples.plan_time_s[k] + stretch_s)
     if up.size:
         k = up[0]
         a, b = idx[k], idx[k + 1]
@@ -61,6 +87,13 @@ def _arrival(samples: Samples, idx: np.ndarray, waypoint: np.ndarray, direction:
         return None  # still closing in when the samples end: it did not arrive while flying the plan
     k = idx[int(np.flatnonzero(dist <= dist.min() + CLOSE_M)[0])]
     return float(samples.mission_s[k]), float(samples.plan_time_s[k])
+
+
+def _slow(curves: PlanCurves, vehicle: str, i: int) -> bool:
+    """The vehicle's plan goes from waypoint i-1 to i at less than ``SLOW_M_S`` on average."""
+    wt, points = curves.plan.waypoint_t_s, curves.plan.waypoints[vehicle]
+    step_m = float(np.linalg.norm(points[i] - points[i - 1]))
+    return step_m < SLOW_M_S * float(wt[i] - wt[i - 1])
 
 
 def _by_plan(s: Samples) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -88,16 +121,17 @@ def arrivals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict
             for v, s in samples.items():
                 if pid not in lookup[v]:
                     continue
-                step_m = float(np.linalg.norm(c.plan.waypoints[v][i] - c.plan.waypoints[v][i - 1]))
-                if step_m < SLOW_M_S * float(wt[i] - wt[i - 1]):
+                if _slow(c, v, i):
                     row[f"{v}_slow"] = True
                     continue
+                stops = last or _slow(c, v, i + 1)
+                stretch = _last_stretch_s(c, v, float(wt[i - 1]), float(wt[i]), c.plan.waypoints[v][i]) if stops else None
                 direction = _direction(c, v, float(wt[i]))
                 if direction is None:
                     continue
                 idx, tau = lookup[v][pid]
                 window = idx[np.searchsorted(tau, lo, side="left") : np.searchsorted(tau, hi, side="right")]
-                hit = _arrival(s, window, c.plan.waypoints[v][i], direction, last)
+                hit = _arrival(s, window, c.plan.waypoints[v][i], direction, last, stretch)
                 if hit is not None:
                     got[v] = hit
                     row[f"{v}_late_s"] = round(hit[1] - float(wt[i]), 3)

@@ -346,7 +346,8 @@ class MissionExecutor:
         self._set_state(MissionState.RUNNING, f"plan {self._track.plan_id} from t = {self._t_plan:.1f} s")
         return self._fly(self._track, approach=False)
 
-    def _send(self, vehicle: str, point: PlanPoint, rate: float, estimate: Kinematics | None, dt_s: float) -> None:
+    def _send(self, vehicle: str, point: PlanPoint, rate: float, estimate: Kinematics | None, dt_s: float,
+              boat_lead: PlanPoint | None = None) -> None:
         adapter = self.adapters[vehicle]
         if vehicle == "auv":
             setpoint = rov_setpoint(point, rate)
@@ -354,7 +355,7 @@ class MissionExecutor:
             self._setpoints[vehicle] = Kinematics(setpoint.position_ned, setpoint.velocity_ned, setpoint.yaw_rad)
             return
         assert isinstance(adapter, ArduRoverAdapter)
-        command = self.boat_guidance.command(point, rate, estimate, dt_s)
+        command = self.boat_guidance.command(point, rate, estimate, dt_s, lead_point=boat_lead)
         if command.position_ned is not None:
             adapter.send_setpoint(stationary_setpoint(command.position_ned, None))
             self._setpoints[vehicle] = Kinematics(command.position_ned, command.velocity_ned, None)
@@ -419,8 +420,9 @@ class MissionExecutor:
             rate = self.governor.update(lags, dt, tether_near=near, paused=self._paused)
             t = min(t + rate * dt, track.duration_s)
             points = {v: track.at(v, t) for v in VEHICLES}
+            boat_lead = track.at("asv", t + self.boat_guidance.lead_plan_s(rate))
             for v in VEHICLES:
-                self._send(v, points[v], rate, estimates[v], dt)
+                self._send(v, points[v], rate, estimates[v], dt, boat_lead)
             if not approach:
                 self._t_plan = t
                 strayed = self._strayed(points, estimates)

@@ -103,6 +103,45 @@ def test_a_vehicle_slow_into_a_waypoint_has_no_arrival_there(tmp_path) -> None:
     assert summary["summary"]["with_both"] >= summary["summary"]["both_moving"] - 1
 
 
+class _ParksShortOfItsGoal(FlightModel):
+    """Open water, the AUV first: the boat sails its plan exactly (no offsets) but pulls up 3 cm
+    short of the waypoint where its plan parks it, and 3 s later creeps over the line at 1 cm/s."""
+
+    def park(self) -> int:
+        plan = self.data[0]
+        speed = np.linalg.norm(np.diff(np.asarray(plan.waypoints["asv"]), axis=0), axis=1) / np.diff(plan.waypoint_t_s)
+        slow = speed < 0.1
+        return int(next(j for j in range(len(slow) - 1) if not slow[j] and slow[j + 1])) + 1
+
+    def truth(self, vehicle: str, mission_s: np.ndarray) -> np.ndarray:
+        out = super().truth(vehicle, mission_s)
+        if vehicle != "asv":
+            return out
+        plan, k = self.data[0], self.park()
+        goal = np.asarray(plan.waypoints["asv"][k])
+        approach = goal - np.asarray(plan.waypoints["asv"][k - 1])
+        approach /= np.linalg.norm(approach)
+        _, tau = self.plan_clock(mission_s)
+        past = (out - goal) @ approach
+        limit = -0.03 + 0.01 * np.maximum(0.0, tau - plan.waypoint_t_s[k] - 3.0)
+        held = (tau > plan.waypoint_t_s[k - 1]) & (past > limit)
+        out[held] -= (past - limit)[held, None] * approach
+        return out
+
+
+def test_a_vehicle_that_pulls_up_just_short_of_where_it_parks_arrives_when_it_gets_there(tmp_path) -> None:
+    model = _ParksShortOfItsGoal(plan=planned("open", "auv"), asv_cross_m=0.0, asv_heave_m=0.0)
+    write_run(tmp_path / "run.mcap", model)
+    rows = analyze(load_mcap(tmp_path / "run.mcap")).summary["sources"]["truth"]["arrivals"]["waypoints"]
+    k = model.park()
+    row = next(r for r in rows if r["index"] == k)
+    # within 5 cm of it when its plan was (the plan's own last 5 cm counted on): on time, not 6 s
+    # late (the creep over the line)
+    assert abs(row["asv_late_s"]) < 0.15, row
+    final = rows[-1]  # where both plans come to rest: the AUV, 0.5 s behind its plan all along, is 0.5 s late there too
+    assert final["auv_late_s"] == pytest.approx(model.auv_lag_s, abs=0.15), final
+
+
 def test_estimate_against_ground_truth(flown) -> None:
     model, analysis = flown
     evt = analysis.summary["estimate_vs_truth"]

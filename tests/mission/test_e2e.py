@@ -1,13 +1,15 @@
 """End to end: plan, fly on the built-in simulator with a 0.2 m/s current, judge by truth.
 
 For each of the paper's four scenarios and both first vehicles: the mission completes, both
-vehicles reach every synchronized waypoint they both move into within ``MAX_SKEW_S`` of each
-other, the tether never exceeds its length, the mean deviation from the plan per axis is at
+vehicles reach every synchronized waypoint they both move through within ``MAX_SKEW_S`` of each
+other (``MAX_STOP_SKEW_S`` where a plan brings one of them to rest: the goal, or where the
+first waits for the other, a few centimetres there are a second of arrival), the tether never exceeds its length, the mean deviation from the plan per axis is at
 most ``MAX_MEAN_MM`` (the paper's field figures: ASV 246/345/75 mm, AUV 446/827/951 mm) and
 nothing touches anything once arming begins - all by the simulator's own truth. The plan's
 clock keeps the vehicles' speed in hand for the current (``current_reserve_m_s``).
 """
 
+import numpy as np
 import pytest
 
 from dataclasses import replace
@@ -16,11 +18,21 @@ from flight_harness import DEFAULT_OPTIONS, fly_scenario
 
 pytestmark = pytest.mark.timeout(300)
 CURRENT_M_S = 0.2  # from the east: across the paper's scenarios, not onto the monopile the boat waits beside
-MAX_SKEW_S = 2.5
-# Issue 7 asks 200 mm of both; flown today the ROV keeps 15-45 mm, the boat 50-260 mm
-# (its worst axis where it waits at its goal, or stops, in the current).
-MAX_MEAN_MM = {"asv": 300.0, "auv": 200.0}
+MAX_SKEW_S = 1.0  # flown: 0.3-0.8 s
+MAX_STOP_SKEW_S = 2.5  # flown: up to 1.8 s (the boat into its goal in the current)
+MAX_MEAN_MM = {"asv": 200.0, "auv": 200.0}  # flown: the ROV 10-40 mm, the boat 20-85 mm
 CASES = [(s, f) for s in ("open", "bop", "turbine", "bop_turbine") for f in ("asv", "auv")]
+
+
+def _stops(plan) -> set[int]:
+    """Waypoints where a vehicle's plan brings it to rest: the last, and each one it then leaves
+    at under 0.1 m/s on average (``logs.arrivals``' slow legs)."""
+    t = np.asarray(plan.waypoint_t_s)
+    out = {len(t) - 1}
+    for v in ("asv", "auv"):
+        speed = np.linalg.norm(np.diff(np.asarray(plan.waypoints[v]), axis=0), axis=1) / np.diff(t)
+        out |= {i for i in range(1, len(t) - 1) if speed[i] < 0.1}
+    return out
 
 
 @pytest.mark.parametrize("scenario, first", CASES)
@@ -35,11 +47,15 @@ def test_plan_flown_in_step_within_20_cm(scenario, first):
     arrivals = truth["arrivals"]
     # Waypoints where a vehicle's plan parks it (a follower waiting at its goal) have no arrival.
     assert arrivals["summary"]["with_both"] >= arrivals["summary"]["both_moving"] - 1, "arrivals at the synchronized waypoints not all seen"
-    worst = max((w for w in arrivals["waypoints"] if "skew_s" in w), key=lambda w: abs(w["skew_s"]))
-    print(f"{scenario}/{first}: worst skew {worst['skew_s']:.2f} s at waypoint {worst['index']}; tether {truth['tether']['ratio_max']:.2f}")
-    # Issue 7 asks 1 s; flown today: mean |skew| 0.25-0.45 s, the worst waypoint 0.9-2.2 s (a
-    # vehicle speeding up from rest, or the boat overshooting a stop in the current).
-    assert arrivals["summary"]["max_abs_skew_s"] <= MAX_SKEW_S, f"waypoint {worst['index']}: arrival skew {worst['skew_s']:.2f} s"
+    stops = _stops(flight.plan)
+    skews = {w["index"]: w["skew_s"] for w in arrivals["waypoints"] if "skew_s" in w}
+    through = max((abs(s) for i, s in skews.items() if i not in stops), default=0.0)
+    at_stops = max((abs(s) for i, s in skews.items() if i in stops), default=0.0)
+    print(f"{scenario}/{first}: worst |skew| {through:.2f} s moving through, {at_stops:.2f} s at stops; tether {truth['tether']['ratio_max']:.2f}")
+    for w in arrivals["waypoints"]:
+        if "skew_s" in w:
+            limit = MAX_STOP_SKEW_S if w["index"] in stops else MAX_SKEW_S
+            assert abs(w["skew_s"]) <= limit, f"waypoint {w['index']}{' (a stop)' if w['index'] in stops else ''}: arrival skew {w['skew_s']:.2f} s"
     for vehicle in ("asv", "auv"):
         stats = truth["deviation"][vehicle]
         print(f"  {vehicle}: mean |dev| N/E/D {stats['mean_abs_mm']} mm, max {stats['max_abs_mm']} mm")

@@ -34,9 +34,10 @@ def test_boat_behind_speeds_up_ahead_backs_off():
     assert ahead.heading_rad == pytest.approx(math.pi / 2, abs=0.01), "reversing keeps the bow on the path's heading"
 
 
-def test_boat_beside_its_path_turns_toward_it_at_most_at_the_intercept_angle():
+def test_boat_beside_its_path_turns_toward_it_no_more_than_the_correction_cap_allows():
     left = BoatGuidance().command(EAST, 1.0, at(0.5, 0.0), 0.1)  # north of an eastward path: turn right (south)
-    assert math.pi / 2 < left.heading_rad <= math.pi / 2 + math.radians(70.0) + 1e-9
+    o = BoatGuidanceOptions()
+    assert math.pi / 2 < left.heading_rad <= math.pi / 2 + math.atan2(o.max_correction_m_s + o.max_integral_m_s, 0.3)
     near = BoatGuidance().command(EAST, 1.0, at(0.05, 0.0), 0.1)
     assert math.pi / 2 < near.heading_rad < left.heading_rad
 
@@ -54,7 +55,20 @@ def test_boat_learns_a_cross_current_and_crabs_into_it():
 def test_boat_at_rest_on_its_point_keeps_its_heading():
     rest = PlanPoint(np.zeros(3), np.zeros(3), 1.0)
     cmd = BoatGuidance().command(rest, 1.0, at(0.0, 0.0), 0.1)
-    assert cmd.speed_m_s == 0.0 and cmd.heading_rad == 1.0
+    assert cmd.speed_m_s == 0.0 and cmd.heading_rad == pytest.approx(math.pi / 2), "the bow stays where it is, not turned to the plan's yaw"
+
+
+def test_boat_a_little_ahead_and_aside_backs_up_with_a_small_turn_rather_than_turning_round():
+    cmd = BoatGuidance().command(EAST, 1.0, at(-0.0625, 0.5), 0.1)  # wanted through the water: 0.11 m/s, mostly back
+    assert abs(cmd.heading_rad - math.pi / 2) < math.radians(30.0) and cmd.speed_m_s < 0.0
+
+
+def test_boat_turns_round_when_the_way_back_through_the_water_is_fast():
+    guidance = BoatGuidance()
+    guidance._current = np.array([0.0, 0.2])  # a following current, learnt earlier
+    cmd = guidance.command(EAST, 1.0, at(0.0, 3.0), 0.1)  # far ahead: 0.3 m/s back through the water
+    assert cmd.heading_rad == pytest.approx(-math.pi / 2, abs=1e-6)
+    assert cmd.speed_m_s < 0.0, "while its bow still points on, it backs (the ground speed along the bow it has)"
 
 
 def test_integral_removes_a_steady_offset():

@@ -3,9 +3,9 @@
 A tank plan on the firmware's own physics (its vectored sub and motorboat) and a paper
 plan (bop) through the JSON bridge on this project's world, each also flown on the built-in
 simulator: both complete, and each vehicle's mean deviation per axis (by SIM_STATE) is within
-2x of the built-in simulator's for the ROV through the bridge, 3x for the boat and on the
-firmware's own (different) hulls (deviations below 50 mm, a fraction of one 10 Hz setpoint
-step at these speeds, count as equal). Real SITL's ROV boots on the surface: the executor's
+2x of the built-in simulator's for the ROV through the bridge, 2.5x for the boat there, 3x on
+the firmware's own (different) hulls (deviations below 50 mm, a fraction of one 10 Hz
+setpoint step at these speeds, count as equal). Real SITL's ROV boots on the surface: the executor's
 approach dives it to the plan's start; its EKF origin comes from SITL's simulated GPS, so
 the ROV is registered by its origin (the other frame path, origin set by this tool, is the
 built-in simulator's).
@@ -62,12 +62,13 @@ def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, s
         got = real.truth["deviation"][vehicle]["mean_abs_mm"]
         ref = reference.truth["deviation"][vehicle]["mean_abs_mm"]
         print(f"{scenario} {physics.value} {vehicle}: real SITL {got} mm, built-in {ref} mm")
-        # Issue 7's goal is 2x. Asserted: 2x for the ROV through the JSON bridge (the same
-        # world); 3x on the firmware's own physics (other hulls: ArduPilot's motorboat and
-        # vectored sub) and for the boat, whose mean deviation varies from run to run by up to
-        # 2.5x on one axis (real ArduRover through the bridge: E 80-250 mm over five runs; the
-        # built-in boat's tank run 40-100 mm). The bridge's own 2x test is tests/sitl/test_ardupilot_fidelity.py.
-        factor = 2.0 if physics is Physics.JSON and vehicle == "auv" else 3.0
+        # Issue 7's goal is 2x. Flown (three runs each): through the JSON bridge (the same world)
+        # the ROV 1.2-1.6x, the boat 1.1-1.8x of the built-in simulator; on the firmware's own
+        # hulls (ArduPilot's motorboat and vectored sub, other models) the boat 1.6x, the ROV
+        # within the 50 mm floor. Asserted: 2x for the ROV through the bridge, 2.5x for the boat
+        # there (its worst axis has come within 10 % of 2x), 3x on the firmware's own physics.
+        # The bridge's own 2x test is tests/sitl/test_ardupilot_fidelity.py.
+        factor = 3.0 if physics is Physics.BUILTIN else 2.0 if vehicle == "auv" else 2.5
         for axis, a, b in zip("NED", got, ref):
             if max(a, b) <= FLOOR_MM:
                 continue
