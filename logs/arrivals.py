@@ -11,9 +11,9 @@ defined below) a vehicle also arrives when it first comes within ``ARRIVED_M`` o
 that pulls up 3 cm short has arrived, not when a current or an integrator has crept it over
 the line seconds later. That instant is carried on by the time its plan itself takes over
 its last ``ARRIVED_M`` (slow as a plan comes to rest), so that a vehicle flying its plan
-exactly arrives at the waypoint's time by either rule. One that stops short of a final waypoint "arrives" at its closest
-approach (the first sample within ``CLOSE_M`` of its closest distance); one still
-closing in when the plan's samples end has not arrived. The first
+exactly arrives at the waypoint's time by either rule. One that stops short of a final
+waypoint "arrives" at its closest approach (the first sample within ``CLOSE_M`` of its
+closest distance); one still closing in when the plan's samples end has not arrived. The first
 waypoint (the start) is not an arrival, nor is one a vehicle's plan reaches slowly: at less
 than ``SLOW_M_S`` on average from the previous waypoint (parked at its goal, or creeping
 while its partner walks on). There an arrival time says little (a few centimetres of

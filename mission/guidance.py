@@ -174,14 +174,4 @@ class BoatGuidance:
             return self._heading  # near enough: no small turns back and forth
         self._heading = chosen
         return self._heading
-        ahead = math.atan2(through_water[1], through_water[0])
-        astern = _wrap(ahead + math.pi)
-        if now is None or size > o.max_astern_m_s:
-            self._astern = False
-        else:
-            turn_ahead, turn_astern = abs(_wrap(ahead - now)), abs(_wrap(astern - now))
-            margin = o.astern_hysteresis_rad
-            self._astern = turn_astern < turn_ahead + margin if self._astern else turn_astern < turn_ahead - margin
-        self._heading = astern if self._astern else ahead
-        return self._heading
 

@@ -1,12 +1,13 @@
 """End to end: plan, fly on the built-in simulator with a 0.2 m/s current, judge by truth.
 
 For each of the paper's four scenarios and both first vehicles: the mission completes, both
-vehicles reach every synchronized waypoint they both move through within ``MAX_SKEW_S`` of each
-other (``MAX_STOP_SKEW_S`` where a plan brings one of them to rest: the goal, or where the
-first waits for the other, a few centimetres there are a second of arrival), the tether never exceeds its length, the mean deviation from the plan per axis is at
-most ``MAX_MEAN_MM`` (the paper's field figures: ASV 246/345/75 mm, AUV 446/827/951 mm) and
-nothing touches anything once arming begins - all by the simulator's own truth. The plan's
-clock keeps the vehicles' speed in hand for the current (``current_reserve_m_s``).
+vehicles reach every synchronized waypoint they both move through within ``MAX_SKEW_S`` of
+each other (``MAX_STOP_SKEW_S`` where a plan brings one of them to rest: the goal, or where
+the first waits for the other; a few centimetres there are a second of arrival), the tether
+never exceeds its length, the mean deviation from the plan per axis is at most
+``MAX_MEAN_MM`` (the paper's field figures: ASV 246/345/75 mm, AUV 446/827/951 mm) and nothing
+touches anything once arming begins - all by the simulator's own truth. The plan's clock
+keeps the vehicles' speed in hand for the current (``current_reserve_m_s``).
 """
 
 import numpy as np
