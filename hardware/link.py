@@ -68,13 +68,15 @@ class LinkOptions:
     # reader itself is taken as stuck and silence counts to now.
     reader_behind_s: float = 0.1
     reader_stuck_s: float = 2.0
+    reader_stall_report_s: float = 0.5  # a pass this late is reported (a "stalled" event)
     subscription_maxlen: int = 512
 
 
 @dataclass(frozen=True)
 class LinkEvent:
     """Something that happened to the link: ``kind`` is connected, lost, restored,
-    reconnected, reboot or foreign_autopilot; ``wall_s`` when."""
+    reconnected, reboot, foreign_autopilot, dropped (the inbound screen's report) or stalled
+    (this process did not read for a while); ``wall_s`` when."""
 
     kind: str
     text: str
@@ -463,7 +465,7 @@ class MavlinkLink:
                         self._next_reconnect_wall_s = now + self.options.reconnect_period_s
                 self._stop.wait(self.options.poll_s * 4)
                 self._housekeeping(self._wall())
-                self._reader_tick_wall_s = self._wall()
+                self._end_pass()
                 continue
             try:
                 data = transport.recv(self.options.poll_s)
@@ -476,7 +478,16 @@ class MavlinkLink:
             if data:
                 self._receive(data, self._wall())
             self._housekeeping(self._wall())
-            self._reader_tick_wall_s = self._wall()
+            self._end_pass()
+
+    def _end_pass(self) -> None:
+        """Note the reader's pass over the socket; one that comes late says this process stalled."""
+        now = self._wall()
+        tick = self._reader_tick_wall_s
+        if tick is not None and now - tick > self.options.reader_stall_report_s:
+            self._emit("stalled", f"{self.name}: this process stalled {now - tick:.1f} s (a busy host?); "
+                       "what the vehicle sent meanwhile is read now, not taken for silence", self._system_id)
+        self._reader_tick_wall_s = now
 
     def _receive(self, data: bytes, wall_s: float) -> None:
         self.stats.bytes_received += len(data)

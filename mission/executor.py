@@ -110,7 +110,7 @@ class MissionExecutor:
         self._obstacles_lock = threading.Lock()
         for vehicle, adapter in adapters.items():
             adapter.on_statustext(lambda text, v=vehicle: self._on_statustext(v, text))
-            adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot", "dropped") else "info", v))
+            adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot", "dropped", "stalled") else "info", v))
         # The setpoint envelope (mission.envelope): every target any code sends is judged on its way to the link.
         self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
             "failsafe", text, "error", v, failsafe="envelope", **data))

@@ -136,7 +136,9 @@ def test_silence_counts_what_the_reader_has_looked_at_until_the_reader_is_stuck(
             release.wait(5.0)
 
     options = LinkOptions(reader_behind_s=0.1, reader_stuck_s=1.0)
+    events = []
     with FakeVehicle(FakeBehaviour(telemetry_hz=50.0)) as fake, MavlinkLink(fake.url, options=options) as link:
+        link.on_event(events.append)
         assert wait_for(lambda: link.connected)
         link.subscribe("ATTITUDE", callback=stall_the_reader_once, maxlen=0)
         assert blocked.wait(3.0)
@@ -148,6 +150,8 @@ def test_silence_counts_what_the_reader_has_looked_at_until_the_reader_is_stuck(
         assert wait_for(lambda: link.silence_wall_s() < 0.1, 3.0)
     assert behind < 0.1, f"{behind:.2f} s of silence while the vehicle kept sending to a stalled reader"
     assert stuck > 1.0, f"a reader stuck 1.4 s reported only {stuck:.2f} s of silence"
+    stalls = [e.text for e in events if e.kind == "stalled"]
+    assert len(stalls) == 1 and "stalled 1." in stalls[0], stalls
 
 
 def test_garbage_and_a_second_autopilot_are_counted_not_fatal():
