@@ -19,7 +19,7 @@ from typing import Any
 
 from coralguide.planfile import VEHICLES
 from logs.align import plan_start_ns
-from logs.arrivals import arrivals
+from logs.arrivals import arrivals, goals
 from logs.clock import PlanClock
 from logs.deviation import PlanCurves, Samples, deviation_stats, estimate_vs_truth, under_plan
 from logs.flown import Grid, TetherSeries, build_grid, flown_table1, tether_series, tether_stats
@@ -82,6 +82,7 @@ def _judge(name: str, tracks: dict[str, Track], clock: PlanClock, curves: dict[i
     samples = {v: under_plan(t, v, clock, curves) for v, t in tracks.items()}
     summary: dict[str, Any] = {"deviation": {v: deviation_stats(s) for v, s in samples.items()}}
     summary["arrivals"] = arrivals(samples, curves)
+    summary["goals"] = goals(samples, curves)
     grid = build_grid(tracks, clock, run.plans)
     series = tether_series(grid, run.plans) if grid is not None else None
     summary["tether"] = tether_stats(grid, series) if grid is not None and series is not None else None

@@ -7,11 +7,15 @@ its samples whose plan time lies from the previous waypoint's time (at most ``WI
 before) to ``WINDOW_S`` after (no limit after the last waypoint). The crossing instant is
 interpolated between the two samples around it, on the mission clock and the plan
 clock. At a waypoint where its plan stops it (the last, or one it then leaves slowly, as
-defined below) a vehicle also arrives when it first comes within ``ARRIVED_M`` of it: one
-that pulls up 3 cm short has arrived, not when a current or an integrator has crept it over
-the line seconds later. That instant is carried on by the time its plan itself takes over
-its last ``ARRIVED_M`` (slow as a plan comes to rest), so that a vehicle flying its plan
-exactly arrives at the waypoint's time by either rule. One that stops short of a final
+defined below) a vehicle also arrives when it first comes within ``ARRIVED_M`` of it. That
+instant is carried on by the time its plan itself takes over its last ``ARRIVED_M``, so that
+a vehicle flying its plan exactly arrives at the waypoint's time by either rule. The radius
+is the tracking budget (0.2 m), not a few centimetres: a plan creeps into its stop, so that
+near the stop a centimetre of tracking error is a second of "arrival", and a boat held 10 cm
+downstream of its goal by the current crosses the plane through it sideways, or never, at
+an instant that says nothing about when it got there. Measured at the radius, where the plan
+still moves, the arrival compares when each vehicle reached its goal's neighbourhood with
+when its plan did. How near each vehicle came to its goal is reported apart (``goals``). One that stops short of a final
 waypoint "arrives" at its closest approach (the first sample within ``CLOSE_M`` of its
 closest distance); one still closing in when the plan's samples end has not arrived. The first
 waypoint (the start) is not an arrival, nor is one a vehicle's plan reaches slowly: at less
@@ -34,9 +38,10 @@ from logs.deviation import MOVING_M_S, PlanCurves, Samples
 
 WINDOW_S = 10.0
 CLOSE_M = 0.02
-ARRIVED_M = 0.05
+ARRIVED_M = 0.2
 SLOW_M_S = 0.1
 _BACK_S = 1.0
+_END_S = 0.5
 
 
 def _direction(curves: PlanCurves, vehicle: str, t_s: float) -> np.ndarray | None:
@@ -146,3 +151,22 @@ def arrivals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict
         summary.update({"mean_skew_s": round(float(skews.mean()), 3), "mean_abs_skew_s": round(float(np.abs(skews).mean()), 3),
                         "max_abs_skew_s": round(abs(worst["skew_s"]), 3), "worst": {"plan_id": worst["plan_id"], "index": worst["index"]}})  # fmt: skip
     return {"summary": summary, "waypoints": rows}
+
+
+def goals(samples: dict[str, Samples], curves: dict[int, PlanCurves]) -> dict[str, dict[str, Any] | None]:
+    """How near each vehicle came to its goal (the last plan's last waypoint), in mm: at its
+    last sample under the plan clock (``end_mm``; ``plan_done``: that sample lies within
+    ``_END_S`` of the plan's end, rather than the flight stopping short of it) and at its
+    closest (``closest_mm``)."""
+    out: dict[str, dict[str, Any] | None] = {}
+    last_plan = max(curves) if curves else None
+    for v, s in samples.items():
+        idx = np.flatnonzero(s.plan_id == last_plan) if last_plan is not None else np.empty(0, int)
+        if idx.size == 0:
+            out[v] = None
+            continue
+        plan = curves[last_plan].plan
+        dist = np.linalg.norm(s.position_ned[idx] - np.asarray(plan.waypoints[v][-1]), axis=1)
+        out[v] = {"end_mm": round(1000.0 * float(dist[-1]), 1), "closest_mm": round(1000.0 * float(dist.min()), 1),
+                  "plan_done": bool(s.plan_time_s[idx[-1]] >= float(plan.waypoint_t_s[-1]) - _END_S)}
+    return out

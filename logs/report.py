@@ -68,6 +68,8 @@ def _arrival_rows(get: Callable[..., list[Any]]) -> list[Row]:
         ("mean skew", get("arrivals", "summary", "mean_skew_s")),
         ("mean |skew|", get("arrivals", "summary", "mean_abs_skew_s")),
         ("max |skew|", get("arrivals", "summary", "max_abs_skew_s")),
+        ("ASV from its goal: at the end / closest [mm]", get("goals", "asv", "end_mm", "closest_mm")),
+        ("AUV from its goal: at the end / closest [mm]", get("goals", "auv", "end_mm", "closest_mm")),
     ]
 
 

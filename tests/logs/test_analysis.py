@@ -4,6 +4,8 @@ integers, so positions are good to ~6 mm)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from run_samples import MISSION0_S, FlightModel, write_run, planned
@@ -135,11 +137,50 @@ def test_a_vehicle_that_pulls_up_just_short_of_where_it_parks_arrives_when_it_ge
     rows = analyze(load_mcap(tmp_path / "run.mcap")).summary["sources"]["truth"]["arrivals"]["waypoints"]
     k = model.park()
     row = next(r for r in rows if r["index"] == k)
-    # within 5 cm of it when its plan was (the plan's own last 5 cm counted on): on time, not 6 s
-    # late (the creep over the line)
+    # within the arrival radius of it when its plan was (the plan's own last stretch counted on):
+    # on time, not 6 s late (the creep over the line)
     assert abs(row["asv_late_s"]) < 0.15, row
     final = rows[-1]  # where both plans come to rest: the AUV, 0.5 s behind its plan all along, is 0.5 s late there too
     assert final["auv_late_s"] == pytest.approx(model.auv_lag_s, abs=0.15), final
+
+
+class _HeldBesideItsGoal(_ParksShortOfItsGoal):
+    """The AUV first in open water: the boat flies its plan exactly, but over its last metre into
+    where its plan parks it (to the end: its goal) a current sets it ``beside_m`` off, 60 degrees
+    off its approach (half that short, the rest across), as one held downstream of its goal."""
+
+    beside_m = 0.1
+
+    def truth(self, vehicle: str, mission_s: np.ndarray) -> np.ndarray:
+        out = FlightModel.truth(self, vehicle, mission_s)
+        if vehicle != "asv":
+            return out
+        points = np.asarray(self.data[0].waypoints["asv"])
+        k = self.park()
+        goal = points[-1]  # the plan creeps the last centimetre from points[k] to it
+        approach = goal - points[k - 1]
+        approach /= np.linalg.norm(approach)
+        off = -math.cos(math.radians(60)) * approach + math.sin(math.radians(60)) * np.array([-approach[1], approach[0], 0.0])
+        to_go = np.linalg.norm((out - goal)[:, :2], axis=1)
+        out += (self.beside_m * np.clip(1.0 - to_go, 0.0, 1.0))[:, None] * off
+        return out
+
+
+def test_a_vehicle_held_beside_its_goal_arrives_when_it_reaches_it_and_its_miss_is_reported(tmp_path) -> None:
+    model = _HeldBesideItsGoal(plan=planned("open", "auv"), asv_cross_m=0.0, asv_heave_m=0.0, auv_lag_s=0.0)
+    points = np.asarray(model.data[0].waypoints["asv"])
+    assert np.allclose(points[model.park():], points[-1], atol=0.05), "the boat parks at its goal"
+    write_run(tmp_path / "run.mcap", model)
+    truth = analyze(load_mcap(tmp_path / "run.mcap")).summary["sources"]["truth"]
+    row = next(r for r in truth["arrivals"]["waypoints"] if r["index"] == model.park())
+    # 10 cm off its goal the boat never comes within 5 cm of it, nor crosses the plane through it
+    # (it used to have no arrival); within the arrival radius it arrives on time, give or take
+    # the corner it cuts to the radius, as its plan still moved there
+    assert abs(row["asv_late_s"]) < 0.4, row
+    assert truth["goals"]["asv"]["end_mm"] == pytest.approx(1000 * model.beside_m, abs=QUANT_MM)
+    assert truth["goals"]["asv"]["closest_mm"] <= truth["goals"]["asv"]["end_mm"]
+    assert truth["goals"]["asv"]["plan_done"]
+    assert truth["goals"]["auv"]["end_mm"] < QUANT_MM, truth["goals"]["auv"]
 
 
 def test_estimate_against_ground_truth(flown) -> None:

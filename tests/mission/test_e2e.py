@@ -1,10 +1,10 @@
 """End to end: plan, fly on the built-in simulator with a 0.2 m/s current, judge by truth.
 
 For each of the paper's four scenarios and both first vehicles: the mission completes, both
-vehicles reach every synchronized waypoint they both move through within ``MAX_SKEW_S`` of
-each other (``MAX_STOP_SKEW_S`` where a plan brings one of them to rest: the goal, or where
-the first waits for the other; a few centimetres there are a second of arrival), the tether
-never exceeds its length, the mean deviation from the plan per axis is at most
+vehicles reach every synchronized waypoint within ``MAX_SKEW_S`` of each other (where a plan
+brings a vehicle to rest, the goal or where the first waits for the other, it arrives within
+``logs.arrivals.ARRIVED_M`` of the waypoint), each ends within ``MAX_GOAL_MM`` of its goal,
+the tether never exceeds its length, the mean deviation from the plan per axis is at most
 ``MAX_MEAN_MM`` (the paper's field figures: ASV 246/345/75 mm, AUV 446/827/951 mm) and nothing
 touches anything once arming begins - all by the simulator's own truth. The plan's clock
 keeps the vehicles' speed in hand for the current (``current_reserve_m_s``).
@@ -19,8 +19,8 @@ from flight_harness import DEFAULT_OPTIONS, fly_scenario
 
 pytestmark = pytest.mark.timeout(300)
 CURRENT_M_S = 0.2  # from the east: across the paper's scenarios, not onto the monopile the boat waits beside
-MAX_SKEW_S = 1.0  # flown: 0.3-0.8 s
-MAX_STOP_SKEW_S = 2.5  # flown: up to 1.8 s (the boat into its goal in the current)
+MAX_SKEW_S = 1.0  # flown: 0.3-0.65 s moving through, 0.04-0.55 s at stops
+MAX_GOAL_MM = 200.0  # the tracking budget; flown: 9-92 mm (the boat held downstream in the current)
 MAX_MEAN_MM = {"asv": 200.0, "auv": 200.0}  # flown: the ROV 10-40 mm, the boat 20-85 mm
 CASES = [(s, f) for s in ("open", "bop", "turbine", "bop_turbine") for f in ("asv", "auv")]
 
@@ -55,10 +55,12 @@ def test_plan_flown_in_step_within_20_cm(scenario, first):
     print(f"{scenario}/{first}: worst |skew| {through:.2f} s moving through, {at_stops:.2f} s at stops; tether {truth['tether']['ratio_max']:.2f}")
     for w in arrivals["waypoints"]:
         if "skew_s" in w:
-            limit = MAX_STOP_SKEW_S if w["index"] in stops else MAX_SKEW_S
-            assert abs(w["skew_s"]) <= limit, f"waypoint {w['index']}{' (a stop)' if w['index'] in stops else ''}: arrival skew {w['skew_s']:.2f} s"
+            assert abs(w["skew_s"]) <= MAX_SKEW_S, f"waypoint {w['index']}{' (a stop)' if w['index'] in stops else ''}: arrival skew {w['skew_s']:.2f} s"
     for vehicle in ("asv", "auv"):
         stats = truth["deviation"][vehicle]
         print(f"  {vehicle}: mean |dev| N/E/D {stats['mean_abs_mm']} mm, max {stats['max_abs_mm']} mm")
         assert stats["samples"] > 100
         assert max(stats["mean_abs_mm"]) <= MAX_MEAN_MM[vehicle], f"{vehicle} mean deviation {stats['mean_abs_mm']} mm"
+        goal = truth["goals"][vehicle]
+        print(f"  {vehicle}: from its goal {goal['end_mm']} mm at the end, {goal['closest_mm']} mm at the closest")
+        assert goal["plan_done"] and goal["end_mm"] <= MAX_GOAL_MM, f"{vehicle} ends {goal['end_mm']} mm from its goal"
