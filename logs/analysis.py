@@ -5,8 +5,9 @@ log has it, and by the executor's own estimate (for a .tlog: the autopilots'
 GLOBAL_POSITION_INT). For each: deviation from the plan per vehicle and axis
 (:mod:`logs.deviation`), arrival skew at the synchronized waypoints
 (:mod:`logs.arrivals`), tether and clearances and the Table I metrics of the flown
-trajectories (:mod:`logs.flown`). Plus the estimate against the ground truth and the
-replans (RFRQ). :func:`analyze` returns the numbers as a JSON-able dict
+trajectories (:mod:`logs.flown`). Plus the estimate against the ground truth, the
+replans (RFRQ) and the simulator's contact reports before arming and in flight
+(:mod:`logs.contacts`). :func:`analyze` returns the numbers as a JSON-able dict
 (``Analysis.summary``) and the series the plots draw.
 """
 
@@ -20,6 +21,7 @@ from typing import Any
 from coralguide.planfile import VEHICLES
 from logs.align import plan_start_ns
 from logs.arrivals import arrivals, goals
+from logs.contacts import contact_reports
 from logs.clock import PlanClock
 from logs.deviation import PlanCurves, Samples, deviation_stats, estimate_vs_truth, under_plan
 from logs.flown import Grid, TetherSeries, build_grid, flown_table1, tether_series, tether_stats
@@ -126,6 +128,7 @@ def analyze(run: RunData, *, plan_start_unix_s: float | None = None) -> Analysis
         "planned_table1": {k: _rounded(first.metrics.get(k)) for k in TABLE1_KEYS},
         "sources": {name: src.summary for name, src in result.sources.items()},
         "estimate_vs_truth": evt or None,
+        "contacts": contact_reports(run),
     }  # fmt: skip
     if not result.sources:
         result.summary["warnings"].append(f"{run.source}: no positions of either vehicle (no SIM_STATE, state stream or GLOBAL_POSITION_INT)")

@@ -128,6 +128,10 @@ def format_report(summary: dict[str, Any]) -> str:
     lines += [""] + _table("Table I (planned, and as flown)", ["planned"] + columns, table1)
     lines += ["", f"Replans (RFRQ): {summary['replans']['RFRQ']}"]
     lines += [f"  at {e['log_time_s']:.3f}: {e['text']}" for e in summary["replans"]["events"]]
+    contacts = summary.get("contacts") or {}
+    if contacts.get("before_arming") or contacts.get("in_flight"):
+        lines += ["", f"Simulator contact reports: {len(contacts['in_flight'])} in flight, {len(contacts['before_arming'])} before arming"]
+        lines += [f"  {phase.replace('_', ' ')} {c['vehicle']}: {c['text']}" for phase in ("in_flight", "before_arming") for c in contacts[phase]]
     return "\n".join(lines)
 
 

@@ -373,16 +373,19 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     summary = sim.summary or {}
     _report(outcome, print)
     tether_ok = True
+    before_arming = 0  # contacts the simulator reported before arming began (drifting while it booted)
     if log_path is not None:
         analysis = _analysis(log_path)
         print(_format(analysis))
         print(f"run log: {log_path} (coralguide analyze {log_path} --plot DIR draws it)")
         ratio = analysis["sources"].get("truth", {}).get("tether", {}).get("ratio_max")
         tether_ok = ratio is not None and ratio <= 1.0
+        before_arming = len((analysis.get("contacts") or {}).get("before_arming") or [])
     else:
-        print("no run log (--no-log): no deviation table")
+        print("no run log (--no-log): no deviation table, every contact counts as the mission's")
     contacts = int(summary.get("collisions", 0) + summary.get("seabed_contacts", 0))
     snags = int(summary.get("tether_snags", 0))
-    print(f"simulator: {summary.get('sim_s', float('nan')):.0f} s simulated, collisions {contacts}, tether snags {snags}")
-    ok = outcome.result.completed and contacts == 0 and snags == 0 and tether_ok
+    print(f"simulator: {summary.get('sim_s', float('nan')):.0f} s simulated, collisions {contacts}, tether snags {snags}"
+          + (f" ({before_arming} of these before arming: not the mission's)" if before_arming else ""))
+    ok = outcome.result.completed and contacts + snags - before_arming == 0 and tether_ok
     return EXIT_OK if ok else EXIT_INCOMPLETE

@@ -9,7 +9,9 @@ a sweep needs: nobody is there to answer a hold, so a hold before the plan's end
 run (outcome ``held``), and every run has a wall-clock bound (outcome ``timeout``).
 
 A run passes when the mission completed, the simulator counted no collision, seabed
-contact or tether snag, and the true tether chord (SIM_STATE) never exceeded its length.
+contact or tether snag from the start of arming on (what it reported before, a vehicle
+drifting in the current while it boots, is its own column), and the true tether chord
+(SIM_STATE) never exceeded its length.
 A failing run keeps its MCAP log; a passing one only with ``keep_logs``.
 """
 
@@ -45,7 +47,7 @@ def fly_run(spec: RunSpec, start_simulator: StartSimulator, out_dir: str | Path,
     except Exception as exc:  # noqa: BLE001 - one broken run must not end the sweep
         row["outcome"], row["reason"] = "error", f"{type(exc).__name__}: {exc}"
         row["traceback"] = traceback.format_exc(limit=6)
-    row["passed"] = _passed(row)
+    row["passed"] = run_passed(row)
     if log_path.exists():
         if row["passed"] and not keep_logs:
             log_path.unlink()
@@ -134,6 +136,7 @@ def _analysed(log_path: Path, row: dict[str, Any]) -> None:
 
     summary = analyze(load_mcap(log_path)).summary
     row["flown_s"] = summary.get("flown_s")
+    row["contacts_before_arming"] = len((summary.get("contacts") or {}).get("before_arming") or [])
     truth = summary.get("sources", {}).get("truth") or {}
     tether = truth.get("tether") or {}
     row["tether_ratio_max"] = tether.get("ratio_max")
@@ -152,10 +155,19 @@ def _analysed(log_path: Path, row: dict[str, Any]) -> None:
     row["arrivals_both_moving"] = arrivals.get("both_moving")
 
 
-def _passed(row: dict[str, Any]) -> bool:
+def contacts_in_flight(row: dict[str, Any]) -> int | None:
+    """The simulator's contacts from the start of arming on: its counts less what it reported
+    before (a report the log lost counts as in flight); None when it gave no counts."""
+    counts = [row.get(k) for k in ("collisions", "seabed_contacts", "tether_snags")]
+    if any(c is None for c in counts):
+        return None
+    return sum(counts) - (row.get("contacts_before_arming") or 0)
+
+
+def run_passed(row: dict[str, Any]) -> bool:
+    """The run completed, nothing touched anything from arming on, the tether stayed within its length."""
     ratio = row.get("tether_ratio_max")
-    return (row["outcome"] == "completed" and row.get("collisions") == 0 and row.get("seabed_contacts") == 0
-            and row.get("tether_snags") == 0 and ratio is not None and ratio <= 1.0)
+    return row["outcome"] == "completed" and contacts_in_flight(row) == 0 and ratio is not None and ratio <= 1.0
 
 
 class _Watchdog:

@@ -11,6 +11,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mission.sweep.flight import contacts_in_flight
+
 PERCENTILES = (50, 90, 95, 99, 100)
 VEHICLES, AXES = ("asv", "auv"), ("n", "e", "d")
 
@@ -40,6 +42,9 @@ def failure_kinds(row: dict[str, Any]) -> list[str]:
         kinds.append(f"{contacts} collision(s)")
     if row.get("tether_snags"):
         kinds.append(f"{row['tether_snags']} tether snag(s)")
+    before = row.get("contacts_before_arming") or 0
+    if before:
+        kinds.append(f"{contacts_in_flight(row)} contact(s) in flight, {before} before arming")
     ratio = row.get("tether_ratio_max")
     if ratio is not None and ratio > 1.0:
         kinds.append(f"tether at {ratio:.3f} of its length")
@@ -75,6 +80,10 @@ def summarise(rows: Sequence[dict[str, Any]], *, worst: int = 5) -> dict[str, An
         "collisions": {"total": int(sum(contacts)), "runs": sum(1 for c in contacts if c),
                        "obstacle": int(sum(r.get("collisions") or 0 for r in rows)),
                        "seabed": int(sum(r.get("seabed_contacts") or 0 for r in rows))},
+        "contacts": {"in_flight": int(sum(contacts_in_flight(r) or 0 for r in rows)),
+                     "in_flight_runs": sum(1 for r in rows if contacts_in_flight(r)),
+                     "before_arming": int(sum(r.get("contacts_before_arming") or 0 for r in rows)),
+                     "before_arming_runs": sum(1 for r in rows if r.get("contacts_before_arming"))},
         "tether": {"violations": sum(1 for x in ratios if x is not None and x > 1.0),
                    "snags": int(sum(r.get("tether_snags") or 0 for r in rows)),
                    "ratio_max": percentiles(ratios)},
@@ -109,6 +118,8 @@ def format_summary(summary: dict[str, Any]) -> str:
              f"collisions: {s['collisions']['total']} in {s['collisions']['runs']} runs (obstacle {s['collisions']['obstacle']}, "
              f"seabed {s['collisions']['seabed']}); tether over its length: {s['tether']['violations']} runs; "
              f"tether snags: {s['tether']['snags']}",
+             f"of all these contacts: {s['contacts']['in_flight']} in flight (from arming on) in {s['contacts']['in_flight_runs']} runs, "
+             f"{s['contacts']['before_arming']} before arming (drifting while booting) in {s['contacts']['before_arming_runs']} runs",
              f"replans: {s['replans']['total']} in {s['replans']['runs']} runs (at most {s['replans']['max']} in one)"]
     if s["pilot_input_lost"]:
         lines.append(f"the ROV's pilot-input failsafe fired in {s['pilot_input_lost']} runs: no MANUAL_CONTROL for 3 simulated "

@@ -8,7 +8,10 @@ each column's type, and a resumed sweep appends to it.
 Units are in the column names: ``_mm`` millimetres, ``_m`` metres, ``_s`` seconds,
 ``_m_s`` metres per second; the current is NED (north, east, down). Deviation columns are
 by the simulator's ground truth, per vehicle and axis: ``asv_mean_abs_n_mm`` is the boat's
-mean absolute north deviation from the plan over the flight. ``pilot_input_lost``: the ROV
+mean absolute north deviation from the plan over the flight. ``collisions``,
+``seabed_contacts`` and ``tether_snags`` are the simulator's counts over the whole run;
+``contacts_before_arming`` how many of them it reported before the executor began arming
+(a vehicle drifting in the current while it boots; ``logs.contacts``). ``pilot_input_lost``: the ROV
 said "Lost manual control" (ArduSub's pilot-input failsafe: the ground station sent no
 MANUAL_CONTROL for 3 vehicle seconds: 3/K wall seconds at speed-up K).
 """
@@ -27,7 +30,7 @@ COLUMN_TYPES: dict[str, type] = dict([
     ("current_n_m_s", _FLOAT), ("current_e_m_s", _FLOAT), ("current_d_m_s", _FLOAT), ("current_speed_m_s", _FLOAT),
     ("current_variation", _STR), ("speedup", _FLOAT),
     ("outcome", _STR), ("passed", _BOOL), ("reason", _STR),
-    ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT),
+    ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT), ("contacts_before_arming", _INT),
     ("tether_ratio_max", _FLOAT), ("tether_slack_min_m", _FLOAT), ("tether_obstacle_min_m", _FLOAT),
     *_DEVIATION, ("asv_max_3d_mm", _FLOAT), ("auv_max_3d_mm", _FLOAT),
     ("skew_max_abs_s", _FLOAT), ("skew_mean_abs_s", _FLOAT), ("arrivals_with_both", _INT), ("arrivals_both_moving", _INT),

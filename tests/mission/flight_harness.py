@@ -28,6 +28,7 @@ from mission.flight import plan_origin
 from mission.preflight import PreflightOptions
 from mission.session import SessionOptions, VehicleSession
 from logs.analysis import analyze
+from logs.contacts import is_contact_report
 from logs.rundata import load_mcap
 from mission.recording import record_run, run_metadata
 from sitl.child import SimulatorChild, SimulatorSpec
@@ -35,7 +36,6 @@ from sitl.child import SimulatorChild, SimulatorSpec
 DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm", unattended_hold_s=20.0)
 # For tests in which the operator resumes a hold themself: nobody aborts for them meanwhile.
 OPERATOR_OPTIONS = replace(DEFAULT_OPTIONS, unattended_hold_s=None)
-CONTACT_WORDS = ("hit obstacle", "touched seabed", "Tether snag", "Tether touching seabed")  # sitl.physics contact texts
 
 
 def planned(scenario: str, first: str | None = None) -> PlanData:
@@ -60,7 +60,7 @@ class Flight:
         the executor began arming, and from then on. A disarmed boat drifts in a current during
         preflight, and may touch an obstacle before the mission has moved anything."""
         armed_at = next((e.log_time_s for e in self.events if e.kind == "state" and e.text.startswith("arming")), math.inf)
-        reports = [e for e in self.events if e.kind == "statustext" and any(w in e.text for w in CONTACT_WORDS)]
+        reports = [e for e in self.events if e.kind == "statustext" and is_contact_report(e.text)]
         return [e.text for e in reports if e.log_time_s < armed_at], [e.text for e in reports if e.log_time_s >= armed_at]
 
     def assert_no_contact_in_flight(self) -> None:

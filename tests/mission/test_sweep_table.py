@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from mission.sweep.spec import SweepOptions, draw_run
-from mission.sweep.flight import base_row
+from mission.sweep.flight import base_row, contacts_in_flight, run_passed
 from mission.sweep.summary import format_summary, summarise, worst_deviation_mm
 from mission.sweep.table import COLUMN_TYPES, COLUMNS, RunTable, read_rows, write_rows
 
@@ -25,8 +25,9 @@ def _row(i: int, rng: np.random.Generator) -> dict:
         for a in "ned":
             row[f"{v}_mean_abs_{a}_mm"] = float(rng.uniform(0, 300))
             row[f"{v}_max_abs_{a}_mm"] = float(rng.uniform(300, 1500))
-    row["passed"] = (row["outcome"] == "completed" and row["collisions"] == 0 and row["seabed_contacts"] == 0
-                     and row["tether_snags"] == 0 and row["tether_ratio_max"] <= 1.0)
+    total = row["collisions"] + row["seabed_contacts"] + row["tether_snags"]
+    row["contacts_before_arming"] = int(rng.integers(total + 1))  # some of them while drifting at boot
+    row["passed"] = row["outcome"] == "completed" and total == row["contacts_before_arming"] and row["tether_ratio_max"] <= 1.0
     return row
 
 
@@ -79,6 +80,11 @@ def test_the_summary_counts_and_percentiles_are_the_rows():
     assert s["collisions"]["runs"] == sum(1 for r in flown if r["collisions"] or r["seabed_contacts"])
     assert s["tether"]["violations"] == sum(1 for r in flown if r["tether_ratio_max"] > 1.0)
     assert s["tether"]["snags"] == sum(r["tether_snags"] for r in flown)
+    in_flight = [r["collisions"] + r["seabed_contacts"] + r["tether_snags"] - r["contacts_before_arming"] for r in flown]
+    assert s["contacts"]["in_flight"] == sum(in_flight) and s["contacts"]["in_flight_runs"] == sum(1 for c in in_flight if c)
+    assert s["contacts"]["before_arming"] == sum(r["contacts_before_arming"] for r in flown)
+    assert s["contacts"]["before_arming_runs"] == sum(1 for r in flown if r["contacts_before_arming"])
+    assert any(r["passed"] and r["contacts_before_arming"] for r in rows), "the rows try a run that touched only before arming"
     assert s["replans"]["total"] == sum(r["replans"] for r in flown)
     for v in ("asv", "auv"):
         for a in "ned":
@@ -99,3 +105,14 @@ def test_the_worst_runs_are_the_failures_then_the_largest_deviations():
     assert all(w["replay"].startswith(f"coralguide demo {w['scenario']} --seed {w['seed']} ") for w in worst)
     text = format_summary(summarise(rows, worst=3))
     assert all(w["replay"] in text for w in worst)
+
+
+def test_a_run_passes_on_what_it_touched_from_arming_on():
+    row = {"outcome": "completed", "collisions": 1, "seabed_contacts": 0, "tether_snags": 1, "tether_ratio_max": 0.9}
+    assert not run_passed({**row, "contacts_before_arming": 0})
+    assert not run_passed({**row, "contacts_before_arming": 1})  # one of the two came in flight
+    assert run_passed({**row, "contacts_before_arming": 2})  # both while drifting at boot
+    assert contacts_in_flight({**row, "contacts_before_arming": 1}) == 1
+    assert not run_passed({**row, "contacts_before_arming": 2, "tether_ratio_max": 1.01})
+    assert not run_passed({**row, "contacts_before_arming": 2, "outcome": "held"})
+    assert not run_passed({**row, "collisions": None, "contacts_before_arming": 0})  # no counts: not a pass

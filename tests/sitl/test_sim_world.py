@@ -12,6 +12,7 @@ from coralguide.scenario import load_scenario
 from sitl.interface import ControlKind as K
 from sitl.interface import Demand, SensorFrame, SimVehicle, TetherStatus, Truth
 from sitl.world import PHYSICS_RATE_HZ, SimWorld
+from logs.contacts import is_contact_report
 
 
 def _drive(w: SimWorld, seconds: float) -> list[tuple]:
@@ -103,6 +104,8 @@ def test_events_are_drained_once_and_kept_in_the_counters() -> None:
     assert w.counters.events[-len(events):] == events
     for e in events:
         assert e.vehicle in ("asv", "auv", "tether") and len(e.text) <= 50 and 0.0 < e.time_s <= w.time_s
+        # the run log's analysis tells contacts apart by these texts (logs.contacts)
+        assert is_contact_report(e.text) == (e.kind in ("collision", "seabed", "tether_snag", "tether_seabed")), e
     assert [e.time_s for e in events] == sorted(e.time_s for e in events)
 
 

@@ -11,6 +11,7 @@ from sitl.interface import ControlKind as K
 from sitl.interface import Demand
 from sitl.physics.tether import TetherParams
 from sitl.world import SimWorld
+from logs.contacts import is_contact_report
 
 
 def test_slack_tether_hangs_as_a_catenary_and_pulls_nothing() -> None:
@@ -62,6 +63,7 @@ def test_tether_snag_on_an_obstacle_is_detected_counted_and_reported() -> None:
     assert s.snagged and s.min_clearance_m < 0.0
     events = [e for e in w.drain_events() if e.kind == "tether_snag"]
     assert len(events) == 1 and events[0].vehicle == "tether" and len(events[0].text) <= 50
+    assert is_contact_report(events[0].text)  # what logs.contacts counts
     assert w.counters.tether_snags == 1
     # Reported points are pushed out of the obstacle.
     assert float(w.scenario.world.obstacle_distance(s.points_ned[1:-1]).min()) > -1e-3
@@ -75,5 +77,6 @@ def test_tether_lying_on_the_seabed_is_reported_once() -> None:
     s = w.tether_status()
     assert s.points_ned[:, 2].max() == pytest.approx(4.0)  # resting on, not through, the bed
     assert s.min_clearance_m == pytest.approx(0.0, abs=1e-9)
-    assert [e.kind for e in w.drain_events()].count("tether_seabed") == 1
+    events = [e for e in w.drain_events() if e.kind == "tether_seabed"]
+    assert len(events) == 1 and is_contact_report(events[0].text)
     assert w.counters.seabed_contacts == 1
