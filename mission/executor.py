@@ -33,13 +33,14 @@ from mission.approach import ApproachError, ApproachTrack, into_bounds, settled
 from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
-from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
+from mission.failsafe_watch import FailsafeWatch
+from mission.failsafes import Action, FailsafeMonitor, Trigger
 from mission.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
 from mission.plan_track import PlanPoint, PlanTrack, lag_s
 from mission.mission_clock import MissionClock
 from mission.executor_options import ExecutorOptions, MissionResult
 from mission.preflight import Preflight, PreflightItem, PreflightReport
-from mission.replan import replan, yaw_or
+from mission.replan import replanned_track, strayed_from_plan, yaw_or
 from mission.snapshot import vehicle_snapshot
 from mission.sync import ClockGovernor, plan_rate_for_current
 from mission.tether_monitor import TetherMonitor
@@ -99,9 +100,6 @@ class MissionExecutor:
         self.control = VehicleControl(adapters, self._event, options.failsafes, wall_clock)
         self._expect = self.control.expect
         self._last_snapshot_v = -1e9
-        self._last_shape_v = -1e9
-        self._last_tether: TetherSnapshot | None = None
-        self._triggered: list[str] = []
         self.preflight_report: PreflightReport | None = None
         self.preflight_parameters: dict[str, dict[str, float]] = {}
         self.result: MissionResult | None = None
@@ -114,6 +112,7 @@ class MissionExecutor:
         # The setpoint envelope (mission.envelope): every target any code sends is judged on its way to the link.
         self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
             "failsafe", text, "error", v, failsafe="envelope", **data))
+        self.watch = FailsafeWatch(adapters, self.failsafes, self.envelope, self.estimates, self._expect, self._event)
 
     # ------------------------------------------------------------------ operator commands (any thread)
 
@@ -204,12 +203,12 @@ class MissionExecutor:
             log.exception("executor failed")
             self._safe_hold(f"internal error: {exc}")
             self._set_state(MissionState.FAILED, f"internal error: {exc}")
-            self.result = MissionResult(MissionState.FAILED, f"internal error: {exc}", self.preflight_report, self.replans, self._t_plan, self._triggered)
+            self.result = MissionResult(MissionState.FAILED, f"internal error: {exc}", self.preflight_report, self.replans, self._t_plan, list(self.watch.triggered))
         return self.result
 
     def _finish(self, state: MissionState, reason: str) -> MissionResult:
         self._set_state(state, reason)
-        return MissionResult(state, reason, self.preflight_report, self.replans, self._t_plan, list(self._triggered))
+        return MissionResult(state, reason, self.preflight_report, self.replans, self._t_plan, list(self.watch.triggered))
 
     def _run(self) -> MissionResult:
         self._set_state(MissionState.PREFLIGHT, "checking both vehicles")
@@ -383,10 +382,7 @@ class MissionExecutor:
             last_v = now_v
             states, estimates = self._estimates()
             tether = self._tether(estimates)
-            trigger = self._check_failsafes(states, estimates, tether, now_v, approach=approach)
-            if trigger is None and (trigger := self.envelope.trigger()) is not None:  # targets refused for too long (mission.envelope)
-                self._triggered.append(trigger.text)
-                self._event("failsafe", f"{trigger.text}: {trigger.action.value}", "critical", trigger.vehicle, failsafe="envelope", action=trigger.action.value)
+            trigger = self.watch.check(states, estimates, tether, now_v, approach=approach)
             if trigger is not None:
                 return self._on_failsafe(trigger)
             command = self._next_command()
@@ -425,7 +421,7 @@ class MissionExecutor:
                 self._send(v, points[v], rate, estimates[v], dt, boat_lead)
             if not approach:
                 self._t_plan = t
-                strayed = self._strayed(points, estimates)
+                strayed = strayed_from_plan(points, estimates, o.replan_deviation_m)
                 if strayed is not None:
                     strayed_since = strayed_since if strayed_since is not None else now_v
                     if now_v - strayed_since >= o.replan_after_s and self.replans < o.max_replans:
@@ -464,61 +460,12 @@ class MissionExecutor:
             return None
 
     def _tether(self, estimates: dict) -> TetherSnapshot | None:
-        """The tether now: its chord every cycle, its catenary and clearance at the snapshot rate."""
+        """The tether now: its chord every cycle, its catenary and clearance at 5 Hz of vehicle time."""
         if estimates["asv"] is None or estimates["auv"] is None:
             return None
-        now = self._vehicle_now()
-        shape = now is None or now - self._last_shape_v >= 0.2  # 5 Hz of vehicle time
-        if shape and now is not None:
-            self._last_shape_v = now
-        tether = self.tether.evaluate(estimates["asv"].position_ned, estimates["auv"].position_ned, shape=shape)
-        if shape:
-            self._last_tether = tether
-        elif self._last_tether is not None:  # keep the last shape beside the fresh chord
-            tether = replace(tether, points_ned=self._last_tether.points_ned, clearance_m=self._last_tether.clearance_m)
-        return tether
+        return self.tether.watch(estimates["asv"].position_ned, estimates["auv"].position_ned, self._vehicle_now())
 
-    def _strayed(self, points: dict[str, PlanPoint], estimates: dict) -> str | None:
-        limit = self.options.replan_deviation_m
-        if limit is None:
-            return None
-        for v in VEHICLES:
-            e = estimates[v]
-            if e is not None and e.position_ned is not None:
-                distance = float(np.linalg.norm(np.asarray(e.position_ned) - points[v].position_ned))
-                if distance > limit:
-                    return f"{v} {distance:.1f} m from its plan"
-        return None
-
-    # ------------------------------------------------------------------ failsafes and holds
-
-    def _check_failsafes(self, states, estimates, tether, now_v: float, *, approach: bool = False, holding: bool = False) -> Trigger | None:
-        """The failsafes that just fired, each an event; the first that acts (None while holding:
-        they are reported, the vehicles already hold). On the approach the geofence and the tether
-        are not judged: the vehicles are on their way back from wherever they drifted, on legs
-        already checked clear."""
-        watches = {}
-        for v in VEHICLES:
-            link = self.adapters[v].link
-            watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self._expect[v]["guided"] and not holding,
-                                      self._expect[v]["armed"], link.silence_wall_s(), self.estimates.divergence(v))
-        first_acting = None
-        for trigger in self.failsafes.check(watches, tether, now_v):
-            if approach and trigger.kind in ("geofence", "tether"):
-                continue
-            self._triggered.append(trigger.text)
-            if holding:
-                self._event("failsafe", f"{trigger.text} (while holding)", "warning", trigger.vehicle, failsafe=trigger.kind)
-                if trigger.kind == "disarmed":  # its own failsafe disarmed it: resuming will ask to re-arm
-                    self._expect[trigger.vehicle]["armed"] = False
-                continue
-            self._event("failsafe", f"{trigger.text}: {trigger.action.value}", "warning" if trigger.action is Action.WARN else "critical",
-                        trigger.vehicle, failsafe=trigger.kind, action=trigger.action.value)
-            if trigger.action is not Action.WARN and first_acting is None:
-                first_acting = trigger
-        for kind, vehicle in self.failsafes.cleared:
-            self._event("failsafe", f"{kind} failsafe cleared" + (f" on {vehicle}" if vehicle else ""), "info", vehicle, failsafe=kind, cleared=True)
-        return first_acting
+    # ------------------------------------------------------------------ holds
 
     def _on_failsafe(self, trigger: Trigger) -> _Outcome:
         if trigger.action is Action.ABORT:
@@ -550,7 +497,7 @@ class MissionExecutor:
             states, estimates = self._estimates()
             tether = self._tether(estimates)
             if now is not None:
-                self._check_failsafes(states, estimates, tether, now, holding=True)
+                self.watch.check(states, estimates, tether, now, holding=True)
             self._publish_snapshot(estimates=estimates, states=states, tether=tether, rate=0.0)
             self._sleep(self.options.hold_poll_s)
 
@@ -574,23 +521,13 @@ class MissionExecutor:
 
     def _replan_to(self, why: str, *, goals: dict[str, np.ndarray] | None = None, extra_obstacles: list | None = None) -> bool:
         _, estimates = self._estimates()
-        if any(estimates[v] is None for v in VEHICLES):
+        track = replanned_track(self._track, estimates, why, self._event, goals=goals, extra_obstacles=extra_obstacles or ())
+        if track is None:
             return False
-        starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in VEHICLES}
-        yaws = {v: yaw_or(estimates[v].yaw_rad, self._track.start_yaw(v)) for v in VEHICLES}
-        plan_id = self._track.plan_id + 1
-        self._event("info", f"replanning ({why})", "warning", plan_id=plan_id)  # "replan" events count the replans (RFRQ)
-        try:
-            data = replan(self._track.plan, starts, yaws, goals=goals, extra_obstacles=extra_obstacles or (), plan_id=plan_id)
-        except Exception as exc:  # noqa: BLE001 - the planner's error is reported, the mission holds
-            self._event("info", f"replan failed: {exc}", "error", plan_id=plan_id)
-            return False
-        self._track = PlanTrack(data, plan_id)
-        self.tether = TetherMonitor(data, self.options.tether)
+        self._track = track
+        self.tether = TetherMonitor(track.plan, self.options.tether)
         self._t_plan = 0.0
         self.replans += 1
-        self._event("replan", f"plan {plan_id} ({why}): {self._track.duration_s:.1f} s, {self._track.waypoint_count} waypoints", "info",
-                    plan_id=plan_id, plan=data.raw)
         return True
 
     def _maybe_replan_on_resume(self) -> None:

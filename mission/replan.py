@@ -11,7 +11,7 @@ to the world first. Starts are nudged inside the bounds; the boat's is put on th
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -20,6 +20,7 @@ from coralguide.planfile import PlanData, parse_plan
 from coralguide.planner import PlannerOptions, plan
 from coralguide.scenario import Origin, Scenario, TetherSpec, VehicleTask
 from coralguide.world import World
+from mission.plan_track import PlanTrack
 
 _DEFAULT_RESOLUTION_M = 0.5
 _DEFAULT_TETHER_CLEARANCE_M = 0.1
@@ -86,3 +87,37 @@ def replan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_rad: dict[st
 
 def yaw_or(value: float | None, fallback: float) -> float:
     return fallback if value is None or not math.isfinite(value) else float(value)
+
+
+def replanned_track(track: PlanTrack, estimates: dict, why: str, report: Callable[..., None], *,
+                    goals: dict[str, np.ndarray] | None = None, extra_obstacles: Iterable[Obstacle] = ()) -> PlanTrack | None:
+    """The next plan (``track``'s id + 1) from the vehicles' ``estimates``, reported as events
+    (``report(kind, text, level, **data)``: a ``replan`` event counts it, RFRQ); None when a
+    vehicle has no estimate or the planner finds no plan (reported, the mission holds)."""
+    if any(estimates[v] is None for v in ("asv", "auv")):
+        return None
+    starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in ("asv", "auv")}
+    yaws = {v: yaw_or(estimates[v].yaw_rad, track.start_yaw(v)) for v in ("asv", "auv")}
+    plan_id = track.plan_id + 1
+    report("info", f"replanning ({why})", "warning", plan_id=plan_id)
+    try:
+        data = replan(track.plan, starts, yaws, goals=goals, extra_obstacles=extra_obstacles, plan_id=plan_id)
+    except Exception as exc:  # noqa: BLE001 - the planner's error is reported, the mission holds
+        report("info", f"replan failed: {exc}", "error", plan_id=plan_id)
+        return None
+    new = PlanTrack(data, plan_id)
+    report("replan", f"plan {plan_id} ({why}): {new.duration_s:.1f} s, {new.waypoint_count} waypoints", "info", plan_id=plan_id, plan=data.raw)
+    return new
+
+
+def strayed_from_plan(points: dict, estimates: dict, limit_m: float | None) -> str | None:
+    """Which vehicle is more than ``limit_m`` from its plan point, in words (None: neither, or no limit)."""
+    if limit_m is None:
+        return None
+    for v in ("asv", "auv"):
+        e = estimates[v]
+        if e is not None and e.position_ned is not None:
+            distance = float(np.linalg.norm(np.asarray(e.position_ned) - points[v].position_ned))
+            if distance > limit_m:
+                return f"{v} {distance:.1f} m from its plan"
+    return None

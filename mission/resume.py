@@ -173,7 +173,7 @@ def reattach(point: ResumePoint, *, timeout_s: float = 30.0, say: Callable[[str]
             raise ResumeError(point.source, "auv", f"the ROV rebooted since the log ended (its clock is at {now['auv']:.0f} s, the log "
                               f"saw {logged['auv']:.0f} s): its dead-reckoned frame is gone; run a plan afresh with --auv-registration")
         if "asv" in logged and now["asv"] is not None and now["asv"] < logged["asv"] - 1.0:
-            say(f"the boat rebooted since the log ended; its GPS places it again")
+            say("the boat rebooted since the log ended; its GPS places it again")
         if point.rov_frame is None:
             raise ResumeError(point.source, "/mavlink/auv/rx/LOCAL_POSITION_NED", "the log has no ROV position to re-register it by")
         rov.set_frame_map(point.rov_frame)

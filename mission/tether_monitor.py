@@ -9,7 +9,7 @@ plan's world how clear of obstacles and the seabed it is. Levels: ``ok``; ``near
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -36,6 +36,8 @@ class TetherMonitor:
             clearance_m=0.0, n_points=n_points or int(plan.lumped_points), max_chord_ratio=1.0,
         )
         self._world = plan.world
+        self._last_shape: TetherSnapshot | None = None
+        self._last_shape_s = -1e9
 
     def evaluate(self, asv_ned: np.ndarray, auv_ned: np.ndarray, *, shape: bool = True) -> TetherSnapshot:
         """The tether between the two positions. ``shape=False`` gives the chord only (cheap:
@@ -59,3 +61,16 @@ class TetherMonitor:
         else:
             level = "ok"
         return TetherSnapshot(distance, self.length_m, ratio, self.length_m - distance, clearance, points, level)
+
+    def watch(self, asv_ned: np.ndarray, auv_ned: np.ndarray, now_s: float | None, shape_period_s: float = 0.2) -> TetherSnapshot:
+        """The tether every cycle: its chord afresh, its catenary and clearance at most every
+        ``shape_period_s`` of vehicle time ``now_s`` (the last shape beside the chord meanwhile)."""
+        shape = now_s is None or now_s - self._last_shape_s >= shape_period_s
+        if shape and now_s is not None:
+            self._last_shape_s = now_s
+        tether = self.evaluate(asv_ned, auv_ned, shape=shape)
+        if shape:
+            self._last_shape = tether
+        elif self._last_shape is not None:
+            tether = replace(tether, points_ned=self._last_shape.points_ned, clearance_m=self._last_shape.clearance_m)
+        return tether

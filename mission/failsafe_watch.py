@@ -1,0 +1,70 @@
+"""The executor's failsafe round, every cycle: what fired, reported, and the first that acts.
+
+``FailsafeWatch.check`` puts together what ``mission.failsafes.FailsafeMonitor`` judges for
+each vehicle (its state and estimate, how long its link has been silent, whether it should be
+in GUIDED and armed, how far its autopilot's estimate diverges from the independent filter),
+reports every failsafe that has just fired or cleared as a ``failsafe`` event, and adds the
+setpoint envelope's own trigger (``mission.envelope``: targets refused for too long). While
+the vehicles already hold, failsafes are reported and none acts.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Mapping
+
+from hardware.vehicle import VehicleAdapter
+from mission.envelope import EnvelopeGuards
+from mission.estimation import VehicleEstimates
+from mission.events import TetherSnapshot
+from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
+
+VEHICLES = ("asv", "auv")
+# event(kind, text, level, vehicle, **data): the executor's event publisher
+Report = Callable[..., None]
+
+
+class FailsafeWatch:
+    """Runs the failsafe round for the executor; ``triggered`` lists every trigger's text."""
+
+    def __init__(self, adapters: Mapping[str, VehicleAdapter], monitor: FailsafeMonitor, envelope: EnvelopeGuards,
+                 estimates: VehicleEstimates, expect: dict[str, dict[str, bool]], report: Report) -> None:
+        self.adapters = adapters
+        self.monitor = monitor
+        self.envelope = envelope
+        self.estimates = estimates
+        self.expect = expect  # per vehicle: should it be in GUIDED, armed (VehicleControl keeps it)
+        self._report = report
+        self.triggered: list[str] = []
+
+    def check(self, states, estimates, tether: TetherSnapshot | None, now_v: float, *, approach: bool = False,
+              holding: bool = False) -> Trigger | None:
+        """The failsafes that just fired, each an event; the first that acts (None while holding:
+        they are reported, the vehicles already hold). On the approach the geofence and the tether
+        are not judged: the vehicles are on their way back from wherever they drifted, on legs
+        already checked clear."""
+        watches = {}
+        for v in VEHICLES:
+            link = self.adapters[v].link
+            watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self.expect[v]["guided"] and not holding,
+                                      self.expect[v]["armed"], link.silence_wall_s(), self.estimates.divergence(v))
+        first_acting = None
+        for trigger in self.monitor.check(watches, tether, now_v):
+            if approach and trigger.kind in ("geofence", "tether"):
+                continue
+            self.triggered.append(trigger.text)
+            if holding:
+                self._report("failsafe", f"{trigger.text} (while holding)", "warning", trigger.vehicle, failsafe=trigger.kind)
+                if trigger.kind == "disarmed":  # its own failsafe disarmed it: resuming will ask to re-arm
+                    self.expect[trigger.vehicle]["armed"] = False
+                continue
+            self._report("failsafe", f"{trigger.text}: {trigger.action.value}", "warning" if trigger.action is Action.WARN else "critical",
+                         trigger.vehicle, failsafe=trigger.kind, action=trigger.action.value)
+            if trigger.action is not Action.WARN and first_acting is None:
+                first_acting = trigger
+        for kind, vehicle in self.monitor.cleared:
+            self._report("failsafe", f"{kind} failsafe cleared" + (f" on {vehicle}" if vehicle else ""), "info", vehicle, failsafe=kind, cleared=True)
+        if first_acting is None and not holding and (first_acting := self.envelope.trigger()) is not None:
+            self.triggered.append(first_acting.text)
+            self._report("failsafe", f"{first_acting.text}: {first_acting.action.value}", "critical", first_acting.vehicle,
+                         failsafe="envelope", action=first_acting.action.value)
+        return first_acting
