@@ -7,8 +7,10 @@ position at the plan time the mission (re)starts from, with a trapezoidal speed 
 at a fraction of its limits, both legs starting together. ``ApproachTrack`` offers the same
 ``at(vehicle, t)`` as ``PlanTrack``, so the executor streams it the same way.
 
-A leg that would pass through an obstacle or the seabed is refused (``ApproachError``):
-the operator moves the vehicle, or the executor replans from where it is.
+A leg that would pass through an obstacle or the seabed is refused (``ApproachError``), and
+so is a pair of legs that would drag the tether across an obstacle on the way (its catenary,
+``coralguide.tether``, sampled along the legs): the operator moves the vehicles, or the
+executor replans from where they are, the planning core minding the tether as it always does.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coralguide.constraints import TetherConstraint
 from coralguide.planfile import PlanData
 from coralguide.world import Bounds
 from mission.events import Kinematics
@@ -86,6 +89,8 @@ class ApproachTrack:
             if check_clear:
                 self._check(plan, vehicle, leg)
             self._legs[vehicle] = leg
+        if check_clear and set(self._legs) == {"asv", "auv"}:
+            self._check_tether(plan)
 
     @staticmethod
     def _check(plan: PlanData, vehicle: str, leg: _Leg) -> None:
@@ -101,6 +106,27 @@ class ApproachTrack:
             where = np.round(points[bad[0]], 2).tolist()
             raise ApproachError(f"{vehicle}: the straight way to the plan passes within {max(0.0, float(clearance[bad[0]])):.2f} m "
                                 f"of an obstacle or the seabed at {where}; move the vehicle clear or replan from where it is")
+
+    def _check_tether(self, plan: PlanData, *, step_s: float = 0.25, margin_m: float = 0.05) -> None:
+        """Refuse legs along which the tether would come within ``margin_m`` of an obstacle,
+        unless it already hangs that close where the vehicles are (the legs cannot help that)."""
+        if self.duration_s <= 0.0:
+            return
+        times = np.linspace(0.0, self.duration_s, max(3, int(self.duration_s / step_s) + 1))
+        asv = np.array([self.at("asv", t).position_ned for t in times])
+        auv = np.array([self.at("auv", t).position_ned for t in times])
+        tether = TetherConstraint(plan.world, plan.tether_length_m, tuple(plan.asv_attach_ned), tuple(plan.auv_attach_ned),
+                                  clearance_m=0.0, n_points=int(plan.lumped_points), max_chord_ratio=1.0)
+        inner = tether.shapes(asv, auv).points[:, 1:-1]
+        clearance = plan.world.obstacle_distance(inner).min(axis=-1)
+        if clearance[0] < margin_m:
+            return
+        bad = np.flatnonzero(clearance < margin_m)
+        if len(bad):
+            k = int(bad[0])
+            where = np.round(inner[k][int(np.argmin(plan.world.obstacle_distance(inner[k])))], 2).tolist()
+            raise ApproachError(f"the tether would catch on an obstacle at {where}, {times[k]:.1f} s into the straight legs to the plan; "
+                                "move the vehicles or replan from where they are")
 
     @property
     def duration_s(self) -> float:

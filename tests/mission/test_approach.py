@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from coralguide.constraints import TetherConstraint
 from mission.approach import ApproachError, ApproachTrack
 from mission_samples import planned
 
@@ -29,4 +30,20 @@ def test_a_leg_through_the_bop_is_refused():
     here = {"asv": PLAN.position["asv"][0], "auv": np.array([-4.0, 0.0, 8.0])}
     there = {"asv": PLAN.position["asv"][0], "auv": np.array([4.0, 0.0, 8.0])}
     with pytest.raises(ApproachError, match="auv: the straight way"):
+        ApproachTrack(PLAN, here, there, {"asv": 0.0, "auv": 0.0})
+
+
+def test_legs_that_would_drag_the_tether_across_the_bop_are_refused():
+    """Each leg is clear of the BOP and the tether hangs clear at both ends, but on the way the
+    boat crosses over the BOP while the ROV passes beside it: the cable would catch on its top."""
+    here = {"auv": np.array([2.5, 0.4, 4.3]), "asv": np.array([3.5, -2.4, 0.0])}
+    there = {"auv": np.array([-0.5, -3.7, 4.8]), "asv": np.array([-3.6, -2.9, 0.0])}
+    tether = TetherConstraint(PLAN.world, PLAN.tether_length_m, tuple(PLAN.asv_attach_ned), tuple(PLAN.auv_attach_ned),
+                              clearance_m=0.0, n_points=int(PLAN.lumped_points), max_chord_ratio=1.0)
+    ends = tether.shapes(np.array([here["asv"], there["asv"]]), np.array([here["auv"], there["auv"]])).points[:, 1:-1]
+    assert PLAN.world.obstacle_distance(ends).min() > 0.1, "the tether hangs clear where the legs start and end"
+    ApproachTrack(PLAN, here, there, {"asv": 0.0, "auv": 0.0}, check_clear=False)  # each leg on its own is flyable
+    for v in ("asv", "auv"):
+        ApproachTrack(PLAN, {v: here[v]}, {v: there[v]}, {v: 0.0})
+    with pytest.raises(ApproachError, match=r"the tether would catch on an obstacle at \[1.2"):
         ApproachTrack(PLAN, here, there, {"asv": 0.0, "auv": 0.0})
