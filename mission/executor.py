@@ -5,7 +5,7 @@ preflight (``mission.preflight``) and the operator's confirmation; arming (GUIDE
 arm, every ACK matched); the approach to the plan's start (``mission.approach``); the plan
 itself, streamed as setpoints at ``rate_hz`` of **vehicle** time (``mission.guidance``),
 with the plan clock slowed for both when one lags and stopped when the tether nears its
-length (``mission.sync``); failsafes watched every cycle (``mission.failsafes``); replans
+length (``mission.sync``); failsafes watched every cycle (``mission.failsafe_watch``); replans
 when a vehicle strays too far (``mission.replan``). It ends done, aborted or failed, and
 always with both vehicles in a safe state.
 
