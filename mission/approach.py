@@ -100,8 +100,10 @@ class ApproachTrack:
             points[:, 2] = 0.0
         limits = plan.limits[vehicle]
         clearance = plan.world.clearance(points)
-        need = limits.radius_m
-        bad = np.flatnonzero(clearance < need)
+        # The plan's own margin (body radius plus clearance, as the planner keeps): a leg flown in
+        # a current is set off it. A vehicle that drifted closer than that may leave, not get closer.
+        need = min(limits.radius_m + limits.clearance_m, max(float(clearance[0]), limits.radius_m))
+        bad = np.flatnonzero(clearance < need - 1e-9)
         if len(bad):
             where = np.round(points[bad[0]], 2).tolist()
             raise ApproachError(f"{vehicle}: the straight way to the plan passes within {max(0.0, float(clearance[bad[0]])):.2f} m "

@@ -47,3 +47,17 @@ def test_legs_that_would_drag_the_tether_across_the_bop_are_refused():
         ApproachTrack(PLAN, {v: here[v]}, {v: there[v]}, {v: 0.0})
     with pytest.raises(ApproachError, match=r"the tether would catch on an obstacle at \[1.2"):
         ApproachTrack(PLAN, here, there, {"asv": 0.0, "auv": 0.0})
+
+
+def test_a_leg_keeps_the_plans_margin_from_obstacles_but_a_vehicle_inside_it_may_leave():
+    """The ROV (radius 0.35 m, clearance 0.3 m) passing 0.5 m from the BOP's side is refused: a
+    current sets a vehicle off its leg, and the planner keeps 0.65 m. One that drifted to 0.5 m
+    from it may fly away from it."""
+    beside = np.array([-1.7, 0.0, 8.0])  # 0.5 m west of the BOP's west face (north -1.2)
+    along = {"auv": np.array([-1.7, -4.0, 8.0])}, {"auv": np.array([-1.7, 4.0, 8.0])}
+    line = along[0]["auv"] + np.linspace(0.0, 1.0, 81)[:, None] * (along[1]["auv"] - along[0]["auv"])
+    assert PLAN.world.clearance(line).min() == pytest.approx(0.5, abs=0.01)  # clear of the body (0.35 m)
+    with pytest.raises(ApproachError, match=r"auv: the straight way to the plan passes within 0\.\d\d m"):
+        ApproachTrack(PLAN, along[0], along[1], {"auv": 0.0})
+    away = ApproachTrack(PLAN, {"auv": beside}, {"auv": np.array([-4.0, 0.0, 8.0])}, {"auv": 0.0})
+    assert np.allclose(away.at("auv", away.duration_s).position_ned, [-4.0, 0.0, 8.0])
