@@ -15,10 +15,10 @@ near the stop a centimetre of tracking error is a second of "arrival", and a boa
 downstream of its goal by the current crosses the plane through it sideways, or never, at
 an instant that says nothing about when it got there. Measured at the radius, where the plan
 still moves, the arrival compares when each vehicle reached its goal's neighbourhood with
-when its plan did. How near each vehicle came to its goal is reported apart (``goals``). One that stops short of a final
-waypoint "arrives" at its closest approach (the first sample within ``CLOSE_M`` of its
-closest distance); one still closing in when the plan's samples end has not arrived. The first
-waypoint (the start) is not an arrival, nor is one a vehicle's plan reaches slowly: at less
+when its plan did; how near each came to its goal is reported apart (``goals``). One that
+stops short of a final waypoint "arrives" at its closest approach (the first sample within
+``CLOSE_M`` of its closest distance); one still closing in when the plan's samples end has
+not arrived. The first waypoint (the start) is not an arrival, nor is one a vehicle's plan reaches slowly: at less
 than ``SLOW_M_S`` on average from the previous waypoint (parked at its goal, or creeping
 while its partner walks on). There an arrival time says little (a few centimetres of
 tracking error are seconds), so the row says ``{v}_slow`` and has no skew; the summary

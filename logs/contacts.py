@@ -37,7 +37,8 @@ def contact_reports(run: RunData) -> dict[str, list[dict[str, Any]]]:
         if e.get("kind") != "statustext" or not is_contact_report(text):
             continue
         if text.startswith("Tether"):
-            if e["_log_ns"] - tether_seen.get(text, -(10**19)) <= _SAME_S * 1e9:
+            last = tether_seen.get(text)
+            if last is not None and e["_log_ns"] - last <= _SAME_S * 1e9:
                 continue  # the same report over the other vehicle's link
             tether_seen[text] = e["_log_ns"]
         phase = "before_arming" if arming_ns is None or e["_log_ns"] < arming_ns else "in_flight"
