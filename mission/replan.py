@@ -5,7 +5,8 @@ obstacles), the tether, each vehicle's limits and which vehicle leads. ``replan`
 back into a ``coralguide`` scenario whose starts are the vehicles' current estimates and
 whose goals are the plan's goals (or the plan's starts, to return), plans it with the same
 method, and returns the new, verified plan. An obstacle reported during the mission is added
-to the world first. Starts are nudged inside the bounds; the boat's is put on the surface.
+to the world first. Starts are nudged inside the bounds and out of the planner's margin
+around obstacles (a vehicle the current set beside one); the boat's is put on the surface.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from mission.plan_track import PlanTrack
 _DEFAULT_RESOLUTION_M = 0.5
 _DEFAULT_TETHER_CLEARANCE_M = 0.1
 _DEFAULT_TURN_RADIUS_M = 1.0
+_START_EXTRA_M = 0.05  # a new start this far beyond the planner's margin, so its first moves are clear
 
 
 def _inside(world: World, point: np.ndarray, margin_m: float) -> np.ndarray:
@@ -32,6 +34,28 @@ def _inside(world: World, point: np.ndarray, margin_m: float) -> np.ndarray:
     p = np.array(point, dtype=float)
     p[0] = min(max(p[0], b.north_m[0] + margin_m), b.north_m[1] - margin_m)
     p[1] = min(max(p[1], b.east_m[0] + margin_m), b.east_m[1] - margin_m)
+    return p
+
+
+def _clear_of_obstacles(world: World, point: np.ndarray, need_m: float, *, surface: bool, step_m: float = 0.05,
+                        max_m: float = 3.0) -> np.ndarray:
+    """``point`` moved straight away from what is nearest (up the clearance's gradient; level,
+    for the boat) until it is ``need_m`` clear, at most ``max_m``: a vehicle that drifted inside
+    the planner's margin starts its new plan just outside it (the search cannot leave a start
+    inside it), and its approach leg there leads away from the obstacle."""
+    p = np.array(point, dtype=float)
+    moved = 0.0
+    h = 0.02
+    while float(world.clearance(p[None])[0]) < need_m and moved < max_m:
+        axes = np.eye(3)[:2] if surface else np.eye(3)
+        grad = np.zeros(3)
+        for axis in axes:
+            grad += axis * float(world.clearance((p + h * axis)[None])[0] - world.clearance((p - h * axis)[None])[0]) / (2 * h)
+        norm = float(np.linalg.norm(grad))
+        if norm < 1e-6:
+            break
+        p += step_m * grad / norm
+        moved += step_m
     return p
 
 
@@ -53,6 +77,7 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
         goal = np.array(goals[vehicle], dtype=float)
         if vehicle == "asv":
             start[2] = goal[2] = float(data.position["asv"][0][2])
+        start = _inside(world, _clear_of_obstacles(world, start, margin + _START_EXTRA_M, surface=vehicle == "asv"), margin)
         tasks[vehicle] = VehicleTask(
             start_ned=tuple(float(x) for x in start), goal_ned=tuple(float(x) for x in goal),
             start_yaw_rad=float(start_yaw_rad.get(vehicle, 0.0)), goal_yaw_rad=None,
