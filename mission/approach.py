@@ -20,11 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from coralguide.constraints import TetherConstraint
 from coralguide.planfile import PlanData
 from coralguide.world import Bounds
 from mission.events import Kinematics
 from mission.plan_track import PlanPoint
+from mission.tether_monitor import plan_tether
 
 
 class ApproachError(RuntimeError):
@@ -117,9 +117,7 @@ class ApproachTrack:
         times = np.linspace(0.0, self.duration_s, max(3, int(self.duration_s / step_s) + 1))
         asv = np.array([self.at("asv", t).position_ned for t in times])
         auv = np.array([self.at("auv", t).position_ned for t in times])
-        tether = TetherConstraint(plan.world, plan.tether_length_m, tuple(plan.asv_attach_ned), tuple(plan.auv_attach_ned),
-                                  clearance_m=0.0, n_points=int(plan.lumped_points), max_chord_ratio=1.0)
-        inner = tether.shapes(asv, auv).points[:, 1:-1]
+        inner = plan_tether(plan).shapes(asv, auv).points[:, 1:-1]
         clearance = plan.world.obstacle_distance(inner).min(axis=-1)
         if clearance[0] < margin_m:
             return

@@ -44,13 +44,12 @@ def _clear_of_obstacles(world: World, point: np.ndarray, need_m: float, *, surfa
     the planner's margin starts its new plan just outside it (the search cannot leave a start
     inside it), and its approach leg there leads away from the obstacle."""
     p = np.array(point, dtype=float)
-    moved = 0.0
+    axes = np.eye(3)[:2] if surface else np.eye(3)
     h = 0.02
+    moved = 0.0
     while float(world.clearance(p[None])[0]) < need_m and moved < max_m:
-        axes = np.eye(3)[:2] if surface else np.eye(3)
-        grad = np.zeros(3)
-        for axis in axes:
-            grad += axis * float(world.clearance((p + h * axis)[None])[0] - world.clearance((p - h * axis)[None])[0]) / (2 * h)
+        ahead, behind = np.split(world.clearance(np.concatenate([p + h * axes, p - h * axes])), 2)
+        grad = axes.T @ (ahead - behind) / (2 * h)
         norm = float(np.linalg.norm(grad))
         if norm < 1e-6:
             break

@@ -25,16 +25,20 @@ class TetherLimits:
     min_clearance_m: float = 0.05
 
 
+def plan_tether(plan: PlanData, n_points: int | None = None) -> TetherConstraint:
+    """The plan's tether as the planner models it (catenary of its length between the attachment
+    points), with no clearance or slack reserve: the cable as it is, to be judged."""
+    return TetherConstraint(plan.world, float(plan.tether_length_m), tuple(plan.asv_attach_ned), tuple(plan.auv_attach_ned),
+                            clearance_m=0.0, n_points=n_points or int(plan.lumped_points), max_chord_ratio=1.0)
+
+
 class TetherMonitor:
     """Evaluates the tether for a pair of plan-frame vehicle positions."""
 
     def __init__(self, plan: PlanData, limits: TetherLimits = TetherLimits(), n_points: int | None = None) -> None:
         self.limits = limits
         self.length_m = float(plan.tether_length_m)
-        self._constraint = TetherConstraint(
-            plan.world, self.length_m, tuple(plan.asv_attach_ned), tuple(plan.auv_attach_ned),
-            clearance_m=0.0, n_points=n_points or int(plan.lumped_points), max_chord_ratio=1.0,
-        )
+        self._constraint = plan_tether(plan, n_points)
         self._world = plan.world
         self._last_shape: TetherSnapshot | None = None
         self._last_shape_s = -1e9

@@ -10,7 +10,6 @@ simulator's own collision counters, never by what the executor believes.
 from __future__ import annotations
 
 import gc
-import math
 import tempfile
 import threading
 from contextlib import contextmanager
@@ -28,7 +27,6 @@ from mission.flight import plan_origin
 from mission.preflight import PreflightOptions
 from mission.session import SessionOptions, VehicleSession
 from logs.analysis import analyze
-from logs.contacts import is_contact_report
 from logs.rundata import load_mcap
 from mission.recording import record_run, run_metadata
 from sitl.child import SimulatorChild, SimulatorSpec
@@ -57,11 +55,11 @@ class Flight:
 
     def contacts(self) -> tuple[list[str], list[str]]:
         """The simulator's contact reports (collisions, seabed, snags: its STATUSTEXTs) from before
-        the executor began arming, and from then on. A disarmed boat drifts in a current during
-        preflight, and may touch an obstacle before the mission has moved anything."""
-        armed_at = next((e.log_time_s for e in self.events if e.kind == "state" and e.text.startswith("arming")), math.inf)
-        reports = [e for e in self.events if e.kind == "statustext" and is_contact_report(e.text)]
-        return [e.text for e in reports if e.log_time_s < armed_at], [e.text for e in reports if e.log_time_s >= armed_at]
+        the executor began arming, and from then on, as the run log's analysis splits them
+        (``logs.contacts``). A disarmed boat drifts in a current during preflight, and may touch
+        an obstacle before the mission has moved anything."""
+        reports = self.analysis["contacts"]
+        return [c["text"] for c in reports["before_arming"]], [c["text"] for c in reports["in_flight"]]
 
     def assert_no_contact_in_flight(self) -> None:
         """Nothing touched anything once arming began, and every contact the simulator counted is
