@@ -30,7 +30,7 @@ class ArduRoverAdapter(VehicleAdapter):
     position_source = "global"
 
     def __init__(self, link: MavlinkLink, *, plan_origin: GeoPoint, name: str | None = None,
-                 hold_mode: str = "HOLD", extra_rates_hz: dict[int, float] | None = None) -> None:
+                 hold_mode: str = "LOITER", extra_rates_hz: dict[int, float] | None = None) -> None:
         super().__init__(link, plan_origin=plan_origin, name=name, extra_rates_hz=extra_rates_hz)
         if hold_mode not in ("HOLD", "LOITER"):
             raise ValueError("hold_mode must be HOLD (motors stop) or LOITER (keep station)")

@@ -21,6 +21,7 @@ from typing import Any
 from coralguide.planfile import VEHICLES
 from logs.align import plan_start_ns
 from logs.arrivals import arrivals, goals
+from logs.holding import holding
 from logs.contacts import contact_reports
 from logs.clock import PlanClock
 from logs.deviation import PlanCurves, Samples, deviation_stats, estimate_vs_truth, under_plan
@@ -85,6 +86,7 @@ def _judge(name: str, tracks: dict[str, Track], clock: PlanClock, curves: dict[i
     summary: dict[str, Any] = {"deviation": {v: deviation_stats(s) for v, s in samples.items()}}
     summary["arrivals"] = arrivals(samples, curves)
     summary["goals"] = goals(samples, curves)
+    summary["holding"] = holding(run, tracks)
     grid = build_grid(tracks, clock, run.plans)
     series = tether_series(grid, run.plans) if grid is not None else None
     summary["tether"] = tether_stats(grid, series) if grid is not None and series is not None else None

@@ -70,6 +70,8 @@ def _arrival_rows(get: Callable[..., list[Any]]) -> list[Row]:
         ("max |skew|", get("arrivals", "summary", "max_abs_skew_s")),
         ("ASV from its goal: at the end / closest [mm]", get("goals", "asv", "end_mm", "closest_mm")),
         ("AUV from its goal: at the end / closest [mm]", get("goals", "auv", "end_mm", "closest_mm")),
+        ("ASV from its goal 5 s / 20 s after done, worst [mm]", get("holding", "asv", ("at_mm", "5"), ("at_mm", "20"), "max_mm")),
+        ("AUV from its goal 5 s / 20 s after done, worst [mm]", get("holding", "auv", ("at_mm", "5"), ("at_mm", "20"), "max_mm")),
     ]
 
 

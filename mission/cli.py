@@ -28,13 +28,15 @@ def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> N
     p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="setpoint rate in vehicle time, 1-50 Hz (default 10)")
     if yes:
         p.add_argument("--yes", action="store_true",
-                       help="confirm everything (CI): no prompts; a hold nobody resumes aborts after 30 s; Ctrl-C aborts and disarms")
+                       help="confirm everything but a disputed registration (CI): no prompts; a hold nobody resumes aborts after "
+                            "30 s; after the mission both hold --hold-s, then are released; Ctrl-C aborts and disarms")
     p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id, as MAV_GCS_SYSID / SYSID_MYGCS expect (default 255)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink2 signing key file (32 bytes or 64 hex digits): set up on both, required of both")
     p.add_argument("--signing-passphrase", metavar="TEXT", help="MAVLink2 signing key as SHA-256 of a passphrase (as MAVProxy)")
     p.add_argument("--boat-guidance", choices=("velocity", "position"), default="velocity",
                    help="fly the boat by heading and speed with position feedback (default) or by streamed positions")
-    p.add_argument("--boat-hold", choices=("HOLD", "LOITER"), default="HOLD", help="the boat's hold mode (default HOLD)")
+    p.add_argument("--boat-hold", choices=("LOITER", "HOLD"), default="LOITER",
+                   help="the boat's hold mode: LOITER keeps station (default), HOLD stops the motors and drifts")
     p.add_argument("--link-rate", type=float, metavar="BAUD",
                    help="the links' radio rate (e.g. 57600): telemetry intervals are lowered to fit it (default: probed when packets are lost)")
     p.add_argument("--current-reserve", type=float, metavar="M_S",
@@ -43,6 +45,21 @@ def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> N
     p.add_argument("--no-log", action="store_true", help="do not write a run log")
     p.add_argument("--foxglove", nargs="?", const="", metavar="HOST:PORT",
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
+
+
+def _mission_end_options(p: argparse.ArgumentParser) -> None:
+    """Registration and what happens after the mission: ``run`` and ``tui`` alike."""
+    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
+                   help="where the ROV is now, registered once it is at rest: at its plan start (default), by its EKF origin, "
+                        "or at plan N,E metres")
+    p.add_argument("--accept-registration", action="store_true",
+                   help="fly on a start/N,E registration that disagrees with the ROV's EKF origin's map by more than 1 m "
+                        "(the operator's call; --yes alone does not accept it)")
+    p.add_argument("--on-done", choices=("hold", "disarm", "release"), default="hold",
+                   help="after the mission: hold both at their goals until released (default; with --yes for --hold-s), "
+                        "disarm both, or release them at once (hold modes, then their own failsafes: said before leaving)")
+    p.add_argument("--hold-s", type=float, default=60.0, metavar="S",
+                   help="with --yes and --on-done hold: seconds of vehicle time both hold at their goals before release (default 60)")
 
 
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
@@ -55,11 +72,9 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("--resume", metavar="RUN.mcap", help="finish the mission of this run log (its executor was killed): reattach, "
                    "re-register the ROV from the log, replan from where both are, fly the rest")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
-    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
-                   help="where the ROV is now: at its plan start (default), by its EKF origin, or at plan N,E metres")
+    _mission_end_options(p)
     p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
     p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
-    p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
     p.add_argument("--dvl", metavar="HOST:PORT", help="the ROV's Water Linked A50 (e.g. 192.168.2.95:16171): an independent dead reckoning to check its autopilot by")
     _common_flight_options(p)
     p.set_defaults(func=cmd_run)
@@ -71,10 +86,9 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("--replay", metavar="RUN.mcap", help="play a recorded run log in the console instead (no vehicles)")
     p.add_argument("--speed", type=float, default=1.0, metavar="K", help="with --replay: K times the recorded pace (default 1)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
-    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E", help="as for `coralguide run`")
+    _mission_end_options(p)
     p.add_argument("--apply-params", action="store_true", help="set the failsafe/speed parameters preflight suggests")
     p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
-    p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
     _common_flight_options(p, yes=False)
     p.set_defaults(func=cmd_tui)
 
@@ -121,20 +135,23 @@ def _link_rate(args: argparse.Namespace) -> float | None:
 
 
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
-                      force_arm: bool = False, unattended: bool = False, current_reserve: float | None = None) -> "ExecutorOptions":
+                      force_arm: bool = False, unattended: bool = False, current_reserve: float | None = None,
+                      done_hold_s: float | None = None) -> "ExecutorOptions":
     from mission.executor import ExecutorOptions
     from mission.guidance import BoatGuidanceOptions
     from mission.preflight import PreflightOptions
 
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
-                           force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None,
+                           force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None, done_hold_s=done_hold_s,
                            current_reserve_m_s=current_reserve if current_reserve is not None else (args.current_reserve or 0.0))
 
 
 def _report(outcome: "FlightOutcome", out: Callable[[str], None]) -> None:
     r = outcome.result
     out(f"mission {r.state.value}: {r.reason}")
+    if r.release:
+        out(r.release)
     if r.failsafes:
         out("failsafes: " + "; ".join(dict.fromkeys(r.failsafes)))
     out(f"replans (RFRQ): {r.replans}")
@@ -197,8 +214,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise ValueError("--asv and --auv are required (with --resume: when the log does not name them)")
         if not args.resume:
             plan = load_plan(args.plan)
-        options = _executor_options(args, registration=registration, on_done=args.on_done,
-                                    apply_params=args.apply_params, force_arm=args.force_arm, unattended=args.yes)
+        options = _executor_options(args, registration=registration, on_done=args.on_done, apply_params=args.apply_params,
+                                    force_arm=args.force_arm, unattended=args.yes, done_hold_s=args.hold_s if args.yes else None)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
                                  boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
     except (ValueError, SigningKeyError) as exc:
@@ -210,7 +227,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     live = _live_server(args)
     try:
         outcome = fly(plan, session, options, yes=args.yes, log_path=log_path, live=live, prepare=prepare, log_metadata=log_metadata,
-                      warn=lambda text: print(f"warning: {text}", file=sys.stderr))
+                      warn=lambda text: print(f"warning: {text}", file=sys.stderr), accept_registration=args.accept_registration)
     finally:
         if live is not None:
             live.close()

@@ -5,7 +5,9 @@ vehicles, an executor not started yet, the run log) is what ``fly`` and the TUI 
 thread; the main thread waits for it and owns the terminal: Ctrl-C makes both vehicles hold,
 then asks the operator what next (resume, return to the start, abort and disarm, or quit
 leaving both holding). With ``--yes`` nobody is asked: confirmations are yes and Ctrl-C
-aborts (both hold, then disarm).
+aborts (both hold, then disarm). ``--yes`` does not answer the ``registration`` gate (a ROV
+registration two beliefs disagree on): only ``accept_registration`` (``--accept-registration``)
+does. After the mission, while both hold at their goals, Ctrl-C releases them.
 """
 
 from __future__ import annotations
@@ -43,6 +45,11 @@ def prompt_confirm(ask: Ask) -> Callable[[str, str], bool]:
         except EOFError:
             return False
     return confirm
+
+
+def unattended_confirm(accept_registration: bool) -> Callable[[str, str], bool]:
+    """``--yes``: every gate confirmed but a disputed registration, unless accepted up front."""
+    return lambda gate, _question: accept_registration if gate == "registration" else True
 
 
 def plan_origin(plan: PlanData) -> GeoPoint:
@@ -97,12 +104,13 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         ask: Ask = input, progress: bool = True, bus: EventBus | None = None, log_path: Path | None = None,
         log_metadata: dict | None = None, live=None,
         on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
-        warn: Callable[[str], None] = print, prepare: Callable[[VehicleSession], PlanData] | None = None) -> FlightOutcome:
+        warn: Callable[[str], None] = print, prepare: Callable[[VehicleSession], PlanData] | None = None,
+        accept_registration: bool = False) -> FlightOutcome:
     """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
     With ``log_path`` every frame, snapshot and event goes to that MCAP run log; ``prepare`` as
     ``prepared_flight``'s."""
     bus = bus or EventBus()
-    confirm = (lambda _gate, _q: True) if yes else prompt_confirm(ask)
+    confirm = unattended_confirm(accept_registration) if yes else prompt_confirm(ask)
     if progress:
         ProgressDisplay(bus)
     with prepared_flight(plan, session_options, executor_options, confirm=confirm, bus=bus, log_path=log_path,
@@ -117,6 +125,9 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
             try:
                 worker.join(timeout=0.2)
             except KeyboardInterrupt:
+                if executor.state.finished:  # holding at the goals after the mission: Ctrl-C lets them go
+                    executor.release()
+                    continue
                 executor.interrupt()
                 if interrupted or yes:
                     executor.abort()

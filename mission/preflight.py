@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -30,6 +30,7 @@ from hardware.frames import FrameMap, GeoPoint
 from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
 from hardware.vehicle import VehicleAdapter
 from mission.plan_track import PlanTrack
+from mission.registration import Registration, RegistrationOptions, disagreement_text, moving_text, wait_at_rest
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,8 @@ class PreflightReport:
 class PreflightOptions:
     """``auv_registration``: "start" (the ROV is at its plan start now, horizontally), "origin"
     (trust its EKF origin), "N,E" (it is at that plan-frame position now), or "keep" (the frame map
-    the ROV's adapter already has: ``--resume`` set it from the run log)."""
+    the ROV's adapter already has: ``--resume`` set it from the run log); ``registration`` how
+    carefully (``mission.registration``)."""
 
     link_timeout_s: float = 15.0  # wall
     ekf_timeout_s: float = 120.0  # vehicle seconds: real SITL needs 20-45 s after boot
@@ -81,13 +83,15 @@ class PreflightOptions:
     set_rov_origin: bool = True
     apply_param_suggestions: bool = False
     gcs_system_id: int = 255
+    registration: RegistrationOptions = field(default_factory=RegistrationOptions)
 
 
 class Preflight:
     """Runs the checklist on both vehicles; ``report(item)`` is called for each item as decided."""
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, options: PreflightOptions,
-                 report: Callable[[PreflightItem], None], *, sleep: Callable[[float], None] = time.sleep) -> None:
+                 report: Callable[[PreflightItem], None], *, sleep: Callable[[float], None] = time.sleep,
+                 confirm: Callable[[str, str], bool] = lambda _gate, _question: False) -> None:
         self.adapters = adapters
         self.plan = plan
         self.track = PlanTrack(plan)
@@ -97,6 +101,9 @@ class Preflight:
         self.result = PreflightReport()
         self.plan_origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
         self.parameters: dict[str, dict[str, float]] = {}
+        self._confirm = confirm  # the operator's answer at a gate (here: "registration")
+        self.registration: Registration | None = None
+        self.origin_set_here = False  # CoralGuide set the ROV's EKF origin (to the plan's) in this preflight
 
     def _add(self, name: str, vehicle: str | None, passed: bool, reason: str, *, blocking: bool = True) -> bool:
         item = PreflightItem(name, vehicle, passed, reason, blocking)
@@ -163,6 +170,7 @@ class Preflight:
             self._add("rov_origin", "auv", False, "no EKF origin and --no-set-origin given: set one (e.g. BlueOS's DVL extension or QGC)")
             return
         origin = rov.set_origin(self.plan_origin)
+        self.origin_set_here = origin is not None
         self._add("rov_origin", "auv", origin is not None,
                   f"EKF origin set to the plan's origin {self.plan_origin.lat_deg:.7f}, {self.plan_origin.lon_deg:.7f}" if origin
                   else "SET_GPS_GLOBAL_ORIGIN sent but no GPS_GLOBAL_ORIGIN came back")
@@ -199,32 +207,57 @@ class Preflight:
         return adapter.state().home is not None
 
     def _registration(self) -> None:
+        """Register the ROV's dead-reckoned frame in the plan frame (``mission.registration``)."""
         rov = self.adapters["auv"]
+        o = self.options.registration
         state = rov.state()
         origin = state.ekf_origin or self.plan_origin
         by_origin = FrameMap.from_origins(origin, self.plan_origin)
         how = self.options.auv_registration
+        local = np.asarray(state.local_position_ned, dtype=float)
         if how == "keep" and rov.frame_map is not None:  # --resume (mission.resume): registered from the log
-            self._add("registration", "auv", True, f"kept ({rov.frame_map.how}): plan = EKF + {tuple(round(x, 2) for x in rov.frame_map.offset_ned)} m")
+            self._register(Registration("keep", rov.frame_map, None, local, rov.frame_map.to_plan(local), state.local_time_s, None,
+                                        f"kept from the run log ({rov.frame_map.how}): plan = EKF + "
+                                        f"{tuple(round(x, 2) for x in rov.frame_map.offset_ned)} m"))
             return
         if how == "origin":
-            frame_map, text = by_origin, "by its EKF origin"
+            setter = "set by CoralGuide to the plan's origin: right only if its dead reckoning started there" \
+                if self.origin_set_here else "set by the vehicle or another tool"
+            self._register(Registration("origin", by_origin, None, local, by_origin.to_plan(local), state.local_time_s, 0.0,
+                                        f"by its EKF origin ({setter})"))
+            return
+        if how == "start":
+            here_plan, what = self.track.start("auv"), "at its plan start"
         else:
-            if how == "start":
-                here_plan = self.track.start("auv")
-                what = "at its plan start"
-            else:
-                try:
-                    n, e = (float(x) for x in how.split(","))
-                except ValueError:
-                    self._add("registration", "auv", False, f"--auv-registration {how!r}: use start, origin or N,E (plan metres)")
-                    return
-                here_plan = np.array([n, e, 0.0])
-                what = f"at plan ({n:g}, {e:g})"
-            frame_map = by_origin.registered(state.local_position_ned, here_plan, axes="ne")
-            text = f"{what} now (horizontally; depth from its pressure sensor): {frame_map.shift_m(by_origin):.2f} m from its origin's map"
-        rov.set_frame_map(frame_map)
-        self._add("registration", "auv", True, text)
+            try:
+                n, e = (float(x) for x in how.split(","))
+            except ValueError:
+                self._add("registration", "auv", False, f"--auv-registration {how!r}: use start, origin, N,E (plan metres) or ugps")
+                return
+            here_plan, what = np.array([n, e, 0.0]), f"at plan ({n:g}, {e:g})"
+        rest = wait_at_rest(rov, o)
+        if not rest.at_rest:
+            self._add("registration", "auv", False, moving_text(rest, o, what))
+            return
+        state = rov.state()
+        local = np.asarray(state.local_position_ned, dtype=float)
+        frame_map = by_origin.registered(local, here_plan, axes="ne")
+        gap = frame_map.shift_m(by_origin)
+        registration = Registration(how, frame_map, o.placement_sigma_m, local, frame_map.to_plan(local), state.local_time_s, gap,
+                                    f"{what} now, at rest (horizontally; depth from its pressure sensor): {gap:.2f} m from its "
+                                    f"origin's map")
+        if gap > o.origin_tolerance_m:
+            question = disagreement_text(registration, by_origin, o)
+            if not self._confirm("registration", question + ". Fly on this registration anyway?"):
+                self._add("registration", "auv", False, question)
+                return
+            registration = replace(registration, text=registration.text + " (accepted by the operator)")
+        self._register(registration)
+
+    def _register(self, registration: Registration) -> None:
+        self.adapters["auv"].set_frame_map(registration.frame_map)
+        self.registration = registration
+        self._add("registration", "auv", True, registration.describe())
 
     def _gps(self) -> None:
         state = self.adapters["asv"].state()
@@ -277,7 +310,8 @@ class Preflight:
         for vehicle, adapter in self.adapters.items():
             here = adapter.state().position_plan_ned
             if here is None:
-                self._add("start_position", vehicle, False, "no position to compare with the plan start")
+                why = " (not registered: see its registration item)" if vehicle == "auv" and self.registration is None else ""
+                self._add("start_position", vehicle, False, "no position to compare with the plan start" + why)
                 continue
             start = self.track.start(vehicle)
             delta = np.asarray(here, dtype=float) - start

@@ -33,7 +33,7 @@ class SessionOptions:
     auv: str
     gcs_system_id: int = 255
     signing_key: SigningKey | None = None
-    boat_hold_mode: str = "HOLD"
+    boat_hold_mode: str = "LOITER"  # station keeping; HOLD stops the motors and the boat drifts
     dvl: str | None = None  # HOST:PORT of the ROV's Water Linked A50 (its independent dead reckoning)
     link_rate_baud: float | None = None  # both links' radio rate (--link-rate): telemetry is fitted into it
     fit_telemetry: bool = True  # lower the telemetry rates when a link saturates (hardware.telemetry_fit)

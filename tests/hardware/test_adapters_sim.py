@@ -77,7 +77,7 @@ def test_both_vehicles_fly_a_short_leg_hold_and_disarm():
             assert 0.8 < _truth(sim, "asv")[0] - boat_start[0] < 2.5, "the boat sailed north at 0.3 m/s"
 
             assert rov.hold().ok and rov.state().mode_name == "POSHOLD"
-            assert boat.hold().ok and boat.state().mode_name == "HOLD"
+            assert boat.hold().ok and boat.state().mode_name == "LOITER", "a boat holds by keeping station (its default hold)"
             assert rov.disarm().ok and boat.disarm().ok
             assert not rov.state().armed and not boat.state().armed
         finally:
