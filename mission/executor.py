@@ -41,8 +41,8 @@ from mission.plan_track import PlanPoint, PlanTrack, lag_s
 from mission.mission_clock import MissionClock
 from mission.executor_options import ExecutorOptions, MissionResult
 from mission.preflight import Preflight, PreflightItem, PreflightReport
-from mission.registration import Registration, TrackWatch
-from mission.release import release_statement
+from mission.mission_end import MissionEnd
+from mission.registration import RegistrationKeeper
 from mission.replan import replanned_track, strayed_from_plan, yaw_or
 from mission.snapshot import vehicle_snapshot
 from mission.sync import ClockGovernor, plan_rate_for_current
@@ -66,7 +66,7 @@ class _Outcome(str):
 COMPLETE, HOLD, ABORT, RETURN, REPLAN, STOP = (_Outcome(x) for x in ("complete", "hold", "abort", "return", "replan", "stop"))
 
 
-class MissionExecutor:
+class MissionExecutor(MissionEnd):
     """Flies one plan on a boat (ArduRover) and a ROV (ArduSub)."""
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, *, options: ExecutorOptions = ExecutorOptions(),
@@ -109,8 +109,7 @@ class MissionExecutor:
         self.result: MissionResult | None = None
         self._returning = False
         self.contacts = ContactWatch()  # contacts the vehicles report from arming on (mission.contact_watch)
-        self.registration: Registration | None = None
-        self.track_watch: TrackWatch | None = None
+        self.registration = RegistrationKeeper(adapters["auv"], options.preflight.registration, self._event)
         self._new_obstacles: list = []
         self._obstacles_lock = threading.Lock()
         for vehicle, adapter in adapters.items():
@@ -227,31 +226,6 @@ class MissionExecutor:
         return MissionResult(state, reason, self.preflight_report, self.replans, self._t_plan, list(self.watch.triggered),
                              len(self.contacts.contacts), release)
 
-    # ------------------------------------------------------------------ registration
-
-    def _registered(self, registration: Registration) -> None:
-        """The ROV's registration, on record with its uncertainty, and watched from now on."""
-        self.registration = registration
-        sigma = registration.sigma_m
-        self._event("registration", f"ROV registered {registration.describe()}", "info" if registration.how != "keep" else "warning", "auv",
-                    how=registration.how, sigma_m=sigma, offset_ned=list(registration.frame_map.offset_ned),
-                    shift_m=registration.origin_gap_m)
-        if self.track_watch is not None:
-            self.track_watch.close()
-        self.track_watch = TrackWatch(self.adapters["auv"], registration, self.options.preflight.registration)
-
-    def _registration_problem(self, when: str) -> str | None:
-        """Why the ROV's registration no longer holds ``when`` (its belief against its own track), or None."""
-        if self.track_watch is None:
-            return None
-        agreement = self.track_watch.agreement()
-        if agreement is None:
-            return f"{when}: the ROV reports no position to check its registration by"
-        text = agreement.text(when)
-        self._event("registration", text, "info" if agreement.ok else "error", "auv", check=when, gap_m=agreement.gap_m,
-                    tolerance_m=agreement.tolerance_m, ok=agreement.ok)
-        return None if agreement.ok else f"registration no longer holds: {text}"
-
     def _run(self) -> MissionResult:
         self._set_state(MissionState.PREFLIGHT, "checking both vehicles")
         preflight = Preflight(self.adapters, self.original_plan, self.options.preflight, self._preflight_item, sleep=self._sleep,
@@ -259,7 +233,7 @@ class MissionExecutor:
         self.preflight_report = preflight.run()
         self.preflight_parameters = preflight.parameters
         if preflight.registration is not None:
-            self._registered(preflight.registration)
+            self.registration.registered(preflight.registration)
         if not self.preflight_report.ok:
             reasons = "; ".join(f"{i.vehicle + ': ' if i.vehicle else ''}{i.reason}" for i in self.preflight_report.failures)
             return self._finish(MissionState.FAILED, f"preflight failed: {reasons}")
@@ -268,7 +242,7 @@ class MissionExecutor:
         question = f"Preflight passed ({warnings} warning{'s' if warnings != 1 else ''}). Arm both vehicles for {self.original_plan.source}?"
         if not self._ask("arm", question):
             return self._finish(MissionState.ABORTED, "the operator did not confirm arming")
-        problem = self._registration_problem("right before arming")
+        problem = self.registration.problem("right before arming")
         if problem is not None:
             return self._finish(MissionState.FAILED, problem)
         arming = self._arm_both()
@@ -391,7 +365,7 @@ class MissionExecutor:
             if outcome is not COMPLETE:
                 return outcome
         self.failsafes.reset({"geofence", "tether"})  # judged afresh now that the vehicles are on the plan
-        problem = self._registration_problem("right before the plan starts")
+        problem = self.registration.problem("right before the plan starts")
         if problem is not None:
             self._safe_hold(problem)
             return HOLD
@@ -553,81 +527,6 @@ class MissionExecutor:
                 self.watch.check(states, estimates, tether, now, holding=True)
             self._publish_snapshot(estimates=estimates, states=states, tether=tether, rate=0.0)
             self._sleep(self.options.hold_poll_s)
-
-    def _abort(self) -> MissionResult:
-        if self._state is not MissionState.HOLDING:
-            self._safe_hold("abort")
-        if self._ask("disarm", "Both vehicles hold. Disarm both and end the mission?"):
-            self._disarm_all()
-            return self._finish(MissionState.ABORTED, "aborted: both disarmed")
-        return self._finish(MissionState.ABORTED, "aborted: both left holding")
-
-    def _done(self) -> MissionResult:
-        what = "returned to the start" if self._returning else "mission complete"
-        self._event("info", f"plan flown ({self._track.duration_s:.1f} s of plan, {self.replans} replans)")
-        if self.options.on_done == "disarm":
-            self._safe_hold(what, level="info")
-            self._disarm_all()
-            return self._finish(MissionState.DONE, what + ", both disarmed")
-        if self.options.on_done == "hold" and self._hold_at_goals(what) == "abort":
-            return self._abort()
-        return self._release(what)
-
-    def _hold_at_goals(self, what: str) -> str:
-        """Keep both on their goals in GUIDED (heartbeats and pilot input go on) until released,
-        for ``done_hold_s`` of vehicle time when set; a failsafe puts them in their hold modes."""
-        state = MissionState.FAILED if self.contacts.contacts else MissionState.DONE
-        limit = self.options.done_hold_s
-        self._set_state(state, (self.contacts.failure_reason(what) or what) + "; both holding at their goals until released"
-                        + (f" (at most {limit:g} s)" if limit is not None else ""))
-        goals = {v: self._track.at(v, self._track.duration_s) for v in VEHICLES}
-        goals = {v: PlanPoint(p.position_ned, np.zeros(3), p.yaw_rad) for v, p in goals.items()}
-        self.boat_guidance.reset()
-        since = last_v = self._vehicle_now()
-        in_guided = True
-        while True:
-            command = self._next_command()
-            if command in ("release", "stop", "abort"):
-                self._event("command", f"{command} (holding after the mission)", "info")
-                return command
-            if command == "hold" and in_guided:
-                self.control.hold_both("hold by the operator, after the mission")
-                in_guided = False
-            now_v = self._vehicle_now()
-            if limit is not None and since is not None and now_v is not None and now_v - since >= limit:
-                self._event("command", f"nobody released the vehicles within {limit:g} s of holding at their goals: releasing them", "warning")
-                return "release"
-            states, estimates = self._estimates()
-            tether = self._tether(estimates)
-            if now_v is not None:
-                trigger = self.watch.check(states, estimates, tether, now_v, holding=not in_guided)
-                if trigger is not None:
-                    self.control.hold_both(trigger.text, surface_rov=trigger.action is Action.SURFACE)
-                    in_guided = False
-            if in_guided and now_v is not None and last_v is not None:
-                dt = min(max(0.0, now_v - last_v), 0.5)
-                for v in VEHICLES:
-                    self._send(v, goals[v], 1.0, estimates[v], dt)
-            last_v = now_v if now_v is not None else last_v
-            self._publish_snapshot(estimates=estimates, states=states, tether=tether, rate=0.0, in_plan=False)
-            if now_v is None:
-                self._sleep(0.01)
-            else:
-                self._wait_tick(now_v + 1.0 / self.options.rate_hz)
-
-    def _release(self, what: str) -> MissionResult:
-        """Both into their hold modes, what each vehicle's own failsafes will do said, and CoralGuide leaves."""
-        self.control.hold_both("released after the mission", level="info")
-        params = {v: dict(self.preflight_parameters.get(v, {})) for v in VEHICLES}
-        for v, names in (("asv", ("FS_GCS_TIMEOUT", "LOIT_RADIUS")), ("auv", ("FS_GCS_TIMEOUT",))):
-            missing = [n for n in names if n not in params[v]]
-            if missing and self.control.reachable(v):
-                read = self.adapters[v].params.read_many(missing, timeout_s=1.0)
-                params[v].update({n: p.value for n, p in read.items() if p is not None})
-        boat_mode = getattr(self.adapters["asv"], "hold_mode", "HOLD")
-        statement = release_statement(params, boat_mode, self.adapters["auv"].state().mode_name or "its hold mode")
-        self._event("release", statement, "warning")
-        return self._finish(MissionState.DONE, what + "; both released", release=statement)
 
     # ------------------------------------------------------------------ replanning
 

@@ -208,4 +208,40 @@ class TrackWatch:
         return TrackAgreement(float(np.linalg.norm(belief - track)), tolerance, travelled, belief, track)
 
 
-AskOperator = Callable[[str, str], bool]
+
+
+class RegistrationKeeper:
+    """The ROV's registration on record, with its uncertainty, and watched (the executor's).
+
+    ``event(kind, text, level, vehicle, **data)`` publishes: each registration and each check
+    is a ``registration`` event (``how``, ``sigma_m``, ``offset_ned``, ``shift_m``; a check's
+    ``check``, ``gap_m``, ``tolerance_m``, ``ok``).
+    """
+
+    def __init__(self, adapter: VehicleAdapter, options: RegistrationOptions, event: Callable[..., None]) -> None:
+        self.adapter = adapter
+        self.options = options
+        self._event = event
+        self.current: Registration | None = None
+        self.track: TrackWatch | None = None
+
+    def registered(self, registration: Registration) -> None:
+        self.current = registration
+        level = "info" if registration.how != "keep" else "warning"
+        self._event("registration", f"ROV registered {registration.describe()}", level, "auv", how=registration.how,
+                    sigma_m=registration.sigma_m, offset_ned=list(registration.frame_map.offset_ned), shift_m=registration.origin_gap_m)
+        if self.track is not None:
+            self.track.close()
+        self.track = TrackWatch(self.adapter, registration, self.options)
+
+    def problem(self, when: str) -> str | None:
+        """Why the registration no longer holds ``when`` (the belief against the ROV's own track), or None."""
+        if self.track is None:
+            return None
+        agreement = self.track.agreement()
+        if agreement is None:
+            return f"{when}: the ROV reports no position to check its registration by"
+        text = agreement.text(when)
+        self._event("registration", text, "info" if agreement.ok else "error", "auv", check=when, gap_m=agreement.gap_m,
+                    tolerance_m=agreement.tolerance_m, ok=agreement.ok)
+        return None if agreement.ok else f"registration no longer holds: {text}"

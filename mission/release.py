@@ -11,6 +11,8 @@ motors and the boat drifts). Values: ArduPilot 4.5-4.7 parameter tables.
 
 from __future__ import annotations
 
+from typing import Callable
+
 SUB_GCS = {0: None, 1: "only warns", 2: "disarms it (it floats up and drifts)", 3: "puts it in depth hold (ALT_HOLD: it drifts with the water)",
            4: "surfaces it (SURFACE), then it drifts"}
 SUB_PILOT = {0: None, 1: "only warns", 2: "disarms it (it floats up and drifts)"}
@@ -61,3 +63,19 @@ def boat_after_release(params: dict[str, float], hold_mode: str) -> str:
 
 def release_statement(params: dict[str, dict[str, float]], boat_hold_mode: str, rov_hold_mode: str) -> str:
     return "released: " + boat_after_release(params.get("asv", {}), boat_hold_mode) + ". " + rov_after_release(params.get("auv", {}), rov_hold_mode) + "."
+
+
+# What the statement needs beyond what preflight's parameter checks read.
+_MORE = {"asv": ("FS_GCS_TIMEOUT", "LOIT_RADIUS"), "auv": ("FS_GCS_TIMEOUT",)}
+
+
+def read_release_params(adapters: dict, known: dict[str, dict[str, float]], reachable: Callable[[str], bool]) -> dict[str, dict[str, float]]:
+    """``known`` (preflight's parameters) completed with what the statement also needs, read from
+    each reachable vehicle now (a second at most each)."""
+    params = {v: dict(known.get(v, {})) for v in adapters}
+    for v, names in _MORE.items():
+        missing = [n for n in names if n not in params.get(v, {})]
+        if v in adapters and missing and reachable(v):
+            read = adapters[v].params.read_many(missing, timeout_s=1.0)
+            params[v].update({n: p.value for n, p in read.items() if p is not None})
+    return params
