@@ -21,6 +21,10 @@ Measurements (all gated, see ``hardware.ekf_core``):
 - ``update_position``: a position fix in the plan frame (surface GPS through geodesy, an
   operator's fix, or the autopilot's reported position), each axis with its own std; a NaN
   axis is not measured.
+- ``update_ugps``: a USBL fix (Water Linked Underwater GPS through ``hardware.ugps_feed``),
+  plan-frame north/east with its horizontal 1-sigma and the time it describes, counted apart
+  (kind "ugps") and late by design: the acoustics and the device's filter make a fix about
+  0.5 s old when it arrives (see its docstring for how the lag is handled).
 
 Between fixes the horizontal position is dead reckoning: its error grows with the DVL's
 noise and, above all, with heading error. Not thread-safe: call from one thread.
@@ -53,6 +57,8 @@ class RovEkfConfig:
     std grows as sqrt(psd * t) without measurements. ``yaw_accel_psd_rad2_s3`` likewise.
     ``dvl_min_std_m_s``: floor under the DVL's fom (a report claiming 0.1 mm/s is not trusted
     that far). ``gate_probability``: a correct measurement passes the gate this often.
+    ``ugps_max_latency_s``: a USBL fix describing a time older than this behind the filter is
+    ignored (counted ``ugps_stale``); ``ugps_min_std_m``: floor under a fix's stated sigma.
     ``gate_attitude``: gate the AHRS yaw too. Off by default: the AHRS is the filter's heading
     reference, and a constant-yaw-rate model would vote out real turns (ArduSub slews at up
     to 60 deg/s).
@@ -74,6 +80,8 @@ class RovEkfConfig:
     gate_attitude: bool = False
     max_lag_s: float = 0.25
     reset_after_rejections: int = 5
+    ugps_max_latency_s: float = 3.0
+    ugps_min_std_m: float = 0.1
 
 
 def depth_from_pressure_m(pressure_pa: float, surface_pressure_pa: float = STANDARD_ATMOSPHERE_PA,
@@ -232,3 +240,58 @@ class RovEkf(GatedEkf):
         for row, axis in enumerate(axes):
             H[row, axis] = 1.0
         return self._measure("position", t_s, p[axes], H, np.diag(std[axes] ** 2))
+
+    # ------------------------------------------------------------------ USBL
+
+    def update_ugps(self, position_plan_ne_m: Sequence[float], sigma_m: float, time_s: float) -> bool:
+        """A USBL fix: plan-frame (north, east) in metres of the ROV, its horizontal 1-sigma
+        per axis (m, floored at ``ugps_min_std_m``), and the vehicle time it describes (s: the
+        receive time minus the fix's stated latency). True: used; False: gated out or ignored.
+
+        Gate: the fix's normalised innovation squared against the chi-square quantile of
+        ``gate_probability`` for 2 degrees of freedom (13.8 at the default 0.999, i.e. an
+        isolated 5-20 m outlier on a filter that knows itself to a metre is refused); each
+        refusal counts in ``rejected["ugps"]``, each use in ``accepted["ugps"]``. After
+        ``reset_after_rejections`` refusals in a row the filter takes the fix (its horizontal
+        position re-initialised, ``resets["ugps"]``): dead reckoning that drifted far is the
+        fault then, not the USBL.
+
+        Latency: a fix at most ``max_lag_s`` behind the filter is applied at the filter's time,
+        as any measurement. An older one (up to ``ugps_max_latency_s``) is applied late: moved
+        forward by the filter's own displacement since then, ``v * lag``, with the
+        uncertainty of that displacement added to its variance, ``lag^2 P_vv + q lag^3 / 3``
+        (velocity uncertainty and the horizontal process noise over the lag); the
+        correlation between the moved fix and the velocity state is ignored, which only
+        overstates the fix's variance. Older still: ignored, counted ``ugps_stale``.
+        """
+        c = self.config
+        z = np.asarray(position_plan_ne_m, dtype=float).reshape(2)
+        sigma = float(sigma_m)
+        t = float(time_s)
+        if not (np.all(np.isfinite(z)) and math.isfinite(sigma) and sigma >= 0.0 and math.isfinite(t)):
+            self._count(self.ignored, "ugps_invalid")
+            return False
+        sigma = max(sigma, c.ugps_min_std_m)
+        H = np.zeros((2, DIM_X))
+        H[0, N] = H[1, E] = 1.0
+        R = np.eye(2) * sigma**2
+        lag = 0.0 if self.time_s is None else self.time_s - t
+        if lag <= c.max_lag_s:
+            return self._measure("ugps", t, z, H, R)
+        if lag > c.ugps_max_latency_s:
+            self._count(self.ignored, "ugps_stale")
+            return False
+        v = self.kf.x[VN:VE + 1, 0]
+        P_vv = self.kf.P[VN:VE + 1, VN:VE + 1]
+        R = R + lag**2 * P_vv + np.eye(2) * c.horizontal_accel_psd_m2_s3 * lag**3 / 3.0
+        return self._measure("ugps", float(self.time_s), z + v * lag, H, R)  # type: ignore[arg-type]
+
+    @property
+    def ugps_accepted(self) -> int:
+        """USBL fixes used (resets included)."""
+        return self.accepted.get("ugps", 0)
+
+    @property
+    def ugps_rejected(self) -> int:
+        """USBL fixes refused by the gate."""
+        return self.rejected.get("ugps", 0)

@@ -175,3 +175,93 @@ def test_constant_velocity_noise_is_filterpys_white_noise_model():
     assert np.allclose(Q[np.ix_((0, 2), (0, 2))], Q_continuous_white_noise(dim=2, dt=0.3, spectral_density=0.5))
     assert np.allclose(Q[np.ix_((1, 3), (1, 3))], Q_continuous_white_noise(dim=2, dt=0.3, spectral_density=0.2))
     assert Q[0, 1] == Q[0, 3] == Q[1, 2] == 0.0 and F[0, 2] == F[1, 3] == 0.3
+
+
+# ---------------------------------------------------------------------- USBL (Underwater GPS) fixes
+
+
+def _survey_run(*, ugps: bool, seed: int = 11, duration_s: float = 600.0, outlier_p: float = 0.03):
+    """A ROV surveying east at 0.4 m/s, meandering +-5 m, 10 m deep, its DVL 2 % scale error
+    and its AHRS 3 degrees off (dead reckoning drifts with the distance); the boat's antenna
+    follows 10 m behind and 5 m north of it. USBL fixes at 2 Hz describing 0.5 s ago, noise 1 %
+    of slant range + 0.1 m, outliers of 5-20 m. Returns (ekf, errors_m, [(outlier, accepted)] per fix)."""
+    rng = np.random.default_rng(seed)
+    speed, depth, meander_m, period_s = 0.4, 10.0, 5.0, 100.0
+    w = 2 * math.pi / period_s
+
+    def truth(t: float) -> tuple[np.ndarray, np.ndarray, float]:
+        p = np.array([meander_m * math.sin(w * t), speed * t, depth])
+        v = np.array([meander_m * w * math.cos(w * t), speed, 0.0])
+        return p, v, math.atan2(v[1], v[0])
+
+    p0, v0, yaw0 = truth(0.0)
+    heading_bias = math.radians(1.5)
+    ekf = RovEkf(RovEkfConfig(), position_ned=p0, time_s=0.0, velocity_ned=v0, yaw_rad=yaw0 + heading_bias)
+    errors, verdicts = [], []  # (an outlier, accepted) per fix
+    dt = 0.1
+    for k in range(1, int(duration_s / dt) + 1):
+        t = k * dt
+        p, v, yaw = truth(t)
+        yaw_seen = yaw + heading_bias + rng.normal(0.0, 0.005)
+        ekf.update_attitude(t, 0.0, 0.0, yaw_seen, 0.0)
+        ekf.update_depth(t, depth + rng.normal(0.0, 0.02))
+        if k % 2 == 0:  # DVL at 5 Hz
+            v_frd = rotation_frd_to_ned(0.0, 0.0, yaw).T @ v * 1.01 + rng.normal(0.0, 0.005, 3)
+            ekf.update_dvl(t, v_frd, 0.0, 0.0, yaw_seen, 0.005)
+        if ugps and k % 5 == 0 and t > 1.0:  # a fix at 2 Hz, describing 0.5 s ago
+            then, _, _ = truth(t - 0.5)
+            antenna = then + np.array([5.0, -10.0, 0.0])
+            slant = math.sqrt((then[0] - antenna[0]) ** 2 + (then[1] - antenna[1]) ** 2 + (then[2] - 1.0) ** 2)
+            sigma = 0.01 * slant + 0.1
+            fix = then[:2] + rng.normal(0.0, sigma, 2)
+            outlier = rng.random() < outlier_p
+            if outlier:
+                angle = rng.uniform(0.0, 2 * math.pi)
+                fix = fix + rng.uniform(5.0, 20.0) * np.array([math.cos(angle), math.sin(angle)])
+            verdicts.append((outlier, ekf.update_ugps(fix, sigma, t - 0.5)))
+        errors.append(float(np.linalg.norm(ekf.position_ned[:2] - p[:2])))
+    return ekf, np.array(errors), verdicts
+
+
+def test_ugps_fixes_bound_the_dead_reckoning_and_outliers_are_gated_and_counted() -> None:
+    dvl_only, drift, _ = _survey_run(ugps=False)
+    fused, errors, verdicts = _survey_run(ugps=True)
+    assert drift[-1] > 5.0  # 1.5 degrees and 1 % over 240 m: dead reckoning alone drifts with the distance
+    assert dvl_only.ugps_accepted == 0 and "dvl" not in dvl_only.rejected
+    settled = errors[100:]
+    # bounded, and far below the drift; not at the fixes' 0.25 m noise: the filter does not model
+    # the DVL's heading and scale bias, so it lags behind their pull (0.03 m rms without them)
+    assert settled.max() < 1.0 and math.sqrt(np.mean(settled**2)) < 0.5
+    assert errors[-1] < drift[-1] / 10
+    outliers = [accepted for outlier, accepted in verdicts if outlier]
+    good = [accepted for outlier, accepted in verdicts if not outlier]
+    assert len(outliers) >= 15 and not any(outliers)  # 5 m at 0.25 m sigma: far outside the gate
+    assert good.count(False) <= 0.02 * len(good)  # the biases push some good fixes out too
+    assert fused.ugps_rejected == len(outliers) + good.count(False) and fused.ugps_accepted == good.count(True)
+    assert fused.resets == {} and fused.innovations["ugps"].threshold == pytest.approx(13.8155, abs=1e-3)
+
+
+def test_a_late_fix_is_applied_against_where_the_rov_was() -> None:
+    ekf = _settled()
+    t = 2.0
+    for _ in range(50):  # 5 s at 1 m/s north
+        t += 0.1
+        ekf.update_attitude(t, 0.0, 0.0, 0.0, 0.0)
+        ekf.update_dvl(t, (1.0, 0.0, 0.0), 0.0, 0.0, 0.0, 0.005)
+    now_north = ekf.position_ned[0]
+    assert now_north > 4.0 and ekf.velocity_ned[0] == pytest.approx(1.0, abs=0.02)
+    # a fix saying where it was 1 s ago, 0.3 m east of the estimate there
+    assert ekf.update_ugps((now_north - 1.0, 0.3), 0.2, t - 1.0)
+    assert ekf.position_ned[0] == pytest.approx(now_north, abs=0.1)  # not pulled back 1 m
+    assert 0.1 < ekf.position_ned[1] < 0.3 and ekf.time_s == pytest.approx(t)
+    # too old to place: ignored and counted; non-finite: ignored
+    assert not ekf.update_ugps((0.0, 0.0), 0.2, t - 10.0)
+    assert not ekf.update_ugps((math.nan, 0.0), 0.2, t)
+    assert ekf.ignored == {"ugps_stale": 1, "ugps_invalid": 1} and ekf.ugps_accepted == 1
+
+
+def test_a_drifted_filter_is_reset_by_consistent_ugps_fixes() -> None:
+    ekf = _settled()
+    results = [ekf.update_ugps((30.0, -10.0), 0.5, 2.0 + 0.5 * i) for i in range(8)]
+    assert results[:4] == [False] * 4 and results[4] and ekf.resets == {"ugps": 1}
+    assert ekf.position_ned[:2] == pytest.approx([30.0, -10.0], abs=0.6)
