@@ -125,7 +125,7 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
     from sitl.ardupilot_launcher import SitlLaunchError
     from sitl.cli_options import given_simulator_options, simulator_kwargs
-    from sitl.command import parse_current, parse_dvl, parse_variation, run_ardupilot, run_sitl
+    from sitl.command import parse_current, parse_dvl, parse_ugps, parse_ugps_antenna, parse_variation, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario)
     try:
@@ -140,7 +140,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
             return run_ardupilot(scenario, args.ardupilot, physics=args.physics, speedup=args.speedup, current=current, seed=args.seed, duration_s=args.duration)
         return run_sitl(scenario, speedup=args.speedup, asv=args.asv, auv=args.auv, current=current,
                         current_variation=parse_variation(args.current_variation), seed=args.seed,
-                        duration_s=args.duration, dvl=parse_dvl(args.dvl), **simulator_kwargs(args))
+                        duration_s=args.duration, dvl=parse_dvl(args.dvl), ugps=parse_ugps(args.ugps),
+                        ugps_antenna=parse_ugps_antenna(args.ugps_antenna), **simulator_kwargs(args))
     except SitlLaunchError as exc:
         print(f"coralguide sitl: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -204,6 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="stop after this many simulated seconds (with --ardupilot: wall seconds; default: run until Ctrl-C)")
     p.add_argument("--dvl", default="127.0.0.1:16171", metavar="HOST:PORT",
                    help="serve the ROV's DVL as a Water Linked A50 (TCP JSON) here, or 'off' (default 127.0.0.1:16171)")
+    p.add_argument("--ugps", default="off", metavar="HOST:PORT",
+                   help="serve the ROV's position as a Water Linked Underwater GPS G2 (HTTP JSON API) here, e.g. 127.0.0.1:8094, or 'off' (default; see docs/ugps.md)")
+    p.add_argument("--ugps-antenna", default="boat", metavar="boat|N,E[,HEADING]",
+                   help="the Underwater GPS antenna: on the boat (default) or fixed at plan N,E metres with HEADING degrees (a tank)")
     p.add_argument("--fast-boot", action="store_true", help="vehicles ready within about a second instead of the firmware's start-up (tens of seconds)")
     p.add_argument("--estimation-error", metavar="PRESET", default="off", help="how the autopilots' position estimates err: off (default), realistic, poor")
     p.add_argument("--sea-state", type=float, default=0.0, metavar="CODE", help="WMO sea state 0 (flat; default) .. 6 of the waves the boat rides")
@@ -232,11 +237,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _start_simulator_child(scenario: str, seed: int | None, config: dict):
-    """The built-in simulator in a child process (``coralguide demo``); mission never imports sitl."""
+def _start_simulator_child(scenario: str, seed: int | None, config: dict, *, ugps: bool = False):
+    """The built-in simulator in a child process (``coralguide demo``); mission never imports sitl.
+    ``ugps``: also serve the Underwater GPS API (its address in ``endpoints.ugps``)."""
     from sitl.child import SimulatorChild, SimulatorSpec
 
-    return SimulatorChild(SimulatorSpec(scenario, seed, config))
+    return SimulatorChild(SimulatorSpec(scenario, seed, config, ugps=ugps))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

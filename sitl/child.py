@@ -28,6 +28,7 @@ class SimulatorSpec:
     scenario_seed: int | None = None
     config: dict[str, Any] = field(default_factory=dict)
     dvl: bool = True
+    ugps: bool = False  # serve the Underwater GPS API (antenna on the boat), seeded by config["seed"]
     max_wall_s: float = 3600.0
 
 
@@ -36,6 +37,7 @@ class SimulatorEndpoints:
     asv: str
     auv: str
     dvl: tuple[str, int] | None
+    ugps: tuple[str, int] | None = None  # the Underwater GPS API's HOST, PORT (url http://HOST:PORT)
 
 
 def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
@@ -43,6 +45,7 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     from sitl.dvl_a50 import DvlA50Server
     from sitl.mavlink import AutopilotOptions
     from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
+    from sitl.ugps_server import UgpsServer
 
     try:
         scenario = load_scenario(spec.scenario)
@@ -50,12 +53,14 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
             scenario = randomized(scenario, spec.scenario_seed)
         endpoints = open_endpoints({"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
         dvl = DvlA50Server("127.0.0.1", 0, epoch_offset_s=AutopilotOptions().unix_time_at_zero_s) if spec.dvl else None
-        runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(**spec.config), dvl=dvl)
+        config = SimulatorConfig(**spec.config)
+        ugps = UgpsServer("127.0.0.1", 0, origin=scenario.origin, seed=config.seed) if spec.ugps else None
+        runner = SimulatorRunner(scenario, endpoints, config, dvl=dvl, ugps=ugps)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
     conn.send(("ready", SimulatorEndpoints(endpoints["asv"][0].client_url, endpoints["auv"][0].client_url,
-                                           dvl.address if dvl is not None else None)))
+                                           dvl.address if dvl is not None else None, ugps.address if ugps is not None else None)))
     parent = os.getppid()
     deadline = time.monotonic() + spec.max_wall_s
     checks = [0]

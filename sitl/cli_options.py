@@ -35,4 +35,6 @@ def given_simulator_options(args: argparse.Namespace) -> list[str]:
         given.append("--fault")
     if getattr(args, "link", None):
         given.append("--link")
+    if getattr(args, "ugps", "off") != "off":
+        given.append("--ugps")
     return given

@@ -14,6 +14,7 @@ from sitl.mavlink.estimator import EstimationErrorConfig
 from sitl.mavlink.impairment import parse_links
 from sitl.physics.waves import significant_wave_height_m
 from sitl.runner import DEFAULT_ENDPOINTS, SimulatorConfig, SimulatorRunner, open_endpoints
+from sitl.ugps_server import UgpsServer
 
 
 def parse_current(text: str | None) -> tuple[float, float, float] | None:
@@ -55,10 +56,35 @@ def parse_dvl(text: str | None) -> tuple[str, int] | None:
     return host, int(port_text)
 
 
+def parse_ugps(text: str | None) -> tuple[str, int] | None:
+    """"HOST:PORT" or "off" -> where to serve the Underwater GPS HTTP API (None: not at all)."""
+    if text is None or text.lower() == "off":
+        return None
+    host, sep, port_text = text.rpartition(":")
+    if not sep or not host or not port_text.isdigit() or int(port_text) > 65535:
+        raise ValueError(f"--ugps {text!r}: expected HOST:PORT (e.g. 127.0.0.1:8094; the topside serves port 80) or 'off'")
+    return host, int(port_text)
+
+
+def parse_ugps_antenna(text: str | None) -> tuple[tuple[float, float], float] | None:
+    """"boat" (or None) -> None, the antenna on the boat; "N,E[,HEADING]" (plan metres, degrees
+    clockwise from north) -> a fixed antenna ((north, east), heading)."""
+    if text is None or text.strip().lower() == "boat":
+        return None
+    try:
+        values = [float(p) for p in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) not in (2, 3):
+        raise ValueError(f"--ugps-antenna {text!r}: expected 'boat' or N,E[,HEADING] (plan metres, degrees), e.g. 0,-5,90")
+    return (values[0], values[1]), (values[2] if len(values) == 3 else 0.0)
+
+
 _EVERY_INTERFACE = ("0.0.0.0", "", "::", "*")
 
 
-def listening_warnings(asv: Sequence[str], auv: Sequence[str], dvl: tuple[str, int] | None) -> list[str]:
+def listening_warnings(asv: Sequence[str], auv: Sequence[str], dvl: tuple[str, int] | None,
+                       ugps: tuple[str, int] | None = None) -> list[str]:
     """A warning for each socket that would listen on every network interface (0.0.0.0): anyone on
     the network could then command the vehicles. Every default binds 127.0.0.1."""
     warnings = []
@@ -71,6 +97,9 @@ def listening_warnings(asv: Sequence[str], auv: Sequence[str], dvl: tuple[str, i
                                 "can command the vehicle (use 127.0.0.1 unless another machine must connect)")
     if dvl is not None and dvl[0] in _EVERY_INTERFACE:
         warnings.append(f"warning: --dvl {dvl[0]}:{dvl[1]} serves the DVL on every network interface")
+    if ugps is not None and ugps[0] in _EVERY_INTERFACE:
+        warnings.append(f"warning: --ugps {ugps[0]}:{ugps[1]} serves the Underwater GPS on every network interface "
+                        "(anyone on the network can read the ROV's position and send it depths)")
     return warnings
 
 
@@ -85,6 +114,8 @@ def run_sitl(
     seed: int = 0,
     duration_s: float | None = None,
     dvl: tuple[str, int] | None = None,
+    ugps: tuple[str, int] | None = None,
+    ugps_antenna: tuple[tuple[float, float], float] | None = None,
     out: Callable[[str], None] = print,
     stop: threading.Event | None = None,
     fast_boot: bool = False,
@@ -112,25 +143,36 @@ def run_sitl(
                              fast_boot=fast_boot, estimation_error=None if estimation_error == "off" else estimation_error,
                              sea_state=sea_state, faults=tuple(faults), links=tuple(links))  # fmt: skip
     specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
-    for warning in listening_warnings(specs["asv"], specs["auv"], dvl):
+    for warning in listening_warnings(specs["asv"], specs["auv"], dvl, ugps):
         out(warning)
     endpoints = open_endpoints(specs)
-    server = None
-    if dvl is not None:
-        try:
-            server = DvlA50Server(dvl[0], dvl[1], epoch_offset_s=AutopilotOptions().unix_time_at_zero_s)
-        except OSError as exc:
-            for eps in endpoints.values():
-                for e in eps:
-                    e.close()
-            raise ValueError(f"--dvl {dvl[0]}:{dvl[1]}: cannot listen there ({exc.strerror or exc}); pick another port or 'off'") from None
+    server = ugps_server = None
+    try:
+        if dvl is not None:
+            try:
+                server = DvlA50Server(dvl[0], dvl[1], epoch_offset_s=AutopilotOptions().unix_time_at_zero_s)
+            except OSError as exc:
+                raise ValueError(f"--dvl {dvl[0]}:{dvl[1]}: cannot listen there ({exc.strerror or exc}); pick another port or 'off'") from None
+        if ugps is not None:
+            fixed = {} if ugps_antenna is None else {"antenna_plan_ne_m": ugps_antenna[0], "antenna_heading_deg": ugps_antenna[1]}
+            try:
+                ugps_server = UgpsServer(ugps[0], ugps[1], origin=scenario.origin, seed=seed, **fixed)
+            except OSError as exc:
+                raise ValueError(f"--ugps {ugps[0]}:{ugps[1]}: cannot listen there ({exc.strerror or exc}); pick another port or 'off'") from None
+    except ValueError:
+        for eps in endpoints.values():
+            for e in eps:
+                e.close()
+        if server is not None:
+            server.close()
+        raise
     stop = stop or threading.Event()
     previous = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, lambda *_: stop.set())
     try:
-        with SimulatorRunner(scenario, endpoints, config, dvl=server, on_fault=lambda e: out("  " + e.text)) as runner:
+        with SimulatorRunner(scenario, endpoints, config, dvl=server, ugps=ugps_server, on_fault=lambda e: out("  " + e.text)) as runner:
             drift = f", varying by {current_variation[0]:g} m/s over ~{current_variation[1]:g} s" if current_variation else ""
             out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else "") + drift)
             extras = [("fast boot" if fast_boot else "the firmware's start-up (--fast-boot to skip)"),

@@ -30,6 +30,7 @@ from sitl.mavlink.link_gate import GatedEndpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
 from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
 from sitl.physics.waves import WaveParams
+from sitl.ugps_server import UgpsServer
 from sitl.world import SimWorld
 
 VEHICLES = ("auv", "asv")
@@ -112,6 +113,7 @@ class SimulatorRunner:
         wall_clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
         dvl: DvlA50Server | None = None,
+        ugps: UgpsServer | None = None,
         on_fault: Callable[[FaultEvent], None] | None = None,
     ) -> None:
         if config.speedup < 0:
@@ -162,6 +164,8 @@ class SimulatorRunner:
             self.faults.inject(fault)
         # The ROV's DVL, also served as a Water Linked A50 speaks it (TCP JSON).
         self.dvl = dvl
+        # The ROV's position as a Water Linked Underwater GPS on the boat (or fixed) measures it (HTTP JSON).
+        self.ugps = ugps
         self.dt_s = 1.0 / config.control_rate_hz
         self._wall_clock = wall_clock
         self._sleep = sleep
@@ -188,6 +192,9 @@ class SimulatorRunner:
             auv = self.world.auv
             if auv.dvl_state != DVL_DROPOUT:  # a DVL that drops out answers nothing at all
                 self.dvl.update(now, auv.sensors().dvl, auv.truth().attitude_rpy_rad)
+        if self.ugps is not None:
+            rov, boat = self.world.auv.truth(), self.world.vehicle("asv").truth()
+            self.ugps.update(now, rov.position_ned, boat.position_ned, float(boat.attitude_rpy_rad[2]), boat.velocity_ned)
         self.stats.ticks += 1
 
     def _report(self, event: SimEvent) -> None:
@@ -237,6 +244,10 @@ class SimulatorRunner:
         if self.dvl is not None:
             host, port = self.dvl.address
             lines.append(f"AUV DVL (Water Linked A50 JSON over TCP): {host}:{port}")
+        if self.ugps is not None:
+            e = self.ugps.emulation
+            where = "on the boat" if e.fixed_antenna is None else f"fixed at plan N,E {e.fixed_antenna[0]:g},{e.fixed_antenna[1]:g}"
+            lines.append(f"AUV Underwater GPS (Water Linked G2 HTTP API, antenna {where}): {self.ugps.url}")
         return lines
 
     def close(self) -> None:
@@ -248,6 +259,8 @@ class SimulatorRunner:
             autopilot.close()
         if self.dvl is not None:
             self.dvl.close()
+        if self.ugps is not None:
+            self.ugps.close()
 
     def __enter__(self) -> "SimulatorRunner":
         return self
