@@ -210,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ugps-antenna", default="boat", metavar="boat|N,E[,HEADING]",
                    help="the Underwater GPS antenna: on the boat (default) or fixed at plan N,E metres with HEADING degrees (a tank)")
     p.add_argument("--fast-boot", action="store_true", help="vehicles ready within about a second instead of the firmware's start-up (tens of seconds)")
-    p.add_argument("--estimation-error", metavar="PRESET", default="off", help="how the autopilots' position estimates err: off (default), realistic, poor")
+    p.add_argument("--estimation-error", metavar="PRESET", default="off", help="how the autopilots' position estimates err: off (default), realistic, poor, rtk (the boat on RTK GPS)")
     p.add_argument("--sea-state", type=float, default=0.0, metavar="CODE", help="WMO sea state 0 (flat; default) .. 6 of the waves the boat rides")
     p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see the README)")
     p.add_argument("--link", action="append", metavar="[VEHICLE:]SPEC",

@@ -61,7 +61,7 @@ class SimulatorConfig:
     do not test start-up (``AutopilotOptions.fast()``); ``autopilot_options`` wins if given.
     ``sea_state``: WMO code 0 (flat) .. 6 of the waves the boat rides (``physics.waves``).
     ``estimation_error``: how the autopilots' position estimates err (``mavlink.estimator``):
-    an ``EstimationErrorConfig`` or a preset name ("off", "realistic", "poor"); None is off,
+    an ``EstimationErrorConfig`` or a preset name ("off", "realistic", "poor", "rtk"); None is off,
     the estimates are the truth. Seeded from ``seed``.
     ``faults``: fault specs (``sitl.faults``: "auv:leak@120", "gps-loss@90+30") injected
     from the start; more can be injected while running through ``runner.faults``.
@@ -287,7 +287,8 @@ def _estimators(scenario: Scenario, config: SimulatorConfig) -> tuple[dict[str, 
     if est.boat is not None:
         b = est.boat
         asv_sensors = SensorConfig.asv()
-        gps = replace(asv_sensors.gps, horizontal_sigma_m=b.gps_sigma_m, correlation_time_s=b.gps_tau_s, white_sigma_m=b.gps_white_m)
+        gps = replace(asv_sensors.gps, horizontal_sigma_m=b.gps_sigma_m, correlation_time_s=b.gps_tau_s, white_sigma_m=b.gps_white_m,
+                      rtk_float_s=b.rtk_float_s)
         asv_sensors = replace(asv_sensors, gps=gps)
         estimators["asv"] = GpsFollowingEstimate(b, boat_rng, SimFrame(scenario.origin))
     return estimators, auv_sensors, asv_sensors

@@ -70,7 +70,8 @@ class GpsFollowing:
     axis (Gauss-Markov spread and correlation time) and ``gps_white_m`` its white noise;
     ``ekf_tau_s``: how fast the EKF follows the GPS; ``reset_m``: an innovation beyond
     this resets the EKF onto the GPS; ``heading_sigma_deg``, ``coast_accel_sigma_m_s2``
-    as for the ROV.
+    as for the ROV. ``rtk_float_s``: an RTK receiver (fix type 5 for that long after its fix,
+    then 6; see ``sitl.physics.sensors.GpsConfig``), None a standalone one (fix type 3).
     """
 
     gps_sigma_m: float = 0.7
@@ -80,6 +81,7 @@ class GpsFollowing:
     reset_m: float = 5.0
     heading_sigma_deg: float = 1.0
     coast_accel_sigma_m_s2: float = 0.02
+    rtk_float_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -91,8 +93,10 @@ class EstimationErrorConfig:
 
     @classmethod
     def preset(cls, name: str) -> "EstimationErrorConfig":
-        """"off" (the truth), "realistic" (the defaults of both models) or "poor" (a badly
-        calibrated DVL and compass, a cheap GPS); ValueError naming the choices otherwise."""
+        """"off" (the truth), "realistic" (the defaults of both models), "poor" (a badly
+        calibrated DVL and compass, a cheap GPS) or "rtk" (the realistic ROV; the boat on an RTK
+        receiver: centimetres, fix type 5 for its first 30 s then 6); ValueError naming the
+        choices otherwise."""
         key = name.strip().lower()
         if key not in PRESETS:
             raise ValueError(f"estimation error preset {name!r}: choose one of {', '.join(PRESETS)}")
@@ -109,6 +113,11 @@ PRESETS: dict[str, EstimationErrorConfig] = {
     "poor": EstimationErrorConfig(
         rov=DvlDeadReckoning(scale_sigma=0.02, heading_sigma_deg=4.0, bias_sigma_m_s=0.01, coast_accel_sigma_m_s2=0.02),
         boat=GpsFollowing(gps_sigma_m=2.0, gps_tau_s=300.0, gps_white_m=0.3, heading_sigma_deg=4.0, coast_accel_sigma_m_s2=0.05),
+    ),
+    # RTK fixed: ~1 cm + 1 ppm horizontal (u-blox ZED-F9P class); the EKF follows it (ekf_tau_s as realistic)
+    "rtk": EstimationErrorConfig(
+        rov=DvlDeadReckoning(),
+        boat=GpsFollowing(gps_sigma_m=0.01, gps_tau_s=60.0, gps_white_m=0.005, reset_m=1.0, rtk_float_s=30.0),
     ),
 }
 

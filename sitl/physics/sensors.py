@@ -96,6 +96,12 @@ class GpsConfig:
     Gauss-Markov process with that correlation time and the sigmas as its steady spread
     (starting from a draw of that spread, as a receiver has its error from the first fix),
     plus white noise of ``white_sigma_m`` per horizontal axis.
+
+    ``rtk_float_s``: None for a standalone receiver (GPS_RAW_INT fix type 3); a number for an
+    RTK receiver, which reports fix type 5 (RTK float) for that long after it gets (or gets
+    back) its fix, with ``rtk_float_white_m`` of extra white noise per horizontal axis while
+    its ambiguities are unresolved, then 6 (RTK fixed). ``eph_m`` stays what the receiver
+    reports as HDOP-scaled accuracy: ArduPilot sends HDOP there, which RTK does not improve.
     """
 
     rate_hz: float = 5.0
@@ -108,6 +114,8 @@ class GpsConfig:
     satellites: int = 14
     eph_m: float = 0.8
     epv_m: float = 1.2
+    rtk_float_s: float | None = None
+    rtk_float_white_m: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -227,6 +235,7 @@ class SensorSuite:
         self._deg_per_m_e = (float(lon1) - origin.lon_deg) / 100.0
         self._gps_err = [0.0, 0.0, 0.0]
         self._gps_first = True
+        self._rtk_since_s: float | None = None  # when the RTK receiver (re)gained its fix
         self._accel: Triple = (0.0, 0.0, -GRAVITY_M_S2)
         self._gyro: Triple = (0.0, 0.0, 0.0)
         self._mag: Triple = c.compass.earth_field_ned_gauss
@@ -278,7 +287,11 @@ class SensorSuite:
             self._current_a = battery.current_a + b.current_bias_a + b.current_sigma_a * self._s_bat.next()
             self._remaining_pct = battery.remaining_pct
         if self._t_gps is not None and self._t_gps.due(time_s):
-            gps = self._sample_gps(body, heave_d, heave_vd)
+            if self.gps_lost:
+                self._rtk_since_s = None
+            elif self._rtk_since_s is None:
+                self._rtk_since_s = time_s
+            gps = self._sample_gps(body, heave_d, heave_vd, time_s)
             self._gps = None if self.gps_lost else gps
         if self._t_dvl is not None and self._t_dvl.due(time_s):
             dvl = self._sample_dvl(body)
@@ -289,7 +302,7 @@ class SensorSuite:
             self._dvl = dvl
         self._next_due_s = min(t.next_s for t in self._schedules)
 
-    def _sample_gps(self, body: RigidBody, heave_down_m: float = 0.0, heave_vd: float = 0.0) -> GpsFix:
+    def _sample_gps(self, body: RigidBody, heave_down_m: float = 0.0, heave_vd: float = 0.0, time_s: float = 0.0) -> GpsFix:
         g = self.config.gps
         assert g is not None
         err = self._gps_err
@@ -309,6 +322,13 @@ class SensorSuite:
         white_n = white_e = 0.0
         if g.white_sigma_m > 0.0:
             white_n, white_e = g.white_sigma_m * self._s_gps.next(), g.white_sigma_m * self._s_gps.next()
+        fix_type = 3
+        if g.rtk_float_s is not None:
+            floating = self._rtk_since_s is None or time_s - self._rtk_since_s < g.rtk_float_s
+            fix_type = 5 if floating else 6
+            if floating:
+                white_n += g.rtk_float_white_m * self._s_gps.next()
+                white_e += g.rtk_float_white_m * self._s_gps.next()
         n = body.north_m + g.bias_ned_m[0] + err[0] + white_n
         e = body.east_m + g.bias_ned_m[1] + err[1] + white_e
         d = body.down_m + heave_down_m + g.bias_ned_m[2] + err[2]
@@ -322,7 +342,7 @@ class SensorSuite:
             lon_deg=o.lon_deg + e * self._deg_per_m_e,
             alt_m=o.alt_m - d,
             velocity_ned=vel,
-            fix_type=3,
+            fix_type=fix_type,
             satellites=g.satellites,
             eph_m=g.eph_m,
             epv_m=g.epv_m,

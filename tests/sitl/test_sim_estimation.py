@@ -146,3 +146,18 @@ def test_estimation_errors_are_seeded() -> None:
     assert EstimationErrorConfig.preset("realistic").rov == DvlDeadReckoning()
     with pytest.raises(ValueError, match="realistic"):
         EstimationErrorConfig.preset("perfectish")
+
+
+def test_rtk_boat_reports_float_then_fixed_and_centimetres() -> None:
+    with SteppedSim("open", fast_boot=True, estimation_error="rtk", seed=5) as sim:
+        _same_rates(sim)
+        sim.keep_gcs_alive(0.5)
+        sim.run(60.0)
+        gps = [(t, m) for t, m in sim.received["asv"] if m.get_type() == "GPS_RAW_INT" and m.fix_type >= 3]
+        types = [m.fix_type for _, m in gps]
+        assert set(types) == {5, 6} and types[-1] == 6
+        switch = next(t for t, m in gps if m.fix_type == 6)
+        assert types == sorted(types) and 25.0 < switch < 40.0  # RTK float for its first 30 s, then fixed
+        pairs = _paired(sim, "asv", since_s=switch + 10.0)
+        errors = np.array([np.linalg.norm((b - t)[:2]) for _, b, t in pairs])
+        assert len(errors) > 50 and errors.max() < 0.1, errors.max()  # centimetres, not the realistic metre
