@@ -18,6 +18,9 @@ NED metres, seconds and radians unless the name says otherwise:
 - ``waypoints``: synchronized waypoints ``{"t", "asv", "auv"}``: both vehicles are at
   these positions at that time.
 - ``obstacles``: as in scenario files; ``metrics``: the plan's Table I figures.
+- ``asv_vehicle`` (optional, default ``"blueboat"``): the platform flying the surface role,
+  ``"blueboat"`` (ArduRover) or ``"bluerov2"`` (ArduSub held at the surface); files written
+  before it existed are BlueBoat plans.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import numpy as np
 
 from coralguide.errors import SourcedError
 from coralguide.obstacles import obstacle_from_dict
+from coralguide.platforms import DEFAULT_ASV_PLATFORM, check_asv_platform
 from coralguide.world import Bounds, Seabed, World
 
 FORMAT = "coralguide-plan"
@@ -76,6 +80,7 @@ class PlanData:
     waypoints: dict[str, np.ndarray]
     metrics: dict[str, Any]
     raw: dict[str, Any]
+    asv_vehicle: str = DEFAULT_ASV_PLATFORM  # the surface role's platform (coralguide.platforms)
 
 
 def _get(data: Any, key: str, source: str, field: str) -> Any:
@@ -205,6 +210,9 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     first = data.get("first_vehicle")
     if first not in VEHICLES:
         raise PlanFileError(source, "first_vehicle", "must be \"asv\" or \"auv\"")
+    asv_vehicle = data.get("asv_vehicle", DEFAULT_ASV_PLATFORM)
+    if check_asv_platform(asv_vehicle):
+        raise PlanFileError(source, "asv_vehicle", check_asv_platform(asv_vehicle) or "")
     return PlanData(
         source=source,
         scenario=str(data.get("scenario", "")),
@@ -224,6 +232,7 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         waypoints=wp,
         metrics=dict(metrics),
         raw=data,
+        asv_vehicle=asv_vehicle,
     )
 
 

@@ -337,6 +337,7 @@ def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str
                 "lumped_points": scenario.tether.lumped_points,
             },
             "first_vehicle": leader,
+            "asv_vehicle": scenario.asv_vehicle,
             "limits": {
                 v: {
                     "max_speed": scenario.task(v).max_speed_m_s,

@@ -22,6 +22,7 @@ import numpy as np
 from coralguide.errors import SourcedError
 from coralguide.constraints import TetherConstraint, VehicleConstraint
 from coralguide.obstacles import Obstacle, obstacle_from_dict
+from coralguide.platforms import ASV_PLATFORMS, DEFAULT_ASV_PLATFORM, SURFACE_LIMITS, UNDERWATER_LIMITS, check_asv_platform
 from coralguide.world import Bounds, Seabed, World
 
 VEHICLES = ("asv", "auv")
@@ -83,6 +84,7 @@ class Scenario:
     asv: VehicleTask
     auv: VehicleTask
     first_vehicle: str
+    asv_vehicle: str = DEFAULT_ASV_PLATFORM  # the surface role's platform (coralguide.platforms)
 
     def task(self, vehicle: str) -> VehicleTask:
         return self.asv if vehicle == "asv" else self.auv
@@ -160,21 +162,40 @@ class _Reader:
 
 
 _TOP = {"name", "description", "first_vehicle", "resolution_m", "origin", "bounds", "seabed", "tether", "obstacles", "asv", "auv"}
-_VEHICLE_KEYS = {
-    "start_ned", "goal_ned", "start_yaw_deg", "goal_yaw_deg", "max_speed_m_s", "max_accel_m_s2",
-    "clearance_m", "radius_m", "min_turn_radius_m",
-}
-_DEFAULTS = {
-    # BlueBoat: a 1.2 m catamaran; planning speeds are kept well below its 2.5 m/s top speed.
-    "asv": {"max_speed_m_s": 0.8, "max_accel_m_s2": 0.4, "clearance_m": 0.3, "radius_m": 0.6, "min_turn_radius_m": 1.0},
-    # BlueROV2: vectored, holonomic in the horizontal plane.
-    "auv": {"max_speed_m_s": 0.5, "max_accel_m_s2": 0.3, "clearance_m": 0.3, "radius_m": 0.35, "min_turn_radius_m": 0.0},
-}
+_LIMIT_KEYS = {"max_speed_m_s", "max_accel_m_s2", "clearance_m", "radius_m", "min_turn_radius_m"}
+_VEHICLE_KEYS = {"start_ned", "goal_ned", "start_yaw_deg", "goal_yaw_deg", *_LIMIT_KEYS}
+# [asv] also takes ``vehicle`` (its platform) and one limits table per platform ([asv.bluerov2]).
+_ASV_KEYS = _VEHICLE_KEYS | {"vehicle", *ASV_PLATFORMS}
 
 
-def _parse_vehicle(r: _Reader, data: Any, name: str) -> VehicleTask:
-    d = r.table(data, name, _VEHICLE_KEYS, {"start_ned", "goal_ned"})
-    defaults = _DEFAULTS[name]
+def _asv_limits(r: _Reader, d: dict[str, Any], platform: str) -> dict[str, Any]:
+    """The [asv] limit fields that hold for ``platform``: its defaults
+    (``coralguide.platforms``), then the table's own fields if the table's ``vehicle`` is that
+    platform, then its ``[asv.<platform>]`` table."""
+    named = d.get("vehicle", DEFAULT_ASV_PLATFORM)
+    limits: dict[str, Any] = dict(SURFACE_LIMITS[platform])
+    if named == platform:
+        limits.update({k: d[k] for k in _LIMIT_KEYS if k in d})
+    if platform in d:
+        own = r.table(d[platform], f"asv.{platform}", _LIMIT_KEYS, set())
+        limits.update({k: r.number(own, k, f"asv.{platform}") for k in own})
+    return limits
+
+
+def _parse_vehicle(r: _Reader, data: Any, name: str, asv_vehicle: str | None = None) -> VehicleTask:
+    d = r.table(data, name, _ASV_KEYS if name == "asv" else _VEHICLE_KEYS, {"start_ned", "goal_ned"})
+    if name == "asv":
+        problem = check_asv_platform(d.get("vehicle", DEFAULT_ASV_PLATFORM))
+        if problem:
+            raise r.fail("asv.vehicle", problem)
+        for platform in ASV_PLATFORMS:
+            if platform in d and not isinstance(d[platform], dict):
+                raise r.fail(f"asv.{platform}", "must be a table of that platform's limits ([asv.%s])" % platform)
+        platform = asv_vehicle or d.get("vehicle", DEFAULT_ASV_PLATFORM)
+        limits = _asv_limits(r, d, platform)
+        defaults, d = limits, {**{k: v for k, v in d.items() if k not in _LIMIT_KEYS}, **limits}
+    else:
+        defaults = UNDERWATER_LIMITS
     start = r.vector(d["start_ned"], f"{name}.start_ned", 3)
     goal = r.vector(d["goal_ned"], f"{name}.goal_ned", 3)
     if name == "asv" and (abs(start[2]) > 1e-9 or abs(goal[2]) > 1e-9):
@@ -224,8 +245,11 @@ def _parse_obstacles(r: _Reader, data: Any) -> list[Obstacle]:
     return out
 
 
-def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
-    """Validate a scenario's TOML table; ``source`` names it in errors."""
+def parse_scenario(data: dict[str, Any], source: str, *, asv_vehicle: str | None = None) -> Scenario:
+    """Validate a scenario's TOML table; ``source`` names it in errors. ``asv_vehicle``
+    (``--asv-vehicle``) overrides the platform the ``[asv]`` table names (default blueboat)."""
+    if asv_vehicle is not None and check_asv_platform(asv_vehicle):
+        raise ScenarioError(source, "--asv-vehicle", check_asv_platform(asv_vehicle) or "")
     r = _Reader(source)
     d = r.table(data, "", _TOP, {"bounds", "seabed", "tether", "asv", "auv"})
     name = d.get("name", Path(source).stem)
@@ -272,9 +296,10 @@ def parse_scenario(data: dict[str, Any], source: str) -> Scenario:
         world=world,
         resolution_m=resolution,
         tether=tether,
-        asv=_parse_vehicle(r, d["asv"], "asv"),
+        asv=_parse_vehicle(r, d["asv"], "asv", asv_vehicle),
         auv=_parse_vehicle(r, d["auv"], "auv"),
         first_vehicle=first,
+        asv_vehicle=asv_vehicle or (d["asv"].get("vehicle", DEFAULT_ASV_PLATFORM) if isinstance(d["asv"], dict) else DEFAULT_ASV_PLATFORM),
     )
     validate_tasks(scenario)
     return scenario
@@ -332,8 +357,9 @@ def builtin_description(name: str) -> str:
     return str(data.get("description", ""))
 
 
-def load_scenario(name_or_path: str) -> Scenario:
-    """A built-in scenario by name, or a TOML file by path."""
+def load_scenario(name_or_path: str, *, asv_vehicle: str | None = None) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path; ``asv_vehicle`` overrides the
+    surface role's platform (``--asv-vehicle``; None: the file's, default blueboat)."""
     if name_or_path in builtin_names():
         text = (resources.files("coralguide") / "scenarios" / f"{name_or_path}.toml").read_text()
         source = f"<built-in {name_or_path}>"
@@ -350,7 +376,7 @@ def load_scenario(name_or_path: str) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise _toml_error(source, exc) from None
-    return parse_scenario(data, source)
+    return parse_scenario(data, source, asv_vehicle=asv_vehicle)
 
 
 def _chord(tc: TetherConstraint, pair: dict[str, np.ndarray]) -> float:

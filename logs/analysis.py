@@ -117,6 +117,8 @@ def analyze(run: RunData, *, plan_start_unix_s: float | None = None) -> Analysis
         "file": run.source,
         "kind": run.kind,
         "scenario": run.scenario,
+        # which platform flew each role (the plan's record; plans before it: a BlueBoat on the surface)
+        "platforms": {"asv": first.asv_vehicle, "auv": "bluerov2"},
         "warnings": list(run.warnings),
         "plan_clock": clock_source,
         "plan_start_unix_s": round(float(clock.log_ns[0]) / 1e9, 3) if run.states is None or plan_start_unix_s is not None else None,

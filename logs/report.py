@@ -103,6 +103,10 @@ def _header(summary: dict[str, Any]) -> list[str]:
     plans = summary["plans"]
     lines = [f"{summary['file']}: scenario {summary['scenario'] or '?'}, {len(plans)} plan(s), RFRQ {summary['replans']['RFRQ']}, "
              f"flown {summary['flown_s']:.1f} s of mission time (plan clock from the {summary['plan_clock']})"]  # fmt: skip
+    platforms = summary.get("platforms")
+    if platforms:
+        surface = {"blueboat": "BlueBoat (ArduRover)", "bluerov2": "BlueROV2 held at the surface (ArduSub)"}.get(platforms["asv"], platforms["asv"])
+        lines.append(f"surface role (ASV): {surface}; underwater role (AUV): BlueROV2 (ArduSub)")
     lines += [f"warning: {w}" for w in summary["warnings"]]
     return lines
 

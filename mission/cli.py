@@ -45,6 +45,22 @@ def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> N
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
 
 
+def add_asv_vehicle_option(p: argparse.ArgumentParser) -> None:
+    """``--asv-vehicle``: the surface role's platform (one helper for every command that takes it)."""
+    p.add_argument("--asv-vehicle", choices=("blueboat", "bluerov2"), default=None,
+                   help="the surface vehicle: blueboat (ArduRover, GPS) or bluerov2 (ArduSub held at the surface, as in the paper's "
+                        "tank trials); default: the scenario's (plan, demo) or the plan file's (run, tui)")
+
+
+def _asv_vehicle(args: argparse.Namespace, plan) -> str:
+    """The surface platform to fly ``plan`` with: the plan's; ``--asv-vehicle`` may only confirm it."""
+    given = getattr(args, "asv_vehicle", None)
+    if given is not None and given != plan.asv_vehicle:
+        raise ValueError(f"--asv-vehicle {given}: {plan.source} was planned for a {plan.asv_vehicle} in the surface role (its limits); "
+                         f"plan it again with `coralguide plan SCENARIO --asv-vehicle {given}`")
+    return plan.asv_vehicle
+
+
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     """Register ``run``, ``demo`` and ``upload`` on an argparse subparsers object."""
     p = sub.add_parser("run", help="fly a plan on both vehicles in GUIDED, synchronized, with the tether watched")
@@ -62,6 +78,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
     p.add_argument("--dvl", metavar="HOST:PORT", help="the ROV's Water Linked A50 (e.g. 192.168.2.95:16171): an independent dead reckoning to check its autopilot by")
     _common_flight_options(p)
+    add_asv_vehicle_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("tui", help="the operator's console (textual): watch and control a mission, or replay a run log")
@@ -76,6 +93,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     p.add_argument("--force-arm", action="store_true", help="arm even when the pre-arm checks fail (the operator's call)")
     p.add_argument("--on-done", choices=("hold", "disarm"), default="hold", help="at the end: both hold (default) or disarm")
     _common_flight_options(p, yes=False)
+    add_asv_vehicle_option(p)
     p.set_defaults(func=cmd_tui)
 
     p = sub.add_parser("upload", help="upload each vehicle's part of a plan as its own AUTO mission (MAVSDK); not synchronized")
@@ -98,6 +116,7 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
     _common_flight_options(p)
+    add_asv_vehicle_option(p)
     p.set_defaults(func=lambda args: cmd_demo(args, start_simulator))
 
 
@@ -200,7 +219,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         options = _executor_options(args, registration=registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm, unattended=args.yes)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
+                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args),
+                                 asv_vehicle=_asv_vehicle(args, plan))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -245,7 +265,7 @@ def cmd_tui(args: argparse.Namespace) -> int:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm)
         session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold)
+                                 boat_hold_mode=args.boat_hold, asv_vehicle=_asv_vehicle(args, plan))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide tui: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -332,7 +352,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, asv_vehicle=args.asv_vehicle)
     if args.seed is not None:
         scenario = randomized(scenario, args.seed)
     result = make_plan(scenario, PlannerOptions(first_vehicle=args.first))
@@ -345,12 +365,15 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
           f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
     config = {"speedup": args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed}
+    if scenario.asv_vehicle != "blueboat":  # the simulator loads the scenario itself: tell it the platform
+        config["asv_vehicle"] = scenario.asv_vehicle
     with start_simulator(args.scenario, args.seed, config) as sim:
         endpoints = sim.endpoints
-        print(f"simulator at {args.speedup:g}x: boat {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
+        surface = "surface BlueROV2" if scenario.asv_vehicle == "bluerov2" else "boat"
+        print(f"simulator at {args.speedup:g}x: {surface} {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
         dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
         session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl,
-                                 link_rate_baud=link_rate)
+                                 link_rate_baud=link_rate, asv_vehicle=plan.asv_vehicle)
         if log_path is not None:
             print(f"run log: {log_path}")
         live = _live_server(args)

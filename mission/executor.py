@@ -35,7 +35,7 @@ from mission.estimation import VehicleEstimates
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
 from mission.failsafe_watch import FailsafeWatch
 from mission.failsafes import Action, FailsafeMonitor, Trigger
-from mission.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
+from mission.vehicle_guidance import VehicleGuidance, guidance_for
 from mission.plan_track import PlanPoint, PlanTrack, lag_s
 from mission.mission_clock import MissionClock
 from mission.executor_options import ExecutorOptions, MissionResult
@@ -63,14 +63,15 @@ COMPLETE, HOLD, ABORT, RETURN, REPLAN, STOP = (_Outcome(x) for x in ("complete",
 
 
 class MissionExecutor:
-    """Flies one plan on a boat (ArduRover) and a ROV (ArduSub)."""
+    """Flies one plan on a surface vehicle (a BlueBoat on ArduRover, or a BlueROV2 on ArduSub
+    held at the surface) and a ROV (ArduSub)."""
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, *, options: ExecutorOptions = ExecutorOptions(),
                  bus: EventBus | None = None, confirm: Confirm = lambda _gate, _question: False,
                  wall_clock: Callable[[], float] = time.monotonic, unix_clock: Callable[[], float] = time.time,
                  sleep: Callable[[float], None] = time.sleep) -> None:
-        if not isinstance(adapters.get("asv"), ArduRoverAdapter) or not isinstance(adapters.get("auv"), ArduSubAdapter):
-            raise TypeError("adapters must be {'asv': ArduRoverAdapter, 'auv': ArduSubAdapter}")
+        if not isinstance(adapters.get("asv"), (ArduRoverAdapter, ArduSubAdapter)) or not isinstance(adapters.get("auv"), ArduSubAdapter):
+            raise TypeError("adapters must be {'asv': ArduRoverAdapter or ArduSubAdapter (a BlueROV2 at the surface), 'auv': ArduSubAdapter}")
         self.adapters = adapters
         self.original_plan = plan
         self.options = options
@@ -94,7 +95,8 @@ class MissionExecutor:
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
         self.estimates = VehicleEstimates((plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"]),
                                           float(plan.position["asv"][0][2]))
-        self.boat_guidance = BoatGuidance(options.boat)
+        # One guidance per vehicle, chosen once by its adapter and role (mission.vehicle_guidance).
+        self.guidance: dict[str, VehicleGuidance] = {v: guidance_for(adapters[v], surface=v == "asv", boat=options.boat) for v in VEHICLES}
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
         self.clock = MissionClock(adapters, wall_clock)
         self.control = VehicleControl(adapters, self._event, options.failsafes, wall_clock)
@@ -346,21 +348,8 @@ class MissionExecutor:
         return self._fly(self._track, approach=False)
 
     def _send(self, vehicle: str, point: PlanPoint, rate: float, estimate: Kinematics | None, dt_s: float,
-              boat_lead: PlanPoint | None = None) -> None:
-        adapter = self.adapters[vehicle]
-        if vehicle == "auv":
-            setpoint = rov_setpoint(point, rate)
-            adapter.send_setpoint(setpoint)
-            self._setpoints[vehicle] = Kinematics(setpoint.position_ned, setpoint.velocity_ned, setpoint.yaw_rad)
-            return
-        assert isinstance(adapter, ArduRoverAdapter)
-        command = self.boat_guidance.command(point, rate, estimate, dt_s, lead_point=boat_lead)
-        if command.position_ned is not None:
-            adapter.send_setpoint(stationary_setpoint(command.position_ned, None))
-            self._setpoints[vehicle] = Kinematics(command.position_ned, command.velocity_ned, None)
-        else:
-            adapter.send_heading_speed(command.heading_rad, command.speed_m_s)
-            self._setpoints[vehicle] = Kinematics(point.position_ned, command.velocity_ned, command.heading_rad)
+              lead: PlanPoint | None = None) -> None:
+        self._setpoints[vehicle] = self.guidance[vehicle].send(point, rate, estimate, dt_s, lead_point=lead)
 
     def _fly(self, track: PlanTrack | ApproachTrack, *, approach: bool) -> _Outcome:
         """Stream ``track`` until it is flown, or something stops it."""
@@ -368,7 +357,8 @@ class MissionExecutor:
         period = 1.0 / o.rate_hz
         t = 0.0 if approach else self._t_plan
         self.governor.reset(0.0 if approach else self.governor.rate)
-        self.boat_guidance.reset()
+        for guidance in self.guidance.values():
+            guidance.reset()
         last_v = self._vehicle_now()
         ended_at: float | None = None
         strayed_since: float | None = None
@@ -416,9 +406,9 @@ class MissionExecutor:
             rate = self.governor.update(lags, dt, tether_near=near, paused=self._paused)
             t = min(t + rate * dt, track.duration_s)
             points = {v: track.at(v, t) for v in VEHICLES}
-            boat_lead = track.at("asv", t + self.boat_guidance.lead_plan_s(rate))
             for v in VEHICLES:
-                self._send(v, points[v], rate, estimates[v], dt, boat_lead)
+                lead = self.guidance[v].lead_plan_s(rate)
+                self._send(v, points[v], rate, estimates[v], dt, track.at(v, t + lead) if lead > 0 else None)
             if not approach:
                 self._t_plan = t
                 strayed = strayed_from_plan(points, estimates, o.replan_deviation_m)

@@ -25,6 +25,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.planfile import PlanData
 from coralguide.verify import check_plan
+from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
 from hardware.frames import FrameMap, GeoPoint
 from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
@@ -111,13 +112,17 @@ class Preflight:
         self._types()
         for adapter in self.adapters.values():
             adapter.streams.request()
-        rov = self.adapters["auv"]
-        if isinstance(rov, ArduSubAdapter):
-            rov.start_pilot_input()
+        for adapter in self.adapters.values():
+            if isinstance(adapter, ArduSubAdapter):  # the ROV, and a BlueROV2 in the surface role
+                adapter.start_pilot_input()
         self._rov_origin()
+        if self._surface_rov():
+            self._rov_origin("asv")
         ready = self._estimators()
         if ready.get("auv"):
             self._registration()
+        if ready.get("asv") and self._surface_rov():
+            self._surface_registration()
         self._gps()
         self._battery()
         self._params()
@@ -153,17 +158,21 @@ class Preflight:
             problem = adapter.check_type(adapter.state())
             self._add("firmware", vehicle, problem is None, problem or f"{adapter.firmware}, MAV_TYPE {adapter.state().mav_type}")
 
-    def _rov_origin(self) -> None:
-        rov = self.adapters["auv"]
+    def _surface_rov(self) -> bool:
+        """A BlueROV2 (ArduSub) flies the surface role: no GPS, a position source of its own."""
+        return isinstance(self.adapters["asv"], ArduSubAdapter)
+
+    def _rov_origin(self, vehicle: str = "auv") -> None:
+        rov = self.adapters[vehicle]
         origin = rov.read_origin(timeout_s=2.0)
         if origin is not None:
-            self._add("rov_origin", "auv", True, f"EKF origin {origin.lat_deg:.7f}, {origin.lon_deg:.7f}, {origin.alt_m:.1f} m (set by the vehicle or another tool)")
+            self._add("rov_origin", vehicle, True, f"EKF origin {origin.lat_deg:.7f}, {origin.lon_deg:.7f}, {origin.alt_m:.1f} m (set by the vehicle or another tool)")
             return
         if not self.options.set_rov_origin:
-            self._add("rov_origin", "auv", False, "no EKF origin and --no-set-origin given: set one (e.g. BlueOS's DVL extension or QGC)")
+            self._add("rov_origin", vehicle, False, "no EKF origin and --no-set-origin given: set one (e.g. BlueOS's DVL extension or QGC)")
             return
         origin = rov.set_origin(self.plan_origin)
-        self._add("rov_origin", "auv", origin is not None,
+        self._add("rov_origin", vehicle, origin is not None,
                   f"EKF origin set to the plan's origin {self.plan_origin.lat_deg:.7f}, {self.plan_origin.lon_deg:.7f}" if origin
                   else "SET_GPS_GLOBAL_ORIGIN sent but no GPS_GLOBAL_ORIGIN came back")
 
@@ -175,11 +184,11 @@ class Preflight:
         ready = {}
         for vehicle in ("auv", "asv"):
             adapter = self.adapters[vehicle]
-            def has_position(s, vehicle=vehicle):
+            def has_position(s, local=adapter.position_source == "local"):
                 usable = s.ekf is not None and s.ekf.has_absolute_position
-                return usable and (s.local_position_ned is not None if vehicle == "auv" else s.global_position is not None)
+                return usable and (s.local_position_ned is not None if local else s.global_position is not None)
             ok = self._wait_vehicle_s(adapter, self.options.ekf_timeout_s, has_position)
-            if ok and vehicle == "asv":
+            if ok and isinstance(adapter, ArduRoverAdapter):
                 # ArduRover drops GUIDED again while "AHRS: waiting for home": wait for its home too
                 ok = self._wait_for_home(adapter)
             state = adapter.state()
@@ -226,7 +235,23 @@ class Preflight:
         rov.set_frame_map(frame_map)
         self._add("registration", "auv", True, text)
 
+    def _surface_registration(self) -> None:
+        """Where the surface BlueROV2's EKF frame sits in the plan frame.
+
+        REGISTRATION OF THE SURFACE ROV - one place, to be routed through the ROV registration
+        being rewritten: for now the same map the ROV's "origin" registration makes (its EKF
+        origin, set to the plan's above, names its local (0, 0)).
+        """
+        rov = self.adapters["asv"]
+        origin = rov.state().ekf_origin or self.plan_origin
+        rov.set_frame_map(FrameMap.from_origins(origin, self.plan_origin))
+        self._add("registration", "asv", True, "by its EKF origin (its DVL's dead reckoning starts there)")
+
     def _gps(self) -> None:
+        """The boat's GPS fix; a BlueROV2 in the surface role has no GPS (its position source is
+        checked as the ROV's is: ``_estimators``)."""
+        if not isinstance(self.adapters["asv"], ArduRoverAdapter):
+            return
         state = self.adapters["asv"].state()
         fix = state.gps_fix_type
         ok = fix is not None and fix >= 3
@@ -248,7 +273,7 @@ class Preflight:
 
         def check(vehicle: str) -> None:
             speed = self.track.max_speed_m_s(vehicle)
-            if vehicle == "auv":
+            if isinstance(self.adapters[vehicle], ArduSubAdapter):
                 rules = ardusub_rules(gcs_system_id=o.gcs_system_id, pilot_input_period_s=PILOT_INPUT_PERIOD_S, plan_speed_m_s=speed)
             else:
                 rules = ardurover_rules(gcs_system_id=o.gcs_system_id, plan_speed_m_s=speed)

@@ -35,7 +35,8 @@ def run_metadata(plan: PlanData, *, command_line: list[str] | None = None, **ext
     return {
         "coralguide": version("coralguide"), "python": sys.version.split()[0], "pymavlink": version("pymavlink"),
         "mcap": version("mcap"), "command_line": " ".join(command_line if command_line is not None else sys.argv),
-        "scenario": plan.scenario, "plan_source": plan.source, "started_unix_s": time.time(), **extra,
+        "scenario": plan.scenario, "plan_source": plan.source, "started_unix_s": time.time(),
+        "asv_vehicle": plan.asv_vehicle, **extra,
     }
 
 

@@ -97,6 +97,7 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
     return Scenario(
         name=f"{data.scenario or 'plan'}-replan", source=f"replan of {data.source}", origin=origin, world=world,
         resolution_m=resolution, tether=tether, asv=tasks["asv"], auv=tasks["auv"], first_vehicle=data.first_vehicle,
+        asv_vehicle=data.asv_vehicle,
     )
 
 

@@ -1,7 +1,8 @@
 """Both vehicles' links and adapters, opened from connection strings and closed together.
 
 ``VehicleSession`` is what ``coralguide run``, ``demo`` and ``tui`` share: it opens one link
-per vehicle (``hardware.link``), wraps them in the ArduRover and ArduSub adapters, and
+per vehicle (``hardware.link``), wraps them in the adapters of their platforms (the surface
+role's ArduRover, or ArduSub for a BlueROV2 held at the surface; the ROV's ArduSub), and
 optionally sets up MAVLink2 signing on both once they are heard, and fits each vehicle's
 telemetry to its link (``hardware.telemetry_fit``: to ``link_rate_baud`` when given, else by
 probing when the link loses packets). Listening on all
@@ -37,6 +38,16 @@ class SessionOptions:
     dvl: str | None = None  # HOST:PORT of the ROV's Water Linked A50 (its independent dead reckoning)
     link_rate_baud: float | None = None  # both links' radio rate (--link-rate): telemetry is fitted into it
     fit_telemetry: bool = True  # lower the telemetry rates when a link saturates (hardware.telemetry_fit)
+    asv_vehicle: str = "blueboat"  # the surface role's platform: "blueboat" (ArduRover) or "bluerov2" (ArduSub at the surface)
+
+
+def surface_adapter(options: SessionOptions, link: MavlinkLink, plan_origin: GeoPoint) -> ArduRoverAdapter | ArduSubAdapter:
+    """The surface role's adapter for its platform (``options.asv_vehicle``)."""
+    if options.asv_vehicle == "bluerov2":
+        return ArduSubAdapter(link, plan_origin=plan_origin, name="asv")
+    if options.asv_vehicle == "blueboat":
+        return ArduRoverAdapter(link, plan_origin=plan_origin, name="asv", hold_mode=options.boat_hold_mode)
+    raise ValueError(f"--asv-vehicle {options.asv_vehicle!r}: use blueboat or bluerov2")
 
 
 class VehicleSession:
@@ -51,10 +62,8 @@ class VehicleSession:
                 warn(f"--{vehicle} {spec.text} listens on every network interface: anyone on the network can reach it")
         link_options = LinkOptions(gcs_system_id=options.gcs_system_id)
         self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in ("asv", "auv")}
-        self.adapters = {
-            "asv": ArduRoverAdapter(self.links["asv"], plan_origin=plan_origin, name="asv", hold_mode=options.boat_hold_mode),
-            "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv"),
-        }
+        self.adapters = {"asv": surface_adapter(options, self.links["asv"], plan_origin),
+                         "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv")}
         capacity = capacity_of_baud(options.link_rate_baud) if options.link_rate_baud else None
         self.fitters = {v: TelemetryFitter(a.link, a.streams, FitOptions(capacity_bytes_s=capacity))
                         for v, a in self.adapters.items()} if options.fit_telemetry else {}

@@ -22,7 +22,8 @@ _READY_TIMEOUT_S = 30.0
 @dataclass(frozen=True)
 class SimulatorSpec:
     """What to simulate: a scenario (built-in name or TOML path, optionally randomised with
-    ``scenario_seed``) and the ``SimulatorConfig`` fields to set (speedup, current_ned, ...)."""
+    ``scenario_seed``) and the ``SimulatorConfig`` fields to set (speedup, current_ned, ...);
+    ``config["asv_vehicle"]`` ("blueboat" or "bluerov2") overrides the scenario's surface platform."""
 
     scenario: str
     scenario_seed: int | None = None
@@ -45,12 +46,13 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 
     try:
-        scenario = load_scenario(spec.scenario)
+        config = dict(spec.config)
+        scenario = load_scenario(spec.scenario, asv_vehicle=config.pop("asv_vehicle", None))
         if spec.scenario_seed is not None:
             scenario = randomized(scenario, spec.scenario_seed)
         endpoints = open_endpoints({"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
         dvl = DvlA50Server("127.0.0.1", 0, epoch_offset_s=AutopilotOptions().unix_time_at_zero_s) if spec.dvl else None
-        runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(**spec.config), dvl=dvl)
+        runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(**config), dvl=dvl)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return

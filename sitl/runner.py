@@ -37,6 +37,7 @@ VEHICLES = ("auv", "asv")
 DEFAULT_ENDPOINTS = {"auv": "tcpin:127.0.0.1:5760", "asv": "tcpin:127.0.0.1:5770"}
 SYSTEM_IDS = {"auv": 1, "asv": 2}
 FIRMWARE = {"auv": "ArduSub (BlueROV2)", "asv": "ArduRover (BlueBoat)"}
+SURFACE_FIRMWARE = {"blueboat": "ArduRover (BlueBoat)", "bluerov2": "ArduSub (BlueROV2 at the surface, on its DVL, no GPS)"}
 # If the loop falls this far behind the wall clock, in simulated seconds, it stops trying to
 # catch up. Counted in simulated time: catching up runs the vehicles' clocks flat out, and at
 # speed-up K a lag of L wall seconds would be a burst of K*L simulated seconds in which the
@@ -122,6 +123,7 @@ class SimulatorRunner:
         if unknown:
             raise ValueError(f"params for unknown vehicles {sorted(unknown)}; use 'asv' or 'auv'")
         initial_faults = parse_faults(config.faults)
+        self.surface_rov = scenario.asv_vehicle == "bluerov2"
         impairments = parse_links(config.links, source="links")
         self.scenario = scenario
         self.config = config
@@ -151,7 +153,8 @@ class SimulatorRunner:
                 self.world.vehicle("auv"), list(self.endpoints["auv"]), system_id=SYSTEM_IDS["auv"], params=dict(config.params.get("auv", {})),
                 estimator=estimators["auv"], **common
             ),
-            "asv": ArduRoverAutopilot(
+            # The surface role: ArduRover on a BlueBoat, or a second ArduSub (its own system id) on a BlueROV2.
+            "asv": (ArduSubAutopilot if self.surface_rov else ArduRoverAutopilot)(
                 self.world.vehicle("asv"), list(self.endpoints["asv"]), system_id=SYSTEM_IDS["asv"], params=dict(config.params.get("asv", {})),
                 estimator=estimators["asv"], **common
             ),
@@ -233,7 +236,8 @@ class SimulatorRunner:
         for vehicle in VEHICLES:
             urls = ", ".join(e.client_url for e in self.endpoints[vehicle]) or "(no endpoint)"
             link = f"; link {self.impairments[vehicle].describe()}" if vehicle in self.impairments else ""
-            lines.append(f"{vehicle.upper()} {FIRMWARE[vehicle]}, system id {SYSTEM_IDS[vehicle]}: {urls}{link}")
+            firmware = SURFACE_FIRMWARE["bluerov2" if self.surface_rov else "blueboat"] if vehicle == "asv" else FIRMWARE[vehicle]
+            lines.append(f"{vehicle.upper()} {firmware}, system id {SYSTEM_IDS[vehicle]}: {urls}{link}")
         if self.dvl is not None:
             host, port = self.dvl.address
             lines.append(f"AUV DVL (Water Linked A50 JSON over TCP): {host}:{port}")
@@ -271,7 +275,13 @@ def _estimators(scenario: Scenario, config: SimulatorConfig) -> tuple[dict[str, 
         auv_sensors = SensorConfig.auv()
         auv_sensors = replace(auv_sensors, dvl=replace(auv_sensors.dvl, scale_factor=1.0 + rov.scale_error))
         estimators["auv"] = rov
-    if est.boat is not None:
+    if scenario.asv_vehicle == "bluerov2":  # a BlueROV2 at the surface: the ROV's DVL dead reckoning
+        if est.rov is not None:
+            surface = DvlDeadReckoningEstimate(est.rov, boat_rng)
+            asv_sensors = SensorConfig.auv()
+            asv_sensors = replace(asv_sensors, dvl=replace(asv_sensors.dvl, scale_factor=1.0 + surface.scale_error))
+            estimators["asv"] = surface
+    elif est.boat is not None:
         b = est.boat
         asv_sensors = SensorConfig.asv()
         gps = replace(asv_sensors.gps, horizontal_sigma_m=b.gps_sigma_m, correlation_time_s=b.gps_tau_s, white_sigma_m=b.gps_white_m)

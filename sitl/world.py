@@ -34,7 +34,12 @@ _COUNTED = {"collision": "collisions", "seabed": "seabed_contacts", "tether_seab
 
 
 class SimWorld:
-    """A scenario's world with a simulated BlueBoat ("asv") and BlueROV2 ("auv") on one tether.
+    """A scenario's world with a simulated surface vehicle ("asv") and BlueROV2 ("auv") on one tether.
+
+    The surface vehicle is the scenario's ``asv_vehicle``: a BlueBoat (``SimAsv``), or a second
+    BlueROV2 (``SimAuv`` named "asv", as in the seed paper's tank trials) that starts floating
+    at the surface above its start (its net buoyancy holds it there; its autopilot holds it a
+    few centimetres down), with the ROV's sensors (DVL, Bar30, no GPS). Waves are the boat's only.
 
     Args:
         scenario: the coralguide scenario (world geometry, tether, starts and start yaws,
@@ -76,11 +81,20 @@ class SimWorld:
         seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(3)]
         self.waves = WaveField(waves, seeds[2]) if waves is not None else None
         t = scenario.tether
-        self.asv = SimAsv(
-            scenario.asv.start_ned, scenario.asv.start_yaw_rad, origin=self.origin, seed=seeds[0],
-            range_down=self.geometry.range_down, radius_m=scenario.asv.radius_m,
-            attach_offset_ned=t.asv_attach_ned, sensors=asv_sensors, waves=self.waves,
-        )
+        self.asv: SimAsv | SimAuv
+        if scenario.asv_vehicle == "bluerov2":
+            north, east, _ = scenario.asv.start_ned
+            self.asv = SimAuv(
+                (north, east, 0.0), scenario.asv.start_yaw_rad, origin=self.origin, seed=seeds[0],
+                range_down=self.geometry.range_down, radius_m=scenario.asv.radius_m,
+                attach_offset_ned=t.asv_attach_ned, sensors=asv_sensors, name="asv",
+            )
+        else:
+            self.asv = SimAsv(
+                scenario.asv.start_ned, scenario.asv.start_yaw_rad, origin=self.origin, seed=seeds[0],
+                range_down=self.geometry.range_down, radius_m=scenario.asv.radius_m,
+                attach_offset_ned=t.asv_attach_ned, sensors=asv_sensors, waves=self.waves,
+            )
         self.auv = SimAuv(
             scenario.auv.start_ned, scenario.auv.start_yaw_rad, origin=self.origin, seed=seeds[1],
             range_down=self.geometry.range_down, radius_m=scenario.auv.radius_m,

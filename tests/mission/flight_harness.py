@@ -36,8 +36,8 @@ DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="o
 OPERATOR_OPTIONS = replace(DEFAULT_OPTIONS, unattended_hold_s=None)
 
 
-def planned(scenario: str, first: str | None = None) -> PlanData:
-    result = plan(load_scenario(scenario), PlannerOptions(first_vehicle=first))
+def planned(scenario: str, first: str | None = None, *, asv_vehicle: str | None = None) -> PlanData:
+    result = plan(load_scenario(scenario, asv_vehicle=asv_vehicle), PlannerOptions(first_vehicle=first))
     return parse_plan(result.plan, f"{scenario}-{first or 'default'}")
 
 
@@ -80,8 +80,10 @@ class Flight:
 
 @contextmanager
 def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0,
-              fast_boot: bool = True, links: tuple[str, ...] = ()) -> Iterator[SimulatorChild]:
+              fast_boot: bool = True, links: tuple[str, ...] = (), asv_vehicle: str | None = None) -> Iterator[SimulatorChild]:
     config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot}
+    if asv_vehicle is not None:
+        config["asv_vehicle"] = asv_vehicle
     if params:
         config["params"] = params
     if links:
@@ -110,7 +112,7 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
 
     @contextmanager
     def vehicles():
-        with simulator(scenario, speedup=speedup, current=current, params=params, links=links) as sim:
+        with simulator(scenario, speedup=speedup, current=current, params=params, links=links, asv_vehicle=data.asv_vehicle) as sim:
             yield {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}, lambda: sim.summary or {}
 
     return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
@@ -149,7 +151,7 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
         for v, proxy in proxies.items():
             urls[v] = proxy.url
         try:
-            with VehicleSession(SessionOptions(asv=urls["asv"], auv=urls["auv"], **session_extra), plan_origin(data)) as session:
+            with VehicleSession(SessionOptions(asv=urls["asv"], auv=urls["auv"], **{"asv_vehicle": data.asv_vehicle, **session_extra}), plan_origin(data)) as session:
                 problems = session.setup_signing()
                 assert not problems, problems
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)
