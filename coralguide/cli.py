@@ -33,7 +33,7 @@ def _fmt(value: object) -> str:
 def _load_scenario(args: argparse.Namespace):
     from coralguide.scenario import load_scenario, randomized
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, asv_vehicle=getattr(args, "asv_vehicle", None))
     if args.seed is not None:
         scenario = randomized(scenario, args.seed)
     return scenario
@@ -55,7 +55,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     result = plan(scenario, PlannerOptions(first_vehicle=args.first, baseline=args.baseline), stopwatch=time.perf_counter)
     kind = "A* baseline" if args.baseline else "CoralGuide"
     leader = result.plan["first_vehicle"].upper()
-    print(f"{kind} plan for '{scenario.name}', {leader} first: {len(result.data.t_s)} samples over {result.data.t_s[-1]:.1f} s, "
+    surface = " (surface role: a BlueROV2 held at the surface)" if scenario.asv_vehicle == "bluerov2" else ""
+    print(f"{kind} plan for '{scenario.name}'{surface}, {leader} first: {len(result.data.t_s)} samples over {result.data.t_s[-1]:.1f} s, "
           f"{len(result.data.waypoint_t_s)} synchronized waypoints")
     for key in METRIC_ORDER:
         print(f"  {key:9s} {_fmt(result.metrics.get(key))}")
@@ -127,7 +128,7 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     from sitl.cli_options import given_simulator_options, simulator_kwargs
     from sitl.command import parse_current, parse_dvl, parse_variation, run_ardupilot, run_sitl
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, asv_vehicle=args.asv_vehicle)
     try:
         current = parse_current(args.current)
         if args.speedup < 0:
@@ -169,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baseline", action="store_true", help="the paper's ablation: plain A*, no pairing, sync or optimization")
     p.add_argument("-o", "--output", help="write the plan file (JSON) here")
     p.add_argument("--plot", help="write a top and side view of the plan (PNG) here")
+    from mission.cli import add_asv_vehicle_option
+
+    add_asv_vehicle_option(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("check", help="re-verify a plan file; exit 1 on any violation")
@@ -213,6 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")
+    add_asv_vehicle_option(p)
     p.set_defaults(func=cmd_sitl)
 
     from mission.cli import add_demo_parser, add_parsers

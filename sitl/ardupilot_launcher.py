@@ -28,7 +28,7 @@ import socket
 import subprocess
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import IO, Callable, Sequence
 
@@ -334,12 +334,18 @@ class PairOptions:
     extra_defaults_auv: tuple[Path, ...] = ()
     extra_defaults_asv: tuple[Path, ...] = ()
     documented_ports: bool = False  # True: 5760 / 5770 (+5501/5511) instead of free ports
+    # The surface role: "blueboat" (ardurover, boat_params) or "bluerov2" (a second ardusub,
+    # instance 1, with surface_sub_params: its own system id).
+    asv_vehicle: str = "blueboat"
+    surface_sub_params: BlueRov2Params = field(default_factory=lambda: BlueRov2Params(sysid=2))
     ready_timeout_s: float = 60.0
     stop_timeout_s: float = 5.0
 
 
 class ArduPilotPair:
-    """ArduSub (instance 0, the AUV) and ArduRover (instance 1, the ASV) as a context manager.
+    """ArduSub (instance 0, the AUV) and ArduRover (instance 1, the ASV) as a context manager;
+    with ``options.asv_vehicle == "bluerov2"`` the ASV is a second ArduSub (instance 1, system
+    id 2), a BlueROV2 flying the surface role as in the seed paper's tank trials.
 
     ``with ArduPilotPair(dir, origin=..., ...) as pair:`` starts both, waits until each
     serial0 accepts connections, and stops both on exit (terminate, then kill). Connect
@@ -369,10 +375,19 @@ class ArduPilotPair:
             "auv", self.binaries.ardusub, AUV_INSTANCE, opt.auv_json_port, origin, auv_start_ned, auv_start_yaw_rad,
             opt.sub_params.values, opt.extra_defaults_auv, "bluerov2.parm", SUB_MODEL,
         )
-        self.asv = self._process(
-            "asv", self.binaries.ardurover, ASV_INSTANCE, opt.asv_json_port, origin, asv_start_ned, asv_start_yaw_rad,
-            opt.boat_params.values, opt.extra_defaults_asv, "blueboat.parm", BOAT_MODEL,
-        )
+        if opt.asv_vehicle == "bluerov2":
+            north, east = float(asv_start_ned[0]), float(asv_start_ned[1])
+            self.asv = self._process(
+                "asv", self.binaries.ardusub, ASV_INSTANCE, opt.asv_json_port, origin, (north, east, 0.0), asv_start_yaw_rad,
+                opt.surface_sub_params.values, opt.extra_defaults_asv, "bluerov2-surface.parm", SUB_MODEL,
+            )
+        elif opt.asv_vehicle == "blueboat":
+            self.asv = self._process(
+                "asv", self.binaries.ardurover, ASV_INSTANCE, opt.asv_json_port, origin, asv_start_ned, asv_start_yaw_rad,
+                opt.boat_params.values, opt.extra_defaults_asv, "blueboat.parm", BOAT_MODEL,
+            )
+        else:
+            raise SitlLaunchError(f"--asv-vehicle {opt.asv_vehicle!r}: use blueboat or bluerov2")
 
     def _process(self, name: str, binary: Path, instance: int, json_port: int | None, origin: Origin,
                  start_ned: Sequence[float], start_yaw_rad: float,
@@ -398,7 +413,9 @@ class ArduPilotPair:
     def from_scenario(cls, sitl_dir: str | os.PathLike[str], scenario: Scenario, *,
                       workdir: str | os.PathLike[str] | None = None,
                       options: PairOptions | None = None) -> "ArduPilotPair":
-        """Homes from the scenario's origin and each vehicle's start and start yaw."""
+        """Homes from the scenario's origin and each vehicle's start and start yaw; the surface
+        role's binary from the scenario's ``asv_vehicle`` (overriding ``options.asv_vehicle``)."""
+        options = replace(options or PairOptions(), asv_vehicle=scenario.asv_vehicle)
         return cls(
             sitl_dir, origin=scenario.origin,
             auv_start_ned=scenario.auv.start_ned, auv_start_yaw_rad=scenario.auv.start_yaw_rad,

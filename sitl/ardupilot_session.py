@@ -24,7 +24,7 @@ from dataclasses import replace
 import numpy as np
 
 from coralguide.scenario import Scenario
-from sitl.ardupilot_bridge import JsonBridge, documented_json_port
+from sitl.ardupilot_bridge import SUB_MOTORS, JsonBridge, documented_json_port
 from sitl.ardupilot_launcher import AUV_INSTANCE, ASV_INSTANCE, ArduPilotPair, PairOptions, SitlLaunchError, find_binaries
 from sitl.ardupilot_params import Physics
 from sitl.physics.current import CurrentModel
@@ -85,10 +85,9 @@ class ArduPilotSession:
         MAVLink URL, JSON port (if any) and log file."""
         opt = self.pair.options
         lines = [f"ArduPilot SITL, physics: {self.physics.value}, speedup {opt.speedup:g}, folder {self.pair.workdir}"]
-        for process, sysid, kind in (
-            (self.pair.auv, opt.sub_params.sysid, "BlueROV2"),
-            (self.pair.asv, opt.boat_params.sysid, "BlueBoat"),
-        ):
+        surface = ((opt.surface_sub_params.sysid, "BlueROV2 at the surface") if opt.asv_vehicle == "bluerov2"
+                   else (opt.boat_params.sysid, "BlueBoat"))
+        for process, sysid, kind in ((self.pair.auv, opt.sub_params.sysid, "BlueROV2"), (self.pair.asv, *surface)):
             spec = process.spec
             json_part = f", JSON physics UDP {spec.ports.sim_out_udp}" if spec.uses_json else f", model {spec.model}"
             lines.append(
@@ -176,7 +175,8 @@ def start_ardupilot(
     world = SimWorld(surface_boot(scenario), current=current, seed=seed, physics_rate_hz=physics_rate_hz)
     ports = ({"auv": documented_json_port(AUV_INSTANCE), "asv": documented_json_port(ASV_INSTANCE)}
              if opt.documented_ports else {"auv": 0, "asv": 0})
-    bridge = JsonBridge(world, ports=ports)
+    # A BlueROV2 in the surface role is driven by ArduSub's six motors, as the ROV is.
+    bridge = JsonBridge(world, ports=ports, motor_maps={"asv": SUB_MOTORS} if scenario.asv_vehicle == "bluerov2" else None)
     try:
         bridge.start()
         pair = ArduPilotPair.from_scenario(sitl_dir, scenario, workdir=workdir, options=replace(

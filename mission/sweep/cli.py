@@ -34,6 +34,9 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
     g.add_argument("--keep-logs", action="store_true", help="keep every run's MCAP log, not only the failing runs'")
     g.add_argument("--resume", action="store_true", help="continue the sweep in --out DIR: fly only the runs not yet in its table")
+    from mission.cli import add_asv_vehicle_option
+
+    add_asv_vehicle_option(g)  # type: ignore[arg-type]
 
 
 def _out_dir(args: argparse.Namespace) -> Path:
@@ -77,7 +80,7 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
     try:
         options = SweepOptions(scenarios=tuple(args.scenarios or PAPER_SCENARIOS), runs=args.runs, seed0=args.seed0,
                                current_max_m_s=args.current_max, current_variation=parse_variation(args.current_variation),
-                               speedup=args.speedup)
+                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat")
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}: must be at least 1")
         if args.workers is not None and args.dask:

@@ -73,7 +73,7 @@ def _plan(spec: RunSpec, row: dict[str, Any]):
     from coralguide.scenario import load_scenario, randomized
 
     try:
-        scenario = randomized(load_scenario(spec.scenario), spec.seed)
+        scenario = randomized(load_scenario(spec.scenario, asv_vehicle=spec.asv_vehicle), spec.seed)
         result = plan(scenario, PlannerOptions(first_vehicle=spec.first))
     except SourcedError as exc:  # no valid draw, or no plan: the planner's failure, not the flight's
         row["outcome"], row["reason"] = "plan-failed", str(exc)
@@ -104,7 +104,7 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     watch = _Watchdog(bound_s)
     bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
     with start_simulator(spec.scenario, spec.seed, spec.simulator_config()) as sim:
-        session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv)
+        session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
         outcome = fly(data, session, options, yes=True, progress=False, bus=bus, log_path=log_path,
                       log_metadata={"simulator": f"built-in, speed-up {spec.speedup:g}", "current_ned": str(spec.current_ned_m_s),
                                     "sweep_run": spec.index, "seed": spec.seed},

@@ -32,6 +32,7 @@ class SweepOptions:
     current_variation: tuple[float, float] | None = None  # (std m/s, correlation time s)
     speedup: float = 10.0
     rate_hz: float = 10.0
+    asv_vehicle: str = "blueboat"  # the surface role's platform (--asv-vehicle)
 
     def __post_init__(self) -> None:
         if not self.scenarios:
@@ -47,6 +48,8 @@ class SweepOptions:
         d = asdict(self)
         d["scenarios"] = list(self.scenarios)
         d["current_variation"] = list(self.current_variation) if self.current_variation else None
+        if self.asv_vehicle == "blueboat":
+            del d["asv_vehicle"]  # sweeps from before the surface platform was a choice compare equal
         return d
 
 
@@ -62,6 +65,7 @@ class RunSpec:
     current_variation: tuple[float, float] | None
     speedup: float
     rate_hz: float
+    asv_vehicle: str = "blueboat"
 
     @property
     def current_speed_m_s(self) -> float:
@@ -73,8 +77,11 @@ class RunSpec:
 
     def simulator_config(self) -> dict[str, Any]:
         """The ``SimulatorConfig`` fields of this run (what ``coralguide demo`` sets from its options)."""
-        return {"speedup": self.speedup, "current_ned": self.current_ned_m_s, "current_variation": self.current_variation,
-                "seed": self.seed}
+        config = {"speedup": self.speedup, "current_ned": self.current_ned_m_s, "current_variation": self.current_variation,
+                  "seed": self.seed}
+        if self.asv_vehicle != "blueboat":
+            config["asv_vehicle"] = self.asv_vehicle
+        return config
 
     def replay_command(self) -> str:
         """The ``coralguide demo`` command that flies this run again (same plan, current and noise).
@@ -86,6 +93,8 @@ class RunSpec:
             parts += ["--current-variation", f"{self.current_variation[0]:g},{self.current_variation[1]:g}"]
         if self.rate_hz != 10.0:
             parts += ["--rate", f"{self.rate_hz:g}"]
+        if self.asv_vehicle != "blueboat":
+            parts += ["--asv-vehicle", self.asv_vehicle]
         return " ".join(parts)
 
 
@@ -98,7 +107,7 @@ def draw_run(options: SweepOptions, index: int) -> RunSpec:
     speed = float(rng.uniform(0.0, options.current_max_m_s))
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
     current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)
-    return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz)
+    return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz, options.asv_vehicle)
 
 
 def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:
