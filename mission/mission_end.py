@@ -54,7 +54,8 @@ class MissionEnd:
                         + (f" (at most {limit:g} s)" if limit is not None else ""))
         goals = {v: self._track.at(v, self._track.duration_s) for v in VEHICLES}
         goals = {v: PlanPoint(p.position_ned, np.zeros(3), p.yaw_rad) for v, p in goals.items()}
-        self.boat_guidance.reset()
+        for guidance in self.guidance.values():
+            guidance.reset()
         since = last_v = self._vehicle_now()
         in_guided = True
         while True:
