@@ -18,7 +18,7 @@ import numpy as np
 
 from coralguide.obstacles import Obstacle
 from coralguide.planfile import PlanData, parse_plan
-from coralguide.planner import PlannerOptions, plan
+from coralguide.planner import PlannerOptions, PlanningError, plan
 from coralguide.scenario import Origin, Scenario, TetherSpec, VehicleTask
 from coralguide.world import World
 from mission.plan_track import PlanTrack
@@ -101,13 +101,29 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
     )
 
 
+# The surface vehicle pivots on the spot (a skid-steered BlueBoat, a vectored BlueROV2), though it is
+# planned as nonholonomic: when no plan leaves its heading now (its bow at an obstacle, every forward
+# arc blocked), the replan tries it turned by these.
+_BOAT_PIVOTS_RAD = (math.pi / 2, -math.pi / 2, math.pi, math.pi / 4, -math.pi / 4, 3 * math.pi / 4, -3 * math.pi / 4)
+
+
 def replan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_rad: dict[str, float], *,
            goals: dict[str, np.ndarray] | None = None, extra_obstacles: Iterable[Obstacle] = (), plan_id: int = 1) -> PlanData:
-    """A new verified plan from ``starts``; raises the planner's ``PlanningError`` (a SourcedError) if none exists."""
-    scenario = scenario_from_plan(data, starts, start_yaw_rad, goals, extra_obstacles)
-    result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle))
-    result.plan["replan"] = {"plan_id": plan_id, "from": data.source}
-    return parse_plan(result.plan, f"{data.source} (replan {plan_id})")
+    """A new verified plan from ``starts``; raises the planner's ``PlanningError`` (a SourcedError)
+    if none exists from the boat's heading now nor from any of its pivots."""
+    boat_yaw = float(start_yaw_rad.get("asv", 0.0))
+    first_error: PlanningError | None = None
+    for pivot in (0.0, *_BOAT_PIVOTS_RAD):
+        scenario = scenario_from_plan(data, starts, {**start_yaw_rad, "asv": boat_yaw + pivot}, goals, extra_obstacles)
+        try:
+            result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle))
+        except PlanningError as exc:
+            first_error = first_error or exc
+            continue
+        result.plan["replan"] = {"plan_id": plan_id, "from": data.source, "boat_pivot_deg": round(math.degrees(pivot))}
+        return parse_plan(result.plan, f"{data.source} (replan {plan_id})")
+    assert first_error is not None
+    raise first_error
 
 
 def yaw_or(value: float | None, fallback: float) -> float:
