@@ -210,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see the README)")
     p.add_argument("--link", action="append", metavar="[VEHICLE:]SPEC",
                    help="impaired link, e.g. loss=0.2,delay=0.1,jitter=0.05,rate=57600 (both vehicles, or auv:/asv:; see the README)")
+    p.add_argument("--radio", metavar="CONN", help="serve both vehicles on this one endpoint (tcpin:/udpin:/udpout:HOST:PORT), merged as "
+                   "the boat's router would; --link then impairs the radio as a whole (docs/radio.md)")
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")

@@ -45,13 +45,37 @@ def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> N
                    help="also serve the run live to the Foxglove app over WebSocket (default 127.0.0.1:8765)")
 
 
+def _connection_options(p: argparse.ArgumentParser, *, required: bool = False) -> None:
+    """``--asv``/``--auv`` (a link each) or ``--link`` (one radio carrying both), and the system ids that pick
+    the vehicles out of one radio; ``_connections(args)`` reads them (docs/radio.md)."""
+    p.add_argument("--asv", metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200"
+                   + (" (or --link)" if not required else ""))
+    p.add_argument("--auv", metavar="CONN", help="ROV, as --asv")
+    p.add_argument("--link", metavar="CONN", help="one connection carrying both vehicles (the boat's radio and router, e.g. "
+                   "udpin:0.0.0.0:14550): each found by its HEARTBEAT, or named by --asv-sysid/--auv-sysid")
+    p.add_argument("--asv-sysid", type=int, metavar="ID", help="with --link: the boat's MAVLink system id (default: found by MAV_TYPE)")
+    p.add_argument("--auv-sysid", type=int, metavar="ID", help="with --link: the ROV's MAVLink system id (default: found by MAV_TYPE)")
+
+
+def _connections(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``SessionOptions`` fields of the connection options; ValueError naming the options and the fix."""
+    link = getattr(args, "link", None)
+    if link and (args.asv or args.auv):
+        raise ValueError("--link carries both vehicles: give it alone, or --asv and --auv (one link each)")
+    if not link and not (args.asv and args.auv):
+        raise ValueError("give --link CONN (one radio carrying both vehicles) or both --asv CONN and --auv CONN")
+    if not link and (args.asv_sysid is not None or args.auv_sysid is not None):
+        raise ValueError("--asv-sysid/--auv-sysid pick the vehicles out of one radio: use them with --link")
+    if link:
+        return {"link": link, "asv_sysid": args.asv_sysid, "auv_sysid": args.auv_sysid}
+    return {"asv": args.asv, "auv": args.auv}
+
+
 def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
     """Register ``run``, ``demo`` and ``upload`` on an argparse subparsers object."""
     p = sub.add_parser("run", help="fly a plan on both vehicles in GUIDED, synchronized, with the tether watched")
     p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --resume)")
-    p.add_argument("--asv", metavar="CONN", help="boat: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or /dev/ttyACM0,115200 "
-                   "(required, except with --resume: the log's)")
-    p.add_argument("--auv", metavar="CONN", help="ROV, as --asv")
+    _connection_options(p)
     p.add_argument("--resume", metavar="RUN.mcap", help="finish the mission of this run log (its executor was killed): reattach, "
                    "re-register the ROV from the log, replan from where both are, fly the rest")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
@@ -66,8 +90,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
 
     p = sub.add_parser("tui", help="the operator's console (textual): watch and control a mission, or replay a run log")
     p.add_argument("plan", nargs="?", help="plan file (JSON) from `coralguide plan` (not with --replay)")
-    p.add_argument("--asv", metavar="CONN", help="boat connection, as for `coralguide run`")
-    p.add_argument("--auv", metavar="CONN", help="ROV connection, as --asv")
+    _connection_options(p)
     p.add_argument("--replay", metavar="RUN.mcap", help="play a recorded run log in the console instead (no vehicles)")
     p.add_argument("--speed", type=float, default=1.0, metavar="K", help="with --replay: K times the recorded pace (default 1)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
@@ -80,8 +103,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
 
     p = sub.add_parser("upload", help="upload each vehicle's part of a plan as its own AUTO mission (MAVSDK); not synchronized")
     p.add_argument("plan", help="plan file (JSON)")
-    p.add_argument("--asv", required=True, metavar="CONN", help="boat connection")
-    p.add_argument("--auv", required=True, metavar="CONN", help="ROV connection")
+    _connection_options(p)
     p.add_argument("--gcs-sysid", type=int, default=255, help="our MAVLink system id (default 255)")
     p.set_defaults(func=cmd_upload)
 
@@ -187,19 +209,19 @@ def cmd_run(args: argparse.Namespace) -> int:
             if args.plan:
                 raise ValueError("--resume takes the plan from the run log: give no plan file")
             point = ResumePoint.from_log(args.resume)
-            args.asv, args.auv = args.asv or point.endpoints.get("asv"), args.auv or point.endpoints.get("auv")
+            if not (args.link or args.asv or args.auv):  # the log's connections: its one radio, or a link each
+                args.link = point.endpoints.get("radio")
+                args.asv, args.auv = (None, None) if args.link else (point.endpoints.get("asv"), point.endpoints.get("auv"))
             print(describe(point))
             plan, prepare, registration = point.plan, reattach(point), "keep"
             log_metadata = {"resumed_from": str(args.resume), "resumed_plan_id": point.plan_id}
         elif not args.plan:
             raise ValueError("give the plan file to fly, or --resume RUN.mcap")
-        if not args.asv or not args.auv:
-            raise ValueError("--asv and --auv are required (with --resume: when the log does not name them)")
         if not args.resume:
             plan = load_plan(args.plan)
         options = _executor_options(args, registration=registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm, unattended=args.yes)
-        session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
+        session = SessionOptions(**_connections(args), gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
                                  boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
@@ -223,8 +245,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_tui(args: argparse.Namespace) -> int:
     """The console on live vehicles, or (``--replay``) on a recorded run."""
     if args.replay:
-        if args.plan or args.asv or args.auv:
-            print("coralguide tui: error: --replay plays a run log alone: give no plan, --asv or --auv with it", file=sys.stderr)
+        if args.plan or args.asv or args.auv or args.link:
+            print("coralguide tui: error: --replay plays a run log alone: give no plan, --asv, --auv or --link with it", file=sys.stderr)
             return EXIT_BAD_INPUT
         if not args.speed > 0:
             print(f"coralguide tui: error: --speed {args.speed:g}: must be positive (1 = as recorded)", file=sys.stderr)
@@ -232,8 +254,8 @@ def cmd_tui(args: argparse.Namespace) -> int:
         from mission.tui.run import run_replay
 
         return run_replay(args.replay, speed=args.speed)
-    if not (args.plan and args.asv and args.auv):
-        print("coralguide tui: error: give a plan file, --asv CONN and --auv CONN (or --replay RUN.mcap)", file=sys.stderr)
+    if not (args.plan and (args.link or (args.asv and args.auv))):
+        print("coralguide tui: error: give a plan file and --link CONN, or --asv CONN and --auv CONN (or --replay RUN.mcap)", file=sys.stderr)
         return EXIT_BAD_INPUT
     from coralguide.planfile import load_plan
     from hardware.signing import SigningKeyError
@@ -244,8 +266,8 @@ def cmd_tui(args: argparse.Namespace) -> int:
     try:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm)
-        session = SessionOptions(asv=args.asv, auv=args.auv, gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold)
+        session = SessionOptions(**_connections(args), gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
+                                 boat_hold_mode=args.boat_hold, link_rate_baud=_link_rate(args))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide tui: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -270,10 +292,20 @@ def cmd_upload(args: argparse.Namespace) -> int:
     from coralguide.planfile import load_plan
     from mission.upload import WARNING, UploadError, upload
 
+    from mission.upload import SYSTEM_IDS
+
+    try:
+        connections = _connections(args)
+    except ValueError as exc:
+        print(f"coralguide upload: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     plan = load_plan(args.plan)
     print(f"warning: {WARNING}", file=sys.stderr)
+    link = connections.get("link")
+    ids = {**SYSTEM_IDS, **{v: connections[f"{v}_sysid"] for v in ("asv", "auv") if connections.get(f"{v}_sysid") is not None}}
     try:
-        reports = upload(plan, {"asv": args.asv, "auv": args.auv}, gcs_system_id=args.gcs_sysid)
+        reports = upload(plan, {"asv": link or connections["asv"], "auv": link or connections["auv"]}, system_ids=ids,
+                         gcs_system_id=args.gcs_sysid)
     except UploadError as exc:
         print(f"coralguide upload: error: {exc}", file=sys.stderr)
         return EXIT_INCOMPLETE

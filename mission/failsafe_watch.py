@@ -5,18 +5,22 @@ each vehicle (its state and estimate, how long its link has been silent, whether
 in GUIDED and armed, how far its autopilot's estimate diverges from the independent filter),
 reports every failsafe that has just fired or cleared as a ``failsafe`` event, and adds the
 setpoint envelope's own trigger (``mission.envelope``: targets refused for too long). While
-the vehicles already hold, failsafes are reported and none acts.
+the vehicles already hold, failsafes are reported and none acts. Over one radio for the pair
+(``hardware.radio``) both vehicles going silent together is one event, the radio's loss, saying
+what each vehicle's own failsafe will do (``mission.radio``).
 """
 
 from __future__ import annotations
 
 from typing import Callable, Mapping
 
+from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
 from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
 from mission.events import TetherSnapshot
 from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
+from mission.radio import RadioLossJudge
 
 VEHICLES = ("asv", "auv")
 # event(kind, text, level, vehicle, **data): the executor's event publisher
@@ -35,6 +39,8 @@ class FailsafeWatch:
         self.expect = expect  # per vehicle: should it be in GUIDED, armed (VehicleControl keeps it)
         self._report = report
         self.triggered: list[str] = []
+        radio = radio_of(a.link for a in adapters.values())
+        self.radio = RadioLossJudge(radio, adapters, monitor.options.link_loss_s) if radio is not None else None
 
     def check(self, states, estimates, tether: TetherSnapshot | None, now_v: float, *, approach: bool = False,
               holding: bool = False) -> Trigger | None:
@@ -48,7 +54,11 @@ class FailsafeWatch:
             watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self.expect[v]["guided"] and not holding,
                                       self.expect[v]["armed"], link.silence_wall_s(), self.estimates.divergence(v))
         first_acting = None
-        for trigger in self.monitor.check(watches, tether, now_v):
+        lost_before = {v for v in VEHICLES if self.monitor.is_active("link", v)}
+        triggers = self.monitor.check(watches, tether, now_v)
+        if self.radio is not None:
+            triggers = self.radio.judge(triggers, {v: w.silence_s for v, w in watches.items()}, lost_before)
+        for trigger in triggers:
             if approach and trigger.kind in ("geofence", "tether"):
                 continue
             self.triggered.append(trigger.text)

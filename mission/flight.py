@@ -82,7 +82,8 @@ def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_op
             executor.attach_dvl(session.dvl)
         recorder_feed = None
         if log_path is not None:
-            metadata = run_metadata(plan, asv=session_options.asv, auv=session_options.auv, gcs_system_id=session_options.gcs_system_id,
+            metadata = run_metadata(plan, **session_options.endpoints, gcs_system_id=session_options.gcs_system_id,
+                                    **({"radio": session_options.link} if session_options.link else {}),
                                     **(log_metadata or {}))
             _, recorder_feed = record_run(bus, log_path, plan, metadata=metadata, live=live,
                                           parameters=lambda: executor.preflight_parameters)

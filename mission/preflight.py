@@ -28,8 +28,10 @@ from coralguide.verify import check_plan
 from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
 from hardware.frames import FrameMap, GeoPoint
 from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
+from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
 from mission.plan_track import PlanTrack
+from mission.radio import radio_missing
 
 
 @dataclass(frozen=True)
@@ -130,14 +132,19 @@ class Preflight:
 
     def _links(self) -> bool:
         deadline = time.monotonic() + self.options.link_timeout_s
+        radio = radio_of(a.link for a in self.adapters.values())  # one radio for the pair (hardware.radio), or None
         up = {}
         for vehicle, adapter in self.adapters.items():
             state = adapter.wait_heartbeat(max(0.1, deadline - time.monotonic()))
             up[vehicle] = state is not None
             self._add("link", vehicle, up[vehicle],
-                      f"system {state.system_id}, {adapter.link.spec.text}" if state else
+                      f"system {state.system_id}, {adapter.link.spec.text}" + (" (the one radio)" if radio else "") if state else
+                      radio_missing(radio, vehicle, self.options.link_timeout_s) if radio else
                       f"no HEARTBEAT from an autopilot on {adapter.link.spec.text} within {self.options.link_timeout_s:g} s")
-        if not all(up.values()):
+        problems = radio.problems() if radio is not None else []
+        for problem in problems:
+            self._add("radio", None, False, problem)
+        if not all(up.values()) or problems:
             return False
         ids = {v: a.link.system_id for v, a in self.adapters.items()}
         if ids["asv"] == ids["auv"]:

@@ -100,7 +100,7 @@ class ResumePoint:
             plan_id = int(last["plan_id"])
         plan = parse_plan(plans[plan_id], f"{source} {PLAN_TOPIC} plan_id {plan_id}")
         coralguide = _metadata(metadata.get("coralguide", {}))
-        endpoints = {v: coralguide[v] for v in ("asv", "auv") if isinstance(coralguide.get(v), str)}
+        endpoints = {v: coralguide[v] for v in ("asv", "auv", "radio") if isinstance(coralguide.get(v), str)}
         gcs = coralguide.get("gcs_system_id")
         return cls(
             source=source, plan=plan, plan_id=plan_id, plan_time_s=float(last.get("plan_time_s") or 0.0),

@@ -1,7 +1,10 @@
 """Both vehicles' links and adapters, opened from connection strings and closed together.
 
 ``VehicleSession`` is what ``coralguide run``, ``demo`` and ``tui`` share: it opens one link
-per vehicle (``hardware.link``), wraps them in the ArduRover and ArduSub adapters, and
+per vehicle (``hardware.link``), or, with ``link`` (``--link CONN``), one radio carrying both
+(``hardware.radio``: each vehicle found by its HEARTBEAT or named by ``asv_sysid``/``auv_sysid``,
+its telemetry fitted with the other's into the one radio, ``hardware.radio_fit``), wraps them
+in the ArduRover and ArduSub adapters, and
 optionally sets up MAVLink2 signing on both once they are heard, and fits each vehicle's
 telemetry to its link (``hardware.telemetry_fit``: to ``link_rate_baud`` when given, else by
 probing when the link loses packets). Listening on all
@@ -20,6 +23,8 @@ from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.frames import GeoPoint
 from hardware.link import LinkOptions, MavlinkLink
+from hardware.radio import RadioOptions, SharedRadio
+from hardware.radio_fit import radio_fitter
 from hardware.signing import SigningKey
 from hardware.telemetry_fit import FitOptions, TelemetryFitter, capacity_of_baud
 from hardware.transport import parse_connection
@@ -29,14 +34,33 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class SessionOptions:
-    asv: str
-    auv: str
+    """``asv``/``auv``: one connection per vehicle; or ``link``: one radio carrying both (then
+    ``asv``/``auv`` stay empty and ``asv_sysid``/``auv_sysid`` may name the vehicles' system ids)."""
+
+    asv: str = ""
+    auv: str = ""
     gcs_system_id: int = 255
     signing_key: SigningKey | None = None
     boat_hold_mode: str = "HOLD"
     dvl: str | None = None  # HOST:PORT of the ROV's Water Linked A50 (its independent dead reckoning)
     link_rate_baud: float | None = None  # both links' radio rate (--link-rate): telemetry is fitted into it
     fit_telemetry: bool = True  # lower the telemetry rates when a link saturates (hardware.telemetry_fit)
+    link: str | None = None  # one radio for the pair (--link CONN)
+    asv_sysid: int | None = None
+    auv_sysid: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.link and (self.asv or self.auv):
+            raise ValueError("--link carries both vehicles: give it alone, or --asv and --auv (one link each), not both")
+        if not self.link and not (self.asv and self.auv):
+            raise ValueError("give --link CONN (one radio carrying both vehicles) or --asv CONN and --auv CONN")
+        if not self.link and (self.asv_sysid is not None or self.auv_sysid is not None):
+            raise ValueError("--asv-sysid/--auv-sysid pick the vehicles out of one radio: use them with --link")
+
+    @property
+    def endpoints(self) -> dict[str, str]:
+        """What the run log records as each vehicle's connection (over one radio: the radio's)."""
+        return {"asv": self.link or self.asv, "auv": self.link or self.auv}
 
 
 class VehicleSession:
@@ -45,19 +69,29 @@ class VehicleSession:
     def __init__(self, options: SessionOptions, plan_origin: GeoPoint, *, warn: Callable[[str], None] = log.warning,
                  wall_clock: Callable[[], float] = time.monotonic) -> None:
         self.options = options
-        specs = {"asv": parse_connection(options.asv), "auv": parse_connection(options.auv)}
-        for vehicle, spec in specs.items():
-            if spec.listens_on_all_interfaces:
-                warn(f"--{vehicle} {spec.text} listens on every network interface: anyone on the network can reach it")
         link_options = LinkOptions(gcs_system_id=options.gcs_system_id)
-        self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in ("asv", "auv")}
+        self.radio: SharedRadio | None = None
+        if options.link:
+            self.radio = open_radio(options, link_options, warn=warn, wall_clock=wall_clock)
+            self.links: dict[str, MavlinkLink] = dict(self.radio.links)
+        else:
+            specs = {"asv": parse_connection(options.asv), "auv": parse_connection(options.auv)}
+            for vehicle, spec in specs.items():
+                if spec.listens_on_all_interfaces:
+                    warn(f"--{vehicle} {spec.text} listens on every network interface: anyone on the network can reach it")
+            self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in ("asv", "auv")}
         self.adapters = {
             "asv": ArduRoverAdapter(self.links["asv"], plan_origin=plan_origin, name="asv", hold_mode=options.boat_hold_mode),
             "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv"),
         }
         capacity = capacity_of_baud(options.link_rate_baud) if options.link_rate_baud else None
-        self.fitters = {v: TelemetryFitter(a.link, a.streams, FitOptions(capacity_bytes_s=capacity))
-                        for v, a in self.adapters.items()} if options.fit_telemetry else {}
+        self.fitters: dict[str, TelemetryFitter] = {}
+        if options.fit_telemetry and self.radio is not None:  # one budget: both vehicles' telemetry in the one radio
+            self.fitters = {"radio": radio_fitter(self.radio, [a.streams for a in self.adapters.values()],
+                                                  FitOptions(capacity_bytes_s=capacity))}
+        elif options.fit_telemetry:
+            self.fitters = {v: TelemetryFitter(a.link, a.streams, FitOptions(capacity_bytes_s=capacity))
+                            for v, a in self.adapters.items()}
 
         self.dvl = None
         if options.dvl:
@@ -69,6 +103,8 @@ class VehicleSession:
             self.dvl = DvlA50Client(host, int(port))
 
     def start(self) -> "VehicleSession":
+        if self.radio is not None:
+            self.radio.start()
         for link in self.links.values():
             link.start()
         if self.dvl is not None:
@@ -91,6 +127,8 @@ class VehicleSession:
     def close(self) -> None:
         for link in self.links.values():
             link.close()
+        if self.radio is not None:
+            self.radio.close()
         if self.dvl is not None:
             self.dvl.close()
 
@@ -99,3 +137,17 @@ class VehicleSession:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def open_radio(options: SessionOptions, link_options: LinkOptions, *, warn: Callable[[str], None] = log.warning,
+               wall_clock: Callable[[], float] = time.monotonic) -> SharedRadio:
+    """The one radio ``options.link`` names, with a link for each vehicle on it (not started)."""
+    assert options.link
+    spec = parse_connection(options.link)
+    if spec.listens_on_all_interfaces:
+        warn(f"--link {spec.text} listens on every network interface: anyone on the network can reach both vehicles")
+    ids = {v: s for v, s in (("asv", options.asv_sysid), ("auv", options.auv_sysid)) if s is not None}
+    radio = SharedRadio(spec, RadioOptions(system_ids=ids), wall_clock=wall_clock)
+    for vehicle in ("asv", "auv"):
+        radio.link(vehicle, link_options)
+    return radio

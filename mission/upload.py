@@ -55,10 +55,9 @@ def upload(plan: PlanData, connections: dict[str, str], *, system_ids: dict[str,
     config = Configuration.create_manual(gcs_system_id, 190, True)
     instance = Mavsdk(config)
     try:
-        for vehicle, connection in connections.items():
-            url = _mavsdk_url(connection)
+        for url in dict.fromkeys(_mavsdk_url(c) for c in connections.values()):  # one radio carrying both: added once
             if instance.add_any_connection(url) != ConnectionResult.SUCCESS:
-                raise UploadError(f"{vehicle}: MAVSDK could not open {url}")
+                raise UploadError(f"MAVSDK could not open {url}")
         deadline = time.monotonic() + discover_timeout_s
         systems = {}
         while time.monotonic() < deadline and len(systems) < len(connections):

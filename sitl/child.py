@@ -29,33 +29,40 @@ class SimulatorSpec:
     config: dict[str, Any] = field(default_factory=dict)
     dvl: bool = True
     max_wall_s: float = 3600.0
+    radio: bool = False  # both vehicles on one TCP server, merged as the boat's router would (sitl.radio)
 
 
 @dataclass(frozen=True)
 class SimulatorEndpoints:
+    """Where to connect: one URL per vehicle, or with ``radio`` one for both (then ``asv``/``auv`` are empty)."""
+
     asv: str
     auv: str
     dvl: tuple[str, int] | None
+    radio: str | None = None
 
 
 def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     from coralguide.scenario import load_scenario, randomized
     from sitl.dvl_a50 import DvlA50Server
     from sitl.mavlink import AutopilotOptions
+    from sitl.mavlink.endpoint import open_endpoint
     from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 
     try:
         scenario = load_scenario(spec.scenario)
         if spec.scenario_seed is not None:
             scenario = randomized(scenario, spec.scenario_seed)
-        endpoints = open_endpoints({"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
+        radio = [open_endpoint("tcpin:127.0.0.1:0")] if spec.radio else []
+        endpoints = open_endpoints({} if spec.radio else {"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
         dvl = DvlA50Server("127.0.0.1", 0, epoch_offset_s=AutopilotOptions().unix_time_at_zero_s) if spec.dvl else None
-        runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(**spec.config), dvl=dvl)
+        runner = SimulatorRunner(scenario, endpoints, SimulatorConfig(**spec.config), dvl=dvl, radio=radio)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
-    conn.send(("ready", SimulatorEndpoints(endpoints["asv"][0].client_url, endpoints["auv"][0].client_url,
-                                           dvl.address if dvl is not None else None)))
+    urls = {v: endpoints[v][0].client_url if endpoints[v] else "" for v in ("asv", "auv")}
+    conn.send(("ready", SimulatorEndpoints(urls["asv"], urls["auv"], dvl.address if dvl is not None else None,
+                                           radio[0].client_url if radio else None)))
     parent = os.getppid()
     deadline = time.monotonic() + spec.max_wall_s
     checks = [0]

@@ -1,5 +1,5 @@
 """The built-in simulator's options of ``coralguide sitl`` (``--fast-boot``,
-``--estimation-error``, ``--sea-state``, ``--fault``, ``--link``), as ``coralguide/cli.py`` registers them.
+``--estimation-error``, ``--sea-state``, ``--fault``, ``--link``, ``--radio``), as ``coralguide/cli.py`` registers them.
 
 ``simulator_kwargs(args)`` is what ``sitl.command.run_sitl`` takes; checking the values is
 ``run_sitl``'s job (errors name the option and the fix).
@@ -19,6 +19,7 @@ def simulator_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         "sea_state": float(args.sea_state),
         "faults": tuple(args.fault or ()),
         "links": tuple(getattr(args, "link", None) or ()),
+        "radio": getattr(args, "radio", None),
     }
 
 
@@ -35,4 +36,6 @@ def given_simulator_options(args: argparse.Namespace) -> list[str]:
         given.append("--fault")
     if getattr(args, "link", None):
         given.append("--link")
+    if getattr(args, "radio", None):
+        given.append("--radio")
     return given

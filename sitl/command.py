@@ -74,6 +74,20 @@ def listening_warnings(asv: Sequence[str], auv: Sequence[str], dvl: tuple[str, i
     return warnings
 
 
+def _open_radio(spec: str, out: Callable[[str], None]):
+    """The one endpoint both vehicles share (``--radio``); ValueError naming the option and the fix."""
+    from sitl.mavlink.endpoint import open_endpoint
+
+    if listening_warnings([spec], [], None):
+        out(f"warning: --radio {spec} listens on every network interface: anyone on the network can command both vehicles")
+    try:
+        return open_endpoint(spec)
+    except OSError as exc:
+        raise ValueError(f"--radio {spec}: cannot open it ({exc.strerror or exc}); pick another port") from None
+    except ValueError as exc:
+        raise ValueError(f"--radio {spec}: {exc}") from None
+
+
 def run_sitl(
     scenario: Scenario,
     *,
@@ -92,6 +106,7 @@ def run_sitl(
     sea_state: float = 0.0,
     faults: Sequence[str] = (),
     links: Sequence[str] = (),
+    radio: str | None = None,
 ) -> int:
     """Run the simulator for ``scenario`` until SIGINT/SIGTERM, ``stop`` or ``duration_s``.
 
@@ -111,18 +126,26 @@ def run_sitl(
     config = SimulatorConfig(speedup=speedup, current_ned=current, current_variation=current_variation, seed=seed,
                              fast_boot=fast_boot, estimation_error=None if estimation_error == "off" else estimation_error,
                              sea_state=sea_state, faults=tuple(faults), links=tuple(links))  # fmt: skip
-    specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
+    if radio:  # one radio for both (sitl.radio): the vehicles' own endpoints only if asked for
+        specs = {"asv": list(asv or []), "auv": list(auv or [])}
+    else:
+        specs = {"asv": list(asv or [DEFAULT_ENDPOINTS["asv"]]), "auv": list(auv or [DEFAULT_ENDPOINTS["auv"]])}
     for warning in listening_warnings(specs["asv"], specs["auv"], dvl):
         out(warning)
-    endpoints = open_endpoints(specs)
+    radio_endpoints = [_open_radio(radio, out)] if radio else []
+    try:
+        endpoints = open_endpoints(specs)
+    except ValueError:
+        for e in radio_endpoints:
+            e.close()
+        raise
     server = None
     if dvl is not None:
         try:
             server = DvlA50Server(dvl[0], dvl[1], epoch_offset_s=AutopilotOptions().unix_time_at_zero_s)
         except OSError as exc:
-            for eps in endpoints.values():
-                for e in eps:
-                    e.close()
+            for e in [*radio_endpoints, *(e for eps in endpoints.values() for e in eps)]:
+                e.close()
             raise ValueError(f"--dvl {dvl[0]}:{dvl[1]}: cannot listen there ({exc.strerror or exc}); pick another port or 'off'") from None
     stop = stop or threading.Event()
     previous = {}
@@ -130,7 +153,7 @@ def run_sitl(
         for sig in (signal.SIGINT, signal.SIGTERM):
             previous[sig] = signal.signal(sig, lambda *_: stop.set())
     try:
-        with SimulatorRunner(scenario, endpoints, config, dvl=server, on_fault=lambda e: out("  " + e.text)) as runner:
+        with SimulatorRunner(scenario, endpoints, config, dvl=server, on_fault=lambda e: out("  " + e.text), radio=radio_endpoints) as runner:
             drift = f", varying by {current_variation[0]:g} m/s over ~{current_variation[1]:g} s" if current_variation else ""
             out(f"CoralGuide simulator: scenario '{scenario.name}', speed-up {speedup:g}x" + (f", current {current} m/s" if current else "") + drift)
             extras = [("fast boot" if fast_boot else "the firmware's start-up (--fast-boot to skip)"),
@@ -139,7 +162,7 @@ def run_sitl(
             for line in runner.describe():
                 out("  " + line)
             o = scenario.origin
-            out("  e.g. mavproxy.py --master " + runner.endpoints["auv"][0].client_url
+            out("  e.g. mavproxy.py --master " + (runner.radios[0].client_url if runner.radios else runner.endpoints["auv"][0].client_url)
                 + f"  then 'setorigin {o.lat_deg:.7f} {o.lon_deg:.7f} {o.alt_m:g}' (the ROV has no GPS)")
             out("  Ctrl-C stops the simulator")
             stats = runner.run(stop.is_set, duration_s)

@@ -25,11 +25,12 @@ from sitl.interface import SimEvent
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, MavlinkEndpoint, SimAutopilot, open_endpoint
 from sitl.mavlink.estimator import DvlDeadReckoningEstimate, EstimationErrorConfig, Estimator, GpsFollowingEstimate
 from sitl.mavlink.frames import SimFrame
-from sitl.mavlink.impairment import ImpairedEndpoint, link_stats, parse_links
+from sitl.mavlink.impairment import ImpairedEndpoint, LinkImpairment, link_stats, parse_links
 from sitl.mavlink.link_gate import GatedEndpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
 from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
 from sitl.physics.waves import WaveParams
+from sitl.radio import RadioHub
 from sitl.world import SimWorld
 
 VEHICLES = ("auv", "asv")
@@ -113,6 +114,7 @@ class SimulatorRunner:
         sleep: Callable[[float], None] = time.sleep,
         dvl: DvlA50Server | None = None,
         on_fault: Callable[[FaultEvent], None] | None = None,
+        radio: Sequence[MavlinkEndpoint] = (),
     ) -> None:
         if config.speedup < 0:
             raise ValueError("speedup must be positive (or 0 for as fast as possible)")
@@ -142,8 +144,17 @@ class SimulatorRunner:
             seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, VEHICLES.index(vehicle), index]).generate_state(1)[0])
             return ImpairedEndpoint(endpoint, impairments[vehicle], clock=lambda: self.world.time_s, seed=seed)  # type: ignore[arg-type]
 
+        self.radios: list[RadioHub] = []
+        if radio:  # one radio for the pair (sitl.radio): --link is the radio's, shared by both vehicles
+            impairments = self._radio_impairment(impairments, config)
+            for index, endpoint in enumerate(radio):
+                if impairments.get("radio") is not None:
+                    seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, len(VEHICLES), index]).generate_state(1)[0])
+                    endpoint = ImpairedEndpoint(endpoint, impairments["radio"], clock=lambda: self.world.time_s, seed=seed)  # type: ignore[arg-type]
+                self.radios.append(RadioHub(endpoint))
         self.endpoints: dict[str, list[GatedEndpoint]] = {
-            v: [GatedEndpoint(wrap(v, i, e)) for i, e in enumerate(endpoints.get(v, ()))] for v in VEHICLES  # type: ignore[arg-type]
+            v: [GatedEndpoint(wrap(v, i, e)) for i, e in enumerate(endpoints.get(v, ()))]  # type: ignore[arg-type]
+            + [GatedEndpoint(hub.tap(SYSTEM_IDS[v])) for hub in self.radios] for v in VEHICLES  # type: ignore[arg-type]
         }
         self.impairments = impairments
         self.autopilots: dict[str, SimAutopilot] = {
@@ -169,6 +180,16 @@ class SimulatorRunner:
         self._closed = False
         for autopilot in self.autopilots.values():
             autopilot.update(self.world.time_s)
+
+    @staticmethod
+    def _radio_impairment(impairments: dict[str, LinkImpairment], config: SimulatorConfig) -> dict[str, LinkImpairment]:
+        """With a radio, ``--link`` is the radio's as a whole: one spec for both vehicles, none per vehicle."""
+        if not impairments:
+            return {}
+        if any(":" in spec.partition("=")[0] for spec in config.links):
+            raise ValueError(f"--link {' '.join(config.links)}: with --radio the impairment is the radio's, shared by both "
+                             "vehicles; give it without auv:/asv:")
+        return {"radio": impairments["asv"]}
 
     @property
     def time_s(self) -> float:
@@ -221,7 +242,9 @@ class SimulatorRunner:
 
     def link_stats(self) -> dict[str, dict[str, dict[str, float]]]:
         """What each impaired link did: ``{vehicle: {"up"|"down": counters}}`` (``up``: to the vehicle)."""
-        return link_stats(self.endpoints)
+        stats = link_stats(self.endpoints)
+        merged = link_stats({"radio": [hub.endpoint for hub in self.radios]})
+        return {**stats, **merged}
 
     def signing_stats(self) -> dict[str, dict[str, int]]:
         """Per vehicle, what MAVLink2 signing let in and kept out (``SimAutopilot.signing_counts``)."""
@@ -230,8 +253,12 @@ class SimulatorRunner:
     def describe(self) -> list[str]:
         """One line per vehicle: firmware, system id and what to connect to."""
         lines = []
+        for hub in self.radios:
+            link = f"; radio link {self.impairments['radio'].describe()}" if "radio" in self.impairments else ""
+            lines.append(f"one radio for both (system ids {SYSTEM_IDS['asv']} boat, {SYSTEM_IDS['auv']} ROV, merged as the boat's "
+                         f"router would): {hub.client_url}{link}")
         for vehicle in VEHICLES:
-            urls = ", ".join(e.client_url for e in self.endpoints[vehicle]) or "(no endpoint)"
+            urls = ", ".join(e.client_url for e in self.endpoints[vehicle][:len(self.endpoints[vehicle]) - len(self.radios)]) or "(no endpoint)"
             link = f"; link {self.impairments[vehicle].describe()}" if vehicle in self.impairments else ""
             lines.append(f"{vehicle.upper()} {FIRMWARE[vehicle]}, system id {SYSTEM_IDS[vehicle]}: {urls}{link}")
         if self.dvl is not None:
@@ -246,6 +273,8 @@ class SimulatorRunner:
         self._closed = True
         for autopilot in self.autopilots.values():
             autopilot.close()
+        for hub in self.radios:
+            hub.close()
         if self.dvl is not None:
             self.dvl.close()
 
