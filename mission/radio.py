@@ -36,18 +36,23 @@ def own_failsafe(vehicle: str, params: Mapping[str, float]) -> str:
     """What ``vehicle``'s own GCS failsafe does when its ground station goes silent (its parameters)."""
     timeout = params.get("FS_GCS_TIMEOUT", DEFAULT_GCS_TIMEOUT_S)
     enable = params.get("FS_GCS_ENABLE")
+    off = enable is not None and int(enable) == 0
+    when = "" if off or enable is None else f" after {timeout:g} s"
     if vehicle == "auv":
         rules = ardusub_rules(gcs_system_id=255, pilot_input_period_s=1.0, plan_speed_m_s=0.0)
         text = _rule_text(rules, "FS_GCS_ENABLE", enable)
         pilot = params.get("FS_PILOT_INPUT")
-        pilot_text = f"; {_rule_text(rules, 'FS_PILOT_INPUT', pilot)}" if pilot is not None else ""
-        return f"{WHO[vehicle]}: {text} after {timeout:g} s (FS_GCS_ENABLE={_shown(enable)}){pilot_text}"
+        pilot_text = ""
+        if pilot is not None:
+            pilot_timeout = params.get("FS_PILOT_TIMEOUT")
+            after = f" after {pilot_timeout:g} s" if pilot_timeout is not None and int(pilot) != 0 else ""
+            pilot_text = f", {_rule_text(rules, 'FS_PILOT_INPUT', pilot)}{after}"
+        return f"{WHO[vehicle]}: {text}{when} (FS_GCS_ENABLE={_shown(enable)}){pilot_text}"
     rules = ardurover_rules(gcs_system_id=255, plan_speed_m_s=0.0)
     text = _rule_text(rules, "FS_GCS_ENABLE", enable)
     if enable is not None and int(enable) in (1, 2):
-        text = _rule_text(rules, "FS_ACTION", params.get("FS_ACTION"))
-        text = f"GCS loss runs {text}"
-    return f"{WHO[vehicle]}: {text} after {timeout:g} s (FS_GCS_ENABLE={_shown(enable)}, FS_ACTION={_shown(params.get('FS_ACTION'))})"
+        text = f"GCS loss runs {_rule_text(rules, 'FS_ACTION', params.get('FS_ACTION'))}"
+    return f"{WHO[vehicle]}: {text}{when} (FS_GCS_ENABLE={_shown(enable)}, FS_ACTION={_shown(params.get('FS_ACTION'))})"
 
 
 def _shown(value: float | None) -> str:
@@ -106,12 +111,14 @@ class RadioLossJudge:
             self._merged |= names
             silent = ", ".join(f"{v} {silence_s[v]:.1f} s" if silence_s.get(v) is not None else f"{v} never heard" for v in VEHICLES)
             text = (f"radio {self.radio.spec.text} lost: both vehicles unreachable at once (nothing heard: {silent}); "
-                    f"each vehicle's own failsafe acts on its side: {self.what_each_does()}")
+                    f"each vehicle's own failsafe acts on its side: {self.what_each_does()}; CoralGuide's action, as soon as "
+                    "the radio carries it")
             out.append(Trigger("link", None, text, fresh[0].action))
             return out
         for t in fresh:
             heard = "auv" if t.vehicle == "asv" else "asv"
             out.append(Trigger(t.kind, t.vehicle, f"{t.text}; the radio still hears {WHO[heard]}: {WHO[t.vehicle]}'s side "
-                               f"(its tether, its router port, the vehicle itself); {own_failsafe(t.vehicle, parameters_of(self.adapters[t.vehicle]))}",
+                               f"(its tether, its router port, the vehicle itself); {own_failsafe(t.vehicle, parameters_of(self.adapters[t.vehicle]))}; "
+                               "CoralGuide's action",
                                t.action))
         return out

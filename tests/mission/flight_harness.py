@@ -80,13 +80,13 @@ class Flight:
 
 @contextmanager
 def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0,
-              fast_boot: bool = True, links: tuple[str, ...] = ()) -> Iterator[SimulatorChild]:
+              fast_boot: bool = True, links: tuple[str, ...] = (), radio: bool = False) -> Iterator[SimulatorChild]:
     config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot}
     if params:
         config["params"] = params
     if links:
         config["links"] = tuple(links)
-    child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s))
+    child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s, radio=radio))
     child.start()
     try:
         yield child
@@ -99,19 +99,21 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
                  during: Callable[[MissionExecutor, dict[str, LoopbackProxy], list[MissionSnapshot]], None] | None = None,
                  confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
                  log_path: Path | None = None, stop_on_hold: bool = False, links: tuple[str, ...] = (),
-                 session: dict | None = None) -> Flight:
+                 session: dict | None = None, radio: bool = False) -> Flight:
     """Plan (unless ``data`` is given), simulate, fly, record, analyse. ``during`` runs on its
     own thread while the mission flies (to cut a link, send operator commands). With
     ``stop_on_hold`` a hold before the plan's end stops the executor at once (the test fails
     on the result, with the reason, instead of waiting for an operator who will not come).
     ``links``: the simulator's impaired links (``--link`` specs); ``session``: more
-    ``SessionOptions`` fields (a signing key, the link rate)."""
+    ``SessionOptions`` fields (a signing key, the link rate); ``radio``: both vehicles on one
+    simulated radio (``sitl.radio``), flown over one ``--link`` (``proxied=("link",)`` cuts it)."""
     data = data or planned(scenario, first)
 
     @contextmanager
     def vehicles():
-        with simulator(scenario, speedup=speedup, current=current, params=params, links=links) as sim:
-            yield {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}, lambda: sim.summary or {}
+        with simulator(scenario, speedup=speedup, current=current, params=params, links=links, radio=radio) as sim:
+            urls = {"link": sim.endpoints.radio} if radio else {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}
+            yield urls, lambda: sim.summary or {}
 
     return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
                   log_path=log_path, stop_on_hold=stop_on_hold, session=session)
@@ -120,8 +122,9 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
 def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
            during=None, confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
            log_path: Path | None = None, stop_on_hold: bool = False, session: dict | None = None) -> Flight:
-    """Fly ``data`` on whatever ``vehicles()`` starts: a context manager yielding the two
-    connection URLs and a function giving the simulator's summary once it stopped."""
+    """Fly ``data`` on whatever ``vehicles()`` starts: a context manager yielding the connection
+    URLs (``asv`` and ``auv``, or one ``link`` carrying both) and a function giving the simulator's
+    summary once it stopped."""
     if stop_on_hold and during is None:
         during = _stop_on_hold
     # The suite's heap so far (hundreds of thousands of objects) is frozen out of the garbage
@@ -149,7 +152,8 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
         for v, proxy in proxies.items():
             urls[v] = proxy.url
         try:
-            with VehicleSession(SessionOptions(asv=urls["asv"], auv=urls["auv"], **session_extra), plan_origin(data)) as session:
+            connections = {"link": urls["link"]} if "link" in urls else {"asv": urls["asv"], "auv": urls["auv"]}
+            with VehicleSession(SessionOptions(**connections, **session_extra), plan_origin(data)) as session:
                 problems = session.setup_signing()
                 assert not problems, problems
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)
