@@ -10,6 +10,9 @@ approach dives it to the plan's start; its EKF origin comes from SITL's simulate
 the ROV is registered by its origin (the other frame path, origin set by this tool, is the
 built-in simulator's).
 
+The pair is also flown over one radio, both vehicles behind a router on one port
+(``tests/mavlink_router.py``, routing as mavlink-router does), as at sea.
+
 Runs only when ARDUPILOT_SITL_DIR points at the binaries; skipped otherwise, saying so.
 """
 
@@ -73,3 +76,42 @@ def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, s
             if max(a, b) <= FLOOR_MM:
                 continue
             assert a <= factor * max(b, FLOOR_MM) and b <= factor * max(a, FLOOR_MM), f"{vehicle} {axis}: {a} vs {b} mm"
+
+
+def test_real_sitl_over_one_radio_through_a_router(sitl_dir, tmp_path):
+    """Real ArduSub and ArduRover behind a router on one TCP port (as the boat's mavlink-router serves
+    them), flown over one ``--link``: each vehicle found by its HEARTBEAT's MAV_TYPE, the mission
+    completes, and each vehicle's deviation is within the factor of the two-link run's above."""
+    from mavlink_router import MavlinkRouter
+
+    scenario, physics, speedup = "bop", Physics.JSON, 5.0
+    data = planned(scenario)
+
+    @contextmanager
+    def vehicles():
+        with start_ardupilot(sitl_dir, load_scenario(scenario), physics=physics, workdir=tmp_path,
+                             options=PairOptions(speedup=speedup)) as session:
+            ports = [("127.0.0.1", int(url.rsplit(":", 1)[1])) for url in (session.asv_url, session.auv_url)]
+            router = MavlinkRouter(ports)
+            try:
+                yield {"link": router.url}, lambda: {"routed": dict(router.routed)}
+            finally:
+                router.stop()
+            session.check()
+
+    radio = fly_on(vehicles, data, timeout_s=300.0, stop_on_hold=True)
+    assert radio.result.completed, f"{radio.result.state}: {radio.result.reason}"
+    assert radio.truth["tether"]["ratio_max"] <= 1.0
+    routed = radio.sim_summary["routed"]
+    assert routed["targeted"] > 0 and routed["broadcast"] > 0 and routed["unroutable"] == 0, routed
+    reference = fly_scenario(scenario, data=data, speedup=speedup, stop_on_hold=True)
+    assert reference.result.completed, reference.result.reason
+    for vehicle in ("asv", "auv"):
+        got = radio.truth["deviation"][vehicle]["mean_abs_mm"]
+        ref = reference.truth["deviation"][vehicle]["mean_abs_mm"]
+        print(f"{scenario} one radio {vehicle}: real SITL {got} mm, built-in {ref} mm")
+        # One-sided: the radio must not make the real vehicles worse than the built-in simulator on two
+        # links allows (the first run had the built-in boat at 185 mm north on a loaded host, real SITL 74 mm).
+        factor = 2.0 if vehicle == "auv" else 2.5
+        for axis, a, b in zip("NED", got, ref):
+            assert a <= factor * max(b, FLOOR_MM), f"{vehicle} {axis}: {a} mm over one radio vs {b} mm built-in"
