@@ -31,20 +31,25 @@ class SimulatorSpec:
     dvl: bool = True
     ugps: bool = False  # serve the Underwater GPS API (antenna on the boat), seeded by config["seed"]
     max_wall_s: float = 3600.0
+    radio: bool = False  # both vehicles on one TCP server, merged as the boat's router would (sitl.radio)
 
 
 @dataclass(frozen=True)
 class SimulatorEndpoints:
+    """Where to connect: one URL per vehicle, or with ``radio`` one for both (then ``asv``/``auv`` are empty)."""
+
     asv: str
     auv: str
     dvl: tuple[str, int] | None
     ugps: tuple[str, int] | None = None  # the Underwater GPS API's HOST, PORT (url http://HOST:PORT)
+    radio: str | None = None
 
 
 def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     from coralguide.scenario import load_scenario, randomized
     from sitl.dvl_a50 import DvlA50Server
     from sitl.mavlink import AutopilotOptions
+    from sitl.mavlink.endpoint import open_endpoint
     from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
     from sitl.ugps_server import UgpsServer
 
@@ -53,16 +58,19 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
         scenario = load_scenario(spec.scenario, asv_vehicle=config.pop("asv_vehicle", None))
         if spec.scenario_seed is not None:
             scenario = randomized(scenario, spec.scenario_seed)
-        endpoints = open_endpoints({"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
+        radio = [open_endpoint("tcpin:127.0.0.1:0")] if spec.radio else []
+        endpoints = open_endpoints({} if spec.radio else {"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
         dvl = DvlA50Server("127.0.0.1", 0, epoch_offset_s=AutopilotOptions().unix_time_at_zero_s) if spec.dvl else None
         sim_config = SimulatorConfig(**config)
         ugps = UgpsServer("127.0.0.1", 0, origin=scenario.origin, seed=sim_config.seed) if spec.ugps else None
-        runner = SimulatorRunner(scenario, endpoints, sim_config, dvl=dvl, ugps=ugps)
+        runner = SimulatorRunner(scenario, endpoints, sim_config, dvl=dvl, ugps=ugps, radio=radio)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
-    conn.send(("ready", SimulatorEndpoints(endpoints["asv"][0].client_url, endpoints["auv"][0].client_url,
-                                           dvl.address if dvl is not None else None, ugps.address if ugps is not None else None)))
+    urls = {v: endpoints[v][0].client_url if endpoints[v] else "" for v in ("asv", "auv")}
+    conn.send(("ready", SimulatorEndpoints(urls["asv"], urls["auv"], dvl.address if dvl is not None else None,
+                                           ugps=ugps.address if ugps is not None else None,
+                                           radio=radio[0].client_url if radio else None)))
     parent = os.getppid()
     deadline = time.monotonic() + spec.max_wall_s
     checks = [0]
