@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from coralguide.scenario import _DEFAULTS, load_scenario
+from coralguide.platforms import BLUEBOAT, SURFACE_LIMITS, UNDERWATER_LIMITS
+from coralguide.scenario import load_scenario
 from hardware.profiles import PROFILES, Firmware, UnknownProfileError, get_profile, profile_names
 from sitl.mavlink.param_defaults import ardurover_params, ardusub_params
 from sitl.runner import DEFAULT_ENDPOINTS, SYSTEM_IDS
@@ -29,7 +30,8 @@ def test_an_unknown_name_lists_the_known_ones() -> None:
 @pytest.mark.parametrize("name", sorted(PROFILES))
 def test_planning_limits_are_the_planners_defaults(name: str) -> None:
     profile = get_profile(name)
-    assert profile.planner_limits() == _DEFAULTS[profile.role]
+    defaults = SURFACE_LIMITS[BLUEBOAT] if profile.role == "asv" else UNDERWATER_LIMITS
+    assert profile.planner_limits() == defaults
     assert profile.max_speed_m_s < profile.top_speed_m_s / 2  # a planning fraction, not the hardware's top speed
 
 
