@@ -9,7 +9,13 @@ room: both views, longer panels and log.
 
 Keys are in the footer (only those that can act now) and in the help (``?``). Commands go
 to the ``control``: a ``LiveControl`` (an executor) or a ``ReplayControl`` (a recorded run).
-Arming, returning to the start, aborting and quitting a running mission ask to confirm.
+Arming, accepting a doubtful registration, returning to the start, aborting, releasing the
+vehicles held at their goals and quitting a running mission ask to confirm.
+
+Notices (``notify``, and each new error, failsafe or release event) go to the console's own
+notice line under the top bars, never over the views (``mission.tui.notices``); the console's
+own are kept in the event log too. Contacts after arming and a failed mission latch an
+alarm until ``c`` acknowledges it.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import threading
 import time
 from typing import Any, Callable
 
+from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
@@ -26,11 +33,13 @@ from textual.message import Message
 from textual.widgets import ContentSwitcher, Footer, Input, Static
 
 from mission.tui.control import ARM_GATES
+from mission.tui.format import REGISTRATION_RISK
 from mission.tui.model import FINISHED_STATES, ConsoleModel, ConsoleView, level_rank
+from mission.tui.notices import Notices
 from mission.tui.scene import SIDE, TOP
 from mission.tui.screens import ChoiceScreen, ConfirmScreen, HelpScreen
-from mission.tui.widgets import (AlarmBar, ChecklistPanel, EventList, MissionPanel, PlanView, PromptBar, StatusBar,
-                                 TetherPanel, VehiclePanel, LEGEND_NARROW, LEGEND_WIDE)
+from mission.tui.widgets import (AlarmBar, ChecklistPanel, EventList, MissionPanel, NoticeBar, PlanView, PromptBar,
+                                 StatusBar, TetherPanel, VehiclePanel, LEGEND_NARROW, LEGEND_WIDE)
 
 SCREENS = ("console", "preflight", "events")
 SCREEN_TITLES = {"console": "console", "preflight": "preflight", "events": "event log"}
@@ -39,11 +48,16 @@ FOCUS_CYCLE = (None, "asv", "auv")
 LEVEL_CYCLE = ("debug", "info", "warning", "error")
 KIND_CYCLE: tuple[frozenset[str] | None, ...] = (
     None, frozenset({"statustext"}), frozenset({"failsafe", "hold", "link"}), frozenset({"state", "command", "arming"}),
-    frozenset({"preflight"}), frozenset({"replan", "sync", "tether", "info"}))
+    frozenset({"preflight", "registration"}), frozenset({"contact", "release"}), frozenset({"replan", "sync", "tether", "info"}),
+    frozenset({"console"}))
 WIDE_COLS, WIDE_ROWS = 120, 36
 PAUSABLE = frozenset({"approach", "running"})
 HOLDABLE = frozenset({"approach", "running", "paused"})
 RETURNABLE = frozenset({"approach", "running", "paused", "holding"})
+
+
+RELEASE_TEXT = ("Each vehicle goes into its own hold mode and CoralGuide stops commanding it: from then on its own "
+                "failsafes decide (the event log says which act, and when).")
 
 
 class Nudge(Message):
@@ -78,6 +92,7 @@ class ConsoleApp(App):
     """
     BINDINGS = [
         Binding("p", "preflight", "Preflight"),
+        Binding("a", "accept_registration", "Accept registration"),
         Binding("a", "arm", "Arm"),
         Binding("s", "start", "Start"),
         Binding("space", "pause_resume", "Pause/Resume", key_display="␣"),
@@ -89,6 +104,8 @@ class ConsoleApp(App):
         Binding("minus", "slower", "Slower", key_display="-"),
         Binding("f", "focus_vehicle", "Focus"),
         Binding("v", "toggle_views", "Views"),
+        Binding("c", "acknowledge", "Acknowledge alarms"),
+        Binding("L", "release", "Release", key_display="L"),
         Binding("tab", "next_screen", "Screens", priority=True),
         Binding("1", "show_screen('console')", "Console", show=False),
         Binding("2", "show_screen('preflight')", "Preflight list", show=False),
@@ -105,6 +122,7 @@ class ConsoleApp(App):
 
     def __init__(self, model: ConsoleModel, control: Any = None, *, mode: str = "live", refresh_hz: float = 4.0,
                  plot_hz: float = 2.0, wall_clock: Callable[[], float] = time.monotonic, title: str | None = None) -> None:
+        self.notices = Notices(clock=wall_clock)  # before textual's own set-up, which may notify
         super().__init__()
         self.model = model
         self.control = control
@@ -125,6 +143,7 @@ class ConsoleApp(App):
         self._alarm_keys: frozenset[str] = frozenset()
         self._binding_state: tuple = ()
         self._quitting = False
+        self._latched = False
         self._main_screen = None
 
     # ------------------------------------------------------------------ layout
@@ -138,6 +157,7 @@ class ConsoleApp(App):
             yield StatusBar(id="status")
             yield AlarmBar(id="alarms")
             yield PromptBar(id="prompt")
+            yield NoticeBar(id="notice")
         with ContentSwitcher(id="switcher", initial="console"):
             with Horizontal(id="console"):
                 with Vertical(id="left"):
@@ -226,6 +246,7 @@ class ConsoleApp(App):
 
     def _refresh_console(self, force: bool) -> None:
         alarms = self.model.alarms()
+        self._latched = any(a.latched for a in alarms)
         keys = frozenset(a.key + a.text for a in alarms)
         if keys != self._alarm_keys or force:
             self._alarm_keys = keys
@@ -250,11 +271,12 @@ class ConsoleApp(App):
                     if plot.display:
                         plot.focus_vehicle = self.focus_vehicle
                         plot.show(view)
+        self._q(NoticeBar).show_notice(self.notices.current())
         self._refresh_keys()
 
     def _draw_text(self, view: ConsoleView) -> None:
         self._q(StatusBar).show(view, mode=self._mode_text(), screen=SCREEN_TITLES[self.current_screen])
-        self._q(PromptBar).show(view, live=self.live)
+        self._q(PromptBar).show(view, live=self.live, holding_at_goals=self._holding_at_goals(view))
         if self.current_screen == "console":
             hint = "press p to run preflight" if self.live else ""
             self._q(MissionPanel).show(view, live=self.live, idle_hint=hint)
@@ -287,14 +309,54 @@ class ConsoleApp(App):
         return describe() if callable(describe) else self.mode
 
     def _notify_new(self, view: ConsoleView) -> None:
-        """A toast, on any screen, for each new error or critical event."""
+        """A notice for each new error or critical event, acting failsafe and release (the
+        event log has them already: the notice is not logged again)."""
         fresh = [e for e in view.events if e.get("seq", 0) > self._notified_seq]
         if view.events:
             self._notified_seq = max(self._notified_seq, view.events[0].get("seq", 0))
         for event in reversed(fresh[:5]):
-            if level_rank(event.get("level")) >= level_rank("error") or (event.get("kind") == "failsafe" and not (event.get("data") or {}).get("cleared")):
-                who = f"{event['vehicle']}: " if event.get("vehicle") else ""
-                self.notify(f"{who}{event.get('text', '')}", title=str(event.get("kind", "")), severity="error", timeout=8)
+            kind, urgent = event.get("kind"), level_rank(event.get("level")) >= level_rank("error")
+            if kind == "console":
+                continue
+            if urgent or (kind == "failsafe" and not (event.get("data") or {}).get("cleared")):
+                severity, timeout_s = "error", 8.0
+            elif kind == "release" or (kind == "registration" and level_rank(event.get("level")) >= level_rank("warning")):
+                severity, timeout_s = "warning", 15.0
+            else:
+                continue
+            who = f"{event['vehicle']}: " if event.get("vehicle") else ""
+            self.notice(f"{who}{event.get('text', '')}", title=str(kind or ""), severity=severity, timeout_s=timeout_s, log=False)
+
+    def notice(self, message: str | Text, *, title: str = "", severity: str = "information", timeout_s: float | None = None,
+               log: bool = True) -> None:
+        """Show ``message`` on the notice line for ``timeout_s`` (and, ``log``, keep it in the
+        event log). Thread-safe."""
+        self.notices.post(message, title=title, severity=severity, timeout_s=timeout_s)
+        if log and getattr(self, "model", None) is not None:
+            plain = message.plain if isinstance(message, Text) else str(message)
+            self.model.add_note(f"{title}: {plain}" if title else plain,
+                                {"information": "info", "warning": "warning", "error": "error"}.get(severity, "info"))
+        if self._main_screen is not None:
+            if threading.get_ident() == self._thread_id:
+                self.refresh_console()
+            else:
+                self.nudge()
+
+    def notify(self, message: str, *, title: str = "", severity: str = "information", timeout: float | None = None,
+               markup: bool = True) -> None:
+        """Textual's toasts would cover the views: every notification goes to the notice line."""
+        content: str | Text = message
+        if markup:
+            try:
+                content = Text.from_markup(message)
+            except Exception:  # noqa: BLE001 - not markup after all: show it as it is
+                content = message
+        self.notice(content, title=title, severity=severity, timeout_s=timeout)
+
+    def _holding_at_goals(self, view: ConsoleView | None) -> bool:
+        """The plan flown, the executor still attached, keeping both at their goals."""
+        return (view is not None and view.state == "done" and self.live and bool(self.control.started)
+                and not self.control.finished)
 
     # ------------------------------------------------------------------ which keys act now
 
@@ -305,7 +367,8 @@ class ConsoleApp(App):
         return self.control.pending_gate if self.live else None
 
     def _refresh_keys(self) -> None:
-        state = (self._state(), self._pending(), self.live and self.control.started, self.current_screen)
+        state = (self._state(), self._pending(), self.live and self.control.started, self.live and self.control.finished,
+                 self.current_screen, self._latched)
         if state != self._binding_state:
             self._binding_state = state
             self.refresh_bindings()
@@ -318,6 +381,12 @@ class ConsoleApp(App):
             return live and not self.control.started
         if action == "arm":
             return live and pending in ARM_GATES
+        if action == "accept_registration":
+            return live and pending == "registration"
+        if action == "acknowledge":
+            return self._latched
+        if action == "release":
+            return self._holding_at_goals(self._view)
         if action == "start":
             return live and pending == "start"
         if action == "pause_resume":
@@ -355,6 +424,31 @@ class ConsoleApp(App):
                 self.notify("arming: GUIDED, then arm; both hold where they are", timeout=4)
         self.push_screen(ConfirmScreen(f"{what}?", prompt.question), answered)
 
+    def action_accept_registration(self) -> None:
+        prompt = self.control.gate.pending
+        if prompt is None or prompt.gate != "registration":
+            return
+
+        def answered(yes: bool | None) -> None:
+            if yes and self.control.accept_registration():
+                self.notify("registration accepted: flying on it (a to arm next)", severity="warning", timeout=6)
+        self.push_screen(ConfirmScreen("Fly on this registration?", f"{prompt.question}\n\n{REGISTRATION_RISK}"), answered)
+
+    def action_acknowledge(self) -> None:
+        if self.model.acknowledge():
+            self.notify("alarms acknowledged (the event log keeps them; a new contact raises the alarm again)", timeout=4)
+        self.refresh_console(force=True)
+
+    def action_release(self) -> None:
+        if not self._holding_at_goals(self._view):
+            return
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.control.release()
+                self.notify("releasing: each vehicle into its own hold mode, CoralGuide lets go", severity="warning", timeout=8)
+        self.push_screen(ConfirmScreen("Release both vehicles?", RELEASE_TEXT), answered)
+
     def action_start(self) -> None:
         if self.control.start():
             self.action_show_screen("console")
@@ -385,10 +479,10 @@ class ConsoleApp(App):
 
     def action_abort(self) -> None:
         pending = self._pending()
-        if pending in ("arm", "start"):
-            what = "arming" if pending == "arm" else "starting"
-            question = ("Nothing has moved; both stay disarmed." if pending == "arm"
-                        else "Nothing has moved; both vehicles are disarmed again.")
+        if pending in ("arm", "start", "registration"):
+            what = {"arm": "arming", "start": "starting", "registration": "flying on this registration"}[pending]
+            question = ("Nothing has moved; both vehicles are disarmed again." if pending == "start"
+                        else "Nothing has moved; both stay disarmed.")
 
             def declined(yes: bool | None) -> None:
                 if yes:
@@ -407,6 +501,8 @@ class ConsoleApp(App):
         if self.live and self._state() in HOLDABLE:
             self.control.interrupt()
             self.notify("both hold (r resume, b back to start, x abort, q quit)", severity="warning", timeout=6)
+        elif self._holding_at_goals(self._view):
+            self.notify("both hold at their goals: L releases them, q quits (releasing them)", severity="warning", timeout=6)
         else:
             self.notify("q quits the console", timeout=3)
 
@@ -425,6 +521,17 @@ class ConsoleApp(App):
         if not running:
             self._quitting = True
             self.exit()
+            return
+        if self._holding_at_goals(self._view):
+            def release(yes: bool | None) -> None:
+                if yes:
+                    self._quitting = True
+                    self.control.release()
+                    self.notify("releasing both vehicles, then quitting ...", severity="warning", timeout=30)
+                    threading.Thread(target=self._stop_then_exit, name="tui-quit", daemon=True).start()
+            self.push_screen(ConfirmScreen("Quit and release both vehicles?",
+                                           "CoralGuide holds both at their goals until you release them; the console "
+                                           f"cannot quit and keep holding them. {RELEASE_TEXT}"), release)
             return
 
         def answered(yes: bool | None) -> None:

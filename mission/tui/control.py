@@ -4,7 +4,8 @@
 (preflight is the first thing it does; nothing moves before the arm and start gates are
 answered). Every other command goes through the executor's thread-safe methods or the
 ``OperatorGate`` it was built with. ``stop`` ends it from any state, leaving both vehicles
-holding, and waits for it, bounded.
+holding, and waits for it, bounded. Once the plan is flown the executor keeps both holding at
+their goals (state ``done``, its thread still running) until ``release``.
 """
 
 from __future__ import annotations
@@ -62,6 +63,16 @@ class LiveControl:
         """Yes at the arm (or rearm) gate; False when neither is open."""
         return any(self.gate.answer(g, True) for g in ARM_GATES)
 
+    def accept_registration(self) -> bool:
+        """Yes at the registration gate: fly on a registration two beliefs of the ROV's
+        position disagree on; False when that gate is not open."""
+        return self.gate.answer("registration", True)
+
+    def release(self) -> None:
+        """The plan flown, both held at their goals: each into its own hold mode, CoralGuide
+        lets go and the executor ends (``MissionExecutor.release``)."""
+        self.executor.release()
+
     def start(self) -> bool:
         """Yes at the start gate: both fly to the plan's start and run it."""
         return self.gate.answer("start", True)
@@ -83,10 +94,11 @@ class LiveControl:
         self.executor.interrupt()
 
     def abort(self, *, disarm: bool) -> None:
-        """End the mission: at the arm or start gate by declining it (nothing moved; a declined
-        start disarms both); otherwise both hold and then disarm (``disarm``) or stay holding."""
+        """End the mission: at the arm, registration or start gate by declining it (nothing
+        moved; a declined start disarms both); otherwise both hold and then disarm (``disarm``)
+        or stay holding."""
         pending = self.pending_gate
-        if pending in ("arm", "start"):
+        if pending in ("arm", "start", "registration"):
             self.gate.answer(pending, False)
             return
         if pending == "disarm":

@@ -22,7 +22,7 @@ from mission.snapshot import vehicle_snapshot
 from mission.tui.model import ConsoleModel
 
 log = logging.getLogger(__name__)
-URGENT_KINDS = frozenset({"state", "failsafe", "link", "command", "hold", "replan"})
+URGENT_KINDS = frozenset({"state", "failsafe", "link", "command", "hold", "replan", "contact", "registration", "release"})
 
 
 class LiveFeed:

@@ -12,7 +12,7 @@ from typing import Any, Iterable
 
 from rich.text import Text
 
-from mission.tui.model import Alarm, ChecklistItem, ConsoleView, Prompt, level_rank
+from mission.tui.model import Alarm, ChecklistItem, ConsoleView, Prompt, Registration, level_rank
 
 STATE_STYLES = {
     "idle": "bold white on grey23", "preflight": "bold white on dark_blue", "ready": "bold black on cyan",
@@ -24,7 +24,12 @@ LEVEL_STYLES = {"debug": "grey50", "info": "", "warning": "yellow", "error": "bo
 GPS_FIX = {0: "no GPS", 1: "no fix", 2: "2D fix", 3: "3D fix", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
 VEHICLE_NAMES = {"asv": "ASV BlueBoat", "auv": "AUV BlueROV2"}
 GATE_KEYS = {"arm": "a to arm (x: do not arm)", "rearm": "a to arm again (x: abort)", "start": "s to start (x: do not start)",
-             "disarm": "x to choose: disarm or leave holding"}
+             "disarm": "x to choose: disarm or leave holding",
+             "registration": "a to accept: fly on a registration two beliefs disagree on (x: do not arm)"}
+REGISTRATION_RISK = ("Accepting means flying the plan on a registration of the ROV that two beliefs of where it is "
+                     "disagree on: its plan-frame position may be off by their difference.")
+NOTICE_STYLES = {"information": ("bold black on cyan", ""), "warning": ("bold black on yellow", "yellow"),
+                 "error": ("bold white on red3", "bold red")}
 
 
 def _num(value: Any) -> float | None:
@@ -68,11 +73,24 @@ def _part(d: Any, key: str) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- status and alarms
 
-def status_line(view: ConsoleView, *, mode: str, screen: str) -> Text:
-    """The top line: state badge, plan time, waypoint, the screen's name and the mode."""
+def status_line(view: ConsoleView, *, mode: str, screen: str, width: int | None = None) -> Text:
+    """The top line: state badge, plan time, waypoint, the screen's name and the mode. A
+    finished mission shows why it ended instead of the plan time (red when it failed),
+    shortened to fit ``width`` cells so that the screen's name stays."""
     s = view.snapshot or {}
     text = Text()
     text.append(f" {view.state.upper()} ", STATE_STYLES.get(view.state, "bold"))
+    if view.finished:
+        tail = f"  [{screen}]" + (f"  {mode}" if mode != "live" else "")
+        reason = view.reason or "no reason given"
+        room = None if width is None else max(8, width - len(text.plain) - len(tail) - 1)
+        if room is not None and len(reason) > room:
+            reason = reason[:room - 1] + "…"
+        text.append(" " + reason, "bold red" if view.state == "failed" else ("yellow" if view.state == "aborted" else "green"))
+        text.append(f"  [{screen}]", "bold")
+        if mode != "live":
+            text.append(f"  {mode}", "bold magenta")
+        return text
     plan_t, duration = _num(s.get("plan_time_s")), _num(s.get("plan_duration_s"))
     if duration is None and view.plan is not None:
         duration = float(view.plan.t_s[-1])
@@ -86,24 +104,62 @@ def status_line(view: ConsoleView, *, mode: str, screen: str) -> Text:
     return text
 
 
-def alarm_line(alarms: Iterable[Alarm]) -> Text:
-    """Every alarm on one line, the critical first, in colour."""
+def alarm_line(alarms: Iterable[Alarm], *, ack_key: str = "c") -> Text:
+    """Every alarm on one line, the critical first, in colour; with the key that acknowledges
+    the latched ones when there are any."""
     text = Text()
+    latched = False
     for i, alarm in enumerate(alarms):
         if i:
             text.append("  ")
         text.append(f" {alarm.text} ", "bold white on red3" if alarm.level == "critical" else "bold black on yellow")
+        latched = latched or alarm.latched
+    if latched:
+        text.append(f"  {ack_key}: acknowledge", "bold red")
     return text
 
 
-def prompt_text(prompt: Prompt | None, *, live: bool) -> Text:
-    if prompt is None:
-        return Text()
+def prompt_text(prompt: Prompt | None, *, live: bool, holding_at_goals: bool = False) -> Text:
+    """The question the executor waits on and the key that answers it; or, once the plan is
+    flown and the executor keeps both holding at their goals, the key that releases them."""
     text = Text()
+    if prompt is None:
+        if holding_at_goals:
+            text.append(" HOLDING AT GOALS ", "bold black on yellow")
+            text.append(" both vehicles hold at their goals under CoralGuide", "yellow")
+            if live:
+                text.append("  press L to release them (q: quit, releasing them)", "bold yellow")
+        return text
     text.append(" WAITING ", "bold black on yellow")
     text.append(f" {prompt.question}", "yellow")
     if live:
         text.append(f"  press {GATE_KEYS.get(prompt.gate, prompt.gate)}", "bold yellow")
+    return text
+
+
+def registration_label(registration: Registration | None, *, wide: bool = False) -> Text:
+    """``reg start ±0.30 m`` (``±?`` when its sigma is not known), yellow when the executor
+    doubts it; wide, also how far it moved the ROV's frame. Empty before any registration."""
+    text = Text()
+    if registration is None:
+        return text
+    sigma = "±?" if registration.sigma_m is None else f"±{registration.sigma_m:.2f} m"
+    style = "yellow" if level_rank(registration.level) >= level_rank("warning") else "green"
+    text.append(f"reg {registration.how} {sigma}", style)
+    if wide and registration.shift_m is not None and registration.shift_m >= 0.005:
+        text.append(f" moved {registration.shift_m:.2f} m", style)
+    return text
+
+
+def notice_text(message: str | Text, *, title: str = "", severity: str = "information") -> Text:
+    """The notice line: a badge in the severity's colour, the title, the message."""
+    badge, body = NOTICE_STYLES.get(severity, NOTICE_STYLES["information"])
+    text = Text(no_wrap=True, overflow="ellipsis")
+    text.append(f" {'!' if severity != 'information' else 'i'} ", badge)
+    if title:
+        text.append(f" {title}:", "bold")
+    text.append(" ")
+    text.append(message if isinstance(message, Text) else Text(str(message), style=body))
     return text
 
 
@@ -130,6 +186,8 @@ def mission_lines(view: ConsoleView, *, live: bool, idle_hint: str = "") -> Text
     text.append("skew ")
     text.append(fmt(skew, ".2f", " s"), "yellow" if skew is not None and skew > 1.0 else "")
     text.append(f"  replans {s.get('replans', 0) if isinstance(s.get('replans'), int) else '-'}")
+    if view.contacts:
+        text.append(f"  contacts {view.contacts}", "bold red")
     rate = _num(s.get("clock_rate"))
     if rate is not None:
         text.append("  clock ")

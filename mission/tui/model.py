@@ -9,6 +9,11 @@ waiting on, and derives the alarms: a lost link, an acting failsafe, a tether at
 an executor gone quiet. ``view()`` returns all of it as a frozen ``ConsoleView``; ``version``
 says whether anything changed since the last look. Unknown keys are ignored and any field
 may be missing or ``None``.
+
+Two alarms latch until the operator acknowledges them (``acknowledge``): a contact or tether
+snag a vehicle reported after arming (``contact`` events; a new one raises it again), and a
+mission that ended ``failed``. The latest ``registration`` event (how the ROV's frame was tied
+to the plan's, and its 1-sigma) is kept for the ROV's panel.
 """
 
 from __future__ import annotations
@@ -65,9 +70,28 @@ class Prompt:
 
 @dataclass(frozen=True)
 class Alarm:
-    """Something the operator must see at once, on any screen. ``level``: warning or critical."""
+    """Something the operator must see at once, on any screen. ``level``: warning or critical;
+    ``latched``: it stays until the operator acknowledges it (``ConsoleModel.acknowledge``)."""
 
     key: str
+    level: str
+    text: str
+    latched: bool = False
+
+
+@dataclass(frozen=True)
+class Registration:
+    """How the ROV's frame was tied to the plan's (the latest ``registration`` event).
+
+    ``how``: start, origin, "N,E" (given by hand), ugps or keep; ``sigma_m``: its 1-sigma
+    horizontal uncertainty [m] (None: not known); ``offset_ned_m``: the ROV's frame in the
+    plan's, NED [m]; ``shift_m``: how far this registration moved it [m]; ``level``: info, or
+    warning when the executor doubts it."""
+
+    how: str
+    sigma_m: float | None
+    offset_ned_m: tuple[float, float, float] | None
+    shift_m: float | None
     level: str
     text: str
 
@@ -91,6 +115,8 @@ class ConsoleView:
     t0_log_s: float | None  # the first log time seen: event times are shown from it
     elapsed_s: float | None  # vehicle seconds since the approach began (pauses and holds included)
     tether_length_m: float | None = None
+    registration: Registration | None = None
+    contacts: int = 0  # contacts and tether snags reported after arming, acknowledged or not
 
     @property
     def finished(self) -> bool:
@@ -125,6 +151,15 @@ def vehicle_position(vehicle: dict[str, Any] | None) -> tuple[float, float, floa
     return None
 
 
+def _registration(event: dict[str, Any], data: dict[str, Any]) -> Registration:
+    sigma, shift = data.get("sigma_m"), data.get("shift_m")
+
+    def finite(x: Any) -> float | None:
+        return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) else None
+    return Registration(str(data.get("how") or "?"), finite(sigma), _floats(data.get("offset_ned")),  # type: ignore[arg-type]
+                        finite(shift), str(event.get("level") or "info"), str(event.get("text") or ""))
+
+
 class ConsoleModel:
     """Thread-safe store of the console's knowledge (see the module docstring).
 
@@ -157,6 +192,10 @@ class ConsoleModel:
         self._t0_log_s: float | None = None
         self._elapsed_from_v: float | None = None
         self._elapsed_s: float | None = None
+        self._contacts: list[tuple[int, str | None, str]] = []  # (seq, vehicle, the vehicle's report)
+        self._contacts_acked_seq = 0
+        self._failed_acked = False
+        self._registration: Registration | None = None
         self.track_step_m = track_step_m
         self.max_track_points = max_track_points
         self.link_alarm_s = link_alarm_s
@@ -242,6 +281,11 @@ class ConsoleModel:
                     self._prompt = Prompt(str(data["gate"]), str(data["question"]))
             elif kind == "failsafe":
                 self._note_failsafe(event, data, vehicle)
+            elif kind == "contact":
+                report = data.get("report")
+                self._contacts.append((self._seq, vehicle, str(report if isinstance(report, str) and report else event.get("text") or "contact")))
+            elif kind == "registration":
+                self._registration = _registration(event, data)
             elif kind == "replan" and isinstance(data.get("plan"), dict):
                 try:
                     self._plan = parse_plan(data["plan"], f"replan {data.get('plan_id')}")
@@ -254,6 +298,27 @@ class ConsoleModel:
         for event in events:
             self.add_event(event)
 
+    def add_note(self, text: str, level: str = "info") -> None:
+        """One of the console's own notices, kept in the event log (kind ``console``) at the
+        latest log time seen, so that the log holds what the notice line showed."""
+        with self._lock:
+            latest = self._events[-1].get("log_time_s") if self._events else None
+            if not isinstance(latest, (int, float)) and isinstance(self._snapshot, dict):
+                latest = self._snapshot.get("log_time_s")
+        self.add_event({"log_time_s": latest, "kind": "console", "level": level, "vehicle": None, "text": text, "data": {}})
+
+    def acknowledge(self) -> int:
+        """The operator saw the latched alarms (contacts, a failed mission): they go until a new
+        contact comes; how many alarms this acknowledged."""
+        with self._lock:
+            acked = sum(1 for a in self._alarms() if a.latched)
+            if self._contacts:
+                self._contacts_acked_seq = self._contacts[-1][0]
+            if self._state == "failed":
+                self._failed_acked = True
+            self._version += 1
+            return acked
+
     # ------------------------------------------------------------------ inside the lock
 
     def _note_log_time(self, value: Any) -> None:
@@ -264,6 +329,8 @@ class ConsoleModel:
         if state != self._state:
             if state == "preflight":
                 self._checklist.clear()
+                self._contacts.clear()
+                self._failed_acked = False
             if state in FLYING_STATES and self._state not in ("paused",):
                 self._failsafes = {k: a for k, a in self._failsafes.items() if a.level != "critical"}
             if state in FINISHED_STATES:
@@ -314,6 +381,7 @@ class ConsoleModel:
                 checklist=tuple(self._checklist.values()), prompt=self._prompt, alarms=tuple(self._alarms()),
                 state=self._state, reason=self._reason, t0_log_s=self._t0_log_s, elapsed_s=self._elapsed_s,
                 tether_length_m=None if self._plan is None else float(self._plan.tether_length_m),
+                registration=self._registration, contacts=len(self._contacts),
             )
 
     def alarms(self) -> tuple[Alarm, ...]:
@@ -343,5 +411,12 @@ class ConsoleModel:
         if (self.quiet_alarm_s is not None and self._state in FLYING_STATES | {"paused", "holding"}
                 and self._snapshot_at is not None and self._clock() - self._snapshot_at > self.quiet_alarm_s):
             alarms.append(Alarm("quiet", "critical", f"NO WORD from the executor for {self._clock() - self._snapshot_at:.1f} s"))
+        fresh = [c for c in self._contacts if c[0] > self._contacts_acked_seq]
+        if fresh:
+            _seq, vehicle, report = fresh[-1]
+            more = f" (+{len(fresh) - 1} more)" if len(fresh) > 1 else ""
+            alarms.append(Alarm("contact", "critical", f"CONTACT {vehicle + ': ' if vehicle else ''}{report}{more}", latched=True))
+        if self._state == "failed" and not self._failed_acked:
+            alarms.append(Alarm("failed", "critical", f"MISSION FAILED: {self._reason or 'no reason given'}", latched=True))
         alarms.sort(key=lambda a: 0 if a.level == "critical" else 1)
         return alarms

@@ -11,8 +11,8 @@ another, joined by a socket pair carrying JSON lines:
   ``{"t": "event", "d": ...}`` (``/mission/events``), ``{"t": "standby", "d": {vehicle: ...}}``,
   ``{"t": "control", "started": bool, "finished": bool, "gate": str|null, "question": str}``,
   ``{"t": "screenshot", "path": "/abs/file.svg"}`` (save the screen);
-- console -> flight: ``{"t": "cmd", "name": "preflight"|"arm"|"start"|"pause"|"resume"|"hold"|
-  "return_to_start"|"interrupt"|"abort"|"stop", "disarm": bool}``.
+- console -> flight: ``{"t": "cmd", "name": "preflight"|"arm"|"accept_registration"|"start"|"pause"|
+  "resume"|"hold"|"return_to_start"|"interrupt"|"abort"|"release"|"stop", "disarm": bool}``.
 
 ``ConsoleHost`` is the flight's end (it drives a ``LiveControl``), ``RemoteControl`` the
 console's (it stands in for the ``LiveControl`` the app talks to). The console process holds
@@ -41,7 +41,8 @@ from mission.tui.feeds import LiveFeed, StandbyFeed
 from mission.tui.model import ConsoleModel, Prompt
 
 log = logging.getLogger(__name__)
-COMMANDS = frozenset({"preflight", "arm", "start", "pause", "resume", "hold", "return_to_start", "interrupt", "abort", "stop"})
+COMMANDS = frozenset({"preflight", "arm", "accept_registration", "start", "pause", "resume", "hold", "return_to_start",
+                      "interrupt", "abort", "release", "stop"})
 
 
 class _LineSocket:
@@ -265,11 +266,20 @@ class RemoteControl:
         self._send("arm")
         return True
 
+    def accept_registration(self) -> bool:
+        if self.pending_gate != "registration":
+            return False
+        self._send("accept_registration")
+        return True
+
     def start(self) -> bool:
         if self.pending_gate != "start":
             return False
         self._send("start")
         return True
+
+    def release(self) -> None:
+        self._send("release")
 
     def pause(self) -> None:
         self._send("pause")

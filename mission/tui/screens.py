@@ -18,13 +18,16 @@ from mission.tui.widgets import AlarmBar
 
 HELP_LIVE = [
     ("p", "preflight: check both vehicles (nothing moves); then the executor waits for arming"),
-    ("a", "arm both vehicles (GUIDED, then arm) - asks you to confirm; again after a vehicle disarmed itself"),
+    ("a", "arm both vehicles (GUIDED, then arm) - asks you to confirm; again after a vehicle disarmed itself; "
+          "at the registration question: fly on a registration two beliefs of the ROV's position disagree on"),
     ("s", "start: both fly to the plan's start and run the plan"),
     ("space", "pause the plan (both wait in GUIDED) / resume it"),
     ("h", "hold: both into their own hold modes"),
     ("r", "resume from a hold (re-enters GUIDED; may ask to re-arm)"),
     ("b", "back to the start: replan and fly both there - asks you to confirm"),
     ("x", "abort: both hold, then disarm or stay holding - asks you to confirm; at a gate: decline it"),
+    ("L", "the plan flown, both holding at their goals: release them (each into its own hold mode; "
+          "CoralGuide lets go) - asks you to confirm"),
     ("ctrl+c", "both hold at once (as on the command line)"),
 ]
 HELP_REPLAY = [
@@ -37,8 +40,9 @@ HELP_COMMON = [
     ("tab, 1 2 3", "screens: console, preflight checklist, event log"),
     ("/", "event log: filter by words (Enter keeps it, Escape clears it)"),
     ("l / k", "event log: least level shown / kinds shown"),
+    ("c", "acknowledge the alarms that stay until seen (a contact after arming, a failed mission)"),
     ("?", "this help"),
-    ("q", "quit (a running mission is stopped with both vehicles holding; asks first)"),
+    ("q", "quit (a running mission is stopped with both vehicles holding; held at their goals, they are released; asks first)"),
 ]
 
 

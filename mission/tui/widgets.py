@@ -15,6 +15,7 @@ from textual_plot.axis_formatter import NumericAxisFormatter
 from mission.tui import format as fmt
 from mission.tui import scene
 from mission.tui.model import Alarm, ConsoleView
+from mission.tui.notices import Notice
 
 # RGB so that a snapshot of the screen does not depend on the terminal's palette.
 STYLE_COLOURS = {
@@ -37,7 +38,7 @@ class StatusBar(Static):
     _last: object = None
 
     def show(self, view: ConsoleView, *, mode: str, screen: str) -> None:
-        text = fmt.status_line(view, mode=mode, screen=screen)
+        text = fmt.status_line(view, mode=mode, screen=screen, width=self.size.width or None)
         if (text.plain, tuple(text.spans)) != self._last:
             self._last = (text.plain, tuple(text.spans))
             self.update(text, layout=False)
@@ -54,18 +55,37 @@ class AlarmBar(Static):
 
 
 class PromptBar(Static):
-    """The question the executor waits on, and the key that answers it."""
+    """The question the executor waits on, and the key that answers it; or, the plan flown,
+    that both hold at their goals and the key that releases them."""
 
     DEFAULT_CSS = "PromptBar { height: auto; max-height: 3; display: none; background: $boost; }"
 
     _shown: object = ()
 
-    def show(self, view: ConsoleView, *, live: bool) -> None:
-        if (view.prompt, live) == self._shown:
+    def show(self, view: ConsoleView, *, live: bool, holding_at_goals: bool = False) -> None:
+        if (view.prompt, live, holding_at_goals) == self._shown:
             return  # its height may change with it: no layout pass unless it did
-        self._shown = (view.prompt, live)
-        self.display = view.prompt is not None
-        self.update(fmt.prompt_text(view.prompt, live=live))
+        self._shown = (view.prompt, live, holding_at_goals)
+        self.display = view.prompt is not None or holding_at_goals
+        self.update(fmt.prompt_text(view.prompt, live=live, holding_at_goals=holding_at_goals))
+
+
+class NoticeBar(Static):
+    """The newest notice, one line in its severity's colour, hidden when none is due: in the
+    flow of the top bars, so that it never covers the views or the event log."""
+
+    DEFAULT_CSS = "NoticeBar { height: 1; display: none; background: $panel; text-wrap: nowrap; text-overflow: ellipsis; }"
+
+    _shown: int | None = -1
+
+    def show_notice(self, notice: Notice | None) -> None:
+        seq = None if notice is None else notice.seq
+        if seq == self._shown:
+            return
+        self._shown = seq
+        self.display = notice is not None
+        if notice is not None:
+            self.update(fmt.notice_text(notice.message, title=notice.title, severity=notice.severity))
 
 
 class Panel(Static):
@@ -104,6 +124,15 @@ class VehiclePanel(Panel):
         self.border_title = fmt.VEHICLE_NAMES[vehicle]
 
     def show(self, view: ConsoleView, *, link_alarm_s: float, wide: bool) -> None:
+        if self.vehicle == "auv":
+            label = fmt.registration_label(view.registration, wide=wide)
+            title = Text(fmt.VEHICLE_NAMES[self.vehicle])
+            if label.plain:
+                title.append("  ")
+                title.append_text(label)
+            if title.markup != getattr(self, "_title_markup", None):
+                self._title_markup = title.markup
+                self.border_title = title
         self.update(fmt.vehicle_lines(self.vehicle, view.vehicles.get(self.vehicle), link_alarm_s=link_alarm_s, wide=wide))
 
 
