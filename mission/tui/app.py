@@ -253,7 +253,7 @@ class ConsoleApp(App):
             for screen in self.screen_stack:
                 for bar in screen.query(AlarmBar):
                     bar.show_alarms(alarms)
-        version = self.model.version
+        version = (self.model.version, self.live and self.control.started, self.live and self.control.finished)
         if version != self._seen_version or force:
             self._seen_version = version
             view = self.model.view()

@@ -417,6 +417,6 @@ class ConsoleModel:
             more = f" (+{len(fresh) - 1} more)" if len(fresh) > 1 else ""
             alarms.append(Alarm("contact", "critical", f"CONTACT {vehicle + ': ' if vehicle else ''}{report}{more}", latched=True))
         if self._state == "failed" and not self._failed_acked:
-            alarms.append(Alarm("failed", "critical", f"MISSION FAILED: {self._reason or 'no reason given'}", latched=True))
+            alarms.append(Alarm("failed", "critical", "MISSION FAILED (why: the top line)", latched=True))  # the status line says why
         alarms.sort(key=lambda a: 0 if a.level == "critical" else 1)
         return alarms

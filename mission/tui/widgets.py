@@ -36,8 +36,14 @@ class StatusBar(Static):
     DEFAULT_CSS = "StatusBar { height: 1; background: $panel; }"
 
     _last: object = None
+    _args: tuple | None = None
+
+    def on_resize(self) -> None:
+        if self._args is not None:
+            self.show(*self._args[:1], mode=self._args[1], screen=self._args[2])
 
     def show(self, view: ConsoleView, *, mode: str, screen: str) -> None:
+        self._args = (view, mode, screen)
         text = fmt.status_line(view, mode=mode, screen=screen, width=self.size.width or None)
         if (text.plain, tuple(text.spans)) != self._last:
             self._last = (text.plain, tuple(text.spans))

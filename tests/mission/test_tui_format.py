@@ -96,3 +96,43 @@ def test_the_checklist_counts_passes_warnings_and_failures():
     assert "3 items: 1 passed, 1 warnings, 1 failed" in text.plain
     assert "red" in _style_of(text, "FAIL") and "yellow" in _style_of(text, "WARN") and "green" in _style_of(text, "PASS")
     assert "press p" in fmt.checklist_lines((), state="idle").plain
+
+
+def test_the_registration_label_says_how_and_its_sigma():
+    from mission.tui.model import Registration
+
+    reg = Registration("start", 0.3, (0.0, 0.0, 0.0), 0.0, "info", "")
+    assert fmt.registration_label(reg).plain == "reg start ±0.30 m" and _style_of(fmt.registration_label(reg), "reg") == "green"
+    doubted = Registration("origin", None, None, 1.2, "warning", "")
+    assert fmt.registration_label(doubted).plain == "reg origin ±?" and _style_of(fmt.registration_label(doubted), "reg") == "yellow"
+    assert fmt.registration_label(doubted, wide=True).plain == "reg origin ±? moved 1.20 m"
+    assert fmt.registration_label(None).plain == ""
+
+
+def test_a_finished_mission_says_why_on_the_status_line_within_its_width():
+    model = ConsoleModel()
+    reason = "plan flown, but 2 contacts after arming: auv: AUV hit obstacle N-0.9 E-3.0 D6.2; auv: Tether snag at N3 E4"
+    model.add_event(event(1, "state", "failed", "error", state="failed", reason=reason))
+    line = fmt.status_line(model.view(), mode="live", screen="console", width=80)
+    assert line.plain.startswith(" FAILED  plan flown, but 2 contacts") and line.plain.endswith("…  [console]")
+    assert len(line.plain) <= 80 and "red" in _style_of(line, "plan flown")
+    assert reason in fmt.status_line(model.view(), mode="live", screen="console").plain  # no width: all of it
+
+
+def test_the_prompt_says_that_accepting_the_registration_flies_on_disagreeing_beliefs_and_how_to_release():
+    model = ConsoleModel()
+    model.add_event(event(1, "command", "waiting", gate="registration", question="Positions disagree by 1.8 m. Arm?"))
+    prompt = fmt.prompt_text(model.view().prompt, live=True).plain
+    assert "disagree by 1.8 m" in prompt and "press a to accept: fly on a registration two beliefs disagree on" in prompt
+    holding = fmt.prompt_text(None, live=True, holding_at_goals=True).plain
+    assert "HOLDING AT GOALS" in holding and "press L to release" in holding
+    assert "press" not in fmt.prompt_text(None, live=False, holding_at_goals=True).plain
+    assert fmt.prompt_text(None, live=True).plain == ""
+
+
+def test_the_alarm_line_names_the_key_that_acknowledges_latched_alarms():
+    from mission.tui.model import Alarm
+
+    assert "acknowledge" not in fmt.alarm_line([Alarm("link:asv", "critical", "LINK LOST asv")]).plain
+    line = fmt.alarm_line([Alarm("contact", "critical", "CONTACT auv: hit", latched=True)])
+    assert line.plain.endswith("c: acknowledge")

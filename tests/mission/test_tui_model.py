@@ -168,3 +168,56 @@ def test_feeding_from_several_threads_loses_nothing():
     view = model.view()
     assert len(view.events) == 1500 and len({e["seq"] for e in view.events}) == 1500
     assert abs(view.snapshot["plan_time_s"] - 39.8) < 1e-9
+
+
+def test_contacts_after_arming_latch_one_alarm_until_acknowledged_and_a_new_one_raises_it():
+    from tui_samples import contact_event
+
+    plan = sample_plan()
+    model = ConsoleModel(plan)
+    model.add_event(contact_event(30.0, "AUV hit obstacle N-0.9 E-3.0 D6.2"))
+    model.add_snapshot(snapshot(plan, 12.0))
+    alarms = model.alarms()
+    assert [(a.key, a.level, a.latched) for a in alarms] == [("contact", "critical", True)]
+    assert alarms[0].text == "CONTACT auv: AUV hit obstacle N-0.9 E-3.0 D6.2"
+    assert model.acknowledge() == 1 and model.alarms() == () and model.acknowledge() == 0
+    model.add_event(contact_event(31.0, "Tether snag", vehicle="asv"))
+    model.add_event(contact_event(32.0, "AUV hit obstacle N1 E2 D5"))
+    assert [a.text for a in model.alarms()] == ["CONTACT auv: AUV hit obstacle N1 E2 D5 (+1 more)"]
+    assert model.view().contacts == 3
+    model.add_event(event(40, "state", "preflight", state="preflight", reason="again"))
+    assert model.alarms() == () and model.view().contacts == 0  # a new mission starts clean
+
+
+def test_a_failed_mission_is_a_latched_alarm_an_aborted_one_is_not():
+    model = ConsoleModel()
+    model.add_event(event(1, "state", "aborted", state="aborted", reason="stopped by the operator"))
+    assert model.alarms() == ()
+    model = ConsoleModel()
+    model.add_event(event(1, "state", "failed", "error", state="failed", reason="plan flown, but 1 contact after arming"))
+    assert [(a.key, a.latched) for a in model.alarms()] == [("failed", True)] and "MISSION FAILED" in model.alarms()[0].text
+    model.acknowledge()
+    assert model.alarms() == () and model.view().state == "failed"
+
+
+def test_the_latest_registration_is_kept_with_its_sigma():
+    from tui_samples import registration_event
+
+    model = ConsoleModel()
+    assert model.view().registration is None
+    model.add_event(registration_event(5.0, "start", 0.3))
+    model.add_event(registration_event(9.0, "N,E", None, level="warning", shift_m=1.25))
+    reg = model.view().registration
+    assert (reg.how, reg.sigma_m, reg.shift_m, reg.level) == ("N,E", None, 1.25, "warning")
+    assert reg.offset_ned_m == (0.2, -0.1, 0.0)
+    model.add_event(event(10, "registration", "odd", "info", "auv", how="ugps", sigma_m="x", offset_ned=[1, 2]))
+    reg = model.view().registration
+    assert (reg.how, reg.sigma_m, reg.offset_ned_m) == ("ugps", None, None)  # malformed fields show as unknown
+
+
+def test_the_consoles_own_notes_go_into_the_event_log_at_the_latest_log_time():
+    model = ConsoleModel()
+    model.add_event(event(7.0, "info", "something"))
+    model.add_note("preflight running", "info")
+    newest = model.view().events[0]
+    assert (newest["kind"], newest["text"], newest["log_time_s"]) == ("console", "preflight running", model.view().events[1]["log_time_s"])

@@ -2,7 +2,9 @@
 
 Fed synthetic, deterministic snapshots and events (``tui_samples``), no simulator: the
 console while running, the preflight checklist filling in, the event log, a lost link with
-a failsafe acting, the arm confirmation, and the help. Update after a deliberate change
+a failsafe acting (its notice on the notice line, over nothing), the arm confirmation, the
+help, contacts after arming with the failed outcome, the registration gate, and the plan
+flown with both holding at their goals. Update after a deliberate change
 with ``pytest tests/mission/test_tui_snapshots.py --snapshot-update`` and look at the SVGs.
 """
 
@@ -12,8 +14,8 @@ import pytest
 
 from mission.tui.app import ConsoleApp
 from mission.tui.model import ConsoleModel
-from tui_samples import (DisplayOnlyControl, console_model, event, mission_events, preflight_events, sample_plan,
-                         snapshot)
+from tui_samples import (REGISTRATION_QUESTION, DisplayOnlyControl, console_model, contact_event, done_holding_events,
+                         event, mission_events, preflight_events, registration_event, sample_plan, snapshot)
 
 SIZES = [pytest.param((80, 24), id="80x24"), pytest.param((160, 48), id="160x48")]
 
@@ -58,6 +60,33 @@ def _arm_gate() -> ConsoleApp:
     return ConsoleApp(model, DisplayOnlyControl(pending_gate="arm", question=question))
 
 
+def _contacts_failed() -> ConsoleApp:
+    plan = sample_plan()
+    reason = "plan flown, but 2 contacts after arming: auv: AUV hit obstacle N-0.9 E-3.0 D6.2; auv: Tether snag at N3.1 E4.0"
+    events = mission_events() + [registration_event(5.2), contact_event(30.0, "AUV hit obstacle N-0.9 E-3.0 D6.2"),
+                                 contact_event(31.0, "Tether snag at N3.1 E4.0"),
+                                 event(50.0, "state", f"failed: {reason}", "error", state="failed", reason=reason)]
+    model = console_model(plan, until_s=40.0, events=events, state="failed", reason=reason)
+    return ConsoleApp(model, DisplayOnlyControl())
+
+
+def _done_holding() -> ConsoleApp:
+    plan = sample_plan()
+    reason = "mission complete; both holding at their goals until released"
+    model = console_model(plan, until_s=40.0, events=done_holding_events(), state="done", reason=reason)
+    return ConsoleApp(model, DisplayOnlyControl())
+
+
+def _registration_gate() -> ConsoleApp:
+    plan = sample_plan()
+    events = preflight_events() + [event(3.2, "state", "ready: preflight passed", state="ready", reason="preflight passed"),
+                                   event(3.3, "command", f"waiting for the operator: {REGISTRATION_QUESTION}", gate="registration",
+                                         question=REGISTRATION_QUESTION)]
+    model = ConsoleModel(plan, quiet_alarm_s=None)
+    model.add_events(events)
+    return ConsoleApp(model, DisplayOnlyControl(pending_gate="registration", question=REGISTRATION_QUESTION))
+
+
 @pytest.mark.parametrize("size", SIZES)
 def test_console_while_running(snap_compare, size):
     assert snap_compare(_running(), terminal_size=size)
@@ -90,3 +119,16 @@ def test_arm_gate_with_its_confirmation(snap_compare, size):
 
 def test_help(snap_compare):
     assert snap_compare(_running(), press=["question_mark"], terminal_size=(80, 24))
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_contacts_after_arming_and_the_failed_outcome(snap_compare, size):
+    assert snap_compare(_contacts_failed(), terminal_size=size)
+
+
+def test_registration_gate_with_its_confirmation(snap_compare):
+    assert snap_compare(_registration_gate(), press=["a"], terminal_size=(80, 24))
+
+
+def test_done_with_both_holding_at_their_goals(snap_compare):
+    assert snap_compare(_done_holding(), terminal_size=(80, 24))

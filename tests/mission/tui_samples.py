@@ -180,3 +180,59 @@ def console_model(plan: PlanData, *, until_s: float = 21.0, events: list[dict[st
     for t in range(0, int(until_s) + 1):
         model.add_snapshot(snapshot(plan, float(t), **snapshot_kwargs))
     return model
+
+
+# ---------------------------------------------------------------------- issue 19: contacts, registration, the hold at the goals
+
+REGISTRATION_QUESTION = ("The ROV's two positions disagree by 1.8 m (its EKF N 2.1 E 3.0, the boat's fix N 0.4 E 2.4). "
+                         "Arm on the registration at the start?")
+
+
+def contact_event(t_s: float, report: str, vehicle: str = "auv") -> dict[str, Any]:
+    """A contact or tether snag the vehicle reported after arming, as the executor publishes it."""
+    return event(t_s, "contact", f"contact after arming: {report}", "error", vehicle, report=report)
+
+
+def registration_event(t_s: float, how: str = "start", sigma_m: float | None = 0.3, *, level: str = "info",
+                       shift_m: float = 0.0) -> dict[str, Any]:
+    sigma = "sigma unknown" if sigma_m is None else f"1-sigma {sigma_m:.2f} m"
+    return event(t_s, "registration", f"ROV registered ({how}, {sigma})", level, "auv", how=how, sigma_m=sigma_m,
+                 offset_ned=[0.2, -0.1, 0.0], shift_m=shift_m)
+
+
+def done_holding_events() -> list[dict[str, Any]]:
+    """The sample mission flown to its end; the executor keeps both at their goals."""
+    reason = "mission complete; both holding at their goals until released"
+    return mission_events() + [registration_event(5.2), event(52.0, "state", f"done: {reason}", state="done", reason=reason)]
+
+
+class FakeExecutor:
+    """Stands in for ``MissionExecutor`` under a ``LiveControl`` where a test drives the
+    console's keys: ``run`` blocks (bounded) until ``release`` or ``stop``, as the executor
+    holding both at their goals does; every command is recorded in ``calls``."""
+
+    def __init__(self, *, max_run_s: float = 60.0) -> None:
+        import threading
+
+        self.calls: list[str] = []
+        self.result = None
+        self._ended = threading.Event()
+        self.max_run_s = max_run_s
+
+    def run(self):
+        self.calls.append("run")
+        self._ended.wait(self.max_run_s)
+        return None
+
+    def release(self) -> None:
+        self.calls.append("release")
+        self._ended.set()
+
+    def stop(self) -> None:
+        self.calls.append("stop")
+        self._ended.set()
+
+    def __getattr__(self, name: str):
+        if name in ("pause", "resume", "hold", "abort", "return_to_start", "interrupt"):
+            return lambda: self.calls.append(name)
+        raise AttributeError(name)
