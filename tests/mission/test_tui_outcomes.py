@@ -23,6 +23,11 @@ pytestmark = pytest.mark.timeout(120)
 SIZE = (80, 24)
 
 
+async def _shows(pilot, app: ConsoleApp, *needles: str) -> None:
+    """Wait until every one of ``needles`` is on the screen at once (one drawing shows them all)."""
+    await wait_for(pilot, lambda: all(n in screen_text(app) for n in needles), 10, f"{needles!r} on the screen")
+
+
 def _alarm_keys(app: ConsoleApp) -> list[str]:
     return [a.key for a in app.model.alarms()]
 
@@ -37,8 +42,7 @@ def test_a_contact_latches_an_alarm_until_acknowledged_and_a_new_one_raises_it_a
             assert not app.check_action("acknowledge", ())
             model.add_event(contact_event(31.0, "AUV hit obstacle N-0.9 E-3.0 D6.2"))
             app.nudge()
-            text = await wait_for_text(pilot, app, "CONTACT auv: AUV hit obstacle N-0.9 E-3.0 D6.2", 10)
-            assert "c: acknowledge" in text and "contacts 1" in text
+            await _shows(pilot, app, "CONTACT auv: AUV hit obstacle N-0.9 E-3.0 D6.2", "c: acknowledge", "contacts 1")
             for t in range(11, 16):  # the mission goes on: the alarm stays
                 model.add_snapshot(snapshot(plan, float(t)))
                 await pilot.pause(0.05)
@@ -52,8 +56,7 @@ def test_a_contact_latches_an_alarm_until_acknowledged_and_a_new_one_raises_it_a
             model.add_event(contact_event(33.0, "Tether snag at N3.1 E4.0"))
             model.add_event(contact_event(33.5, "AUV hit obstacle N1.0 E2.0 D5.0"))
             app.nudge()
-            text = await wait_for_text(pilot, app, "CONTACT auv: AUV hit obstacle N1.0 E2.0 D5.0 (+1 more)", 10)
-            assert "contacts 3" in text
+            await _shows(pilot, app, "CONTACT auv: AUV hit obstacle N1.0 E2.0 D5.0 (+1 more)", "contacts 3")
     asyncio.run(drive())
 
 
@@ -160,15 +163,13 @@ def test_the_registration_gate_is_answered_by_keys(keys, expected):
             control.preflight()
             thread = _ask_registration(app, gate, answers)
             await wait_for(pilot, lambda: control.pending_gate == "registration", 10, "the registration gate")
-            text = await wait_for_text(pilot, app, "two beliefs disagree on", 10)
-            assert "WAITING" in text and "disagree by 1.8 m" in text
+            await _shows(pilot, app, "two beliefs disagree on", "WAITING", "disagree by 1.8 m")
             assert app.check_action("accept_registration", ()) and not app.check_action("arm", ())
             await pilot.press(keys[0])
-            text = await wait_for_text(pilot, app, "y yes", 10)
             if keys[0] == "a":
-                assert "Fly on this registration?" in text and "two beliefs of where it is disagree on" in text
+                await _shows(pilot, app, "y yes", "Fly on this registration?", "two beliefs of where it is disagree on")
             else:
-                assert "without flying on this registration" in text
+                await _shows(pilot, app, "y yes", "without flying on this registration")
             assert gate.pending is not None  # nothing answered before the dialog's yes
             await pilot.press(keys[1])
             thread.join(5)
@@ -200,8 +201,8 @@ def test_done_and_holding_the_release_key_releases_both_through_the_executor():
     async def drive() -> None:
         async with app.run_test(size=SIZE) as pilot:
             control.preflight()  # the executor's thread: it stays until released
-            text = await wait_for_text(pilot, app, "HOLDING AT GOALS", 10)
-            assert "press L" in text and "Release" in text  # the question bar and the footer
+            await wait_for(pilot, lambda: all(needle in screen_text(app) for needle in ("HOLDING AT GOALS", "press L", "Release")),
+                           10, "the hold at the goals on the question bar, L in the footer")
             assert app.check_action("release", ()) and not app.check_action("abort", ())
             await pilot.press("L")
             await wait_for_text(pilot, app, "Release both vehicles?", 10)

@@ -33,7 +33,7 @@ class RecordingControl:
         return True
 
     def __getattr__(self, name):
-        if name in ("arm", "start", "pause", "resume", "hold", "return_to_start", "interrupt"):
+        if name in ("arm", "accept_registration", "start", "pause", "resume", "hold", "return_to_start", "interrupt", "release"):
             return lambda: self.calls.append((name,))
         raise AttributeError(name)
 
@@ -100,6 +100,24 @@ def test_the_gate_and_the_keys_cross_both_ways(bridge):
     _until(lambda: ("abort", True) in control.calls)
     assert [c[0] for c in control.calls] == ["preflight", "arm", "pause", "resume", "hold", "return_to_start", "interrupt", "abort"]
     assert remote.stop(10) and ("stop",) in control.calls and remote.finished
+    control.gate.close()
+
+
+def test_the_registration_gate_and_the_release_cross_too(bridge):
+    import threading
+
+    _bus, control, _host, remote, _model = bridge
+    remote.preflight()
+    assert not remote.accept_registration()  # no registration question open: nothing sent
+    answers = []
+    threading.Thread(target=lambda: answers.append(control.gate.confirm("registration", "Positions disagree. Arm?")),
+                     daemon=True).start()
+    _until(lambda: remote.pending_gate == "registration")
+    assert not remote.arm() and remote.accept_registration()
+    _until(lambda: ("accept_registration",) in control.calls)
+    remote.release()
+    _until(lambda: ("release",) in control.calls)
+    assert [c[0] for c in control.calls] == ["preflight", "accept_registration", "release"]
     control.gate.close()
 
 
