@@ -9,7 +9,13 @@ room: both views, longer panels and log.
 
 Keys are in the footer (only those that can act now) and in the help (``?``). Commands go
 to the ``control``: a ``LiveControl`` (an executor) or a ``ReplayControl`` (a recorded run).
-Arming, returning to the start, aborting and quitting a running mission ask to confirm.
+Arming, accepting a doubtful registration, returning to the start, aborting, releasing the
+vehicles held at their goals and quitting a running mission ask to confirm.
+
+Notices (``notify``, and each new error, failsafe or release event) go to the console's own
+notice line under the top bars, never over the views (``mission.tui.notices``); the console's
+own are kept in the event log too. Contacts after arming and a failed mission latch an
+alarm until ``c`` acknowledges it.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import threading
 import time
 from typing import Any, Callable
 
+from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical, VerticalScroll
@@ -25,12 +32,13 @@ from textual.css.query import NoMatches
 from textual.message import Message
 from textual.widgets import ContentSwitcher, Footer, Input, Static
 
-from mission.tui.control import ARM_GATES
-from mission.tui.model import FINISHED_STATES, ConsoleModel, ConsoleView, level_rank
+from mission.tui.commands import OperatorCommands
+from mission.tui.model import ConsoleModel, ConsoleView, level_rank
+from mission.tui.notices import Notices
 from mission.tui.scene import SIDE, TOP
-from mission.tui.screens import ChoiceScreen, ConfirmScreen, HelpScreen
-from mission.tui.widgets import (AlarmBar, ChecklistPanel, EventList, MissionPanel, PlanView, PromptBar, StatusBar,
-                                 TetherPanel, VehiclePanel, LEGEND_NARROW, LEGEND_WIDE)
+from mission.tui.screens import HelpScreen
+from mission.tui.widgets import (AlarmBar, ChecklistPanel, EventList, MissionPanel, NoticeBar, PlanView, PromptBar,
+                                 StatusBar, TetherPanel, VehiclePanel, LEGEND_NARROW, LEGEND_WIDE)
 
 SCREENS = ("console", "preflight", "events")
 SCREEN_TITLES = {"console": "console", "preflight": "preflight", "events": "event log"}
@@ -39,18 +47,16 @@ FOCUS_CYCLE = (None, "asv", "auv")
 LEVEL_CYCLE = ("debug", "info", "warning", "error")
 KIND_CYCLE: tuple[frozenset[str] | None, ...] = (
     None, frozenset({"statustext"}), frozenset({"failsafe", "hold", "link"}), frozenset({"state", "command", "arming"}),
-    frozenset({"preflight"}), frozenset({"replan", "sync", "tether", "info"}))
+    frozenset({"preflight", "registration"}), frozenset({"contact", "release"}), frozenset({"replan", "sync", "tether", "info"}),
+    frozenset({"console"}))
 WIDE_COLS, WIDE_ROWS = 120, 36
-PAUSABLE = frozenset({"approach", "running"})
-HOLDABLE = frozenset({"approach", "running", "paused"})
-RETURNABLE = frozenset({"approach", "running", "paused", "holding"})
 
 
 class Nudge(Message):
     """Something the operator must see now (posted from a feed's thread)."""
 
 
-class ConsoleApp(App):
+class ConsoleApp(OperatorCommands, App):
     """The console over a ``ConsoleModel``; ``control`` acts (see the module docstring)."""
 
     TITLE = "CoralGuide console"
@@ -78,6 +84,7 @@ class ConsoleApp(App):
     """
     BINDINGS = [
         Binding("p", "preflight", "Preflight"),
+        Binding("a", "accept_registration", "Accept registration"),
         Binding("a", "arm", "Arm"),
         Binding("s", "start", "Start"),
         Binding("space", "pause_resume", "Pause/Resume", key_display="␣"),
@@ -89,6 +96,8 @@ class ConsoleApp(App):
         Binding("minus", "slower", "Slower", key_display="-"),
         Binding("f", "focus_vehicle", "Focus"),
         Binding("v", "toggle_views", "Views"),
+        Binding("c", "acknowledge", "Acknowledge alarms"),
+        Binding("L", "release", "Release", key_display="L"),
         Binding("tab", "next_screen", "Screens", priority=True),
         Binding("1", "show_screen('console')", "Console", show=False),
         Binding("2", "show_screen('preflight')", "Preflight list", show=False),
@@ -105,6 +114,7 @@ class ConsoleApp(App):
 
     def __init__(self, model: ConsoleModel, control: Any = None, *, mode: str = "live", refresh_hz: float = 4.0,
                  plot_hz: float = 2.0, wall_clock: Callable[[], float] = time.monotonic, title: str | None = None) -> None:
+        self.notices = Notices(clock=wall_clock)  # before textual's own set-up, which may notify
         super().__init__()
         self.model = model
         self.control = control
@@ -125,6 +135,7 @@ class ConsoleApp(App):
         self._alarm_keys: frozenset[str] = frozenset()
         self._binding_state: tuple = ()
         self._quitting = False
+        self._latched = False
         self._main_screen = None
 
     # ------------------------------------------------------------------ layout
@@ -138,6 +149,7 @@ class ConsoleApp(App):
             yield StatusBar(id="status")
             yield AlarmBar(id="alarms")
             yield PromptBar(id="prompt")
+            yield NoticeBar(id="notice")
         with ContentSwitcher(id="switcher", initial="console"):
             with Horizontal(id="console"):
                 with Vertical(id="left"):
@@ -226,13 +238,14 @@ class ConsoleApp(App):
 
     def _refresh_console(self, force: bool) -> None:
         alarms = self.model.alarms()
+        self._latched = any(a.latched for a in alarms)
         keys = frozenset(a.key + a.text for a in alarms)
         if keys != self._alarm_keys or force:
             self._alarm_keys = keys
             for screen in self.screen_stack:
                 for bar in screen.query(AlarmBar):
                     bar.show_alarms(alarms)
-        version = self.model.version
+        version = (self.model.version, self.live and self.control.started, self.live and self.control.finished)
         if version != self._seen_version or force:
             self._seen_version = version
             view = self.model.view()
@@ -250,11 +263,12 @@ class ConsoleApp(App):
                     if plot.display:
                         plot.focus_vehicle = self.focus_vehicle
                         plot.show(view)
+        self._q(NoticeBar).show_notice(self.notices.current())
         self._refresh_keys()
 
     def _draw_text(self, view: ConsoleView) -> None:
         self._q(StatusBar).show(view, mode=self._mode_text(), screen=SCREEN_TITLES[self.current_screen])
-        self._q(PromptBar).show(view, live=self.live)
+        self._q(PromptBar).show(view, live=self.live, holding_at_goals=self._holding_at_goals(view))
         if self.current_screen == "console":
             hint = "press p to run preflight" if self.live else ""
             self._q(MissionPanel).show(view, live=self.live, idle_hint=hint)
@@ -287,156 +301,49 @@ class ConsoleApp(App):
         return describe() if callable(describe) else self.mode
 
     def _notify_new(self, view: ConsoleView) -> None:
-        """A toast, on any screen, for each new error or critical event."""
+        """A notice for each new error or critical event, acting failsafe and release (the
+        event log has them already: the notice is not logged again)."""
         fresh = [e for e in view.events if e.get("seq", 0) > self._notified_seq]
         if view.events:
             self._notified_seq = max(self._notified_seq, view.events[0].get("seq", 0))
         for event in reversed(fresh[:5]):
-            if level_rank(event.get("level")) >= level_rank("error") or (event.get("kind") == "failsafe" and not (event.get("data") or {}).get("cleared")):
-                who = f"{event['vehicle']}: " if event.get("vehicle") else ""
-                self.notify(f"{who}{event.get('text', '')}", title=str(event.get("kind", "")), severity="error", timeout=8)
+            kind, urgent = event.get("kind"), level_rank(event.get("level")) >= level_rank("error")
+            if kind == "console":
+                continue
+            if urgent or (kind == "failsafe" and not (event.get("data") or {}).get("cleared")):
+                severity, timeout_s = "error", 8.0
+            elif kind == "release" or (kind == "registration" and level_rank(event.get("level")) >= level_rank("warning")):
+                severity, timeout_s = "warning", 15.0
+            else:
+                continue
+            who = f"{event['vehicle']}: " if event.get("vehicle") else ""
+            self.notice(f"{who}{event.get('text', '')}", title=str(kind or ""), severity=severity, timeout_s=timeout_s, log=False)
 
-    # ------------------------------------------------------------------ which keys act now
+    def notice(self, message: str | Text, *, title: str = "", severity: str = "information", timeout_s: float | None = None,
+               log: bool = True) -> None:
+        """Show ``message`` on the notice line for ``timeout_s`` (and, ``log``, keep it in the
+        event log). Thread-safe."""
+        self.notices.post(message, title=title, severity=severity, timeout_s=timeout_s)
+        if log and getattr(self, "model", None) is not None:
+            plain = message.plain if isinstance(message, Text) else str(message)
+            self.model.add_note(f"{title}: {plain}" if title else plain,
+                                {"information": "info", "warning": "warning", "error": "error"}.get(severity, "info"))
+        if self._main_screen is not None:
+            if threading.get_ident() == self._thread_id:
+                self.refresh_console()
+            else:
+                self.nudge()
 
-    def _state(self) -> str:
-        return self._view.state if self._view is not None else "idle"
-
-    def _pending(self) -> str | None:
-        return self.control.pending_gate if self.live else None
-
-    def _refresh_keys(self) -> None:
-        state = (self._state(), self._pending(), self.live and self.control.started, self.current_screen)
-        if state != self._binding_state:
-            self._binding_state = state
-            self.refresh_bindings()
-
-    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        state, pending = self._state(), self._pending()
-        live = self.live
-        started = live and self.control.started and not self.control.finished
-        if action == "preflight":
-            return live and not self.control.started
-        if action == "arm":
-            return live and pending in ARM_GATES
-        if action == "start":
-            return live and pending == "start"
-        if action == "pause_resume":
-            return (live and pending is None and (state in PAUSABLE or state == "paused")) or (not live and self.control is not None)
-        if action == "hold":
-            return live and state in HOLDABLE
-        if action == "resume":
-            return live and pending is None and state == "holding"
-        if action == "back":
-            return live and pending is None and state in RETURNABLE
-        if action == "abort":
-            return started and state not in FINISHED_STATES
-        if action in ("faster", "slower"):
-            return not live and self.control is not None
-        if action in ("filter", "cycle_level", "cycle_kinds", "clear_filter"):
-            return self.current_screen == "events"
-        return True
-
-    # ------------------------------------------------------------------ operator actions
-
-    def action_preflight(self) -> None:
-        if self.control.preflight():
-            self.action_show_screen("preflight")
-            self.notify("preflight running: nothing moves; then a to arm", timeout=4)
-
-    def action_arm(self) -> None:
-        prompt = self.control.gate.pending
-        if prompt is None or prompt.gate not in ARM_GATES:
-            return
-        what = "Arm both vehicles" if prompt.gate == "arm" else "Arm again"
-
-        def answered(yes: bool | None) -> None:
-            if yes:
-                self.control.arm()
-                self.notify("arming: GUIDED, then arm; both hold where they are", timeout=4)
-        self.push_screen(ConfirmScreen(f"{what}?", prompt.question), answered)
-
-    def action_start(self) -> None:
-        if self.control.start():
-            self.action_show_screen("console")
-            self.notify("started: both fly to the plan's start, then the plan", timeout=4)
-
-    def action_pause_resume(self) -> None:
-        if not self.live:
-            self.control.toggle_pause()
-            self.refresh_console(force=True)
-            return
-        if self._state() == "paused":
-            self.control.resume()
-        else:
-            self.control.pause()
-
-    def action_hold(self) -> None:
-        self.control.hold()
-        self.notify("hold: both into their hold modes (r resume, b back, x abort)", timeout=4)
-
-    def action_resume(self) -> None:
-        self.control.resume()
-
-    def action_back(self) -> None:
-        def answered(yes: bool | None) -> None:
-            if yes:
-                self.control.return_to_start()
-        self.push_screen(ConfirmScreen("Back to the start?", "Both vehicles replan from where they are and fly back to their starts."), answered)
-
-    def action_abort(self) -> None:
-        pending = self._pending()
-        if pending in ("arm", "start"):
-            what = "arming" if pending == "arm" else "starting"
-            question = ("Nothing has moved; both stay disarmed." if pending == "arm"
-                        else "Nothing has moved; both vehicles are disarmed again.")
-
-            def declined(yes: bool | None) -> None:
-                if yes:
-                    self.control.abort(disarm=True)
-            self.push_screen(ConfirmScreen(f"End the mission without {what}?", question), declined)
-            return
-
-        def chosen(choice: str | None) -> None:
-            if choice in ("disarm", "hold"):
-                self.control.abort(disarm=choice == "disarm")
-                self.notify(f"abort: both hold, then {'disarm' if choice == 'disarm' else 'stay holding'}", severity="warning", timeout=5)
-        self.push_screen(ChoiceScreen("Abort the mission?", "Both vehicles go into their hold modes first.",
-                                      [("d", "disarm", "abort, then disarm both"), ("h", "hold", "abort, leave both holding")]), chosen)
-
-    def action_interrupt(self) -> None:
-        if self.live and self._state() in HOLDABLE:
-            self.control.interrupt()
-            self.notify("both hold (r resume, b back to start, x abort, q quit)", severity="warning", timeout=6)
-        else:
-            self.notify("q quits the console", timeout=3)
-
-    def action_faster(self) -> None:
-        self.control.faster()
-        self.refresh_console(force=True)
-
-    def action_slower(self) -> None:
-        self.control.slower()
-        self.refresh_console(force=True)
-
-    def action_quit_console(self) -> None:
-        if self._quitting:
-            return
-        running = self.live and self.control.started and not self.control.finished
-        if not running:
-            self._quitting = True
-            self.exit()
-            return
-
-        def answered(yes: bool | None) -> None:
-            if yes:
-                self._quitting = True
-                self.notify("stopping: both vehicles hold ...", severity="warning", timeout=30)
-                threading.Thread(target=self._stop_then_exit, name="tui-quit", daemon=True).start()
-        self.push_screen(ConfirmScreen("Quit the console?", "The mission stops here: both vehicles hold (they stay armed)."), answered)
-
-    def _stop_then_exit(self) -> None:
-        self.control.stop()
-        self.call_from_thread(self.exit)
+    def notify(self, message: str, *, title: str = "", severity: str = "information", timeout: float | None = None,
+               markup: bool = True) -> None:
+        """Textual's toasts would cover the views: every notification goes to the notice line."""
+        content: str | Text = message
+        if markup:
+            try:
+                content = Text.from_markup(message)
+            except Exception:  # noqa: BLE001 - not markup after all: show it as it is
+                content = message
+        self.notice(content, title=title, severity=severity, timeout_s=timeout)
 
     # ------------------------------------------------------------------ screens, focus, views, help
 
