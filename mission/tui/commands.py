@@ -31,8 +31,9 @@ class OperatorCommands:
     _quitting: bool
 
     def _holding_at_goals(self, view: ConsoleView | None) -> bool:
-        """The plan flown, the executor still attached, keeping both at their goals."""
-        return (view is not None and view.state == "done" and self.live and bool(self.control.started)
+        """The plan flown, the executor still attached, keeping both at their goals (a mission with
+        contacts after arming holds there as "failed")."""
+        return (view is not None and view.state in ("done", "failed") and self.live and bool(self.control.started)
                 and not self.control.finished)
 
     def _state(self) -> str:
