@@ -67,7 +67,7 @@ def _contacts_failed() -> ConsoleApp:
                                  contact_event(31.0, "Tether snag at N3.1 E4.0"),
                                  event(50.0, "state", f"failed: {reason}", "error", state="failed", reason=reason)]
     model = console_model(plan, until_s=40.0, events=events, state="failed", reason=reason)
-    return ConsoleApp(model, DisplayOnlyControl())
+    return ConsoleApp(model, DisplayOnlyControl(finished=True))  # the mission over: its executor has returned
 
 
 def _done_holding() -> ConsoleApp:

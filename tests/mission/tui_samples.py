@@ -159,13 +159,13 @@ class DisplayOnlyControl:
 
     live = True
 
-    def __init__(self, *, started: bool = True, pending_gate: str | None = None, question: str = "") -> None:
+    def __init__(self, *, started: bool = True, finished: bool = False, pending_gate: str | None = None, question: str = "") -> None:
         from types import SimpleNamespace
 
         from mission.tui.model import Prompt
 
         self.started = started
-        self.finished = False
+        self.finished = finished
         self.pending_gate = pending_gate
         self.gate = SimpleNamespace(pending=Prompt(pending_gate, question) if pending_gate else None)  # shown, never answered
 
