@@ -98,7 +98,7 @@ class UgpsFeed:
 
     def __init__(self, client: UgpsClient, *, rate_hz: float = 4.0, on_fix: Callable[[UgpsFix], None],
                  depth_source: DepthSource | None = None, clock: Callable[[], float] = time.monotonic,
-                 latency_s: float = DEFAULT_LATENCY_S) -> None:
+                 latency_s: float = DEFAULT_LATENCY_S, pace: Callable[[], float] | None = None) -> None:
         if not 0.1 <= rate_hz <= 20.0:
             raise ValueError(f"rate_hz {rate_hz}: poll the Underwater GPS at 0.1-20 Hz (it updates at 1-4 Hz)")
         if latency_s < 0:
@@ -109,6 +109,7 @@ class UgpsFeed:
         self._on_fix = on_fix
         self._depth_source = depth_source
         self._clock = clock
+        self._pace = pace  # clock seconds per wall second (a simulator's speed-up): polls keep rate_hz on the clock
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._lock = threading.Lock()
@@ -150,13 +151,13 @@ class UgpsFeed:
         """One cycle on the caller's thread (what the thread does each period): the new fix
         delivered, or None. Never raises."""
         self._send_depth()
+        received = self._clock()  # before the reads: the answer is at least this old
         try:
             located = self.client.locator_global()
             relative = self.client.locator_acoustic(filtered=True)
         except UgpsError as exc:
             self._bump(failures=1, polls=1, last_error=str(exc))
             return None
-        received = self._clock()
         if not (located.valid and relative.valid):
             self._bump(invalid=1, polls=1)
             return None
@@ -184,11 +185,11 @@ class UgpsFeed:
     # ------------------------------------------------------------------ thread
 
     def _run(self) -> None:
-        period = 1.0 / self.rate_hz
         next_s = time.monotonic()
         while not self._stop.is_set():
             self.poll_once()
-            next_s += period
+            pace = self._pace() if self._pace is not None else 1.0
+            next_s += 1.0 / (self.rate_hz * min(max(pace, 0.1), 100.0))
             delay = next_s - time.monotonic()
             if delay < 0:  # a slow request: do not burst to catch up
                 next_s, delay = time.monotonic(), 0.0

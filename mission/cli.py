@@ -49,9 +49,11 @@ def _common_flight_options(p: argparse.ArgumentParser, *, yes: bool = True) -> N
 
 def _mission_end_options(p: argparse.ArgumentParser) -> None:
     """Registration and what happens after the mission: ``run`` and ``tui`` alike."""
-    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E",
-                   help="where the ROV is now, registered once it is at rest: at its plan start (default), by its EKF origin, "
-                        "or at plan N,E metres")
+    p.add_argument("--auv-registration", default="start", metavar="start|origin|N,E|ugps",
+                   help="where the ROV is now: at its plan start (default) or at plan N,E metres (both once it is at rest), "
+                        "by its EKF origin, or by its UGPS fixes (needs --ugps)")
+    p.add_argument("--ugps", metavar="URL", help="the Water Linked UGPS topside, http://HOST[:PORT] (its default 192.168.2.94): "
+                   "the ROV's USBL fixes register it (--auv-registration ugps) and keep its map on them in flight")
     p.add_argument("--accept-registration", action="store_true",
                    help="fly on a start/N,E registration that disagrees with the ROV's EKF origin's map by more than 1 m "
                         "(the operator's call; --yes alone does not accept it)")
@@ -182,6 +184,13 @@ def _executor_options(args: argparse.Namespace, *, registration: str, on_done: s
     from mission.guidance import BoatGuidanceOptions
     from mission.preflight import PreflightOptions
 
+    ugps = getattr(args, "ugps", None)
+    if ugps:
+        from hardware.ugps import normalize_url
+
+        normalize_url(ugps)  # a bad URL is bad input, said before anything connects
+    elif registration == "ugps":
+        raise ValueError("--auv-registration ugps needs --ugps http://HOST[:PORT] (the UGPS topside; Water Linked's default 192.168.2.94)")
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
                            force_arm=force_arm, on_done=on_done, unattended_hold_s=30.0 if unattended else None, done_hold_s=done_hold_s,
@@ -258,7 +267,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         options = _executor_options(args, registration=registration, on_done=args.on_done, apply_params=args.apply_params,
                                     force_arm=args.force_arm, unattended=args.yes, done_hold_s=args.hold_s if args.yes else None)
         session = SessionOptions(**_connections(args), gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, link_rate_baud=_link_rate(args),
+                                 boat_hold_mode=args.boat_hold, dvl=args.dvl, ugps=args.ugps, link_rate_baud=_link_rate(args),
                                  asv_vehicle=_asv_vehicle(args, plan))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide run: error: {exc}", file=sys.stderr)
@@ -304,7 +313,8 @@ def cmd_tui(args: argparse.Namespace) -> int:
         options = _executor_options(args, registration=args.auv_registration, on_done=args.on_done,
                                     apply_params=args.apply_params, force_arm=args.force_arm)
         session = SessionOptions(**_connections(args), gcs_system_id=args.gcs_sysid, signing_key=_signing_key(args),
-                                 boat_hold_mode=args.boat_hold, link_rate_baud=_link_rate(args), asv_vehicle=_asv_vehicle(args, plan))
+                                 boat_hold_mode=args.boat_hold, link_rate_baud=_link_rate(args), ugps=args.ugps,
+                                 asv_vehicle=_asv_vehicle(args, plan))
     except (ValueError, SigningKeyError) as exc:
         print(f"coralguide tui: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

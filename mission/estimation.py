@@ -157,6 +157,13 @@ class VehicleEstimates:
         self._dvl.subscribe(lambda report: check.on_dvl(clock.now_s(), report), kinds=("velocity",))
         self.checks["auv"] = check
 
+    def ugps_fix(self, position_plan_ne_m: np.ndarray, sigma_m: float, measured_s: float) -> None:
+        """A USBL fix of the ROV (``mission.ugps``), fused by its independent EKF when one runs
+        (outliers gated there, each refusal counted: ``RovEkf.update_ugps``)."""
+        check = self.checks.get("auv")
+        if isinstance(check, RovCrossCheck):
+            check.ekf.update_ugps(position_plan_ne_m, sigma_m, measured_s)
+
     def update(self, states: dict[str, VehicleState]) -> dict[str, Kinematics | None]:
         estimates = {v: self.estimators[v].update(states[v]) for v in states}
         for v, check in self.checks.items():

@@ -112,6 +112,8 @@ class MissionExecutor(MissionEnd):
         self._returning = False
         self.contacts = ContactWatch()  # contacts the vehicles report from arming on (mission.contact_watch)
         self.registration = RegistrationKeeper(adapters["auv"], options.preflight.registration, self._event)
+        self._ugps = None  # (UgpsFixes, LocalHistory) once attached
+        self.ugps_corrector = None  # mission.ugps.MapCorrector, from the registration on
         self._new_obstacles: list = []
         self._obstacles_lock = threading.Lock()
         for vehicle, adapter in adapters.items():
@@ -203,6 +205,13 @@ class MissionExecutor(MissionEnd):
         it starts at the ROV's position when the vehicles are armed."""
         self.estimates.attach_dvl(client)
 
+    def attach_ugps(self, fixes) -> None:
+        """Use the ROV's Water Linked UGPS fixes (``mission.ugps.UgpsFixes``): to register it
+        (``--auv-registration ugps``) and, in flight, to keep its map on them (``MapCorrector``)."""
+        from mission.ugps import LocalHistory
+
+        self._ugps = (fixes, LocalHistory(self.adapters["auv"]))
+
     def attach_frames(self) -> None:
         """Publish every MAVLink frame of both links on the bus (for the run log)."""
         for vehicle, adapter in self.adapters.items():
@@ -231,11 +240,12 @@ class MissionExecutor(MissionEnd):
     def _run(self) -> MissionResult:
         self._set_state(MissionState.PREFLIGHT, "checking both vehicles")
         preflight = Preflight(self.adapters, self.original_plan, self.options.preflight, self._preflight_item, sleep=self._sleep,
-                              confirm=self._ask)
+                              confirm=self._ask, ugps=self._ugps)
         self.preflight_report = preflight.run()
         self.preflight_parameters = preflight.parameters
         if preflight.registration is not None:
             self.registration.registered(preflight.registration)
+            self._keep_map_on_ugps(preflight.registration.sigma_m)
         if not self.preflight_report.ok:
             reasons = "; ".join(f"{i.vehicle + ': ' if i.vehicle else ''}{i.reason}" for i in self.preflight_report.failures)
             return self._finish(MissionState.FAILED, f"preflight failed: {reasons}")
@@ -338,7 +348,25 @@ class MissionExecutor(MissionEnd):
             self.failsafes.reset()
         return problem
 
+    def _keep_map_on_ugps(self, sigma_m: float | None) -> None:
+        if self._ugps is None:
+            return
+        from mission.ugps import MapCorrector
+
+        fixes, history = self._ugps
+        self.ugps_corrector = MapCorrector(self.adapters["auv"], fixes, history, self.options.preflight.ugps, self._event,
+                                           sigma_m=sigma_m if sigma_m is not None else 2.0,
+                                           on_correction=lambda step: self.registration.track and self.registration.track.shift(step),
+                                           on_fix=self.estimates.ugps_fix, antenna_ne=self._boat_ne)
+
+    def _boat_ne(self) -> np.ndarray | None:
+        """The boat's position now (it carries the UGPS topside's antenna), plan north/east."""
+        state = self.adapters["asv"].state()
+        return None if state.position_plan_ned is None else np.asarray(state.position_plan_ned[:2], dtype=float)
+
     def _estimates(self) -> tuple[dict, dict]:
+        if self.ugps_corrector is not None:
+            self.ugps_corrector.step(self._vehicle_now())
         states = {v: self.adapters[v].state() for v in VEHICLES}
         return states, self.estimates.update(states)
 

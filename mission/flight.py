@@ -87,6 +87,8 @@ def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_op
         executor = MissionExecutor(session.adapters, plan, options=executor_options, bus=bus, confirm=confirm)
         if session.dvl is not None:
             executor.attach_dvl(session.dvl)
+        if session.ugps is not None:
+            executor.attach_ugps(session.ugps)
         recorder_feed = None
         if log_path is not None:
             metadata = run_metadata(plan, **session_options.endpoints, gcs_system_id=session_options.gcs_system_id,

@@ -34,6 +34,7 @@ from hardware.vehicle import VehicleAdapter
 from mission.plan_track import PlanTrack
 from mission.registration import Registration, RegistrationOptions, disagreement_text, moving_text, wait_at_rest
 from mission.radio import radio_missing
+from mission.ugps import UgpsOptions, register_by_ugps
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,8 @@ class PreflightReport:
 @dataclass(frozen=True)
 class PreflightOptions:
     """``auv_registration``: "start" (the ROV is at its plan start now, horizontally), "origin"
-    (trust its EKF origin), "N,E" (it is at that plan-frame position now), or "keep" (the frame map
+    (trust its EKF origin), "N,E" (it is at that plan-frame position now), "ugps" (by its Water
+    Linked UGPS fixes: ``mission.ugps``), or "keep" (the frame map
     the ROV's adapter already has: ``--resume`` set it from the run log); ``registration`` how
     carefully (``mission.registration``)."""
 
@@ -87,6 +89,7 @@ class PreflightOptions:
     apply_param_suggestions: bool = False
     gcs_system_id: int = 255
     registration: RegistrationOptions = field(default_factory=RegistrationOptions)
+    ugps: UgpsOptions = field(default_factory=UgpsOptions)
 
 
 class Preflight:
@@ -94,7 +97,7 @@ class Preflight:
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, options: PreflightOptions,
                  report: Callable[[PreflightItem], None], *, sleep: Callable[[float], None] = time.sleep,
-                 confirm: Callable[[str, str], bool] = lambda _gate, _question: False) -> None:
+                 confirm: Callable[[str, str], bool] = lambda _gate, _question: False, ugps=None) -> None:
         self.adapters = adapters
         self.plan = plan
         self.track = PlanTrack(plan)
@@ -105,6 +108,7 @@ class Preflight:
         self.plan_origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
         self.parameters: dict[str, dict[str, float]] = {}
         self._confirm = confirm  # the operator's answer at a gate (here: "registration")
+        self.ugps = ugps  # (mission.ugps.UgpsFixes, LocalHistory) of the ROV's USBL, or None
         self.registration: Registration | None = None
         self.origin_set_here = False  # CoralGuide set the ROV's EKF origin (to the plan's) in this preflight
 
@@ -128,6 +132,8 @@ class Preflight:
         if self._surface_rov():
             self._rov_origin("asv")
         ready = self._estimators()
+        if self.ugps is not None:
+            self._ugps_topside()
         if ready.get("auv"):
             self._registration()
         if ready.get("asv") and self._surface_rov():
@@ -223,6 +229,20 @@ class Preflight:
                 return True
         return adapter.state().home is not None
 
+    def _ugps_topside(self) -> None:
+        """The Water Linked UGPS topside answers, in an API version the client reads."""
+        from hardware.ugps import UgpsError
+
+        client = self.ugps[0].feed.client
+        try:
+            about = client.about()
+        except UgpsError as exc:
+            self._add("ugps", "auv", False, str(exc))
+            return
+        counters = self.ugps[0].feed.counters
+        self._add("ugps", "auv", True, f"UGPS topside {client.base_url}: {about.product_name} {about.version_short}; "
+                  f"{counters.fixes} fixes so far ({counters.invalid} invalid)")
+
     def _registration(self) -> None:
         """Register the ROV's dead-reckoned frame in the plan frame (``mission.registration``)."""
         rov = self.adapters["auv"]
@@ -236,6 +256,18 @@ class Preflight:
             self._register(Registration("keep", rov.frame_map, None, local, rov.frame_map.to_plan(local), state.local_time_s, None,
                                         f"kept from the run log ({rov.frame_map.how}): plan = EKF + "
                                         f"{tuple(round(x, 2) for x in rov.frame_map.offset_ned)} m"))
+            return
+        if how == "ugps":
+            if self.ugps is None:
+                self._add("registration", "auv", False, "--auv-registration ugps needs the UGPS topside: give --ugps http://HOST[:PORT] "
+                          "(Water Linked's default 192.168.2.94)")
+                return
+            registration, why = register_by_ugps(rov, self.ugps[0], self.ugps[1], self.options.ugps, sleep=self._sleep)
+            if registration is None:
+                self._add("registration", "auv", False, why)
+                return
+            gap = registration.frame_map.shift_m(by_origin)
+            self._register(replace(registration, origin_gap_m=gap, text=registration.text + f": {gap:.2f} m from its origin's map"))
             return
         if how == "origin":
             setter = "set by CoralGuide to the plan's origin: right only if its dead reckoning started there" \

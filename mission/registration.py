@@ -195,6 +195,12 @@ class TrackWatch:
                 self._travelled += float(np.linalg.norm(step))
             self._last = (t, p, v)
 
+    def shift(self, step_ne: np.ndarray) -> None:
+        """The map was corrected by ``step_ne`` (north, east m; ``mission.ugps``): the belief moves
+        by it on purpose, and so does the track it is checked against."""
+        with self._lock:
+            self._track += np.asarray(step_ne, float)[:2]
+
     def agreement(self, state: VehicleState | None = None) -> TrackAgreement | None:
         """Belief against track now (None until the ROV has a mapped position)."""
         state = state or self.adapter.state()

@@ -47,6 +47,7 @@ class SessionOptions:
     link_rate_baud: float | None = None  # both links' radio rate (--link-rate): telemetry is fitted into it
     fit_telemetry: bool = True  # lower the telemetry rates when a link saturates (hardware.telemetry_fit)
     asv_vehicle: str = "blueboat"  # the surface role's platform: "blueboat" (ArduRover) or "bluerov2" (ArduSub at the surface)
+    ugps: str | None = None  # the Water Linked UGPS topside, http://HOST[:PORT] (--ugps; its default address 192.168.2.94)
     link: str | None = None  # one radio for the pair (--link CONN)
     asv_sysid: int | None = None
     auv_sysid: int | None = None
@@ -111,6 +112,10 @@ class VehicleSession:
                 raise ValueError(f"--dvl {options.dvl!r}: expected HOST:PORT (the A50 listens on 16171)")
             self.dvl = DvlA50Client(host, int(port))
 
+        self.ugps = None  # mission.ugps.UgpsFixes: the Water Linked UGPS topside's fixes of the ROV
+        if options.ugps:
+            self.ugps = _open_ugps(options.ugps, self.adapters["auv"], plan_origin)
+
     def start(self) -> "VehicleSession":
         if self.radio is not None:
             self.radio.start()
@@ -118,6 +123,8 @@ class VehicleSession:
             link.start()
         if self.dvl is not None:
             self.dvl.start()
+        if self.ugps is not None:
+            self.ugps.feed.start()
         return self
 
     def setup_signing(self, timeout_s: float = 10.0) -> list[str]:
@@ -140,6 +147,8 @@ class VehicleSession:
             self.radio.close()
         if self.dvl is not None:
             self.dvl.close()
+        if self.ugps is not None:
+            self.ugps.feed.close(timeout_s=2.0)
 
     def __enter__(self) -> "VehicleSession":
         return self.start()
@@ -160,3 +169,23 @@ def open_radio(options: SessionOptions, link_options: LinkOptions, *, warn: Call
     for vehicle in ("asv", "auv"):
         radio.link(vehicle, link_options)
     return radio
+
+
+def _open_ugps(url: str, rov, plan_origin: GeoPoint):
+    """The UGPS topside's fixes of the ROV, polled on the ROV's clock, the ROV's depth sent to its
+    Locator (the A1 needs it) from its pressure sensor."""
+    from hardware.ugps import UgpsClient, normalize_url
+    from hardware.ugps_feed import UgpsFeed
+    from mission.ugps import UgpsFixes
+
+    client = UgpsClient(normalize_url(url))
+
+    def depth():
+        state = rov.state()
+        return None if state.depth_m is None else (float(state.depth_m), 10.0)
+
+    clock = rov.link.clock
+    rate_hz = 10.0  # polled faster than the topside's 1-4 Hz, so that a new fix is at most 0.1 s old when read ...
+    latency_s = 0.5 + 0.5 / rate_hz  # ... and its stated latency (Water Linked: about 0.5 s) gets half of that on top
+    return UgpsFixes(lambda on_fix: UgpsFeed(client, rate_hz=rate_hz, on_fix=on_fix, depth_source=depth, latency_s=latency_s,
+                                             clock=lambda: clock.now_s() or 0.0, pace=lambda: clock.rate), plan_origin)

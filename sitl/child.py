@@ -30,6 +30,7 @@ class SimulatorSpec:
     config: dict[str, Any] = field(default_factory=dict)
     dvl: bool = True
     ugps: bool = False  # serve the Underwater GPS API (antenna on the boat), seeded by config["seed"]
+    ugps_gnss_sigma_m: float = 0.3  # its topside's GNSS error, 1-sigma per axis (sitl.ugps_model)
     max_wall_s: float = 3600.0
     radio: bool = False  # both vehicles on one TCP server, merged as the boat's router would (sitl.radio)
 
@@ -51,6 +52,7 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     from sitl.mavlink import AutopilotOptions
     from sitl.mavlink.endpoint import open_endpoint
     from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
+    from sitl.ugps_model import UgpsErrorModel
     from sitl.ugps_server import UgpsServer
 
     try:
@@ -62,7 +64,8 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
         endpoints = open_endpoints({} if spec.radio else {"asv": ["tcpin:127.0.0.1:0"], "auv": ["tcpin:127.0.0.1:0"]})
         dvl = DvlA50Server("127.0.0.1", 0, epoch_offset_s=AutopilotOptions().unix_time_at_zero_s) if spec.dvl else None
         sim_config = SimulatorConfig(**config)
-        ugps = UgpsServer("127.0.0.1", 0, origin=scenario.origin, seed=sim_config.seed) if spec.ugps else None
+        ugps = UgpsServer("127.0.0.1", 0, origin=scenario.origin, seed=sim_config.seed,
+                          model=UgpsErrorModel(master_gps_sigma_m=spec.ugps_gnss_sigma_m)) if spec.ugps else None
         runner = SimulatorRunner(scenario, endpoints, sim_config, dvl=dvl, ugps=ugps, radio=radio)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", f"{type(exc).__name__}: {exc}"))

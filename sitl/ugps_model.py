@@ -27,8 +27,9 @@ answers (``answers()``: the JSON of ``/position/global``, ``/position/acoustic/*
   ``depth_timeout_s`` (simulated) there is no valid fix; z is the depth last sent.
 - **Topside GPS and heading.** The master's position is the antenna's plus a Gauss-Markov
   error (``master_gps_sigma_m``, ``master_gps_tau_s``), updated at 1 Hz; its heading the true
-  one plus white noise (``master_heading_noise_deg``). The global position is the master's
-  position plus the measured relative position rotated by the measured heading.
+  one plus white noise (``master_heading_noise_deg``). The global position is the topside's
+  position and heading at the round's instant (its GNSS error, its heading noise) plus the
+  measured relative position rotated by that heading.
 
 Same seed, same errors. No clock but ``step``'s ``now_s``; not thread-safe (the server locks).
 """
@@ -236,9 +237,13 @@ class UgpsEmulation:
         lat = lon = math.nan
         if valid:
             self._acoustic = _acoustic_json(x, y, z, sigma, True)
-            mh = self._master_heading_rad
-            n = self._master_position_ne[0] + math.cos(mh) * x - math.sin(mh) * y
-            e = self._master_position_ne[1] + math.sin(mh) * x + math.cos(mh) * y
+            # the topside places the round with its GNSS and heading at the round's own instant (its
+            # receiver interpolated), not with the 1 Hz /position/master answer, which on a moving boat
+            # is up to a second (and metres) behind
+            mh = heading + (self._master_heading_rad - self._history[-1][2])
+            topside = antenna + self._gps_error
+            n = topside[0] + math.cos(mh) * x - math.sin(mh) * y
+            e = topside[1] + math.sin(mh) * x + math.cos(mh) * y
             point = self.frame.to_geodetic(np.array([n, e, z]))
             lat, lon = point.lat_deg, point.lon_deg
             self._global = _satellite_json(lat, lon, -1.0 if self.orientation_deg is None else self.orientation_deg,

@@ -81,15 +81,17 @@ class Flight:
 @contextmanager
 def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0,
               fast_boot: bool = True, links: tuple[str, ...] = (), asv_vehicle: str | None = None,
-              radio: bool = False) -> Iterator[SimulatorChild]:
-    config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot}
+              radio: bool = False, ugps: bool = False, world: dict | None = None) -> Iterator[SimulatorChild]:
+    world = dict(world or {})
+    gnss = {"ugps_gnss_sigma_m": world.pop("ugps_gnss_sigma_m")} if "ugps_gnss_sigma_m" in world else {}
+    config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot, **world}
     if asv_vehicle is not None:
         config["asv_vehicle"] = asv_vehicle
     if params:
         config["params"] = params
     if links:
         config["links"] = tuple(links)
-    child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s, radio=radio))
+    child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s, radio=radio, ugps=ugps, **gnss))
     child.start()
     try:
         yield child
@@ -102,21 +104,27 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
                  during: Callable[[MissionExecutor, dict[str, LoopbackProxy], list[MissionSnapshot]], None] | None = None,
                  confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
                  log_path: Path | None = None, stop_on_hold: bool = False, links: tuple[str, ...] = (),
-                 session: dict | None = None, radio: bool = False) -> Flight:
+                 session: dict | None = None, radio: bool = False, ugps: bool = False, world: dict | None = None,
+                 fast_boot: bool = True) -> Flight:
     """Plan (unless ``data`` is given), simulate, fly, record, analyse. ``during`` runs on its
     own thread while the mission flies (to cut a link, send operator commands). With
     ``stop_on_hold`` a hold before the plan's end stops the executor at once (the test fails
     on the result, with the reason, instead of waiting for an operator who will not come).
     ``links``: the simulator's impaired links (``--link`` specs); ``session``: more
     ``SessionOptions`` fields (a signing key, the link rate); ``radio``: both vehicles on one
-    simulated radio (``sitl.radio``), flown over one ``--link`` (``proxied=("link",)`` cuts it)."""
+    simulated radio (``sitl.radio``), flown over one ``--link`` (``proxied=("link",)`` cuts it);
+    ``ugps``: the simulator serves the Water Linked UGPS API and the executor uses it; ``world``:
+    more ``SimulatorConfig`` fields (``estimation_error``, ``seed``, ...); ``fast_boot`` False: the
+    firmware's start-up (tens of seconds, the vehicles drifting meanwhile)."""
     data = data or planned(scenario, first)
 
     @contextmanager
     def vehicles():
         with simulator(scenario, speedup=speedup, current=current, params=params, links=links, asv_vehicle=data.asv_vehicle,
-                       radio=radio) as sim:
+                       radio=radio, ugps=ugps, world=world, fast_boot=fast_boot) as sim:
             urls = {"link": sim.endpoints.radio} if radio else {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}
+            if sim.endpoints.ugps is not None:
+                urls["ugps"] = "http://%s:%d" % sim.endpoints.ugps
             yield urls, lambda: sim.summary or {}
 
     return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
@@ -152,6 +160,8 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
     bus.subscribe("test", on_event=events.append, on_snapshot=snapshots.append)
     with vehicles() as (endpoints, summary_of):
         urls = dict(endpoints)
+        if "ugps" in urls:
+            session_extra = {**session_extra, "ugps": urls.pop("ugps")}
         proxies = {v: LoopbackProxy(int(urls[v].rsplit(":", 1)[1])) for v in proxied}
         for v, proxy in proxies.items():
             urls[v] = proxy.url
@@ -164,6 +174,8 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
                 _, recorder_feed = record_run(bus, log_path, data, metadata=run_metadata(data, command_line=["tests"]),
                                               parameters=lambda: executor.preflight_parameters)
                 executor.attach_frames()
+                if session.ugps is not None:
+                    executor.attach_ugps(session.ugps)
                 helper = None
                 if during is not None:
                     helper = threading.Thread(target=during, args=(executor, proxies, snapshots), daemon=True)
