@@ -244,7 +244,7 @@ class MissionExecutor(MissionEnd):
         self.preflight_report = preflight.run()
         self.preflight_parameters = preflight.parameters
         if preflight.registration is not None:
-            self.registration.registered(preflight.registration)
+            self.registration.registered(preflight.registration, preflight.rov_track)
             self._keep_map_on_ugps(preflight.registration.sigma_m)
         if not self.preflight_report.ok:
             reasons = "; ".join(f"{i.vehicle + ': ' if i.vehicle else ''}{i.reason}" for i in self.preflight_report.failures)

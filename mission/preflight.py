@@ -32,7 +32,7 @@ from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
 from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
 from mission.plan_track import PlanTrack
-from mission.registration import Registration, RegistrationOptions, disagreement_text, moving_text, wait_at_rest
+from mission.registration import Registration, RegistrationOptions, TrackWatch, disagreement_text, moving_text, wait_at_rest
 from mission.radio import radio_missing
 from mission.ugps import UgpsOptions, register_by_ugps
 
@@ -110,6 +110,7 @@ class Preflight:
         self._confirm = confirm  # the operator's answer at a gate (here: "registration")
         self.ugps = ugps  # (mission.ugps.UgpsFixes, LocalHistory) of the ROV's USBL, or None
         self.registration: Registration | None = None
+        self.rov_track: TrackWatch | None = None  # the ROV's own track since its registration (mission.registration)
         self.origin_set_here = False  # CoralGuide set the ROV's EKF origin (to the plan's) in this preflight
 
     def _add(self, name: str, vehicle: str | None, passed: bool, reason: str, *, blocking: bool = True) -> bool:
@@ -306,6 +307,7 @@ class Preflight:
     def _register(self, registration: Registration) -> None:
         self.adapters["auv"].set_frame_map(registration.frame_map)
         self.registration = registration
+        self.rov_track = TrackWatch(self.adapters["auv"], registration, self.options.registration)  # its track from this moment on
         self._add("registration", "auv", True, registration.describe())
 
     def _surface_registration(self) -> None:

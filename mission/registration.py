@@ -231,14 +231,15 @@ class RegistrationKeeper:
         self.current: Registration | None = None
         self.track: TrackWatch | None = None
 
-    def registered(self, registration: Registration) -> None:
+    def registered(self, registration: Registration, track: TrackWatch | None = None) -> None:
+        """On record, and watched: by ``track`` (started when it was taken) or from now on."""
         self.current = registration
         level = "info" if registration.how != "keep" else "warning"
         self._event("registration", f"ROV registered {registration.describe()}", level, "auv", how=registration.how,
                     sigma_m=registration.sigma_m, offset_ned=list(registration.frame_map.offset_ned), shift_m=registration.origin_gap_m)
-        if self.track is not None:
+        if self.track is not None and self.track is not track:
             self.track.close()
-        self.track = TrackWatch(self.adapter, registration, self.options)
+        self.track = track or TrackWatch(self.adapter, registration, self.options)
 
     def problem(self, when: str) -> str | None:
         """Why the registration no longer holds ``when`` (the belief against the ROV's own track), or None."""

@@ -45,7 +45,7 @@ def test_link_cut_for_5_s_both_hold_then_resume_and_complete():
     detect = next(e for e in flight.events if e.kind == "failsafe" and e.data.get("failsafe") == "link")
     assert "auv" in detect.text and detect.vehicle == "auv"
     boat_hold = next(e for e in flight.events if e.kind == "hold" and e.vehicle == "asv" and e.log_time_s >= detect.log_time_s)
-    assert boat_hold.data["ok"] and "mode HOLD done" in boat_hold.text
+    assert boat_hold.data["ok"] and "mode LOITER done" in boat_hold.text  # the boat keeps station (its default hold)
     took = boat_hold.vehicle_time_s - detect.vehicle_time_s
     assert took <= 1.0, f"the boat held {took:.2f} s after the loss was detected"
     rov_hold = next(e for e in flight.events if e.kind == "hold" and e.vehicle == "auv" and e.log_time_s >= detect.log_time_s)
@@ -100,7 +100,7 @@ def test_rov_disarmed_mid_mission_the_boat_holds():
     trigger = next(e for e in flight.events if e.kind == "failsafe" and e.data.get("failsafe") == "disarmed")
     assert trigger.vehicle == "auv"
     hold = next(e for e in flight.events if e.kind == "hold" and e.vehicle == "asv" and e.log_time_s >= trigger.log_time_s)
-    assert hold.data["ok"] and "mode HOLD done" in hold.text
+    assert hold.data["ok"] and "mode LOITER done" in hold.text  # the boat keeps station (its default hold)
     assert flight.result.state is MissionState.ABORTED
 
 
