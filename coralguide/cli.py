@@ -207,9 +207,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fast-boot", action="store_true", help="vehicles ready within about a second instead of the firmware's start-up (tens of seconds)")
     p.add_argument("--estimation-error", metavar="PRESET", default="off", help="how the autopilots' position estimates err: off (default), realistic, poor")
     p.add_argument("--sea-state", type=float, default=0.0, metavar="CODE", help="WMO sea state 0 (flat; default) .. 6 of the waves the boat rides")
-    p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see the README)")
+    p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see docs/simulator.md)")
     p.add_argument("--link", action="append", metavar="[VEHICLE:]SPEC",
-                   help="impaired link, e.g. loss=0.2,delay=0.1,jitter=0.05,rate=57600 (both vehicles, or auv:/asv:; see the README)")
+                   help="impaired link, e.g. loss=0.2,delay=0.1,jitter=0.05,rate=57600 (both vehicles, or auv:/asv:; see docs/simulator.md)")
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")
     p.add_argument("--physics", choices=("builtin", "coralguide"), default="builtin",
                    help="with --ardupilot: the binaries' own physics, or this project's world, tether and current via ArduPilot's JSON interface")

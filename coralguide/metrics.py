@@ -1,4 +1,4 @@
-"""Table I metrics of a plan, with this project's definitions (see README):
+"""Table I metrics of a plan, with this project's definitions (docs/analysis.md, "Metrics"):
 
 LASV, LAUV   path length of each vehicle [m]
 NC           collision events: contiguous intervals in which a vehicle body or the

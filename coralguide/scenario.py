@@ -4,7 +4,7 @@ A scenario is refused, with a ``ScenarioError`` naming the file, the field and w
 to change, when it has an unknown field or a value of the wrong type, when a start
 or goal lies outside the bounds or too close to an obstacle or the seabed, or when
 the tether cannot join the vehicles at the start or the goal. The format is
-documented field by field in README.md and by the built-in scenarios in
+documented field by field in docs/formats.md and by the built-in scenarios in
 ``coralguide/scenarios/``.
 """
 

@@ -1,4 +1,4 @@
-"""The run recorder: one MCAP file per run (CONTRACTS.md section 1).
+"""The run recorder: one MCAP file per run (docs/formats.md, "Run logs").
 
     rec = RunRecorder.open(path, metadata={...}, live=None)
     rec.write_plan(plan_dict, log_time_ns, plan_id=0)
@@ -262,7 +262,7 @@ class RunRecorder:
                            scene.location_fix(log_time_ns, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3, body_frame(vehicle)))  # fmt: skip
 
     def write_state(self, snapshot: dict[str, Any], log_time_ns: int) -> None:
-        """A ``/mission/state`` snapshot (CONTRACTS.md section 2)."""
+        """A ``/mission/state`` snapshot (docs/formats.md, "Mission state")."""
         data = to_json_bytes(snapshot)
         vt = snapshot.get("vehicle_time_s")
         publish = int(vt * 1e9) if _finite(vt) and vt >= 0 else log_time_ns
@@ -291,7 +291,7 @@ class RunRecorder:
             self._after_write()
 
     def write_event(self, event: dict[str, Any], log_time_ns: int) -> None:
-        """A ``/mission/events`` event (CONTRACTS.md section 3); also a foxglove.Log entry."""
+        """A ``/mission/events`` event (docs/formats.md, "Mission events"); also a foxglove.Log entry."""
         data = to_json_bytes(event)
         vt = event.get("vehicle_time_s")
         publish = int(vt * 1e9) if _finite(vt) and vt >= 0 else log_time_ns

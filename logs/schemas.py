@@ -41,7 +41,7 @@ PLAN_SCHEMA = _json_schema(
 
 STATE_SCHEMA = _json_schema(
     "coralguide.MissionState",
-    "The executor's state snapshot (CONTRACTS.md section 2). Plan-frame NED metres, seconds, radians; any field may be null.",
+    "The executor's state snapshot (docs/formats.md, 'Mission state'). Plan-frame NED metres, seconds, radians; any field may be null.",
     {
         "log_time_s": _NUM, "vehicle_time_s": _NUM, "plan_id": _INT, "plan_time_s": _NUM, "plan_duration_s": _NUM,
         "clock_rate": _NUM, "state": _STR, "reason": _STR, "waypoint_index": _INT, "waypoint_count": _INT,
@@ -69,7 +69,7 @@ STATE_SCHEMA = _json_schema(
 
 EVENT_SCHEMA = _json_schema(
     "coralguide.MissionEvent",
-    "An executor event (CONTRACTS.md section 3).",
+    "An executor event (docs/formats.md, 'Mission events').",
     {"log_time_s": _NUM, "vehicle_time_s": _NUM, "kind": {"type": "string"}, "level": {"type": "string"},
      "vehicle": _STR, "text": {"type": "string"}, "data": {"type": ["object", "null"]}},
 )  # fmt: skip

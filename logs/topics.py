@@ -1,13 +1,13 @@
 """The run log's topics, frames and chunk groups: one place that names them all.
 
-Topics (the README's "Run logs" section lists them with their schemas):
+Topics (docs/formats.md, "Run logs", lists them with their schemas):
 
 - ``/mavlink/{vehicle}/{rx|tx}``: every MAVLink frame's bytes exactly as on the wire,
   one channel per vehicle and direction (message encoding ``mavlink``, no schema);
 - ``/mavlink/{vehicle}/{rx|tx}/{TYPE}``: the same frames decoded, one JSON channel
   per message type;
 - ``/plan``, ``/mission/state``, ``/mission/events``: the executor's plan, state and
-  events (JSON, CONTRACTS.md sections 2 and 3);
+  events (JSON, docs/formats.md "Mission state" and "Mission events");
 - Foxglove well-known schemas (protobuf) for the 3-D scene: ``/tf``, ``/{vehicle}/pose``,
   ``/{vehicle}/plan/pose``, ``/{vehicle}/truth/pose``, ``/asv/location``,
   ``/scene/world``, ``/scene/plan``, ``/scene/tether``, ``/mission/log``.

@@ -3,8 +3,8 @@
 Everything outside the executor (the run log, the TUI, the progress bar, tests) learns
 about a mission only from here. ``MissionSnapshot`` is the whole picture at one cycle;
 ``MissionEvent`` is one thing that happened. Both turn into the JSON dicts of the run
-log's ``/mission/state`` and ``/mission/events`` topics (``to_dict``; documented in the
-README). Positions are plan-frame NED metres.
+log's ``/mission/state`` and ``/mission/events`` topics (``to_dict``; documented in
+docs/formats.md). Positions are plan-frame NED metres.
 
 ``EventBus`` hands each subscriber its own bounded queue and thread: a slow subscriber
 loses its oldest items (counted in ``dropped``), it never slows the setpoint stream.

@@ -1,5 +1,5 @@
 """Synthetic, deterministic console inputs: a small plan, snapshots and events as the run
-log's dicts (CONTRACTS.md sections 2 and 3), for the console's unit and snapshot tests.
+log's dicts (docs/formats.md, "Mission state" and "Mission events"), for the console's unit and snapshot tests.
 
 The plan is written out by hand (no planner, no solver): two vehicles along gentle arcs
 past a box, a cylinder and a sphere in a 20 x 20 x 10 m area, a 9 m tether. Snapshots put
