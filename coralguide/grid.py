@@ -52,11 +52,6 @@ class ClearanceLattice:
     def positions(self, nodes: np.ndarray) -> np.ndarray:
         return self.origin + self.res * np.asarray(nodes, float)
 
-    def nearest(self, point: np.ndarray) -> Node:
-        idx = np.rint((np.asarray(point, float) - self.origin) / self.res).astype(int)
-        idx = np.clip(idx, 0, np.array(self.shape) - 1)
-        return (int(idx[0]), int(idx[1]), int(idx[2]))
-
     def inside(self, node: Node) -> bool:
         return 0 <= node[0] < self.shape[0] and 0 <= node[1] < self.shape[1] and 0 <= node[2] < self.shape[2]
 

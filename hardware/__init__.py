@@ -1,1 +1,3 @@
-"""Links to vehicles and sensors: MAVLink, ArduSub/ArduRover adapters, DVL, EKFs (not built yet)."""
+"""Talking to the vehicles and sensors: MAVLink links, the ArduSub / ArduRover adapters, frames
+between each vehicle and the plan, telemetry, the DVL A50 driver, the EKFs, vehicle profiles.
+Imports nothing else of CoralGuide's. See docs/hardware.md."""

@@ -16,7 +16,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from hardware.frames import GeoPoint
 from hardware.link import MavlinkLink
-from hardware.setpoints import Setpoint, global_int_target, heading_speed_target, velocity_target
+from hardware.setpoints import Setpoint, global_int_target, heading_speed_target
 from hardware.telemetry import VehicleState
 from hardware.vehicle import ActionResult, VehicleAdapter
 
@@ -53,14 +53,6 @@ class ArduRoverAdapter(VehicleAdapter):
             return False
         position_only = Setpoint(np.asarray(setpoint.position_ned, dtype=float))
         return self.link.send(global_int_target(position_only, self.plan_origin, target, self.vehicle_time_ms()))
-
-    def send_velocity(self, velocity_ned: np.ndarray) -> bool:
-        """Heading + speed from a horizontal velocity (expires after the firmware's GUID_TIMEOUT, 3 s)."""
-        target = self.link.system_id
-        if target is None or not np.all(np.isfinite(velocity_ned)):
-            return False
-        v = np.array([velocity_ned[0], velocity_ned[1], 0.0], dtype=float)
-        return self.link.send(velocity_target(v, target, self.vehicle_time_ms()))
 
     def send_heading_speed(self, heading_rad: float, speed_m_s: float) -> bool:
         """Steer to ``heading_rad`` (bow, 0 north, clockwise) at ``speed_m_s`` (negative: astern)."""

@@ -43,9 +43,6 @@ class ArduSubAdapter(VehicleAdapter):
         self.link.remove_periodic("pilot_input")
         self.link.add_periodic("pilot_input", period_s, self._neutral_sticks)
 
-    def stop_pilot_input(self) -> None:
-        self.link.remove_periodic("pilot_input")
-
     def _neutral_sticks(self) -> mavlink2.MAVLink_message | None:
         target = self.link.system_id
         if target is None:

@@ -6,9 +6,9 @@ vehicle, ArduPilot SITL or the built-in simulator) and the parameters the vehicl
 with, so preflight can compare what it reads against what it expects.
 
 Planning limits are deliberately a fraction of what the hardware can do: they match the
-planner's defaults (``coralguide.scenario._DEFAULTS``) so a scenario that names a profile
-plans exactly as one that names none. ``top_speed_m_s`` is the hardware's figure, for
-checks and warnings only.
+planner's defaults (``coralguide.scenario._DEFAULTS``; ``tests/hardware/test_profiles.py``
+keeps them equal). ``top_speed_m_s`` is the hardware's figure, for checks and warnings only.
+No product code reads the profiles yet (docs/hardware.md).
 
 Sources (see ``../shared/reference/ardupilot-mavlink.md``): MAV_TYPE and modes from
 ArduSub / Rover sources (section 0); failsafe and frame defaults from ``ArduSub/Parameters.cpp``

@@ -84,15 +84,6 @@ def global_int_target(setpoint: Setpoint, plan_origin: GeoPoint, target_system: 
     )
 
 
-def velocity_target(velocity_ned: np.ndarray, target_system: int, time_boot_ms: int) -> mavlink2.MAVLink_message:
-    """Velocity only (ArduRover: heading = atan2(vy, vx), speed = |(vx, vy)|; ArduSub: velocity controller)."""
-    vx, vy, vz = (float(v) for v in velocity_ned)
-    return mavlink2.MAVLink_set_position_target_local_ned_message(
-        time_boot_ms & 0xFFFFFFFF, target_system, AUTOPILOT_COMPONENT_ID, mavlink2.MAV_FRAME_LOCAL_NED, MASK_VELOCITY,
-        0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, 0.0, 0.0,
-    )
-
-
 def heading_speed_target(heading_rad: float, speed_m_s: float, target_system: int, time_boot_ms: int) -> mavlink2.MAVLink_message:
     """ArduRover heading + signed speed: velocity and yaw given, so speed = |vx| and, as the
     firmware reads it, vx < 0 means reverse (GCS_MAVLink_Rover.cpp); ``heading_rad`` is the bow's."""

@@ -159,11 +159,6 @@ class TelemetryDecoder:
             self._frame_map = frame_map
             self._remap()
 
-    def set_plan_origin(self, origin: GeoPoint) -> None:
-        with self._lock:
-            self._plan_origin = origin
-            self._remap()
-
     def snapshot(self) -> VehicleState:
         """A frozen copy of the latest telemetry."""
         with self._lock:

@@ -227,10 +227,6 @@ class VehicleAdapter(ABC):
                 return found
         return None
 
-    def change_speed(self, speed_m_s: float) -> CommandOutcome:
-        """MAV_CMD_DO_CHANGE_SPEED (ground speed) for the vehicle's waypoint navigation."""
-        return self.commands.run(mavlink2.MAV_CMD_DO_CHANGE_SPEED, 1, speed_m_s, -1)
-
     def setup_signing(self, key: SigningKey, *, require: bool = True) -> None:
         """SETUP_SIGNING to the vehicle (unsigned, as it has no key yet), then sign this link."""
         target = self.link.system_id

@@ -1,1 +1,4 @@
-"""Mission executor: flies a CoralGuide plan on the vehicles over MAVLink (not built yet)."""
+"""Flying a CoralGuide plan on both vehicles over MAVLink: the executor (preflight, arming,
+approach, setpoints on the plan's clock, sync, tether, failsafes, replanning), its state/event
+stream, the command line (``run``, ``demo``, ``tui``, ``upload``), the operator's console
+(``mission.tui``) and the flown evaluation (``mission.sweep``). See docs/user-guide.md."""

@@ -1,4 +1,4 @@
-"""Mission storage, the MAVLink mission upload protocol, and AUTO's walk through the items.
+"""Mission storage and the MAVLink mission upload protocol (AUTO's walk through the items is ``mission_run``).
 
 Upload follows ``libraries/GCS_MAVLink/MissionItemProtocol.cpp``: MISSION_COUNT ->
 MISSION_REQUEST_INT for each item in order (resent every second) -> MISSION_ITEM_INT
@@ -142,20 +142,3 @@ class MissionUpload:
         if 0 <= seq < len(self.items):
             return self.items[seq]
         return None
-
-    def has_nav_items(self) -> bool:
-        """True if the mission has anything beyond the home item (AUTO's entry condition)."""
-        return len(self.items) > 1
-
-
-class MissionProgress:
-    """Where AUTO is in the mission: the current item and the hold timer at a waypoint."""
-
-    def __init__(self) -> None:
-        self.current_seq = 0
-        self.reached_at_s: float | None = None
-        self.complete = False
-
-    def restart(self) -> None:
-        """Start again from item 1."""
-        self.current_seq, self.reached_at_s, self.complete = 1, None, False

@@ -187,9 +187,3 @@ class RovDynamics:
             m = -o if o < 0.0 else o
             total += m * math.sqrt(m) if m < 1.0 else 1.0
         return self.params.electronics_current_a + self.params.thruster.max_current_a * total
-
-    def max_force_n(self) -> tuple[float, float, float]:
-        """Full-demand force [N] (forward, lateral, down) from the mixer and thruster limits."""
-        thr = self.params.thruster
-        horizontal = 2.0 * _S * (thr.forward_thrust_n + thr.reverse_thrust_n)
-        return horizontal, horizontal, 2.0 * thr.forward_thrust_n

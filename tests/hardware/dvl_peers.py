@@ -39,8 +39,8 @@ class EmulatedDvl:
 
     Each iteration advances sim time by ``dt_s`` and sleeps ``sleep_s`` of wall time, so
     the emulation runs a few times faster than real time and never needs the wall clock.
-    ``reading`` is what the DVL measures (None: no reading at all); ``restart()`` closes the
-    server and opens a new one on the same port, as a DVL that reboots.
+    ``reading`` is what the DVL measures (None: no reading at all); ``stop_serving()`` then
+    ``start_serving()`` closes the server and opens a new one on the same port, as a DVL that reboots.
     """
 
     def __init__(self, *, protocol_format: str = "json_v3.1", dt_s: float = 0.01, sleep_s: float = 0.002,
