@@ -125,7 +125,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
     from sitl.ardupilot_launcher import SitlLaunchError
     from sitl.cli_options import given_simulator_options, simulator_kwargs
-    from sitl.command import parse_current, parse_dvl, parse_variation, run_ardupilot, run_sitl
+    from coralguide.cli_parsers import parse_current, parse_variation
+    from sitl.command import parse_dvl, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario)
     try:

@@ -35,10 +35,10 @@ import numpy as np
 import pymap3d
 
 from coralguide.obstacles import FloatArray
+from coralguide.vehicles import VEHICLES
 
 PLAN_FORMAT = "coralguide-plan"
 PLAN_VERSION = 1
-VEHICLES = ("asv", "auv")
 
 
 class MavCmd(IntEnum):

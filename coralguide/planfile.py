@@ -33,11 +33,11 @@ import numpy as np
 
 from coralguide.errors import SourcedError
 from coralguide.obstacles import obstacle_from_dict
+from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds, Seabed, World
 
 FORMAT = "coralguide-plan"
 VERSION = 1
-VEHICLES = ("asv", "auv")
 MAX_SAMPLE_SPACING_S = 0.1
 
 

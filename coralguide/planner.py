@@ -46,10 +46,10 @@ from coralguide.search import PathResult, TetherReach, search_path
 from coralguide.smoothing import arc_lengths, blend_corners, shortcut, smooth_heading
 from coralguide.timing import VehiclePath, synchronize, trapezoid_time
 from coralguide.trajectory import Trajectory, interpolated_yaw, path_yaw, sample_motion, sample_times
+from coralguide.vehicles import VEHICLES
 from coralguide.verify import CheckReport, check_plan
 from coralguide.warp import TimeWarp, WarpSettings, shared_warp
 
-VEHICLES = ("asv", "auv")
 # The boat's search turns no tighter than this many times its minimum turning radius,
 # so that the curvature smoothing (whose end-drift correction bends the path by up to
 # a few per cent) stays within the radius. Where no pairing exists with the reserves

@@ -22,9 +22,8 @@ import numpy as np
 from coralguide.errors import SourcedError
 from coralguide.constraints import TetherConstraint, VehicleConstraint
 from coralguide.obstacles import Obstacle, obstacle_from_dict
+from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds, Seabed, World
-
-VEHICLES = ("asv", "auv")
 
 
 class ScenarioError(SourcedError, ValueError):

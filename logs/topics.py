@@ -21,7 +21,8 @@ from __future__ import annotations
 
 from enum import Enum
 
-VEHICLES = ("asv", "auv")
+from coralguide.vehicles import VEHICLES
+
 DIRECTIONS = ("rx", "tx")
 
 PLAN_TOPIC = "/plan"

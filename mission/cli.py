@@ -282,18 +282,6 @@ def cmd_upload(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _parse_current(text: str | None) -> tuple[float, float, float] | None:
-    if text is None:
-        return None
-    try:
-        values = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != 3:
-        raise ValueError(f"--current {text!r}: expected three numbers N,E,D in m/s, e.g. 0.2,0,0")
-    return values  # type: ignore[return-value]
-
-
 def _analysis(log_path: Path) -> dict:
     """What `coralguide analyze --json` gives for the run just flown (Table II and more)."""
     from logs.analysis import analyze
@@ -317,8 +305,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     from mission.session import SessionOptions
 
     try:
-        current = _parse_current(args.current)
-        from mission.sweep.spec import parse_variation
+        from coralguide.cli_parsers import parse_current, parse_variation
+        current = parse_current(args.current)
 
         variation = parse_variation(args.current_variation)
         if args.speedup <= 0:

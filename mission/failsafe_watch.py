@@ -12,13 +12,13 @@ from __future__ import annotations
 
 from typing import Callable, Mapping
 
+from coralguide.vehicles import VEHICLES
 from hardware.vehicle import VehicleAdapter
 from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
 from mission.events import TetherSnapshot
 from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
 
-VEHICLES = ("asv", "auv")
 # event(kind, text, level, vehicle, **data): the executor's event publisher
 Report = Callable[..., None]
 

@@ -14,11 +14,11 @@ import threading
 import time
 from typing import Callable
 
+from coralguide.vehicles import VEHICLES
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.failsafes import FailsafeOptions
 
-VEHICLES = ("asv", "auv")
 HEARTBEAT_WAIT_S = 2.5  # vehicle seconds: autopilots beat at 1 Hz
 Emit = Callable[..., None]  # emit(kind, text, level, vehicle, **data)
 

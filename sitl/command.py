@@ -16,35 +16,6 @@ from sitl.physics.waves import significant_wave_height_m
 from sitl.runner import DEFAULT_ENDPOINTS, SimulatorConfig, SimulatorRunner, open_endpoints
 
 
-def parse_current(text: str | None) -> tuple[float, float, float] | None:
-    """"N,E,D" in m/s -> a tuple; ValueError naming the option and the fix otherwise."""
-    if text is None:
-        return None
-    parts = text.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        raise ValueError(f"--current {text!r}: expected three numbers N,E,D in m/s, e.g. 0.2,0,0") from None
-    if len(values) != 3:
-        raise ValueError(f"--current {text!r}: expected three numbers N,E,D in m/s, got {len(values)}")
-    if any(abs(v) > 5.0 for v in values):
-        raise ValueError(f"--current {text!r}: more than 5 m/s is beyond any site the vehicles can work")
-    return values  # type: ignore[return-value]
-
-
-def parse_variation(text: str | None) -> tuple[float, float] | None:
-    """"STD,TIME" (m/s, s) -> the current's slow random variation; ValueError otherwise."""
-    if text is None:
-        return None
-    try:
-        std, tau = (float(p) for p in text.split(","))
-    except ValueError:
-        raise ValueError(f"--current-variation {text!r}: expected STD,TIME, e.g. 0.05,60 (m/s, seconds)") from None
-    if not (0.0 <= std <= 2.0 and tau > 0.0):
-        raise ValueError(f"--current-variation {text!r}: STD must be 0-2 m/s and TIME positive")
-    return std, tau
-
-
 def parse_dvl(text: str | None) -> tuple[str, int] | None:
     """"HOST:PORT" or "off" -> where to serve the DVL A50 JSON API (None: not at all)."""
     if text is None or text.lower() == "off":

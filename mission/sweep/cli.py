@@ -66,7 +66,8 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
 
     from mission.sweep.flight import fly_run
     from mission.sweep.progress import SweepProgress
-    from mission.sweep.spec import SweepOptions, draw_runs, parse_variation
+    from coralguide.cli_parsers import parse_variation
+    from mission.sweep.spec import SweepOptions, draw_runs
     from mission.sweep.summary import format_summary, summarise
     from mission.sweep.sweep import StopRequest, install_sigint, run_sweep
     from mission.sweep.table import RunTable, TableError, read_rows

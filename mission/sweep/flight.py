@@ -23,9 +23,9 @@ import traceback
 from pathlib import Path
 from typing import Any, Callable
 
+from coralguide.vehicles import VEHICLES
 from mission.sweep.spec import RunSpec
 
-VEHICLES = ("asv", "auv")
 AXES = ("n", "e", "d")
 StartSimulator = Callable[[str, "int | None", dict], Any]
 # Wall-clock bound of a run: preflight, arming and the approach take up to a couple of

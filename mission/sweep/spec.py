@@ -107,19 +107,6 @@ def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:
     return [draw_run(options, i) for i in range(options.runs) if i not in done]
 
 
-def parse_variation(text: str | None) -> tuple[float, float] | None:
-    """"STD,TIME" (m/s, s) -> how the current wanders (None for a steady one); ValueError naming the option."""
-    if text is None:
-        return None
-    try:
-        std, tau = (float(x) for x in text.split(","))
-    except ValueError:
-        raise ValueError(f"--current-variation {text!r}: expected STD,TIME, e.g. 0.05,60 (m/s, seconds)") from None
-    if not (0.0 <= std <= 2.0 and tau > 0.0):
-        raise ValueError(f"--current-variation {text!r}: STD must be 0-2 m/s and TIME positive")
-    return std, tau
-
-
 def _slug(scenario: str) -> str:
     stem = scenario.replace("\\", "/").rsplit("/", 1)[-1]
     stem = stem[:-5] if stem.endswith(".toml") else stem

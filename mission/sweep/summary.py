@@ -11,10 +11,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from coralguide.vehicles import VEHICLES
 from mission.sweep.flight import contacts_in_flight
 
 PERCENTILES = (50, 90, 95, 99, 100)
-VEHICLES, AXES = ("asv", "auv"), ("n", "e", "d")
+AXES = ("n", "e", "d")
 
 
 def percentiles(values: Sequence[float | None]) -> dict[str, float] | None:

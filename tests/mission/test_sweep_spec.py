@@ -6,8 +6,8 @@ import shlex
 from hypothesis import given, settings, strategies as st
 
 from coralguide.cli import build_parser
-from mission.cli import _parse_current
-from mission.sweep.spec import SweepOptions, draw_run, draw_runs, parse_variation
+from coralguide.cli_parsers import parse_current, parse_variation
+from mission.sweep.spec import SweepOptions, draw_run, draw_runs
 
 OPTIONS = SweepOptions(scenarios=("open", "tank"), runs=12, seed0=100, current_max_m_s=0.3)
 
@@ -37,7 +37,7 @@ def test_the_replay_command_is_a_demo_of_the_same_run(index, variation):
     assert words[:2] == ["coralguide", "demo"]
     args = build_parser().parse_args(words[1:])
     assert (args.scenario, args.seed, args.first, args.sim_seed, args.speedup) == (spec.scenario, spec.seed, spec.first, spec.seed, 7.5)
-    assert _parse_current(args.current) == spec.current_ned_m_s
+    assert parse_current(args.current) == spec.current_ned_m_s
     assert parse_variation(args.current_variation) == variation
     assert spec.simulator_config() == {"speedup": 7.5, "current_ned": spec.current_ned_m_s, "current_variation": variation, "seed": spec.seed}
 

@@ -8,7 +8,7 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from sitl.command import parse_current, parse_variation
+from coralguide.cli_parsers import parse_current, parse_variation
 from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 from coralguide.scenario import load_scenario
 
