@@ -27,7 +27,7 @@ from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot_params import Physics
 from sitl.ardupilot_session import start_ardupilot
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.real_sitl]
 
 
 @pytest.fixture(scope="module")

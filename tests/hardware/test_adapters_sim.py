@@ -21,7 +21,7 @@ from hardware.signing import SigningKey
 from loopback_proxy import LoopbackProxy
 from sim_fixtures import running_simulator
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
 

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from pymavlink import mavutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl"))
@@ -19,6 +20,8 @@ from coralguide.planfile import parse_plan  # noqa: E402
 from logs.recorder import RunRecorder  # noqa: E402
 from logs.rundata import load_mcap  # noqa: E402
 from logs.tlog import load_tlog  # noqa: E402
+
+pytestmark = pytest.mark.flight
 
 SIM_STATE_ID = 108
 

@@ -18,7 +18,7 @@ import pytest
 from campaign import SPEEDUP, STALL_TOLERANT as OPTIONS, count_frames, mean_abs_m, record, vehicle_times_s
 from flight_harness import fly_scenario
 
-pytestmark = pytest.mark.timeout(420)
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
 LOSSY = "loss=0.2,delay=0.1,jitter=0.05"
 
 

@@ -20,7 +20,7 @@ from hardware.frames import GeoPoint
 from hardware.link import LinkOptions, MavlinkLink
 from mission.events import MissionState
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 SPEEDUP = 10.0
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 

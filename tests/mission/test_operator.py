@@ -8,7 +8,7 @@ from coralguide.planfile import parse_plan
 from coralguide.verify import check_plan
 from flight_harness import fly_scenario, wait_for_state
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 SPEEDUP = 10.0
 
 

@@ -9,7 +9,7 @@ from mission.upload import UploadError, _mavsdk_url, upload
 from mission_samples import planned
 from sim_fixtures import running_simulator
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 
 
 def test_both_missions_land_on_their_vehicles():

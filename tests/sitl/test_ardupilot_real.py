@@ -19,7 +19,7 @@ from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot_params import Physics
 from sitl.ardupilot_session import start_ardupilot
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight, pytest.mark.real_sitl]
 
 MAV_TYPE_SURFACE_BOAT = 11
 MAV_TYPE_SUBMARINE = 12

@@ -11,7 +11,7 @@ from hypothesis import given, strategies as st
 from sitl.faults import KINDS, Fault, parse_fault
 from sim_fixtures import running_simulator
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 
 PLAIN = [k for k, info in KINDS.items() if info.arg is None]
 

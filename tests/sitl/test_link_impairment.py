@@ -10,7 +10,7 @@ from sitl.mavlink.endpoint import Peer, SigningConfig
 from sitl.mavlink.impairment import ImpairedEndpoint, LinkImpairment, parse_impairment, parse_links, split_frames
 from stepped_sim import SteppedSim
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 PEER = Peer("udp", ("127.0.0.1", 1))
 
 

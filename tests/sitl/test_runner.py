@@ -14,7 +14,7 @@ from coralguide.scenario import load_scenario
 
 from sim_fixtures import running_simulator
 
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.timeout(90), pytest.mark.flight]
 
 GCS_SYSID = 255
 

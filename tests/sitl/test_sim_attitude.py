@@ -12,7 +12,7 @@ from pymavlink import mavutil
 from sitl.physics.body import ned_to_frd
 from stepped_sim import SYSIDS, SteppedSim
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 
 SUB_MANUAL, SUB_STABILIZE = 19, 0
 G = 9.80665

@@ -7,7 +7,7 @@ from pymavlink import mavutil
 
 from stepped_sim import SteppedSim
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 
 ACCEPTED, FAILED = mavutil.mavlink.MAV_RESULT_ACCEPTED, mavutil.mavlink.MAV_RESULT_FAILED
 SUB_GUIDED, ROVER_GUIDED, ROVER_LOITER = 4, 15, 5

@@ -14,7 +14,7 @@ from sitl.mavlink.estimator import DvlDeadReckoning, EstimationErrorConfig
 from sitl.mavlink.frames import Geodetic, SimFrame
 from stepped_sim import SYSIDS, SteppedSim
 
-pytestmark = pytest.mark.timeout(180)
+pytestmark = [pytest.mark.timeout(180), pytest.mark.flight]
 
 SUB_GUIDED, ROVER_GUIDED = 4, 15
 POSITION_ONLY = 0b0000_1101_1111_1000

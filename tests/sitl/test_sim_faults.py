@@ -11,7 +11,7 @@ from pymavlink import mavutil
 from sitl.faults import parse_fault
 from stepped_sim import SYSIDS, SteppedSim
 
-pytestmark = pytest.mark.timeout(180)
+pytestmark = [pytest.mark.timeout(180), pytest.mark.flight]
 
 SUB_GUIDED, SUB_SURFACE, SUB_MANUAL = 4, 9, 19
 ROVER_GUIDED, ROVER_HOLD, ROVER_MANUAL = 15, 4, 0

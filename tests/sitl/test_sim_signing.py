@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from stepped_sim import SYSIDS, SteppedSim
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 
 KEY = hashlib.sha256(b"coralguide signing test").digest()
 OTHER_KEY = hashlib.sha256(b"not the key").digest()
