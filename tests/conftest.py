@@ -44,27 +44,21 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # ty
         terminalreporter.write_line(f"{row}: {text}")
 
 
-ONE_AT_A_TIME = "one_at_a_time"  # the xdist group of the tests that each keep several cores busy
+FLIGHTS = "flights"  # the xdist group of every test marked flight
 
 
 def pytest_collection_modifyitems(config, items) -> None:  # type: ignore[no-untyped-def]
-    """Run in parallel (pytest-xdist, ``-n``, ``--dist loadgroup``): the tests that each keep
-    several cores busy (a real ArduPilot SITL pair and its bridge, a sweep's process pool) share
-    the xdist group ``ONE_AT_A_TIME``, so that one worker runs them one after the other while the
-    others fly the built-in simulator; and the longest work is handed out first (that group, then
-    the modules by the time bound they declare, ``pytest.mark.timeout``, longest first, each in
-    its own order), so that no long test is left for the end. In one process the order is
-    pytest's own."""
+    """Run in parallel (pytest-xdist, ``-n 2 --dist loadgroup``), every flight (``flight``: the
+    built-in simulator or ArduPilot SITL) is in one xdist group, so that one worker flies them one
+    after the other while the other runs the tests that fly nothing. Two flights side by side on
+    the 2-core machine, under other load, missed their timing (test_e2e's arrival skew 1.1-1.5 s
+    against its 1 s, twice in two tries; the differential tests' stream rates against real SITL),
+    and each passed alone; a flight beside a test that flies nothing keeps its timing. The
+    flights are handed out first, being the longer part. In one process the order is pytest's
+    own."""
     for item in items:
-        if item.get_closest_marker("real_sitl") is not None:
-            item.add_marker(pytest.mark.xdist_group(ONE_AT_A_TIME))
-    if not getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        if item.get_closest_marker("flight") is not None:
+            item.add_marker(pytest.mark.xdist_group(FLIGHTS))
+    if not hasattr(config, "workerinput"):
         return
-
-    def weight(item) -> tuple[int, float]:  # type: ignore[no-untyped-def]
-        bound = item.get_closest_marker("timeout")
-        declared_s = float(bound.args[0]) if bound is not None and bound.args else 0.0
-        group = item.get_closest_marker("xdist_group")
-        return (0 if group is not None and group.args == (ONE_AT_A_TIME,) else 1, -declared_s)
-
-    items.sort(key=weight)  # stable: each module keeps its order
+    items.sort(key=lambda item: item.get_closest_marker("flight") is None)  # stable: each module keeps its order

@@ -21,7 +21,7 @@ from mission.sweep.summary import summarise
 from mission.sweep.table import read_rows
 from sweep_helpers import POND, start_test_simulator
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.xdist_group("one_at_a_time")]  # a pool of 2 (tests/conftest.py)
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
 SPEEDUP, CURRENT_MAX = "10", "0.1"
 DRAWN = ("run", "seed", "scenario", "first", "current_n_m_s", "current_e_m_s", "current_d_m_s", "replay")
 
