@@ -126,7 +126,8 @@ def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
     from sitl.ardupilot_launcher import SitlLaunchError
     from sitl.cli_options import given_simulator_options, simulator_kwargs
-    from sitl.command import parse_current, parse_dvl, parse_ugps, parse_ugps_antenna, parse_variation, run_ardupilot, run_sitl
+    from coralguide.cli_parsers import parse_current, parse_variation
+    from sitl.command import parse_dvl, parse_ugps, parse_ugps_antenna, run_ardupilot, run_sitl
 
     scenario = load_scenario(args.scenario, asv_vehicle=args.asv_vehicle)
     try:
@@ -216,9 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fast-boot", action="store_true", help="vehicles ready within about a second instead of the firmware's start-up (tens of seconds)")
     p.add_argument("--estimation-error", metavar="PRESET", default="off", help="how the autopilots' position estimates err: off (default), realistic, poor, rtk (the boat on RTK GPS)")
     p.add_argument("--sea-state", type=float, default=0.0, metavar="CODE", help="WMO sea state 0 (flat; default) .. 6 of the waves the boat rides")
-    p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see the README)")
+    p.add_argument("--fault", action="append", metavar="SPEC", help="[VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120, gps-loss@90+30 (repeatable; see docs/simulator.md)")
     p.add_argument("--link", action="append", metavar="[VEHICLE:]SPEC",
-                   help="impaired link, e.g. loss=0.2,delay=0.1,jitter=0.05,rate=57600 (both vehicles, or auv:/asv:; see the README)")
+                   help="impaired link, e.g. loss=0.2,delay=0.1,jitter=0.05,rate=57600 (both vehicles, or auv:/asv:; see docs/simulator.md)")
     p.add_argument("--radio", metavar="CONN", help="serve both vehicles on this one endpoint (tcpin:/udpin:/udpout:HOST:PORT), merged as "
                    "the boat's router would; --link then impairs the radio as a whole (docs/radio.md)")
     p.add_argument("--ardupilot", metavar="DIR", help="run real ardusub/ardurover SITL binaries from DIR instead of the built-in vehicles")

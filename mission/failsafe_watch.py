@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Callable, Mapping
 
 from hardware.radio import radio_of
+from coralguide.vehicles import VEHICLES
 from hardware.vehicle import VehicleAdapter
 from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
@@ -22,7 +23,6 @@ from mission.events import TetherSnapshot
 from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
 from mission.radio import RadioLossJudge
 
-VEHICLES = ("asv", "auv")
 # event(kind, text, level, vehicle, **data): the executor's event publisher
 Report = Callable[..., None]
 

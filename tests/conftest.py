@@ -4,6 +4,8 @@ are shared with the hardware and mission tests, which fly the same built-in simu
 import sys
 from pathlib import Path
 
+import pytest
+
 # Appended, never prepended: tests/coralguide, tests/sitl ... have no __init__.py and
 # would otherwise shadow the packages they test as namespace packages.
 for folder in (Path(__file__).parent / "sitl", Path(__file__).parent):
@@ -14,3 +16,49 @@ for folder in (Path(__file__).parent / "sitl", Path(__file__).parent):
 def pytest_addoption(parser) -> None:  # type: ignore[no-untyped-def]
     parser.addoption("--diff-report", action="store_true", default=False,
                      help="print the differential table (tests/sitl/differential): every step, both answers, the verdict")
+
+
+# The fault campaign's figures (tests/mission/campaign.py) are kept in the process that ran
+# the test. Run in parallel (pytest-xdist), each worker hands its figures to the controller,
+# which prints the "fault campaign" section that tests/mission/conftest.py prints otherwise.
+_WORKER_FIGURES: list[tuple[str, str]] = []
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:  # type: ignore[no-untyped-def]  # noqa: ARG001
+    workeroutput = getattr(session.config, "workeroutput", None)
+    campaign = sys.modules.get("campaign")
+    if workeroutput is not None and campaign is not None:
+        workeroutput["campaign_figures"] = [list(f) for f in campaign.FIGURES]
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error) -> None:  # type: ignore[no-untyped-def]  # noqa: ARG001 - xdist's hook
+    _WORKER_FIGURES.extend((row, text) for row, text in getattr(node, "workeroutput", {}).get("campaign_figures", []))
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # type: ignore[no-untyped-def]  # noqa: ARG001
+    if not _WORKER_FIGURES:
+        return
+    terminalreporter.section("fault campaign")
+    for row, text in _WORKER_FIGURES:
+        terminalreporter.write_line(f"{row}: {text}")
+
+
+FLIGHTS = "flights"  # the xdist group of every test marked flight
+
+
+def pytest_collection_modifyitems(config, items) -> None:  # type: ignore[no-untyped-def]
+    """Run in parallel (pytest-xdist, ``-n 2 --dist loadgroup``), every flight (``flight``: the
+    built-in simulator or ArduPilot SITL) is in one xdist group, so that one worker flies them one
+    after the other while the other runs the tests that fly nothing. Two flights side by side on
+    the 2-core machine, under other load, missed their timing (test_e2e's arrival skew 1.1-1.5 s
+    against its 1 s, twice in two tries; the differential tests' stream rates against real SITL),
+    and each passed alone; a flight beside a test that flies nothing keeps its timing. The
+    flights are handed out first, being the longer part. In one process the order is pytest's
+    own."""
+    for item in items:
+        if item.get_closest_marker("flight") is not None:
+            item.add_marker(pytest.mark.xdist_group(FLIGHTS))
+    if not hasattr(config, "workerinput"):
+        return
+    items.sort(key=lambda item: item.get_closest_marker("flight") is None)  # stable: each module keeps its order

@@ -8,13 +8,13 @@ import time
 import pytest
 from pymavlink import mavutil
 
-from sitl.command import parse_current, parse_variation
+from coralguide.cli_parsers import parse_current, parse_variation
 from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 from coralguide.scenario import load_scenario
 
 from sim_fixtures import running_simulator
 
-pytestmark = pytest.mark.timeout(90)
+pytestmark = [pytest.mark.timeout(90), pytest.mark.flight]
 
 GCS_SYSID = 255
 
