@@ -24,7 +24,7 @@ from coralguide.scenario import load_scenario
 from logs.analysis import analyze
 from logs.rundata import load_mcap
 
-pytestmark = [pytest.mark.timeout(240)]
+pytestmark = [pytest.mark.timeout(240), pytest.mark.flight]
 SCENARIO, FIRST, CURRENT = "bop_turbine", "auv", "0.1,0.05,0"
 
 

@@ -21,7 +21,7 @@ from campaign import STALL_TOLERANT, mean_abs_m, record, vehicle_times_s
 from flight_harness import DEFAULT_OPTIONS, fly_scenario, wait_for_state
 from test_e2e import CURRENT_M_S, MAX_GOAL_MM, MAX_MEAN_MM, MAX_SKEW_S
 
-pytestmark = pytest.mark.timeout(420)
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
 SPEEDUP = 10.0
 
 

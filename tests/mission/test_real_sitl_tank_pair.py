@@ -24,7 +24,7 @@ from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot_params import Physics
 from sitl.ardupilot_session import start_ardupilot
 
-pytestmark = pytest.mark.timeout(400)
+pytestmark = [pytest.mark.timeout(400), pytest.mark.flight, pytest.mark.real_sitl]
 MAX_MEAN_MM = 200.0  # as tests/mission/test_e2e.py
 
 

@@ -19,7 +19,7 @@ from mission.flight import unattended_confirm
 from mission.preflight import PreflightOptions
 from mission.release import boat_after_release, rov_after_release
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = [pytest.mark.timeout(240), pytest.mark.flight]
 
 
 def _options(registration: str):

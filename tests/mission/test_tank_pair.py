@@ -14,7 +14,7 @@ import pytest
 
 from flight_harness import fly_scenario, planned
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 MAX_MEAN_MM = 200.0  # as tests/mission/test_e2e.py
 
 
