@@ -87,6 +87,10 @@ class FailsafeMonitor:
         if "leak" in text.lower() and "clear" not in text.lower():
             self._leaks.add(vehicle)
 
+    def is_active(self, kind: str, vehicle: str | None = None) -> bool:
+        """This failsafe fired on this vehicle and has not cleared (the radio's loss judge asks)."""
+        return (kind, vehicle) in self._active
+
     @property
     def active(self) -> frozenset[tuple[str, str | None]]:
         return frozenset(self._active)
