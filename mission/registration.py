@@ -135,37 +135,49 @@ class TrackAgreement:
     travelled_m: float
     belief_ned: np.ndarray
     track_ned: np.ndarray
+    jumps: int = 0  # position steps its velocity did not account for (EKF resets)
+    rebooted: bool = False  # its clock ran backwards since registration
 
     @property
     def ok(self) -> bool:
-        return self.gap_m <= self.tolerance_m
+        return self.gap_m <= self.tolerance_m and not self.rebooted
 
     def text(self, when: str) -> str:
         verdict = "agree" if self.ok else "DISAGREE"
         return (f"{when}: the ROV's belief N {self.belief_ned[0]:.2f} E {self.belief_ned[1]:.2f} m and its own track since "
                 f"registration N {self.track_ned[0]:.2f} E {self.track_ned[1]:.2f} m {verdict} ({self.gap_m:.2f} m, tolerance "
-                f"{self.tolerance_m:.2f} m after {self.travelled_m:.1f} m travelled)")
+                f"{self.tolerance_m:.2f} m after {self.travelled_m:.1f} m travelled, {self.jumps} jumps)"
+                + ("; it rebooted since: its dead-reckoned frame is gone, register it again" if self.rebooted else ""))
 
 
 class TrackWatch:
-    """The ROV's track since registration: its reported velocity integrated, message by message.
+    """The ROV's own track since registration, message by message (the adapter's telemetry, on
+    the link's thread).
 
-    Fed by the adapter's telemetry (``on_update``, on the link's thread). A velocity gap of more
-    than ``max_gap_s`` between messages is bridged with the positions' own difference (the
-    link was quiet; nothing to integrate), and counted.
+    Each step of the autopilot's local position is compared with what its reported velocity
+    says it moved. The track follows the positions, except across a **jump**: a step more than
+    ``jump_m`` from its velocity's (an EKF reset, a position source snapping it) is replaced by
+    the velocity's, and counted. A steady correction of a real EKF (a fix nudging the position a
+    few centimetres a step) is not a jump; a reset of tens of centimetres is. Gaps of more than
+    ``max_gap_s`` follow the positions (nothing to judge them by), and a vehicle clock running
+    backwards is a reboot: its dead-reckoned frame is gone. So the belief and the track part
+    only by jumps, a reboot or a map replaced behind the registration's back.
     """
 
     def __init__(self, adapter: VehicleAdapter, registration: Registration, options: RegistrationOptions,
-                 *, max_gap_s: float = 1.0) -> None:
+                 *, max_gap_s: float = 1.0, jump_m: float = 0.3) -> None:
         self.adapter = adapter
         self.registration = registration
         self.options = options
         self.max_gap_s = max_gap_s
+        self.jump_m = jump_m
         self._lock = threading.Lock()
         self._last: tuple[float, np.ndarray, np.ndarray] | None = None  # time, local position, velocity
         self._track = np.zeros(2)
         self._travelled = 0.0
         self.bridged = 0
+        self.jumps = 0
+        self.rebooted = False
         self._active = True
         state = adapter.state()
         if state.local_time_s is not None and state.local_position_ned is not None and state.local_velocity_ned is not None:
@@ -187,10 +199,18 @@ class TrackWatch:
             if self._last is not None:
                 t0, p0, v0 = self._last
                 dt = t - t0
+                if dt < -1.0:
+                    self.rebooted = True
                 if dt <= 0:
                     return
-                step = 0.5 * (v0 + v) * dt if dt <= self.max_gap_s else p - p0
-                self.bridged += int(dt > self.max_gap_s)
+                step = p - p0
+                if dt > self.max_gap_s:
+                    self.bridged += 1
+                else:
+                    by_velocity = 0.5 * (v0 + v) * dt
+                    if float(np.linalg.norm(step - by_velocity)) > self.jump_m:
+                        self.jumps += 1
+                        step = by_velocity
                 self._track += step
                 self._travelled += float(np.linalg.norm(step))
             self._last = (t, p, v)
@@ -208,10 +228,10 @@ class TrackWatch:
             return None
         with self._lock:
             track = np.asarray(self.registration.plan_ned[:2], float) + self._track
-            travelled = self._travelled
+            travelled, jumps, rebooted = self._travelled, self.jumps, self.rebooted
         belief = np.asarray(state.position_plan_ned[:2], float)
         tolerance = self.options.track_tolerance_m + self.options.track_tolerance_per_m * travelled
-        return TrackAgreement(float(np.linalg.norm(belief - track)), tolerance, travelled, belief, track)
+        return TrackAgreement(float(np.linalg.norm(belief - track)), tolerance, travelled, belief, track, jumps, rebooted)
 
 
 

@@ -84,3 +84,59 @@ def test_a_contact_after_arming_makes_the_outcome_a_failure(tmp_path):
     assert contacts and all(e.level == "error" for e in contacts), flight.texts("statustext")
     assert flight.result.state is not MissionState.DONE and not flight.result.completed
     assert flight.result.contacts == len(contacts) and "contact" in flight.result.reason and "after arming" in flight.result.reason
+
+
+class _Telemetry:
+    def __init__(self) -> None:
+        self.listeners = []
+
+    def on_update(self, listener) -> None:
+        self.listeners.append(listener)
+
+
+class _Rov:
+    """Stands in for the ROV's adapter: LOCAL_POSITION_NED by hand, mapped by the registration's map."""
+
+    def __init__(self, frame_map) -> None:
+        from hardware.telemetry import VehicleState
+
+        self.telemetry = _Telemetry()
+        self.frame_map = frame_map
+        self._state = VehicleState(local_position_ned=np.zeros(3), local_velocity_ned=np.zeros(3), local_time_s=0.0)
+
+    def state(self):
+        return self._state
+
+    def report(self, t: float, north: float, v_north: float) -> None:
+        from dataclasses import replace as copy
+
+        local = np.array([north, 0.0, 5.0])
+        self._state = copy(self._state, local_time_s=t, local_position_ned=local, local_velocity_ned=np.array([v_north, 0.0, 0.0]),
+                           position_plan_ned=self.frame_map.to_plan(local))
+        for listener in self.telemetry.listeners:
+            listener("LOCAL_POSITION_NED")
+
+
+def _watched():
+    from hardware.frames import FrameMap
+    from mission.registration import Registration, RegistrationOptions, TrackWatch
+
+    frame_map = FrameMap((10.0, 20.0, 0.0), "registration")
+    rov = _Rov(frame_map)
+    registration = Registration("start", frame_map, 0.25, np.array([0.0, 0.0, 5.0]), np.array([10.0, 20.0, 5.0]), 0.0, 0.1, "test")
+    return rov, TrackWatch(rov, registration, RegistrationOptions())
+
+
+def test_the_track_check_passes_a_steady_drift_and_catches_a_reset_and_a_reboot():
+    rov, watch = _watched()
+    for k in range(1, 51):  # 0.2 m/s for 5 s, the position nudged 1 cm a step beyond it (a fix being fused)
+        rov.report(0.1 * k, 0.03 * k, 0.2)
+    steady = watch.agreement()
+    assert steady.ok and steady.jumps == 0 and steady.gap_m < 1e-9, steady
+    rov.report(5.1, 1.5 + 0.02 + 1.0, 0.2)  # the EKF reset: its position jumped 1 m in one step
+    reset = watch.agreement()
+    assert not reset.ok and reset.jumps == 1 and reset.gap_m == pytest.approx(1.0, abs=0.01), reset
+    assert "DISAGREE" in reset.text("right before arming")
+    rov.report(0.5, 2.55, 0.2)  # its clock ran backwards: it rebooted
+    rebooted = watch.agreement()
+    assert rebooted.rebooted and not rebooted.ok and "rebooted" in rebooted.text("right before the plan starts")
