@@ -40,10 +40,10 @@ def _cli(*args: str) -> subprocess.Popen:
 
 
 def _vehicles(scenario: str, current: str, speedup: float) -> tuple[subprocess.Popen, dict[str, str]]:
-    sim = _cli("sitl", scenario, "--speedup", f"{speedup:g}", "--current", current, "--dvl", "off",
+    sim = _cli("sitl", scenario, "--speedup", f"{speedup:g}", f"--current={current}", "--dvl", "off",  # = : it may start with a minus
                "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--duration", "1200")
     urls: dict[str, str] = {}
-    deadline = time.monotonic() + 30
+    deadline = time.monotonic() + 90
     while len(urls) < 2 and time.monotonic() < deadline:
         line = sim.stdout.readline()
         if not line:
@@ -56,6 +56,10 @@ def _vehicles(scenario: str, current: str, speedup: float) -> tuple[subprocess.P
 
 def fly(plan: Path, scenario: str, current: str, speedup: float, log: Path, *extra: str) -> dict:
     sim, urls = _vehicles(scenario, current, speedup)
+    if len(urls) < 2:
+        sim.kill()
+        sim.communicate(timeout=30)
+        return {"code": None, "ended": "the simulator did not print both endpoints"}
     try:
         time.sleep(3.0)
         run = _cli("run", str(plan), "--asv", urls["asv"], "--auv", urls["auv"], "--yes", "--log", str(log), "--hold-s", "25", *extra)
@@ -76,9 +80,9 @@ def fly(plan: Path, scenario: str, current: str, speedup: float, log: Path, *ext
 
 
 def _line(row: dict) -> str:
-    text = f"exit {row['code']}: {row['ended'][:150]}"
+    text = f"exit {row['code']}: {row['ended'][:240]}"
     dev = row.get("deviation") or {}
-    if all(dev.get(v) for v in ("asv", "auv")):
+    if row["code"] == 0 and all(dev.get(v) for v in ("asv", "auv")):
         parts = [f"{v} {'/'.join(f'{x:.0f}' for x in dev[v]['mean_abs_mm'])} mm" for v in ("asv", "auv")]
         held = row.get("holding") or {}
         at20 = [f"{v} {(held.get(v) or {}).get('at_mm', {}).get('20')}" for v in ("asv", "auv")]
@@ -110,9 +114,9 @@ def main() -> None:
             stopped += 1
             fixed = fly(plan, scenario, current, args.speedup, work / f"{i}-origin.mcap", "--auv-registration", "origin")
             print("  --auv-registration origin:", _line(fixed))
-            flown += int("deviation" in fixed)
+            flown += int(fixed["code"] == 0)
         sys.stdout.flush()
-    print(f"{stopped} of {args.draws} stopped in preflight with the defaults; {flown} flown again with the fix named; logs in {work}")
+    print(f"{stopped} of {args.draws} stopped in preflight with the defaults; {flown} of them completed when flown with the fix named; logs in {work}")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -253,12 +254,30 @@ def _start_simulator_child(scenario: str, seed: int | None, config: dict, *, ugp
     return SimulatorChild(SimulatorSpec(scenario, seed, config, ugps=ugps))
 
 
+# Options whose value is a comma-separated list of numbers that may start with a minus
+# (``--current -0.1,0.05,0``): argparse would take such a value for an option of its own.
+_SIGNED_LISTS = ("--current", "--ugps-antenna")
+_SIGNED_LIST = re.compile(r"^-\d*\.?\d+(,-?\d*\.?\d+)*$")
+
+
+def joined_signed_values(argv: Sequence[str]) -> list[str]:
+    """``--current -0.1,0,0`` as ``--current=-0.1,0,0``, so that a current toward the south or west
+    needs no ``=``; everything else as given."""
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1] in _SIGNED_LISTS and _SIGNED_LIST.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``coralguide`` console script."""
     from coralguide.errors import SourcedError
     from coralguide.export import PlanError
 
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(joined_signed_values(sys.argv[1:] if argv is None else list(argv)))
     handled: tuple[type[BaseException], ...] = (SourcedError, PlanError, OSError)
     if args.command in ("run", "demo", "upload", "tui"):  # only the flight commands load hardware/
         from hardware.signing import SigningKeyError

@@ -197,3 +197,12 @@ def test_plan_loads_neither_the_simulator_nor_mavlink(tmp_path: Path) -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "0 []"
+
+
+def test_a_current_toward_the_south_or_west_needs_no_equals_sign() -> None:
+    from coralguide.cli import joined_signed_values
+
+    assert joined_signed_values(["sitl", "bop", "--current", "-0.1,0.05,0", "--speedup", "4"]) == \
+        ["sitl", "bop", "--current=-0.1,0.05,0", "--speedup", "4"]
+    assert joined_signed_values(["sitl", "--current", "0.1,-0.2,0"]) == ["sitl", "--current", "0.1,-0.2,0"]
+    assert joined_signed_values(["run", "--asv", "-x"]) == ["run", "--asv", "-x"]  # only the signed-list options
