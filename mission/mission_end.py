@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hardware.ardurover import ArduRoverAdapter
+
 from mission.events import MissionState
 from mission.executor_options import MissionResult
 from mission.failsafes import Action
@@ -42,7 +44,10 @@ class MissionEnd:
             self._disarm_all()
             return self._finish(MissionState.DONE, what + ", both disarmed")
         if self.options.on_done == "hold" and self._hold_at_goals(what) == "abort":
-            return self._abort()
+            self.control.hold_both("abort, after the mission")
+            if self._ask("disarm", "The plan is flown and both hold. Disarm both and end the mission?"):
+                self._disarm_all()
+                return self._finish(MissionState.DONE, what + "; both disarmed")
         return self._release(what)
 
     def _hold_at_goals(self, what: str) -> str:
@@ -92,7 +97,9 @@ class MissionEnd:
         """Both into their hold modes, what each vehicle's own failsafes will do said, and CoralGuide leaves."""
         self.control.hold_both("released after the mission", level="info")
         params = read_release_params(self.adapters, self.preflight_parameters, self.control.reachable)
-        boat_mode = getattr(self.adapters["asv"], "hold_mode", "HOLD")
-        statement = release_statement(params, boat_mode, self.adapters["auv"].state().mode_name or "its hold mode")
+        surface = self.adapters["asv"]
+        surface_rov_mode = None if isinstance(surface, ArduRoverAdapter) else (surface.state().mode_name or "its hold mode")
+        statement = release_statement(params, getattr(surface, "hold_mode", "HOLD"), self.adapters["auv"].state().mode_name or "its hold mode",
+                                      surface_rov_mode=surface_rov_mode)
         self._event("release", statement, "warning")
         return self._finish(MissionState.DONE, what + "; both released", release=statement)
