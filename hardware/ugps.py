@@ -194,15 +194,9 @@ class UgpsClient:
 
     def locator_global(self) -> LocatorGlobal:
         """``GET /api/v1/position/global``."""
-        path = "/api/v1/position/global"
-        body, url = self._request("GET", path), self._url(path)
-        lat, lon = _lat_lon(body, url)
-        return LocatorGlobal(
-            lat_deg=lat, lon_deg=lon, fix_quality=int(_number(body, "fix_quality", url)),
-            hdop=_optional(_number(body, "hdop", url)), numsats=_optional_int(_number(body, "numsats", url)),
-            orientation_deg=_optional(_number(body, "orientation", url)), cog_deg=_optional(_number(body, "cog", url)),
-            sog_m_s=_kmh_to_m_s(_number(body, "sog", url)),
-        )  # fmt: skip
+        f = self._satellite("/api/v1/position/global")
+        return LocatorGlobal(lat_deg=f["lat"], lon_deg=f["lon"], fix_quality=f["fix_quality"], hdop=f["hdop"], numsats=f["numsats"],
+                             orientation_deg=f["orientation"], cog_deg=f["cog"], sog_m_s=f["sog"])
 
     def locator_acoustic(self, *, filtered: bool = True) -> LocatorRelative:
         """``GET /api/v1/position/acoustic/filtered`` (the device's Kalman filter) or ``/raw``."""
@@ -216,15 +210,18 @@ class UgpsClient:
 
     def master(self) -> MasterPosition:
         """``GET /api/v1/position/master``: the topside's GPS position and heading."""
-        path = "/api/v1/position/master"
+        f = self._satellite("/api/v1/position/master")
+        return MasterPosition(lat_deg=f["lat"], lon_deg=f["lon"], heading_deg=f["orientation"], cog_deg=f["cog"], sog_m_s=f["sog"],
+                              fix_quality=f["fix_quality"], hdop=f["hdop"], numsats=f["numsats"])
+
+    def _satellite(self, path: str) -> dict:
+        """The fields the locator's and the master's answers share (the API's satellite position):
+        degrees, m/s (the API's km/h converted), None for its -1 "no data"."""
         body, url = self._request("GET", path), self._url(path)
         lat, lon = _lat_lon(body, url)
-        return MasterPosition(
-            lat_deg=lat, lon_deg=lon, heading_deg=_optional(_number(body, "orientation", url)),
-            cog_deg=_optional(_number(body, "cog", url)), sog_m_s=_kmh_to_m_s(_number(body, "sog", url)),
-            fix_quality=int(_number(body, "fix_quality", url)), hdop=_optional(_number(body, "hdop", url)),
-            numsats=_optional_int(_number(body, "numsats", url)),
-        )  # fmt: skip
+        return {"lat": lat, "lon": lon, "fix_quality": int(_number(body, "fix_quality", url)), "hdop": _optional(_number(body, "hdop", url)),
+                "numsats": _optional_int(_number(body, "numsats", url)), "orientation": _optional(_number(body, "orientation", url)),
+                "cog": _optional(_number(body, "cog", url)), "sog": _kmh_to_m_s(_number(body, "sog", url))}
 
     # ------------------------------------------------------------------ inputs
 

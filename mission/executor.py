@@ -356,7 +356,7 @@ class MissionExecutor(MissionEnd):
         fixes, history = self._ugps
         self.ugps_corrector = MapCorrector(self.adapters["auv"], fixes, history, self.options.preflight.ugps, self._event,
                                            sigma_m=sigma_m if sigma_m is not None else 2.0,
-                                           on_correction=lambda step: self.registration.track and self.registration.track.shift(step),
+                                           on_correction=self.registration.shift,
                                            on_fix=self.estimates.ugps_fix, antenna_ne=self._boat_ne)
 
     def _boat_ne(self) -> np.ndarray | None:

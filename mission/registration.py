@@ -261,6 +261,11 @@ class RegistrationKeeper:
             self.track.close()
         self.track = track or TrackWatch(self.adapter, registration, self.options)
 
+    def shift(self, step_ne: np.ndarray) -> None:
+        """The map was corrected on purpose (``mission.ugps``): so is the track it is checked against."""
+        if self.track is not None:
+            self.track.shift(step_ne)
+
     def problem(self, when: str) -> str | None:
         """Why the registration no longer holds ``when`` (the belief against the ROV's own track), or None."""
         if self.track is None:
