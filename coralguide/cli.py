@@ -99,7 +99,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.fly:  # flown, not just planned: mission/sweep, with the built-in simulator handed in
         from mission.sweep.cli import cmd_fly
 
-        return cmd_fly(args, _start_simulator_child)
+        return cmd_fly(args, _start_simulator)
     from coralguide.evaluate import evaluate, format_table
 
     table = evaluate(runs=args.runs, scenarios=args.scenarios, seed0=args.seed0, stopwatch=time.perf_counter,
@@ -232,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     from mission.cli import add_demo_parser, add_parsers
 
     add_parsers(sub)
-    add_demo_parser(sub, _start_simulator_child)
+    add_demo_parser(sub, _start_simulator)
     p = sub.add_parser("analyze", help="deviation from the plan, tether, arrival skew and Table I of a run log (.mcap) or telemetry log (.tlog)")
     p.add_argument("log", help="run log (.mcap from `coralguide run`/`demo`) or MAVLink telemetry log (.tlog, with --plan)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -246,12 +246,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _start_simulator_child(scenario: str, seed: int | None, config: dict, *, ugps: bool = False):
-    """The built-in simulator in a child process (``coralguide demo``); mission never imports sitl.
-    ``ugps``: also serve the Underwater GPS API (its address in ``endpoints.ugps``)."""
+def _start_simulator(scenario: str, seed: int | None, config: dict, *, ugps: bool = False, timebase=None):
+    """The built-in simulator (``coralguide demo``, ``evaluate --fly``); mission never imports sitl.
+    On the wall clock a child process on loopback sockets; on a virtual timebase
+    (``hardware.virtual_time``) a thread of the flight itself, each vehicle on an in-memory pipe
+    (its ``transport_factory`` opens them). ``ugps``: also serve the Underwater GPS API (its
+    address in ``endpoints.ugps``; sockets, so the wall clock only)."""
     from sitl.child import SimulatorChild, SimulatorSpec
 
-    return SimulatorChild(SimulatorSpec(scenario, seed, config, ugps=ugps))
+    spec = SimulatorSpec(scenario, seed, config, ugps=ugps)
+    if timebase is None or not timebase.virtual:
+        return SimulatorChild(spec)
+    from dataclasses import replace
+
+    from hardware.memory_transport import MemoryPipes
+    from sitl.in_process import InProcessSimulator
+
+    pipes = MemoryPipes(("asv", "auv", "radio"), timebase)
+    return InProcessSimulator(replace(spec, dvl=False), pipes.pipes, clock=timebase.monotonic, sleep=timebase.sleep,
+                              thread=timebase.Thread, transport_factory=pipes.transport_factory)
 
 
 # Options whose value is a comma-separated list of numbers that may start with a minus

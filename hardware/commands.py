@@ -25,6 +25,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from hardware.link import AUTOPILOT_COMPONENT_ID, MavlinkLink
+from hardware.timebase import WALL, Timebase
 
 RESULT_NAMES = {value: entry.name.removeprefix("MAV_RESULT_") for value, entry in mavlink2.enums["MAV_RESULT"].items()}
 MAX_ATTEMPTS = 8
@@ -67,14 +68,15 @@ class CommandOutcome:
 class PendingCommand:
     """One command in flight."""
 
-    def __init__(self, command: int, params: tuple[float, ...], timeout_s: float, retries: int, deadline_s: float) -> None:
+    def __init__(self, command: int, params: tuple[float, ...], timeout_s: float, retries: int, deadline_s: float,
+                 *, timebase: Timebase = WALL) -> None:
         self.command = command
         self.params = params
         self.timeout_s = timeout_s
         self.retries = retries
         self.attempts = 1
         self.deadline_s = deadline_s
-        self._done = threading.Event()
+        self._done = timebase.Event()
         self._outcome: CommandOutcome | None = None
         self._callbacks: list[Callable[[CommandOutcome], None]] = []
         self._lock = threading.Lock()
@@ -136,7 +138,7 @@ class CommandClient:
         received, lost = self._link.stats.loss_of(self._link.system_id)
         if lost and received + lost >= 50:  # enough packets to judge the loss by
             tries = max(tries, attempts_for_loss(lost / (received + lost)) - 1)
-        pending = PendingCommand(command, padded, timeout, tries, self._wall() + timeout)
+        pending = PendingCommand(command, padded, timeout, tries, self._wall() + timeout, timebase=self._link.timebase)
         with self._lock:
             self._pending.setdefault(command, deque()).append(pending)
         self._transmit(pending, confirmation=0)

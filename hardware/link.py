@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
@@ -35,6 +34,7 @@ from hardware.link_stats import LinkStats, LinkStatsSnapshot
 from hardware.mavlink_parser import new_parser
 from hardware.signing import SigningKey, signing_timestamp
 from hardware.subscription import MessageCallback, Subscription
+from hardware.timebase import WALL, ThreadLike, Timebase
 from hardware.transport import ConnectionSpec, LinkClosed, Transport, open_transport, parse_connection
 
 log = logging.getLogger(__name__)
@@ -96,11 +96,12 @@ class MavlinkLink:
     """A ground station's link to one vehicle over one connection string."""
 
     def __init__(self, connection: str | ConnectionSpec, *, name: str = "vehicle", options: LinkOptions = LinkOptions(),
-                 wall_clock: Callable[[], float] = time.monotonic, transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> None:
+                 timebase: Timebase = WALL, transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> None:
         self.spec = parse_connection(connection) if isinstance(connection, str) else connection
         self.name = name
         self.options = options
-        self._wall = wall_clock
+        self._timebase = timebase
+        self._wall = wall_clock = timebase.monotonic
         self._transport_factory = transport_factory
         self._transport: Transport | None = None
         self.clock = VehicleClock(wall_clock)
@@ -128,8 +129,9 @@ class MavlinkLink:
         self._next_reconnect_wall_s = 0.0
         self._next_timesync_wall_s = 0.0
         self._timesync_pending_ns: int | None = None
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._stop = timebase.Event()
+        self._thread: ThreadLike | None = None
+        self._reader_ident: int | None = None
         self._signing_required = False
         self.screen = InboundScreen()  # what reaches the subscribers (hardware.inbound)
         self._send_guards: list[SendGuard] = []
@@ -144,14 +146,14 @@ class MavlinkLink:
         if self._thread is not None:
             return self
         self._try_open()
-        self._thread = threading.Thread(target=self._run, name=f"mavlink-{self.name}", daemon=True)
+        self._thread = self._timebase.Thread(self._run, f"mavlink-{self.name}")
         self._thread.start()
         return self
 
     def close(self, timeout_s: float = 2.0) -> None:
         """Stop the thread and close the transport (idempotent)."""
         self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
+        if self._thread is not None and threading.get_ident() != self._reader_ident:
             self._thread.join(timeout=timeout_s)
         if self._transport is not None:
             self._transport.close()
@@ -188,8 +190,13 @@ class MavlinkLink:
 
     @property
     def wall_clock(self) -> Callable[[], float]:
-        """The wall clock this link was given (for bounded waits of its clients)."""
+        """The ground station's clock [s] (its timebase's; for bounded waits of its clients)."""
         return self._wall
+
+    @property
+    def timebase(self) -> Timebase:
+        """The ground station's clocks, sleeps and waits (``hardware.timebase``): share it."""
+        return self._timebase
 
     @property
     def last_rx_wall_s(self) -> float | None:
@@ -229,7 +236,7 @@ class MavlinkLink:
         """
         names = frozenset([types] if isinstance(types, str) else types) if types is not None else None
         size = self.options.subscription_maxlen if maxlen is None else maxlen
-        sub = Subscription(names, size, callback, any_system)
+        sub = Subscription(names, size, callback, any_system, timebase=self._timebase)
         with self._subs_lock:
             self._subscriptions.append(sub)
         return sub
@@ -281,7 +288,7 @@ class MavlinkLink:
     def enable_signing(self, key: SigningKey, *, require: bool = True, link_id: int = 0) -> None:
         """Sign every frame sent from now on with ``key``; with ``require``, drop (and count)
         unsigned or wrongly signed frames from the vehicle, except RADIO_STATUS."""
-        stamp = signing_timestamp(time.time())
+        stamp = signing_timestamp(self._timebase.time())
         for mav in (self._tx, self._rx):
             mav.signing.secret_key = key.secret
             mav.signing.link_id = link_id
@@ -343,7 +350,7 @@ class MavlinkLink:
         return True
 
     def _tap(self, direction: str, frame: bytes, msg: mavlink2.MAVLink_message | None) -> None:
-        now_ns = time.time_ns()
+        now_ns = self._timebase.time_ns()
         for tap in self._taps:
             try:
                 tap(direction, frame, msg, now_ns)
@@ -395,6 +402,7 @@ class MavlinkLink:
         self._next_reconnect_wall_s = self._wall() + self.options.reconnect_period_s
 
     def _run(self) -> None:
+        self._reader_ident = threading.get_ident()
         while not self._stop.is_set():
             now = self._wall()
             transport = self._transport
@@ -508,9 +516,9 @@ class MavlinkLink:
     def _on_timesync(self, msg: mavlink2.MAVLink_message) -> None:
         if msg.tc1 == 0:
             # the vehicle asks: answer with our time, echoing its own
-            self.send(mavlink2.MAVLink_timesync_message(time.monotonic_ns(), msg.ts1))
+            self.send(mavlink2.MAVLink_timesync_message(self._timebase.monotonic_ns(), msg.ts1))
         elif self._timesync_pending_ns is not None and msg.ts1 == self._timesync_pending_ns:
-            self.stats.rtt_ms = (time.monotonic_ns() - msg.ts1) / 1e6
+            self.stats.rtt_ms = (self._timebase.monotonic_ns() - msg.ts1) / 1e6
             self._timesync_pending_ns = None
 
     def _housekeeping(self, wall_s: float) -> None:
@@ -534,7 +542,7 @@ class MavlinkLink:
                     self.send(msg)
         if self._connected and wall_s >= self._next_timesync_wall_s and self._system_id is not None:
             self._next_timesync_wall_s = wall_s + self.options.timesync_period_s
-            self._timesync_pending_ns = time.monotonic_ns()
+            self._timesync_pending_ns = self._timebase.monotonic_ns()
             self.send(mavlink2.MAVLink_timesync_message(0, self._timesync_pending_ns))
         silence, silence_wall = self.silence_vehicle_s(), self.silence_wall_s()
         if (silence is not None and not self._silent and silence > self.options.silence_timeout_s

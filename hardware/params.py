@@ -10,8 +10,6 @@ wire whatever their type.
 
 from __future__ import annotations
 
-import threading
-import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
@@ -49,7 +47,8 @@ class ParamClient:
         self._timeout_s = timeout_s
         self._retries = retries
         self._values: dict[str, ParamValue] = {}
-        self._cond = threading.Condition()
+        self._cond = link.timebase.Condition()
+        self._clock = link.timebase.monotonic
         link.subscribe("PARAM_VALUE", callback=self._on_value, maxlen=0)
 
     @property
@@ -120,19 +119,19 @@ class ParamClient:
         """Until all of ``names`` are answered, or ``timeout_s``; once some have been answered and
         nothing more came for ``settle_s``, the rest are taken as absent (ArduPilot answers the
         names it has, queued in order, and ignores the others)."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self._clock() + timeout_s
         settle = self._wall_seconds(self._settle_s)
         with self._cond:
             count = sum(n in self._values for n in names)
-            quiet_since = time.monotonic()
+            quiet_since = self._clock()
             while count < len(names):
-                now = time.monotonic()
+                now = self._clock()
                 if now >= deadline or (count > 0 and now - quiet_since >= settle):
                     return
                 self._cond.wait(timeout=min(deadline - now, settle))
                 new_count = sum(n in self._values for n in names)
                 if new_count != count:
-                    count, quiet_since = new_count, time.monotonic()
+                    count, quiet_since = new_count, self._clock()
 
     def set(self, name: str, value: float, *, param_type: int = mavlink2.MAV_PARAM_TYPE_REAL32, tolerance: float = 1e-4) -> bool:
         """Set a parameter and wait for the vehicle's echo of the new value; False if none came."""

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from collections import Counter, deque
 from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable, Mapping
@@ -36,6 +35,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from hardware.link import LinkOptions, MavlinkLink
 from hardware.link_stats import LinkStats
 from hardware.mavlink_parser import new_parser
+from hardware.timebase import WALL, ThreadLike, Timebase
 from hardware.transport import ConnectionSpec, LinkClosed, Transport, open_transport, parse_connection
 
 log = logging.getLogger(__name__)
@@ -139,7 +139,7 @@ class RadioPort:
         self.spec = radio.spec
         self._chunks: deque[bytes] = deque()
         self._queued = 0
-        self._cond = threading.Condition()
+        self._cond = radio.timebase.Condition()
         self.dropped_bytes = 0
         self._closed = False
 
@@ -178,11 +178,12 @@ class SharedRadio:
     """One connection carrying both vehicles (see the module docstring)."""
 
     def __init__(self, connection: str | ConnectionSpec, options: RadioOptions = RadioOptions(), *,
-                 wall_clock: Callable[[], float] = time.monotonic,
+                 timebase: Timebase = WALL,
                  transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> None:
         self.spec = parse_connection(connection) if isinstance(connection, str) else connection
         self.options = options
-        self._wall = wall_clock
+        self.timebase = timebase
+        self._wall = timebase.monotonic
         self._factory = transport_factory
         self._transport: Transport | None = None
         self._connected = False
@@ -201,8 +202,9 @@ class SharedRadio:
         self.links: dict[str, MavlinkLink] = {}
         self._tickers: list[Callable[[float], None]] = []
         self._listeners: list[Callable[[str, str], None]] = []
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._stop = timebase.Event()
+        self._thread: ThreadLike | None = None
+        self._reader_ident: int | None = None
 
     # ------------------------------------------------------------------ set-up
 
@@ -215,7 +217,7 @@ class SharedRadio:
         fixed = self.options.system_ids.get(vehicle)
         if fixed is not None:
             options = replace(options, expected_system_id=int(fixed))
-        link = RadioLink(self, vehicle, options, self._wall)
+        link = RadioLink(self, vehicle, options)
         self.links[vehicle] = link
         return link
 
@@ -223,7 +225,7 @@ class SharedRadio:
         if self._thread is not None:
             return self
         self._open()
-        self._thread = threading.Thread(target=self._run, name="mavlink-radio", daemon=True)
+        self._thread = self.timebase.Thread(self._run, "mavlink-radio")
         self._thread.start()
         return self
 
@@ -231,7 +233,7 @@ class SharedRadio:
         self._stop.set()
         for port in self.ports.values():
             port.close()
-        if self._thread is not None and self._thread is not threading.current_thread():
+        if self._thread is not None and threading.get_ident() != self._reader_ident:
             self._thread.join(timeout=timeout_s)
         if self._transport is not None:
             self._transport.close()
@@ -337,6 +339,7 @@ class SharedRadio:
         self._next_open_wall_s = self._wall() + self.options.reconnect_period_s
 
     def _run(self) -> None:
+        self._reader_ident = threading.get_ident()
         while not self._stop.is_set():
             transport = self._transport
             if transport is None or not self._connected:
@@ -433,9 +436,9 @@ class SharedRadio:
 class RadioLink(MavlinkLink):
     """One vehicle's ``MavlinkLink`` over a ``SharedRadio``: its transport is the radio's port for it."""
 
-    def __init__(self, radio: SharedRadio, vehicle: str, options: LinkOptions, wall_clock: Callable[[], float]) -> None:
+    def __init__(self, radio: SharedRadio, vehicle: str, options: LinkOptions) -> None:
         self.radio = radio
-        super().__init__(radio.spec, name=vehicle, options=options, wall_clock=wall_clock, transport_factory=self._port)
+        super().__init__(radio.spec, name=vehicle, options=options, timebase=radio.timebase, transport_factory=self._port)
 
     def _port(self, _spec: ConnectionSpec) -> Transport:
         if not self.radio.connected:

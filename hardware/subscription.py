@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import logging
-import threading
-import time
 from collections import deque
 from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from hardware.timebase import WALL, Timebase
 
 log = logging.getLogger(__name__)
 
@@ -19,12 +19,14 @@ class Subscription:
     """Messages of some types, kept in a bounded queue (oldest dropped and counted) and/or
     handed to a callback on the link's thread (keep it short; it must not block)."""
 
-    def __init__(self, types: frozenset[str] | None, maxlen: int, callback: MessageCallback | None, any_system: bool) -> None:
+    def __init__(self, types: frozenset[str] | None, maxlen: int, callback: MessageCallback | None, any_system: bool,
+                 *, timebase: Timebase = WALL) -> None:
         self.types = types
         self.any_system = any_system
         self._callback = callback
         self._queue: deque[tuple[mavlink2.MAVLink_message, float]] | None = deque(maxlen=maxlen) if maxlen > 0 else None
-        self._cond = threading.Condition()
+        self._cond = timebase.Condition()
+        self._clock = timebase.monotonic
         self.dropped = 0
         self.active = True
 
@@ -53,11 +55,11 @@ class Subscription:
                 self._cond.wait(timeout=max(0.0, timeout_s))
             return self._queue.popleft() if self._queue else None
 
-    def wait_for(self, predicate: Callable[[mavlink2.MAVLink_message], bool], timeout_s: float, wall_clock: Callable[[], float] = time.monotonic) -> mavlink2.MAVLink_message | None:
+    def wait_for(self, predicate: Callable[[mavlink2.MAVLink_message], bool], timeout_s: float) -> mavlink2.MAVLink_message | None:
         """The first queued message matching ``predicate`` within ``timeout_s`` (others are consumed)."""
-        deadline = wall_clock() + timeout_s
+        deadline = self._clock() + timeout_s
         while True:
-            remaining = deadline - wall_clock()
+            remaining = deadline - self._clock()
             if remaining <= 0:
                 return None
             item = self.get(remaining)

@@ -38,7 +38,8 @@ class ConnectionStringError(ValueError):
 
 @dataclass(frozen=True)
 class ConnectionSpec:
-    """A parsed connection string: ``kind`` is udpin, udpout, tcp or serial."""
+    """A parsed connection string: ``kind`` is udpin, udpout, tcp, serial, or memory (a pipe inside
+    a virtual-time flight, ``hardware.memory_transport``; ``host`` its name)."""
 
     kind: str
     host: str = ""
@@ -80,6 +81,8 @@ def parse_connection(text: str) -> ConnectionSpec:
     if sep and prefix == "serial":
         device, _, baud = rest.partition(":")
         return _serial(text, device, baud)
+    if sep and prefix == "memory" and rest.isidentifier():
+        return ConnectionSpec("memory", rest, text=text)
     if text.startswith("/dev/") or text.upper().startswith("COM"):
         device, _, baud = text.partition(",")
         return _serial(text, device, baud)
@@ -277,4 +280,7 @@ def open_transport(spec: ConnectionSpec | str) -> Transport:
         return UdpTransport(spec)
     if spec.kind == "tcp":
         return TcpTransport(spec)
+    if spec.kind == "memory":
+        raise OSError(f"connection {spec.text!r}: a memory pipe exists only inside a virtual-time flight "
+                      "(coralguide demo --clock virtual, evaluate --fly)")
     return SerialTransport(spec)

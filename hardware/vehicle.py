@@ -14,7 +14,6 @@ hold, how setpoints are encoded and which parameters matter.
 from __future__ import annotations
 
 import threading
-import time
 from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
@@ -135,7 +134,7 @@ class VehicleAdapter(ABC):
                 return state
             if wall() >= deadline:
                 return None
-            time.sleep(poll_s)
+            self.link.timebase.sleep(poll_s)
 
     def wait_vehicle_s(self, predicate: Callable[[VehicleState], bool], vehicle_seconds: float, *,
                        floor_s: float = 0.2, poll_s: float = 0.01) -> VehicleState | None:
@@ -154,7 +153,7 @@ class VehicleAdapter(ABC):
             elapsed_v = now_v - started_v if now_v is not None and started_v is not None else now_wall - started_wall
             if (elapsed_v >= vehicle_seconds and now_wall - started_wall >= floor_s) or now_wall >= cap:
                 return None
-            time.sleep(poll_s)
+            self.link.timebase.sleep(poll_s)
 
     def wait_heartbeat(self, timeout_s: float) -> VehicleState | None:
         """The first state with a heartbeat from the vehicle's autopilot."""
@@ -232,7 +231,7 @@ class VehicleAdapter(ABC):
         target = self.link.system_id
         if target is None:
             raise RuntimeError(f"{self.name}: no vehicle heard yet; cannot set up signing")
-        stamp = signing_timestamp(time.time())
+        stamp = signing_timestamp(self.link.timebase.time())
         for _ in range(2):  # a lost datagram would leave the vehicle without the key
             self.link.send(mavlink2.MAVLink_setup_signing_message(target, AUTOPILOT_COMPONENT_ID, list(key.secret), stamp))
         if key.is_disable:

@@ -13,13 +13,15 @@ loses its oldest items (counted in ``dropped``), it never slows the setpoint str
 from __future__ import annotations
 
 import logging
-import queue
 import threading
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from enum import Enum
 from typing import Any, Callable
 
 import numpy as np
+
+from hardware.timebase import WALL, Timebase
 
 log = logging.getLogger(__name__)
 
@@ -211,35 +213,39 @@ class MavlinkFrame:
 
 
 class Subscriber:
-    """One consumer of the bus, with its own bounded queue and thread."""
+    """One consumer of the bus, with its own bounded queue (oldest dropped and counted) and thread."""
 
     def __init__(self, name: str, maxlen: int, on_snapshot: Callable[[MissionSnapshot], None] | None,
                  on_event: Callable[[MissionEvent], None] | None, on_frame: Callable[[MavlinkFrame], None] | None,
-                 on_close: Callable[[], None] | None) -> None:
+                 on_close: Callable[[], None] | None, *, timebase: Timebase = WALL) -> None:
         self.name = name
         self.on_snapshot, self.on_event, self.on_frame, self.on_close = on_snapshot, on_event, on_frame, on_close
-        self._queue: queue.Queue[object] = queue.Queue(maxsize=maxlen)
+        self._queue: deque[object] = deque()
+        self._maxlen = max(1, maxlen)
+        self._cond = timebase.Condition()
         self.dropped = 0
         self.failures = 0
-        self._thread = threading.Thread(target=self._run, name=f"bus-{name}", daemon=True)
         self._closing = object()
+        self._thread = timebase.Thread(self._run, f"bus-{name}")
         self._thread.start()
 
     def offer(self, item: object) -> None:
-        while True:
-            try:
-                self._queue.put_nowait(item)
-                return
-            except queue.Full:
-                try:
-                    self._queue.get_nowait()
-                    self.dropped += 1
-                except queue.Empty:
-                    pass
+        with self._cond:
+            if len(self._queue) >= self._maxlen and item is not self._closing:
+                self._queue.popleft()
+                self.dropped += 1
+            self._queue.append(item)
+            self._cond.notify()
+
+    def _next(self) -> object:
+        with self._cond:
+            while not self._queue:
+                self._cond.wait(1.0)
+            return self._queue.popleft()
 
     def _run(self) -> None:
         while True:
-            item = self._queue.get()
+            item = self._next()
             if item is self._closing:
                 break
             try:
@@ -265,9 +271,11 @@ class Subscriber:
 
 
 class EventBus:
-    """Publishes snapshots, events and MAVLink frames to every subscriber, never blocking."""
+    """Publishes snapshots, events and MAVLink frames to every subscriber, never blocking.
+    ``timebase``: the flight's (``hardware.timebase``), on which each subscriber's thread runs."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, timebase: Timebase = WALL) -> None:
+        self.timebase = timebase
         self._subscribers: list[Subscriber] = []
         self._lock = threading.Lock()
         self.last_snapshot: MissionSnapshot | None = None
@@ -275,7 +283,7 @@ class EventBus:
     def subscribe(self, name: str, *, on_snapshot: Callable[[MissionSnapshot], None] | None = None,
                   on_event: Callable[[MissionEvent], None] | None = None, on_frame: Callable[[MavlinkFrame], None] | None = None,
                   on_close: Callable[[], None] | None = None, maxlen: int = 10_000) -> Subscriber:
-        sub = Subscriber(name, maxlen, on_snapshot, on_event, on_frame, on_close)
+        sub = Subscriber(name, maxlen, on_snapshot, on_event, on_frame, on_close, timebase=self.timebase)
         with self._lock:
             self._subscribers.append(sub)
         return sub

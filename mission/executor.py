@@ -17,9 +17,8 @@ everything through the ``EventBus`` (``mission.events``).
 from __future__ import annotations
 
 import logging
-import queue
 import threading
-import time
+from collections import deque
 from dataclasses import replace
 from typing import Callable
 
@@ -71,24 +70,24 @@ class MissionExecutor(MissionEnd):
     held at the surface) and a ROV (ArduSub)."""
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, *, options: ExecutorOptions = ExecutorOptions(),
-                 bus: EventBus | None = None, confirm: Confirm = lambda _gate, _question: False,
-                 wall_clock: Callable[[], float] = time.monotonic, unix_clock: Callable[[], float] = time.time,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
+                 bus: EventBus | None = None, confirm: Confirm = lambda _gate, _question: False) -> None:
         if not isinstance(adapters.get("asv"), (ArduRoverAdapter, ArduSubAdapter)) or not isinstance(adapters.get("auv"), ArduSubAdapter):
             raise TypeError("adapters must be {'asv': ArduRoverAdapter or ArduSubAdapter (a BlueROV2 at the surface), 'auv': ArduSubAdapter}")
         self.adapters = adapters
         self.original_plan = plan
         self.options = options
-        self.bus = bus or EventBus()
+        # The executor lives in its links' time (hardware.timebase): the computer's, or a virtual flight's.
+        self.timebase = adapters["auv"].link.timebase
+        self.bus = bus or EventBus(timebase=self.timebase)
         self._confirm = confirm
-        self._wall = wall_clock
-        self._unix = unix_clock
-        self._sleep = sleep
+        self._wall = self.timebase.monotonic
+        self._unix = self.timebase.time
+        self._sleep = self.timebase.sleep
         self._track = PlanTrack(plan)
         self._t_plan = 0.0
         self._state = MissionState.PREFLIGHT
         self._reason = ""
-        self._commands: queue.Queue[str] = queue.Queue()
+        self._commands: deque[str] = deque()  # operator commands, from any thread (deque's append and popleft are atomic)
         self._paused = False
         self.replans = 0
         sync = options.sync
@@ -102,8 +101,8 @@ class MissionExecutor(MissionEnd):
         # One guidance per vehicle, chosen once by its adapter and role (mission.vehicle_guidance).
         self.guidance: dict[str, VehicleGuidance] = {v: guidance_for(adapters[v], surface=v == "asv", boat=options.boat) for v in VEHICLES}
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
-        self.clock = MissionClock(adapters, wall_clock)
-        self.control = VehicleControl(adapters, self._event, options.failsafes, wall_clock)
+        self.clock = MissionClock(adapters, self._wall)
+        self.control = VehicleControl(adapters, self._event, options.failsafes)
         self._expect = self.control.expect
         self._last_snapshot_v = -1e9
         self.preflight_report: PreflightReport | None = None
@@ -127,19 +126,19 @@ class MissionExecutor(MissionEnd):
     # ------------------------------------------------------------------ operator commands (any thread)
 
     def pause(self) -> None:
-        self._commands.put("pause")
+        self._commands.append("pause")
 
     def resume(self) -> None:
-        self._commands.put("resume")
+        self._commands.append("resume")
 
     def hold(self) -> None:
-        self._commands.put("hold")
+        self._commands.append("hold")
 
     def abort(self) -> None:
-        self._commands.put("abort")
+        self._commands.append("abort")
 
     def return_to_start(self) -> None:
-        self._commands.put("return")
+        self._commands.append("return")
 
     def report_obstacle(self, obstacle: dict) -> None:
         """An obstacle seen during the mission (a scenario-file obstacle table: box, cylinder or
@@ -149,20 +148,20 @@ class MissionExecutor(MissionEnd):
         parsed = obstacle_from_dict(obstacle)  # a bad description fails here, in the caller's thread
         with self._obstacles_lock:
             self._new_obstacles.append(parsed)
-        self._commands.put("obstacle")
+        self._commands.append("obstacle")
 
     def interrupt(self) -> None:
         """Ctrl-C: both hold; what next is the operator's call (resume, abort, return)."""
-        self._commands.put("hold")
+        self._commands.append("hold")
 
     def stop(self) -> None:
         """End the executor (leaving the vehicles holding) from any state."""
-        self._commands.put("stop")
+        self._commands.append("stop")
 
     def release(self) -> None:
         """After the mission: end the hold at the goals; each vehicle into its hold mode, then its own
         failsafes (what they will do is said first: ``mission.release``)."""
-        self._commands.put("release")
+        self._commands.append("release")
 
     @property
     def state(self) -> MissionState:
@@ -239,7 +238,7 @@ class MissionExecutor(MissionEnd):
 
     def _run(self) -> MissionResult:
         self._set_state(MissionState.PREFLIGHT, "checking both vehicles")
-        preflight = Preflight(self.adapters, self.original_plan, self.options.preflight, self._preflight_item, sleep=self._sleep,
+        preflight = Preflight(self.adapters, self.original_plan, self.options.preflight, self._preflight_item,
                               confirm=self._ask, ugps=self._ugps)
         self.preflight_report = preflight.run()
         self.preflight_parameters = preflight.parameters
@@ -500,8 +499,8 @@ class MissionExecutor(MissionEnd):
 
     def _next_command(self) -> str | None:
         try:
-            return self._commands.get_nowait()
-        except queue.Empty:
+            return self._commands.popleft()
+        except IndexError:
             return None
 
     def _tether(self, estimates: dict) -> TetherSnapshot | None:

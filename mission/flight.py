@@ -12,7 +12,6 @@ does. After the mission, while both hold at their goals, Ctrl-C releases them.
 
 from __future__ import annotations
 
-import threading
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,8 @@ from typing import Callable, Iterator
 
 from coralguide.planfile import PlanData
 from hardware.frames import GeoPoint
+from hardware.timebase import WALL, Timebase
+from hardware.transport import ConnectionSpec, Transport, open_transport
 from mission.events import EventBus, Subscriber
 from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
 from mission.progress import ProgressDisplay
@@ -71,15 +72,17 @@ class PreparedFlight:
 def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_options: ExecutorOptions, *,
                     confirm: Callable[[str, str], bool], bus: EventBus | None = None, log_path: Path | None = None,
                     log_metadata: dict | None = None, live=None, warn: Callable[[str], None] = print,
-                    prepare: Callable[[VehicleSession], PlanData] | None = None) -> Iterator[PreparedFlight]:
+                    prepare: Callable[[VehicleSession], PlanData] | None = None, timebase: Timebase = WALL,
+                    transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> Iterator[PreparedFlight]:
     """Connect both vehicles (signing if asked), build the executor with ``confirm`` as its
     hook, open the run log on its bus; on the way out close the bus (and so the log) and the
     links. Running the executor is the caller's: ``fly`` at once, the TUI on a key press.
     ``prepare(session)``, once the links are up, gives the plan to fly instead (``--resume``:
-    ``mission.resume.reattach``)."""
-    bus = bus or EventBus()
+    ``mission.resume.reattach``). ``timebase``, ``transport_factory``: the computer's clock and
+    sockets, or a virtual-time flight's (``mission.virtual_flight``)."""
+    bus = bus or EventBus(timebase=timebase)
     origin = plan_origin(plan)
-    with VehicleSession(session_options, origin, warn=warn) as session:
+    with VehicleSession(session_options, origin, warn=warn, timebase=timebase, transport_factory=transport_factory) as session:
         for problem in session.setup_signing():
             warn(problem)
         if prepare is not None:
@@ -108,20 +111,22 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         log_metadata: dict | None = None, live=None,
         on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
         warn: Callable[[str], None] = print, prepare: Callable[[VehicleSession], PlanData] | None = None,
-        accept_registration: bool = False) -> FlightOutcome:
+        accept_registration: bool = False, timebase: Timebase = WALL,
+        transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> FlightOutcome:
     """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
     With ``log_path`` every frame, snapshot and event goes to that MCAP run log; ``prepare`` as
     ``prepared_flight``'s."""
-    bus = bus or EventBus()
+    bus = bus or EventBus(timebase=timebase)
     confirm = unattended_confirm(accept_registration) if yes else prompt_confirm(ask)
     if progress:
         ProgressDisplay(bus)
     with prepared_flight(plan, session_options, executor_options, confirm=confirm, bus=bus, log_path=log_path,
-                         log_metadata=log_metadata, live=live, warn=warn, prepare=prepare) as flight:
+                         log_metadata=log_metadata, live=live, warn=warn, prepare=prepare, timebase=timebase,
+                         transport_factory=transport_factory) as flight:
         executor = flight.executor
         if on_executor is not None:
             on_executor(executor, flight.session)
-        worker = threading.Thread(target=executor.run, name="coralguide-executor", daemon=True)
+        worker = timebase.Thread(executor.run, "coralguide-executor")
         worker.start()
         interrupted = False
         while worker.is_alive():

@@ -15,8 +15,6 @@ Blocking items stop the mission; warnings are reported and the operator decides.
 
 from __future__ import annotations
 
-import threading
-import time
 from dataclasses import dataclass, field, replace
 from typing import Callable
 
@@ -96,14 +94,15 @@ class Preflight:
     """Runs the checklist on both vehicles; ``report(item)`` is called for each item as decided."""
 
     def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, options: PreflightOptions,
-                 report: Callable[[PreflightItem], None], *, sleep: Callable[[float], None] = time.sleep,
+                 report: Callable[[PreflightItem], None], *,
                  confirm: Callable[[str, str], bool] = lambda _gate, _question: False, ugps=None) -> None:
         self.adapters = adapters
         self.plan = plan
         self.track = PlanTrack(plan)
         self.options = options
         self._report_cb = report
-        self._sleep = sleep
+        self._timebase = adapters["auv"].link.timebase
+        self._sleep = self._timebase.sleep
         self.result = PreflightReport()
         self.plan_origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
         self.parameters: dict[str, dict[str, float]] = {}
@@ -150,11 +149,12 @@ class Preflight:
     # ------------------------------------------------------------------ items
 
     def _links(self) -> bool:
-        deadline = time.monotonic() + self.options.link_timeout_s
+        clock = self._timebase.monotonic
+        deadline = clock() + self.options.link_timeout_s
         radio = radio_of(a.link for a in self.adapters.values())  # one radio for the pair (hardware.radio), or None
         up = {}
         for vehicle, adapter in self.adapters.items():
-            state = adapter.wait_heartbeat(max(0.1, deadline - time.monotonic()))
+            state = adapter.wait_heartbeat(max(0.1, deadline - clock()))
             up[vehicle] = state is not None
             self._add("link", vehicle, up[vehicle],
                       f"system {state.system_id}, {adapter.link.spec.text}" + (" (the one radio)" if radio else "") if state else
@@ -358,7 +358,7 @@ class Preflight:
                 rules = ardurover_rules(gcs_system_id=o.gcs_system_id, plan_speed_m_s=speed)
             found[vehicle] = check_params(self.adapters[vehicle].params, rules, apply=o.apply_param_suggestions)
 
-        threads = [threading.Thread(target=check, args=(v,), daemon=True) for v in self.adapters]
+        threads = [self._timebase.Thread(check, f"params-{v}", args=(v,)) for v in self.adapters]
         for thread in threads:
             thread.start()
         for thread in threads:

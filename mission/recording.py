@@ -45,7 +45,7 @@ def record_run(bus: EventBus, path: str | Path, plan: PlanData, *, metadata: dic
                maxlen: int = 200_000) -> tuple[RunRecorder, Subscriber]:
     """Open the run log at ``path`` and feed it from ``bus`` until the bus closes."""
     recorder = RunRecorder.open(path, metadata=metadata, live=live)
-    recorder.write_plan(plan.raw, time.time_ns(), plan_id=0)
+    recorder.write_plan(plan.raw, bus.timebase.time_ns(), plan_id=0)
     wrote_parameters = False
 
     def on_frame(frame: MavlinkFrame) -> None:

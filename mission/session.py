@@ -16,7 +16,6 @@ but it is said out loud.
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -28,7 +27,8 @@ from hardware.radio import RadioOptions, SharedRadio
 from hardware.radio_fit import radio_fitter
 from hardware.signing import SigningKey
 from hardware.telemetry_fit import FitOptions, TelemetryFitter, capacity_of_baud
-from hardware.transport import parse_connection
+from hardware.timebase import WALL, Timebase
+from hardware.transport import ConnectionSpec, Transport, open_transport, parse_connection
 
 log = logging.getLogger(__name__)
 
@@ -79,19 +79,23 @@ class VehicleSession:
     """The boat and the ROV, connected."""
 
     def __init__(self, options: SessionOptions, plan_origin: GeoPoint, *, warn: Callable[[str], None] = log.warning,
-                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+                 timebase: Timebase = WALL, transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> None:
+        """``timebase`` and ``transport_factory``: the computer's clock and sockets, or a virtual-time
+        flight's (``hardware.virtual_time``, ``hardware.memory_transport``)."""
         self.options = options
+        self.timebase = timebase
         link_options = LinkOptions(gcs_system_id=options.gcs_system_id)
         self.radio: SharedRadio | None = None
         if options.link:
-            self.radio = open_radio(options, link_options, warn=warn, wall_clock=wall_clock)
+            self.radio = open_radio(options, link_options, warn=warn, timebase=timebase)
             self.links: dict[str, MavlinkLink] = dict(self.radio.links)
         else:
             specs = {"asv": parse_connection(options.asv), "auv": parse_connection(options.auv)}
             for vehicle, spec in specs.items():
                 if spec.listens_on_all_interfaces:
                     warn(f"--{vehicle} {spec.text} listens on every network interface: anyone on the network can reach it")
-            self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in ("asv", "auv")}
+            self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, timebase=timebase, transport_factory=transport_factory)
+                          for v in ("asv", "auv")}
         self.adapters = {"asv": surface_adapter(options, self.links["asv"], plan_origin),
                          "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv")}
         capacity = capacity_of_baud(options.link_rate_baud) if options.link_rate_baud else None
@@ -158,14 +162,14 @@ class VehicleSession:
 
 
 def open_radio(options: SessionOptions, link_options: LinkOptions, *, warn: Callable[[str], None] = log.warning,
-               wall_clock: Callable[[], float] = time.monotonic) -> SharedRadio:
+               timebase: Timebase = WALL) -> SharedRadio:
     """The one radio ``options.link`` names, with a link for each vehicle on it (not started)."""
     assert options.link
     spec = parse_connection(options.link)
     if spec.listens_on_all_interfaces:
         warn(f"--link {spec.text} listens on every network interface: anyone on the network can reach both vehicles")
     ids = {v: s for v, s in (("asv", options.asv_sysid), ("auv", options.auv_sysid)) if s is not None}
-    radio = SharedRadio(spec, RadioOptions(system_ids=ids), wall_clock=wall_clock)
+    radio = SharedRadio(spec, RadioOptions(system_ids=ids), timebase=timebase)
     for vehicle in ("asv", "auv"):
         radio.link(vehicle, link_options)
     return radio

@@ -10,8 +10,6 @@ hold mode; an unreachable one keeps its last target until its own failsafes act.
 
 from __future__ import annotations
 
-import threading
-import time
 from typing import Callable
 
 from coralguide.vehicles import VEHICLES
@@ -24,12 +22,12 @@ Emit = Callable[..., None]  # emit(kind, text, level, vehicle, **data)
 
 
 class VehicleControl:
-    def __init__(self, adapters: dict[str, VehicleAdapter], emit: Emit, failsafes: FailsafeOptions,
-                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, adapters: dict[str, VehicleAdapter], emit: Emit, failsafes: FailsafeOptions) -> None:
         self.adapters = adapters
         self._emit = emit
         self._failsafes = failsafes
-        self._wall = wall_clock
+        self._timebase = adapters["auv"].link.timebase
+        self._wall = self._timebase.monotonic
         self.expect = {v: {"guided": False, "armed": False} for v in VEHICLES}
 
     def arm_both(self, *, force: bool) -> str | None:
@@ -109,7 +107,7 @@ class VehicleControl:
         for vehicle in VEHICLES:
             self.expect[vehicle]["guided"] = False
             if self.reachable(vehicle):
-                threads.append(threading.Thread(target=hold, args=(vehicle,), daemon=True))
+                threads.append(self._timebase.Thread(hold, f"hold-{vehicle}", args=(vehicle,)))
             else:
                 results[vehicle] = "unreachable: its own failsafes act"
                 self._emit("hold", f"{vehicle} unreachable ({reason}): it keeps its last target until its own failsafes act",

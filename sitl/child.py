@@ -111,6 +111,7 @@ class SimulatorChild:
         self._process = ctx.Process(target=_child_main, args=(spec, child_conn, self._stop), name="coralguide-sim", daemon=True)
         self.endpoints: SimulatorEndpoints | None = None
         self.summary: dict[str, float] | None = None
+        self.transport_factory = None  # sockets: the ground station opens its links itself (sitl.in_process hands one)
 
     def start(self) -> SimulatorEndpoints:
         self._process.start()

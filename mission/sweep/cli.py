@@ -28,7 +28,10 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--fly", action="store_true", help="fly every run with the executor on the built-in simulator, not just plan it")
     g.add_argument("--current-max", type=float, default=0.3, metavar="M_S", help="largest current, m/s; each run draws a magnitude up to it and a direction (default 0.3)")
     g.add_argument("--current-variation", metavar="STD,TIME", help="let each run's current wander: standard deviation m/s, correlation time s (e.g. 0.05,60)")
-    g.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second of each simulator (default 10)")
+    g.add_argument("--clock", choices=("virtual", "wall"), default="virtual",
+                   help="virtual (default): each flight on its own deterministic clock, as fast as the CPU goes, the same "
+                        "bytes every time; wall: a simulator process per run at --speedup, over loopback sockets")
+    g.add_argument("--speedup", type=float, default=10.0, help="with --clock wall: simulated seconds per wall second of each simulator (default 10)")
     g.add_argument("--workers", type=int, help="runs at once in a process pool (default: all cores)")
     g.add_argument("--dask", metavar="SCHEDULER", help="run on this Dask distributed scheduler (tcp://HOST:PORT) instead of a local pool")
     g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
@@ -81,7 +84,7 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
     try:
         options = SweepOptions(scenarios=tuple(args.scenarios or PAPER_SCENARIOS), runs=args.runs, seed0=args.seed0,
                                current_max_m_s=args.current_max, current_variation=parse_variation(args.current_variation),
-                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat")
+                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat", clock=args.clock)
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}: must be at least 1")
         if args.workers is not None and args.dask:
@@ -100,7 +103,8 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
     task = functools.partial(fly_run, start_simulator=start_simulator, out_dir=str(out), keep_logs=args.keep_logs)
     backend = _backend(args, task)
     print(f"sweep: {len(specs)} run(s) to fly of {options.runs} ({len(earlier)} on file) over {', '.join(options.scenarios)}, "
-          f"currents up to {options.current_max_m_s:g} m/s, speed-up {options.speedup:g}, on a {backend.description}; "
+          f"currents up to {options.current_max_m_s:g} m/s, "
+          f"{'virtual time' if options.clock == 'virtual' else f'speed-up {options.speedup:g}'}, on a {backend.description}; "
           f"table {table_path}", file=stream)
     stop = StopRequest()
     restore = install_sigint(stop)

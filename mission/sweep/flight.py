@@ -17,7 +17,6 @@ A failing run keeps its MCAP log; a passing one only with ``keep_logs``.
 
 from __future__ import annotations
 
-import threading
 import time
 import traceback
 from pathlib import Path
@@ -53,7 +52,10 @@ def fly_run(spec: RunSpec, start_simulator: StartSimulator, out_dir: str | Path,
             log_path.unlink()
         else:
             row["log"] = str(log_path)
-    row["wall_s"] = round(time.monotonic() - started, 2)
+    # In virtual time the row is the flight's alone, the same on every machine: the computer's
+    # time it took goes to the sweep's summary (missions per minute), not into the table.
+    row["elapsed_s"] = round(time.monotonic() - started, 2)  # for the progress line (not a column)
+    row["wall_s"] = row["elapsed_s"] if spec.clock == "wall" else None
     return row
 
 
@@ -63,7 +65,7 @@ def base_row(spec: RunSpec) -> dict[str, Any]:
     return {"run": spec.index, "seed": spec.seed, "scenario": spec.scenario, "first": spec.first,
             "current_n_m_s": n, "current_e_m_s": e, "current_d_m_s": d, "current_speed_m_s": round(spec.current_speed_m_s, 3),
             "current_variation": (f"{spec.current_variation[0]:g},{spec.current_variation[1]:g}" if spec.current_variation else ""),
-            "speedup": spec.speedup, "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
+            "speedup": spec.speedup if spec.clock == "wall" else None, "clock": spec.clock, "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
 
 
 def _plan(spec: RunSpec, row: dict[str, Any]):
@@ -85,6 +87,8 @@ def _plan(spec: RunSpec, row: dict[str, Any]):
 
 
 def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, row: dict[str, Any]) -> None:
+    from hardware.timebase import WALL
+    from hardware.virtual_time import VirtualTimebase
     from mission.events import EventBus, MissionState
     from mission.executor import ExecutorOptions
     from mission.flight import fly
@@ -99,18 +103,28 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
                               current_reserve_m_s=reserve)
     log_path.parent.mkdir(parents=True, exist_ok=True)
     plan_s = float(data.t_s[-1]) / (plan_rate_for_current(data, reserve) if reserve > 0 else 1.0)
-    bound_s = _WALL_MARGIN_S + _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) / spec.speedup
-    bus = EventBus()
-    watch = _Watchdog(bound_s)
-    bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
-    with start_simulator(spec.scenario, spec.seed, spec.simulator_config()) as sim:
-        session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
-        outcome = fly(data, session, options, yes=True, progress=False, bus=bus, log_path=log_path,
-                      log_metadata={"simulator": f"built-in, speed-up {spec.speedup:g}", "current_ned": str(spec.current_ned_m_s),
-                                    "sweep_run": spec.index, "seed": spec.seed},
-                      on_executor=lambda executor, _session: watch.start(executor), warn=lambda _text: None)
-        watch.finish()
-    summary = sim.summary or {}
+    virtual = spec.clock == "virtual"
+    timebase = VirtualTimebase() if virtual else WALL
+    # The bound: in virtual time the flight's own seconds (its clock cannot be slowed by the machine).
+    bound_s = plan_s + _SIM_ALLOWANCE_S if virtual else _WALL_MARGIN_S + _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) / spec.speedup
+    simulator = "built-in, virtual time" if virtual else f"built-in, speed-up {spec.speedup:g}"
+
+    def flight():
+        bus = EventBus(timebase=timebase)
+        watch = _Watchdog(bound_s, timebase)
+        bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
+        with start_simulator(spec.scenario, spec.seed, spec.simulator_config(), timebase=timebase) as sim:
+            session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
+            outcome = fly(data, session, options, yes=True, progress=False, bus=bus, log_path=log_path,
+                          log_metadata={"simulator": simulator, "current_ned": str(spec.current_ned_m_s),
+                                        "sweep_run": spec.index, "seed": spec.seed},
+                          on_executor=lambda executor, _session: watch.start(executor), warn=lambda _text: None,
+                          timebase=timebase, **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
+            watch.finish()
+        return outcome, watch, sim.summary
+
+    outcome, watch, summary = timebase.run(flight)
+    summary = summary or {}
     result = outcome.result
     row["replans"] = result.replans
     row["failsafes"] = "; ".join(dict.fromkeys(result.failsafes))
@@ -171,19 +185,21 @@ def run_passed(row: dict[str, Any]) -> bool:
 
 
 class _Watchdog:
-    """Ends a run nobody attends: at a hold before the plan's end, or past its wall-clock bound."""
+    """Ends a run nobody attends: at a hold before the plan's end, or past its time bound
+    (``bound_s`` on the flight's ``timebase``: the wall clock's seconds, or virtual ones)."""
 
-    def __init__(self, bound_s: float) -> None:
+    def __init__(self, bound_s: float, timebase) -> None:
         self.bound_s = bound_s
         self.why: tuple[str, str] | None = None
         self._executor = None
-        self._done = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._timebase = timebase
+        self._done = timebase.Event()
+        self._thread = None
         self.pilot_input_lost = False  # ArduSub's pilot-input failsafe fired: no MANUAL_CONTROL for 3 vehicle s
 
     def start(self, executor) -> None:
         self._executor = executor
-        self._thread = threading.Thread(target=self._bound, name="sweep-watchdog", daemon=True)
+        self._thread = self._timebase.Thread(self._bound, "sweep-watchdog")
         self._thread.start()
 
     def on_snapshot(self, snapshot) -> None:
@@ -198,7 +214,8 @@ class _Watchdog:
 
     def _bound(self) -> None:
         if not self._done.wait(self.bound_s) and self.why is None:
-            self.why = ("timeout", f"not finished within {self.bound_s:.0f} s of wall time")
+            clock = "virtual" if self._timebase.virtual else "wall"
+            self.why = ("timeout", f"not finished within {self.bound_s:.0f} s of {clock} time")
             self._executor.stop()
 
     def finish(self) -> None:

@@ -37,7 +37,7 @@ class SweepProgress:
         else:
             verdict = "passed" if row.get("passed") else ("FAILED: " + "; ".join(failure_kinds(row)))
             print(f"[{self.done}/{self.total}] run {row.get('run')} {row.get('scenario')} {row.get('first')} first, "
-                  f"current {row.get('current_speed_m_s', 0):.2f} m/s: {verdict} ({row.get('wall_s', 0):.0f} s); "
+                  f"current {row.get('current_speed_m_s', 0):.2f} m/s: {verdict} ({row.get('elapsed_s') or 0:.0f} s); "
                   f"failures {self.failures}; {self.eta_text()} left", file=self.stream, flush=True)
 
     def eta_s(self) -> float | None:

@@ -18,12 +18,15 @@ from typing import Any, Sequence
 import numpy as np
 
 _SALT = 0x5EE9  # separates this draw from randomized()'s generator on the same seed
+CLOCKS = ("virtual", "wall")
 
 
 @dataclass(frozen=True)
 class SweepOptions:
-    """The parameters of a sweep that every run shares. Speed-up: simulated seconds per
-    wall second; rate: setpoints per vehicle second."""
+    """The parameters of a sweep that every run shares. ``clock``: "virtual" (each flight on its
+    own deterministic clock, as fast as the CPU goes: ``hardware.virtual_time``) or "wall" (a
+    simulator child process at ``speedup`` simulated seconds per wall second, over loopback
+    sockets); rate: setpoints per vehicle second."""
 
     scenarios: tuple[str, ...]
     runs: int
@@ -33,8 +36,11 @@ class SweepOptions:
     speedup: float = 10.0
     rate_hz: float = 10.0
     asv_vehicle: str = "blueboat"  # the surface role's platform (--asv-vehicle)
+    clock: str = "virtual"
 
     def __post_init__(self) -> None:
+        if self.clock not in CLOCKS:
+            raise ValueError(f"--clock {self.clock!r}: use {' or '.join(CLOCKS)}")
         if not self.scenarios:
             raise ValueError("--scenarios: name at least one scenario")
         if self.runs < 1:
@@ -50,6 +56,10 @@ class SweepOptions:
         d["current_variation"] = list(self.current_variation) if self.current_variation else None
         if self.asv_vehicle == "blueboat":
             del d["asv_vehicle"]  # sweeps from before the surface platform was a choice compare equal
+        if self.clock == "wall":
+            del d["clock"]  # sweeps from before virtual time flew on the wall clock
+        else:
+            del d["speedup"]  # a virtual clock has no speed-up
         return d
 
 
@@ -66,6 +76,7 @@ class RunSpec:
     speedup: float
     rate_hz: float
     asv_vehicle: str = "blueboat"
+    clock: str = "virtual"
 
     @property
     def current_speed_m_s(self) -> float:
@@ -77,7 +88,7 @@ class RunSpec:
 
     def simulator_config(self) -> dict[str, Any]:
         """The ``SimulatorConfig`` fields of this run (what ``coralguide demo`` sets from its options)."""
-        config = {"speedup": self.speedup, "current_ned": self.current_ned_m_s, "current_variation": self.current_variation,
+        config = {"speedup": self.speedup if self.clock == "wall" else 1.0, "current_ned": self.current_ned_m_s, "current_variation": self.current_variation,
                   "seed": self.seed}
         if self.asv_vehicle != "blueboat":
             config["asv_vehicle"] = self.asv_vehicle
@@ -88,7 +99,8 @@ class RunSpec:
         ``--current=`` with the equals sign: a value starting with a minus is not an option."""
         n, e, d = self.current_ned_m_s
         parts = ["coralguide", "demo", self.scenario, "--seed", str(self.seed), "--first", self.first,
-                 f"--current={n:g},{e:g},{d:g}", "--sim-seed", str(self.seed), "--speedup", f"{self.speedup:g}"]
+                 f"--current={n:g},{e:g},{d:g}", "--sim-seed", str(self.seed)]
+        parts += ["--clock", "virtual"] if self.clock == "virtual" else ["--speedup", f"{self.speedup:g}"]
         if self.current_variation is not None:
             parts += ["--current-variation", f"{self.current_variation[0]:g},{self.current_variation[1]:g}"]
         if self.rate_hz != 10.0:
@@ -107,7 +119,8 @@ def draw_run(options: SweepOptions, index: int) -> RunSpec:
     speed = float(rng.uniform(0.0, options.current_max_m_s))
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
     current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)
-    return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz, options.asv_vehicle)
+    return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz, options.asv_vehicle,
+                   options.clock)
 
 
 def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:

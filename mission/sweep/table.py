@@ -28,7 +28,7 @@ _DEVIATION = [(f"{v}_{kind}_abs_{a}_mm", _FLOAT) for v in ("asv", "auv") for kin
 COLUMN_TYPES: dict[str, type] = dict([
     ("run", _INT), ("seed", _INT), ("scenario", _STR), ("first", _STR),
     ("current_n_m_s", _FLOAT), ("current_e_m_s", _FLOAT), ("current_d_m_s", _FLOAT), ("current_speed_m_s", _FLOAT),
-    ("current_variation", _STR), ("speedup", _FLOAT),
+    ("current_variation", _STR), ("speedup", _FLOAT), ("clock", _STR),
     ("outcome", _STR), ("passed", _BOOL), ("reason", _STR),
     ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT), ("contacts_before_arming", _INT),
     ("tether_ratio_max", _FLOAT), ("tether_slack_min_m", _FLOAT), ("tether_obstacle_min_m", _FLOAT),
