@@ -148,6 +148,9 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--first", choices=("asv", "auv"), help="vehicle planned first (default: the scenario's)")
     p.add_argument("--seed", type=int, help="randomise starts and goals, as `coralguide plan --seed`")
     p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
+    p.add_argument("--clock", choices=("wall", "virtual"), default="wall",
+                   help="wall (default): the simulator in a process of its own at --speedup, over loopback sockets; virtual: "
+                        "simulator and executor on one deterministic clock, as fast as the CPU goes (a sweep's replay)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
     p.add_argument("--current-variation", metavar="STD,TIME", help="let the current wander: standard deviation m/s, correlation time s")
     p.add_argument("--sim-seed", type=int, default=0, help="seed of the simulator's sensor noise and current variation (default 0)")
@@ -376,8 +379,11 @@ def _format(summary: dict) -> str:
 
 
 def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> int:
-    """Plan, start the simulator as a child process, fly headless, print Table II."""
+    """Plan, start the simulator (a child process, or with ``--clock virtual`` a thread of the
+    flight), fly headless, print Table II."""
     from coralguide.planfile import parse_plan, save_plan
+    from hardware.timebase import WALL
+    from hardware.virtual_time import VirtualTimebase
     from coralguide.planner import PlannerOptions, plan as make_plan
     from coralguide.scenario import load_scenario, randomized
     from mission.flight import fly
@@ -390,6 +396,9 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         variation = parse_variation(args.current_variation)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
+        virtual = getattr(args, "clock", "wall") == "virtual"
+        if virtual and args.tui:
+            raise ValueError("--tui: the console runs on the wall clock; use --clock wall (the default)")
         reserve = args.current_reserve
         if reserve is None:  # the demo knows its water: the current, and twice how far it wanders
             reserve = (math.hypot(*current[:2]) if current else 0.0) + (2.0 * variation[0] if variation else 0.0)
@@ -411,32 +420,40 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     plan = parse_plan(result.plan, str(plan_path))
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
           f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
-    config = {"speedup": args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed}
+    config = {"speedup": 1.0 if virtual else args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed}
     if scenario.asv_vehicle != "blueboat":  # the simulator loads the scenario itself: tell it the platform
         config["asv_vehicle"] = scenario.asv_vehicle
-    with start_simulator(args.scenario, args.seed, config) as sim:
-        endpoints = sim.endpoints
-        surface = "surface BlueROV2" if scenario.asv_vehicle == "bluerov2" else "boat"
-        print(f"simulator at {args.speedup:g}x: {surface} {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
-        dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
-        session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold, dvl=dvl,
-                                 link_rate_baud=link_rate, asv_vehicle=plan.asv_vehicle)
-        if log_path is not None:
-            print(f"run log: {log_path}")
-        live = _live_server(args)
-        metadata = {"simulator": f"built-in, speed-up {args.speedup:g}", "current_ned": str(current)}
-        warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
-        try:
-            if args.tui:
-                from mission.tui.run import run_live
+    timebase = VirtualTimebase() if virtual else WALL
+    pace = "in virtual time" if virtual else f"at {args.speedup:g}x"
 
-                outcome = run_live(plan, session, options, log_path=log_path, log_metadata=metadata, live=live, warn=warn,
-                                   title=f"CoralGuide console - demo '{scenario.name}' on the built-in simulator")
-            else:
-                outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn)
-        finally:
-            if live is not None:
-                live.close()
+    def flight():
+        with start_simulator(args.scenario, args.seed, config, timebase=timebase) as sim:
+            endpoints = sim.endpoints
+            surface = "surface BlueROV2" if scenario.asv_vehicle == "bluerov2" else "boat"
+            print(f"simulator {pace}: {surface} {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
+            dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
+            session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold,
+                                     dvl=dvl, link_rate_baud=link_rate, asv_vehicle=plan.asv_vehicle)
+            if log_path is not None:
+                print(f"run log: {log_path}")
+            live = _live_server(args)
+            metadata = {"simulator": f"built-in, {'virtual time' if virtual else f'speed-up {args.speedup:g}'}", "current_ned": str(current)}
+            warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
+            try:
+                if args.tui:
+                    from mission.tui.run import run_live
+
+                    outcome = run_live(plan, session, options, log_path=log_path, log_metadata=metadata, live=live, warn=warn,
+                                       title=f"CoralGuide console - demo '{scenario.name}' on the built-in simulator")
+                else:
+                    outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn,
+                                  timebase=timebase, **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
+            finally:
+                if live is not None:
+                    live.close()
+        return outcome, sim
+
+    outcome, sim = timebase.run(flight)
     if outcome is None:
         print("no mission flown (the console closed before preflight)")
         return EXIT_INCOMPLETE

@@ -87,7 +87,7 @@ class VehicleSession:
         link_options = LinkOptions(gcs_system_id=options.gcs_system_id)
         self.radio: SharedRadio | None = None
         if options.link:
-            self.radio = open_radio(options, link_options, warn=warn, timebase=timebase)
+            self.radio = open_radio(options, link_options, warn=warn, timebase=timebase, transport_factory=transport_factory)
             self.links: dict[str, MavlinkLink] = dict(self.radio.links)
         else:
             specs = {"asv": parse_connection(options.asv), "auv": parse_connection(options.auv)}
@@ -162,14 +162,14 @@ class VehicleSession:
 
 
 def open_radio(options: SessionOptions, link_options: LinkOptions, *, warn: Callable[[str], None] = log.warning,
-               timebase: Timebase = WALL) -> SharedRadio:
+               timebase: Timebase = WALL, transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> SharedRadio:
     """The one radio ``options.link`` names, with a link for each vehicle on it (not started)."""
     assert options.link
     spec = parse_connection(options.link)
     if spec.listens_on_all_interfaces:
         warn(f"--link {spec.text} listens on every network interface: anyone on the network can reach both vehicles")
     ids = {v: s for v, s in (("asv", options.asv_sysid), ("auv", options.auv_sysid)) if s is not None}
-    radio = SharedRadio(spec, RadioOptions(system_ids=ids), timebase=timebase)
+    radio = SharedRadio(spec, RadioOptions(system_ids=ids), timebase=timebase, transport_factory=transport_factory)
     for vehicle in ("asv", "auv"):
         radio.link(vehicle, link_options)
     return radio

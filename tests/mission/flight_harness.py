@@ -1,8 +1,11 @@
 """Flying a planned scenario with the executor against the built-in simulator, for the tests.
 
-The simulator runs in a child process (as ``coralguide demo`` runs it) on free loopback
-ports; optional ``LoopbackProxy`` links between the executor and each vehicle let a test cut
-one. The flight is recorded (``mission.recording``) and judged by ``coralguide analyze``'s
+By default a flight runs in virtual time (``hardware.virtual_time``): the simulator is a
+thread of the flight on in-memory pipes, every wait on one deterministic clock, as fast as
+the CPU goes and the same on every run. ``clock="wall"`` runs the simulator in a child
+process (as ``coralguide demo`` runs it) on free loopback ports, what the tests of sockets
+and timing need; optional ``LoopbackProxy`` links between the executor and each vehicle let
+a test cut one (wall clock only, as the UGPS, whose API is HTTP). The flight is recorded (``mission.recording``) and judged by ``coralguide analyze``'s
 analysis of that run log, from the simulator's ground truth (SIM_STATE), and by the
 simulator's own collision counters, never by what the executor believes.
 """
@@ -29,7 +32,12 @@ from mission.session import SessionOptions, VehicleSession
 from logs.analysis import analyze
 from logs.rundata import load_mcap
 from mission.recording import record_run, run_metadata
+from hardware.memory_transport import MemoryPipes
+from hardware.timebase import WALL
+from hardware.transport import open_transport
+from hardware.virtual_time import VirtualTimebase
 from sitl.child import SimulatorChild, SimulatorSpec
+from sitl.in_process import InProcessSimulator
 
 DEFAULT_OPTIONS = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm", unattended_hold_s=20.0)
 # For tests in which the operator resumes a hold themself: nobody aborts for them meanwhile.
@@ -81,7 +89,9 @@ class Flight:
 @contextmanager
 def simulator(scenario: str, *, speedup: float, current=None, params=None, max_wall_s: float = 240.0,
               fast_boot: bool = True, links: tuple[str, ...] = (), asv_vehicle: str | None = None,
-              radio: bool = False, ugps: bool = False, world: dict | None = None) -> Iterator[SimulatorChild]:
+              radio: bool = False, ugps: bool = False, world: dict | None = None, timebase=WALL) -> Iterator:
+    """The built-in simulator: a child process on loopback sockets, or on a virtual ``timebase``
+    a thread of the flight on in-memory pipes (its ``transport_factory`` opens them)."""
     world = dict(world or {})
     gnss = {"ugps_gnss_sigma_m": world.pop("ugps_gnss_sigma_m")} if "ugps_gnss_sigma_m" in world else {}
     config = {"speedup": speedup, "current_ned": current, "fast_boot": fast_boot, **world}
@@ -91,12 +101,18 @@ def simulator(scenario: str, *, speedup: float, current=None, params=None, max_w
         config["params"] = params
     if links:
         config["links"] = tuple(links)
-    child = SimulatorChild(SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s, radio=radio, ugps=ugps, **gnss))
-    child.start()
+    spec = SimulatorSpec(scenario, None, config, dvl=False, max_wall_s=max_wall_s, radio=radio, ugps=ugps, **gnss)
+    if timebase.virtual:
+        pipes = MemoryPipes(("asv", "auv", "radio"), timebase)
+        sim = InProcessSimulator(spec, pipes.pipes, clock=timebase.monotonic, sleep=timebase.sleep, thread=timebase.Thread,
+                                 transport_factory=pipes.transport_factory)
+    else:
+        sim = SimulatorChild(spec)
+    sim.start()
     try:
-        yield child
+        yield sim
     finally:
-        child.stop()
+        sim.stop()
 
 
 def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | None = None, speedup: float = 20.0,
@@ -105,7 +121,7 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
                  confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
                  log_path: Path | None = None, stop_on_hold: bool = False, links: tuple[str, ...] = (),
                  session: dict | None = None, radio: bool = False, ugps: bool = False, world: dict | None = None,
-                 fast_boot: bool = True) -> Flight:
+                 fast_boot: bool = True, clock: str | None = None) -> Flight:
     """Plan (unless ``data`` is given), simulate, fly, record, analyse. ``during`` runs on its
     own thread while the mission flies (to cut a link, send operator commands). With
     ``stop_on_hold`` a hold before the plan's end stops the executor at once (the test fails
@@ -115,30 +131,36 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
     simulated radio (``sitl.radio``), flown over one ``--link`` (``proxied=("link",)`` cuts it);
     ``ugps``: the simulator serves the Water Linked UGPS API and the executor uses it; ``world``:
     more ``SimulatorConfig`` fields (``estimation_error``, ``seed``, ...); ``fast_boot`` False: the
-    firmware's start-up (tens of seconds, the vehicles drifting meanwhile)."""
+    firmware's start-up (tens of seconds, the vehicles drifting meanwhile). ``clock``: "virtual" or
+    "wall"; by default virtual unless the flight needs sockets (``proxied``, ``ugps``) or a real
+    thread beside it (``during``). ``speedup`` is the wall clock's."""
     data = data or planned(scenario, first)
+    if clock is None:
+        clock = "wall" if proxied or ugps or during is not None else "virtual"
+    if clock == "virtual" and (proxied or ugps or during is not None):
+        raise ValueError("a virtual-time flight has no sockets to proxy, no HTTP for the UGPS and no real thread for `during`")
+    timebase = VirtualTimebase() if clock == "virtual" else WALL
 
     @contextmanager
     def vehicles():
         with simulator(scenario, speedup=speedup, current=current, params=params, links=links, asv_vehicle=data.asv_vehicle,
-                       radio=radio, ugps=ugps, world=world, fast_boot=fast_boot) as sim:
+                       radio=radio, ugps=ugps, world=world, fast_boot=fast_boot, timebase=timebase) as sim:
             urls = {"link": sim.endpoints.radio} if radio else {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}
             if sim.endpoints.ugps is not None:
                 urls["ugps"] = "http://%s:%d" % sim.endpoints.ugps
-            yield urls, lambda: sim.summary or {}
+            yield urls, lambda: sim.summary or {}, sim.transport_factory
 
     return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
-                  log_path=log_path, stop_on_hold=stop_on_hold, session=session)
+                  log_path=log_path, stop_on_hold=stop_on_hold, session=session, timebase=timebase)
 
 
 def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIONS, proxied: tuple[str, ...] = (),
            during=None, confirm: Callable[[str, str], bool] = lambda gate, q: True, timeout_s: float = 200.0,
-           log_path: Path | None = None, stop_on_hold: bool = False, session: dict | None = None) -> Flight:
+           log_path: Path | None = None, stop_on_hold: bool = False, session: dict | None = None, timebase=WALL) -> Flight:
     """Fly ``data`` on whatever ``vehicles()`` starts: a context manager yielding the connection
-    URLs (``asv`` and ``auv``, or one ``link`` carrying both) and a function giving the simulator's
-    summary once it stopped."""
-    if stop_on_hold and during is None:
-        during = _stop_on_hold
+    URLs (``asv`` and ``auv``, or one ``link`` carrying both), a function giving the simulator's
+    summary once it stopped and optionally the transport factory of its in-memory pipes (on a
+    virtual ``timebase``; ``timeout_s`` is then in virtual seconds)."""
     # The suite's heap so far (hundreds of thousands of objects) is frozen out of the garbage
     # collector: a full collection over it pauses this process for ~0.3 s, which at a
     # speed-up of 5-10 is seconds of vehicle time without a GCS heartbeat (a fresh
@@ -148,17 +170,22 @@ def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIO
     try:
         with tempfile.TemporaryDirectory() as scratch:
             path = log_path or Path(scratch) / "run.mcap"
-            return _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path, session or {})
+            return timebase.run(lambda: _fly(vehicles, data, options, proxied, during, confirm, timeout_s, path, session or {},
+                                             stop_on_hold, timebase))
     finally:
         gc.unfreeze()
 
 
-def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path, session_extra) -> Flight:
+def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path, session_extra, stop_on_hold, timebase) -> Flight:
     events: list[MissionEvent] = []
     snapshots: list[MissionSnapshot] = []
-    bus = EventBus()
+    bus = EventBus(timebase=timebase)
     bus.subscribe("test", on_event=events.append, on_snapshot=snapshots.append)
-    with vehicles() as (endpoints, summary_of):
+    executor_box: list[MissionExecutor] = []
+    if stop_on_hold:  # on the bus's thread: the flight's own time, in either clock
+        bus.subscribe("stop-on-hold", on_snapshot=lambda snapshot: _stop_if_held(executor_box, snapshot))
+    with vehicles() as (endpoints, summary_of, *pipes):
+        transport_factory = pipes[0] if pipes and pipes[0] is not None else open_transport
         urls = dict(endpoints)
         if "ugps" in urls:
             session_extra = {**session_extra, "ugps": urls.pop("ugps")}
@@ -167,10 +194,12 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
             urls[v] = proxy.url
         try:
             connections = {"link": urls["link"]} if "link" in urls else {"asv": urls["asv"], "auv": urls["auv"]}
-            with VehicleSession(SessionOptions(**connections, **{"asv_vehicle": data.asv_vehicle, **session_extra}), plan_origin(data)) as session:
+            with VehicleSession(SessionOptions(**connections, **{"asv_vehicle": data.asv_vehicle, **session_extra}), plan_origin(data),
+                                timebase=timebase, transport_factory=transport_factory) as session:
                 problems = session.setup_signing()
                 assert not problems, problems
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)
+                executor_box.append(executor)
                 _, recorder_feed = record_run(bus, log_path, data, metadata=run_metadata(data, command_line=["tests"]),
                                               parameters=lambda: executor.preflight_parameters)
                 executor.attach_frames()
@@ -180,7 +209,7 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
                 if during is not None:
                     helper = threading.Thread(target=during, args=(executor, proxies, snapshots), daemon=True)
                     helper.start()
-                worker = threading.Thread(target=executor.run, daemon=True)
+                worker = timebase.Thread(executor.run, "executor")
                 worker.start()
                 worker.join(timeout_s)
                 if worker.is_alive():
@@ -197,14 +226,10 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
     return Flight(data, executor.result, analysis, events, snapshots, summary_of(), executor, proxies, recorder_feed.dropped)
 
 
-def _stop_on_hold(executor: MissionExecutor, _proxies, snapshots: list[MissionSnapshot]) -> None:
-    import time
-
-    while executor.result is None:
-        if snapshots and snapshots[-1].state.value == "holding" and snapshots[-1].plan_time_s < snapshots[-1].plan_duration_s - 1e-6:
-            executor.stop()
-            return
-        time.sleep(0.05)
+def _stop_if_held(executor_box: list, snapshot: MissionSnapshot) -> None:
+    """A hold before the plan's end stops the executor (the test fails on its reason, at once)."""
+    if executor_box and snapshot.state.value == "holding" and snapshot.plan_time_s < snapshot.plan_duration_s - 1e-6:
+        executor_box[0].stop()
 
 
 def wait_for_state(snapshots: list[MissionSnapshot], state: str, timeout_s: float, *, after_plan_s: float = 0.0) -> bool:

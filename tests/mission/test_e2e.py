@@ -40,7 +40,8 @@ def _stops(plan) -> set[int]:
 def test_plan_flown_in_step_within_20_cm(scenario, first):
     # The operator knows the water: the plan's clock keeps both vehicles' speed in hand for it.
     options = replace(DEFAULT_OPTIONS, current_reserve_m_s=CURRENT_M_S)
-    flight = fly_scenario(scenario, first=first, current=(0.0, CURRENT_M_S, 0.0), speedup=10.0, stop_on_hold=True, options=options)
+    flight = fly_scenario(scenario, first=first, current=(0.0, CURRENT_M_S, 0.0), speedup=10.0, stop_on_hold=True, options=options,
+                          clock="wall")
     assert flight.result.completed, f"{flight.result.state}: {flight.result.reason}"
     flight.assert_no_contact_in_flight()
     truth = flight.truth

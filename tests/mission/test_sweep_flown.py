@@ -1,6 +1,6 @@
-"""`coralguide evaluate --fly`, flown: 20 runs on a process pool and 20 on a Dask LocalCluster,
-and Ctrl-C (twice: the runs in flight dropped, what finished kept, nothing left running)
-followed by --resume. Short missions (a small open pond), a high speed-up, low currents;
+"""`coralguide evaluate --fly`, flown in virtual time: 20 runs on a process pool and the same 20 on a
+Dask LocalCluster (the same table), and Ctrl-C (twice: the runs in flight dropped, what finished kept, nothing left running)
+followed by --resume. Short missions (a small open pond), low currents;
 judged by the table and the summary, which must be the table's own figures."""
 
 import json
@@ -22,20 +22,19 @@ from mission.sweep.table import read_rows
 from sweep_helpers import POND, start_test_simulator
 
 pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
-SPEEDUP, CURRENT_MAX = "10", "0.1"
+CURRENT_MAX = "0.1"
 DRAWN = ("run", "seed", "scenario", "first", "current_n_m_s", "current_e_m_s", "current_d_m_s", "replay")
 
 
 def _args(out: Path, runs: int, *extra: str) -> list[str]:
     return ["evaluate", "--fly", "--runs", str(runs), "--scenarios", POND, "--current-max", CURRENT_MAX,
-            "--speedup", SPEEDUP, "--out", str(out), *extra]
+            "--out", str(out), *extra]
 
 
 def _check(out: Path, runs: int, code: int) -> list[dict]:
     rows = read_rows(out / "runs.csv")
     assert sorted(r["run"] for r in rows) == list(range(runs)), "every run once"
-    specs = {s.index: base_row(s) for s in draw_runs(SweepOptions(scenarios=(POND,), runs=runs, current_max_m_s=float(CURRENT_MAX),
-                                                                    speedup=float(SPEEDUP)))}
+    specs = {s.index: base_row(s) for s in draw_runs(SweepOptions(scenarios=(POND,), runs=runs, current_max_m_s=float(CURRENT_MAX)))}
     for row in rows:
         assert {k: row[k] for k in DRAWN} == {k: specs[row["run"]][k] for k in DRAWN}, "the run its seed draws"
     summary = json.loads((out / "summary.json").read_text())
@@ -65,21 +64,27 @@ def _check(out: Path, runs: int, code: int) -> list[dict]:
     return rows
 
 
-def test_twenty_runs_on_a_process_pool(tmp_path, capsys):
-    code = cmd_fly(build_parser().parse_args(_args(tmp_path, 20, "--workers", "2")), start_test_simulator)
-    rows = _check(tmp_path, 20, code)
+def test_twenty_runs_on_a_process_pool_then_on_a_dask_cluster_give_the_same_table(tmp_path, capsys):
+    """In virtual time the seed decides the whole flight: the same twenty runs flown on a process
+    pool and again on a Dask LocalCluster (other processes, another order of finishing) give the
+    same table, row for row and column for column."""
+    code = cmd_fly(build_parser().parse_args(_args(tmp_path / "pool", 20, "--workers", "2")), start_test_simulator)
+    pool_rows = _check(tmp_path / "pool", 20, code)
     out = capsys.readouterr()
-    assert "process pool of 2 workers" in out.err and "missions per minute" in out.err
+    assert "process pool of 2 workers" in out.err and "missions per minute" in out.err and "virtual time" in out.err
     assert f"[20/20]" in out.err, "a progress line per finished run (not a terminal)"
-    print(f"pool: {sum(r['passed'] for r in rows)}/20 passed")
+    print(f"pool: {sum(r['passed'] for r in pool_rows)}/20 passed")
 
-
-def test_twenty_runs_on_a_dask_local_cluster(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        code = cmd_fly(build_parser().parse_args(_args(tmp_path, 20, "--dask", cluster.scheduler_address)), start_test_simulator)
-    _check(tmp_path, 20, code)
+        code = cmd_fly(build_parser().parse_args(_args(tmp_path / "dask", 20, "--dask", cluster.scheduler_address)), start_test_simulator)
+    dask_rows = _check(tmp_path / "dask", 20, code)
     assert "Dask cluster at tcp://127.0.0.1:" in capsys.readouterr().err
+
+    def table(rows):  # the logs' folders differ by --out; the computer's time is not in a virtual table
+        return sorted(({k: (Path(v).name if k == "log" and v else v) for k, v in r.items()} for r in rows), key=lambda r: r["run"])
+    assert all(r["wall_s"] is None and r["clock"] == "virtual" for r in pool_rows)
+    assert table(pool_rows) == table(dask_rows)
 
 
 SCRIPT = """

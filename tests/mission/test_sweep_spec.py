@@ -32,7 +32,10 @@ def test_the_current_is_horizontal_and_within_the_maximum(seed0, index, current_
 @settings(max_examples=50, deadline=None)
 @given(index=st.integers(0, 5000), variation=st.sampled_from([None, (0.05, 60.0)]))
 def test_the_replay_command_is_a_demo_of_the_same_run(index, variation):
-    spec = draw_run(SweepOptions(scenarios=("bop", "tank"), runs=index + 1, current_variation=variation, speedup=7.5), index)
+    spec = draw_run(SweepOptions(scenarios=("bop", "tank"), runs=index + 1, current_variation=variation, speedup=7.5, clock="wall"), index)
+    virtual = draw_run(SweepOptions(scenarios=("bop", "tank"), runs=index + 1, current_variation=variation), index)
+    assert build_parser().parse_args(shlex.split(virtual.replay_command())[1:]).clock == "virtual"
+    assert virtual.simulator_config()["speedup"] == 1.0, "a virtual clock: one simulated second per second of the flight"
     words = shlex.split(spec.replay_command())
     assert words[:2] == ["coralguide", "demo"]
     args = build_parser().parse_args(words[1:])
@@ -53,7 +56,7 @@ def test_demo_starts_the_simulator_the_run_had(tmp_path):
     spec = draw_run(SweepOptions(scenarios=("tank",), runs=3, seed0=40, current_variation=(0.05, 60.0)), 2)
     asked = []
 
-    def start_simulator(scenario, seed, config):
+    def start_simulator(scenario, seed, config, **_wiring):
         asked.append((scenario, seed, config))
         raise _Started
 
