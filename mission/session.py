@@ -31,6 +31,7 @@ from hardware.timebase import WALL, Timebase
 from hardware.transport import ConnectionSpec, Transport, open_transport, parse_connection
 
 log = logging.getLogger(__name__)
+VIRTUAL_POLL_S = 0.02  # a link reader's longest wait before its periodic work, in virtual time (the wall's: LinkOptions.poll_s)
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,8 @@ class VehicleSession:
         flight's (``hardware.virtual_time``, ``hardware.memory_transport``)."""
         self.options = options
         self.timebase = timebase
-        link_options = LinkOptions(gcs_system_id=options.gcs_system_id)
+        # In virtual time a reader's idle pass costs CPU and nothing else (no socket to drain): 50 Hz.
+        link_options = LinkOptions(gcs_system_id=options.gcs_system_id, **({"poll_s": VIRTUAL_POLL_S} if timebase.virtual else {}))
         self.radio: SharedRadio | None = None
         if options.link:
             self.radio = open_radio(options, link_options, warn=warn, timebase=timebase, transport_factory=transport_factory)
