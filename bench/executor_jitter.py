@@ -36,7 +36,6 @@ from coralguide.planner import PlannerOptions, plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402
 from mission.events import EventBus  # noqa: E402
 from mission.executor import ExecutorOptions, MissionExecutor  # noqa: E402
-from mission.flight import plan_origin  # noqa: E402
 from mission.preflight import PreflightOptions  # noqa: E402
 from mission.session import SessionOptions, VehicleSession  # noqa: E402
 from sitl.child import SimulatorChild, SimulatorSpec  # noqa: E402
@@ -116,7 +115,7 @@ def measure(rate_hz: float, seconds: float, data, *, tui: str = "") -> dict[str,
     baseline: list[float] = []
     try:
         options = ExecutorOptions(rate_hz=rate_hz, preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
-        with VehicleSession(SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv), plan_origin(data)) as session:
+        with VehicleSession(SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv), data.origin) as session:
             for adapter in session.adapters.values():
                 for msg_id in FAST:
                     adapter.streams.set_rate(msg_id, FULL_RATE_HZ)

@@ -127,9 +127,9 @@ def bench_recording(calls: int, folder: Path) -> None:
 # -- 2. a long synthetic run ----------------------------------------------------------
 def write_long_run(path: Path, minutes: float) -> dict[str, float]:
     """Plans flown back to back (a replan after each), telemetry at RX/TX_RATES, state at 10 Hz."""
-    import pymap3d
     from pymavlink.dialects.v20 import ardupilotmega as m
 
+    from coralguide.geodesy import plan_to_geodetic_exact
     from coralguide.planfile import parse_plan, to_json_safe
     from coralguide.planner import plan as make_plan
     from coralguide.scenario import load_scenario
@@ -188,7 +188,7 @@ def write_long_run(path: Path, minutes: float) -> dict[str, float]:
             v, d, kind, _ = streams[s]
             if kind == "SIM_STATE":
                 n, e, dn = truth(v, t)
-                lat, lon, alt = pymap3d.ned2geodetic(n, e, dn, origin["lat_deg"], origin["lon_deg"], origin["alt_m"])
+                lat, lon, alt = (float(x[0]) for x in plan_to_geodetic_exact([n, e, dn], origin))
                 msg = m.MAVLink_sim_state_message(1, 0, 0, 0, 0, 0, 0.3, 0, 0, -9.8, 0, 0, 0, lat, lon, alt, 0, 0, 0.1, 0.1, 0.0,
                                                   int(round(lat * 1e7)), int(round(lon * 1e7)))  # fmt: skip
                 rec.write_mavlink(v, d, bytes(msg.pack(packers[v])), log_ns, msg=msg)

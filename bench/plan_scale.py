@@ -27,9 +27,10 @@ import tracemalloc
 
 import numpy as np
 
+from coralguide.geodesy import GeoPoint
 from coralguide.obstacles import Cylinder
 from coralguide.planner import PlannerOptions, plan
-from coralguide.scenario import Origin, Scenario, TetherSpec, VehicleTask, load_scenario
+from coralguide.scenario import Scenario, TetherSpec, VehicleTask, load_scenario
 from coralguide.world import Bounds, Seabed, World
 
 TURBINE_SPACING_M = 100.0
@@ -58,7 +59,7 @@ def wind_farm(size_m: float) -> Scenario:
     asv = VehicleTask((a[0], a[1], 0.0), (b[0], b[1], 0.0), yaw, None, 1.5, 0.4, 1.0, 0.6, 3.0)
     auv = VehicleTask((a[0] - 4.0, a[1], AUV_DEPTH_M), (b[0] - 4.0, b[1], AUV_DEPTH_M), yaw, None, 1.0, 0.3, 1.0, 0.35, 0.0)
     tether = TetherSpec(30.0, (0.0, 0.0, 0.15), (0.0, 0.0, -0.1), 0.5, 32)
-    return Scenario(f"farm-{size_m:.0f}m", f"<wind farm {size_m:.0f} m>", Origin(54.0, 7.0), world, 2.0, tether, asv, auv, "asv")
+    return Scenario(f"farm-{size_m:.0f}m", f"<wind farm {size_m:.0f} m>", GeoPoint(54.0, 7.0), world, 2.0, tether, asv, auv, "asv")
 
 
 def measure(scenario: Scenario) -> tuple[float, float, dict]:

@@ -18,7 +18,7 @@ A leg's speed is its straight-line length divided by its planned duration, so th
 vehicle flying straight legs in AUTO reaches each waypoint near its planned time.
 
 Latitude and longitude come from the plan's NED positions and geodetic origin through
-``pymap3d.ned2geodetic`` (WGS84).
+``coralguide.geodesy`` (WGS84, the exact tangent plane).
 """
 
 from __future__ import annotations
@@ -32,8 +32,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pymap3d
 
+from coralguide.geodesy import GeoPoint, plan_to_geodetic_exact
 from coralguide.obstacles import FloatArray
 from coralguide.vehicles import VEHICLES
 
@@ -305,8 +305,7 @@ def vehicle_mission(plan: dict, vehicle: str, *, options: ExportOptions | None =
 
     kept = thin_waypoints(wp_ned, opts.min_spacing_m)
     k_t, k_ned = wp_t[kept], wp_ned[kept]
-    lat, lon, _ = pymap3d.ned2geodetic(k_ned[:, 0], k_ned[:, 1], k_ned[:, 2], lat0, lon0, alt0)
-    lat, lon = np.atleast_1d(lat), np.atleast_1d(lon)
+    lat, lon, _ = plan_to_geodetic_exact(k_ned, GeoPoint(lat0, lon0, alt0))
     yaw_deg = _yaw_deg_at(t, yaw, k_t)
 
     chords = np.linalg.norm(np.diff(k_ned, axis=0), axis=1)

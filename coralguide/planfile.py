@@ -4,7 +4,8 @@ The plan file is the contract between the planner and everything after it (the
 checker, the exporter, the mission executor, outside tools). Fields, all in local
 NED metres, seconds and radians unless the name says otherwise:
 
-- ``origin``: geodetic origin of the NED frame (``lat_deg``, ``lon_deg``, ``alt_m``).
+- ``origin``: geodetic origin of the NED frame (``lat_deg``, ``lon_deg``, ``alt_m``; read as a
+  ``coralguide.geodesy.GeoPoint``).
 - ``bounds``: ``north`` and ``east`` [min, max], ``down`` [0, deepest seabed].
 - ``seabed``: ``{"depth_m"}`` or a grid ``{"north_m", "east_m", "depths_m"}``.
 - ``tether``: ``length_m``, ``asv_attach`` / ``auv_attach`` (NED offsets of the
@@ -35,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from coralguide.errors import SourcedError
+from coralguide.geodesy import GeoPoint
 from coralguide.obstacles import obstacle_from_dict
 from coralguide.platforms import DEFAULT_ASV_PLATFORM, check_asv_platform
 from coralguide.vehicles import VEHICLES
@@ -65,7 +67,7 @@ class PlanData:
     source: str
     scenario: str
     first_vehicle: str
-    origin: dict[str, float]
+    origin: GeoPoint
     world: World
     tether_length_m: float
     asv_attach_ned: np.ndarray
@@ -133,7 +135,7 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     if data.get("frame") != "local_ned":
         raise PlanFileError(source, "frame", "must be \"local_ned\"")
     origin = _get(data, "origin", source, "")
-    origin_values = {k: _number(_get(origin, k, source, "origin."), source, f"origin.{k}") for k in ("lat_deg", "lon_deg", "alt_m")}
+    origin_point = GeoPoint(*(_number(_get(origin, k, source, "origin."), source, f"origin.{k}") for k in ("lat_deg", "lon_deg", "alt_m")))
     bounds = _get(data, "bounds", source, "")
     north = _interval(_get(bounds, "north", source, "bounds."), source, "bounds.north")
     east = _interval(_get(bounds, "east", source, "bounds."), source, "bounds.east")
@@ -217,7 +219,7 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         source=source,
         scenario=str(data.get("scenario", "")),
         first_vehicle=first,
-        origin=origin_values,
+        origin=origin_point,
         world=world,
         tether_length_m=length,
         asv_attach_ned=_vector(tether.get("asv_attach", [0, 0, 0]), source, "tether.asv_attach", 3),

@@ -327,7 +327,7 @@ def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str
             "version": VERSION,
             "scenario": scenario.name,
             "frame": "local_ned",
-            "origin": {"lat_deg": scenario.origin.lat_deg, "lon_deg": scenario.origin.lon_deg, "alt_m": scenario.origin.alt_m},
+            "origin": scenario.origin.as_dict(),
             "bounds": {"north": list(w.bounds.north_m), "east": list(w.bounds.east_m), "down": [0.0, w.bounds.max_depth_m]},
             "seabed": w.seabed.to_dict(),
             "tether": {

@@ -21,6 +21,7 @@ import numpy as np
 
 from coralguide.errors import SourcedError
 from coralguide.constraints import TetherConstraint, VehicleConstraint
+from coralguide.geodesy import GeoPoint
 from coralguide.obstacles import Obstacle, obstacle_from_dict
 from coralguide.platforms import ASV_PLATFORMS, DEFAULT_ASV_PLATFORM, SURFACE_LIMITS, UNDERWATER_LIMITS, check_asv_platform
 from coralguide.vehicles import VEHICLES
@@ -29,15 +30,6 @@ from coralguide.world import Bounds, Seabed, World
 
 class ScenarioError(SourcedError, ValueError):
     """A scenario that cannot be planned, with where and why."""
-
-
-@dataclass(frozen=True)
-class Origin:
-    """Geodetic origin of the local NED frame (degrees, metres above mean sea level)."""
-
-    lat_deg: float
-    lon_deg: float
-    alt_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -76,7 +68,7 @@ class Scenario:
 
     name: str
     source: str
-    origin: Origin
+    origin: GeoPoint
     world: World
     resolution_m: float
     tether: TetherSpec
@@ -260,7 +252,7 @@ def parse_scenario(data: dict[str, Any], source: str, *, asv_vehicle: str | None
     resolution = r.number(d, "resolution_m", "", positive=True, default=0.5)
 
     o = r.table(d.get("origin", {}), "origin", {"lat_deg", "lon_deg", "alt_m"}, set())
-    origin = Origin(
+    origin = GeoPoint(
         lat_deg=r.number(o, "lat_deg", "origin", default=55.9533),
         lon_deg=r.number(o, "lon_deg", "origin", default=-3.1883),
         alt_m=r.number(o, "alt_m", "origin", default=0.0),

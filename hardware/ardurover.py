@@ -14,7 +14,7 @@ import numpy as np
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from hardware.frames import GeoPoint
+from hardware.frames import GeodeticLike
 from hardware.link import MavlinkLink
 from hardware.setpoints import Setpoint, global_int_target, heading_speed_target
 from hardware.telemetry import VehicleState
@@ -29,7 +29,7 @@ class ArduRoverAdapter(VehicleAdapter):
     mode_names = dict(mavutil.mode_mapping_rover)
     position_source = "global"
 
-    def __init__(self, link: MavlinkLink, *, plan_origin: GeoPoint, name: str | None = None,
+    def __init__(self, link: MavlinkLink, *, plan_origin: GeodeticLike, name: str | None = None,
                  hold_mode: str = "LOITER", extra_rates_hz: dict[int, float] | None = None) -> None:
         super().__init__(link, plan_origin=plan_origin, name=name, extra_rates_hz=extra_rates_hz)
         if hold_mode not in ("HOLD", "LOITER"):

@@ -10,7 +10,7 @@ yaw acceleration (the boat crabs in wind and current, so heading and course are 
 
 Measurements (gated, see ``hardware.ekf_core``):
 
-- ``update_gps``: latitude/longitude mapped to the plan frame with pymap3d's ``geodetic2ned``
+- ``update_gps``: latitude/longitude mapped to the plan frame (``hardware.frames``, WGS84)
   about the plan's origin (not the boat's EKF origin, which is wherever its first fix was),
   with ``eph_m`` as the horizontal 1-sigma; GPS velocity (NED) as a separate update.
 - ``update_heading``: the compass/AHRS yaw.
@@ -29,9 +29,9 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-import pymap3d
 
 from hardware.ekf_core import GatedEkf, constant_velocity_model, wrap_angle_rad
+from hardware.frames import GeoPoint, geodetic_to_plan
 
 N, E, VN, VE, YAW, YAW_RATE = range(6)
 DIM_X = 6
@@ -120,10 +120,10 @@ class BoatEkf(GatedEkf):
         return np.array([math.sqrt(d[VN]), math.sqrt(d[VE]), 0.0])
 
     def to_plan_ned(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
-        """(north_m, east_m) of a geodetic point in the plan frame (pymap3d, WGS84)."""
-        lat0, lon0, alt0 = self.origin
-        n, e, _ = pymap3d.geodetic2ned(float(lat_deg), float(lon_deg), alt0, lat0, lon0, alt0)
-        return float(n), float(e)
+        """(north_m, east_m) of a geodetic point in the plan frame (``hardware.frames``, WGS84)."""
+        plan_origin = GeoPoint(*self.origin)
+        north_m, east_m, _ = geodetic_to_plan(GeoPoint(float(lat_deg), float(lon_deg), plan_origin.alt_m), plan_origin)
+        return float(north_m), float(east_m)
 
     # ------------------------------------------------------------------ model
 

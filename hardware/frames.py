@@ -11,20 +11,40 @@ arithmetic does) and then, for a vehicle without an absolute position (the ROV),
 by **registration**: "the vehicle is at this plan position now".
 
 Velocities need no mapping (same axes); yaw needs none either.
+
+Geodesy: this module is hardware's one place for it (pymap3d), with the same point type and the
+same vehicle convention as ``coralguide/geodesy.py``, the rest of the project's. Hardware
+imports nothing of ours and the planning core no other room, so no module serves both
+(docs/architecture.md, "Frames"); the functions here take any point with ``lat_deg``,
+``lon_deg`` and ``alt_m`` (``GeodeticLike``), so the plan's origin as the rest of the project holds it
+(``coralguide.geodesy.GeoPoint``) is handed in as it is. ``tests/hardware/test_frames.py``
+holds the two modules to the same numbers.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 import pymap3d
 
 
+class GeodeticLike(Protocol):
+    """A geodetic point as hardware reads it: latitude, longitude [deg], altitude [m above mean sea level]."""
+
+    @property
+    def lat_deg(self) -> float: ...
+    @property
+    def lon_deg(self) -> float: ...
+    @property
+    def alt_m(self) -> float: ...
+
+
 @dataclass(frozen=True)
 class GeoPoint:
-    """A geodetic point: latitude and longitude in degrees, altitude in metres above mean sea level."""
+    """A geodetic point hardware decodes from MAVLink: latitude and longitude in degrees, altitude
+    in metres above mean sea level (``coralguide.geodesy.GeoPoint``'s fields)."""
 
     lat_deg: float
     lon_deg: float
@@ -36,16 +56,16 @@ class GeoPoint:
         return cls(lat_e7 * 1e-7, lon_e7 * 1e-7, alt_mm * 1e-3)
 
 
-def geodetic_to_plan(point: GeoPoint, plan_origin: GeoPoint) -> np.ndarray:
+def geodetic_to_plan(point: GeodeticLike, plan_origin: GeodeticLike) -> np.ndarray:
     """Plan-frame NED [m] of a geodetic point (down = plan origin altitude - altitude)."""
     north, east, _ = pymap3d.geodetic2ned(point.lat_deg, point.lon_deg, plan_origin.alt_m, plan_origin.lat_deg, plan_origin.lon_deg, plan_origin.alt_m)
     return np.array([float(north), float(east), plan_origin.alt_m - point.alt_m])
 
 
-def plan_to_geodetic(ned: Sequence[float], plan_origin: GeoPoint) -> GeoPoint:
-    """The geodetic point of plan-frame NED ``ned``."""
-    lat, lon, _ = pymap3d.ned2geodetic(float(ned[0]), float(ned[1]), 0.0, plan_origin.lat_deg, plan_origin.lon_deg, plan_origin.alt_m)
-    return GeoPoint(float(lat), float(lon), plan_origin.alt_m - float(ned[2]))
+def plan_to_geodetic(plan_ned: Sequence[float], plan_origin: GeodeticLike) -> GeoPoint:
+    """The geodetic point of plan-frame NED ``plan_ned`` [m]."""
+    lat, lon, _ = pymap3d.ned2geodetic(float(plan_ned[0]), float(plan_ned[1]), 0.0, plan_origin.lat_deg, plan_origin.lon_deg, plan_origin.alt_m)
+    return GeoPoint(float(lat), float(lon), plan_origin.alt_m - float(plan_ned[2]))
 
 
 @dataclass(frozen=True)
@@ -60,7 +80,7 @@ class FrameMap:
         return cls((0.0, 0.0, 0.0), "identity")
 
     @classmethod
-    def from_origins(cls, vehicle_origin: GeoPoint, plan_origin: GeoPoint) -> "FrameMap":
+    def from_origins(cls, vehicle_origin: GeodeticLike, plan_origin: GeodeticLike) -> "FrameMap":
         """The map given the vehicle's EKF origin (GPS_GLOBAL_ORIGIN) and the plan's origin."""
         offset = geodetic_to_plan(vehicle_origin, plan_origin)
         return cls((float(offset[0]), float(offset[1]), float(offset[2])), "origin")

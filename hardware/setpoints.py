@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from hardware.frames import FrameMap, GeoPoint, plan_to_geodetic
+from hardware.frames import FrameMap, GeodeticLike, plan_to_geodetic
 from hardware.link import AUTOPILOT_COMPONENT_ID
 
 POS_IGNORE = 0b111
@@ -66,8 +66,8 @@ def local_ned_target(setpoint: Setpoint, frame_map: FrameMap, target_system: int
     )
 
 
-def global_int_target(setpoint: Setpoint, plan_origin: GeoPoint, target_system: int, time_boot_ms: int,
-                      *, relative_alt_home: GeoPoint | None = None) -> mavlink2.MAVLink_message:
+def global_int_target(setpoint: Setpoint, plan_origin: GeodeticLike, target_system: int, time_boot_ms: int,
+                      *, relative_alt_home: GeodeticLike | None = None) -> mavlink2.MAVLink_message:
     """SET_POSITION_TARGET_GLOBAL_INT: AMSL altitude (MAV_FRAME_GLOBAL_INT), or above home
     (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, what newer ArduSub requires) when ``relative_alt_home`` is given."""
     where = plan_to_geodetic(setpoint.position_ned, plan_origin)

@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from hardware.frames import FrameMap, GeoPoint, geodetic_to_plan
+from hardware.frames import FrameMap, GeodeticLike, GeoPoint, geodetic_to_plan
 from hardware.link import AUTOPILOT_COMPONENT_ID, MavlinkLink
 
 EKF_FLAGS = {entry.name.removeprefix("EKF_"): value for value, entry in mavlink2.enums["EKF_STATUS_FLAGS"].items() if value}
@@ -127,7 +127,7 @@ class VehicleState:
 class TelemetryDecoder:
     """Keeps one vehicle's latest telemetry and hands out ``VehicleState`` snapshots."""
 
-    def __init__(self, link: MavlinkLink, *, mode_names: dict[int, str], plan_origin: GeoPoint | None = None,
+    def __init__(self, link: MavlinkLink, *, mode_names: dict[int, str], plan_origin: GeodeticLike | None = None,
                  position_source: str = "local", on_statustext: Callable[[int, str, float], None] | None = None) -> None:
         if position_source not in ("local", "global"):
             raise ValueError("position_source must be 'local' or 'global'")

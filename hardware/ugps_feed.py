@@ -33,7 +33,7 @@ from typing import Callable
 
 import numpy as np
 
-from hardware.frames import GeoPoint, geodetic_to_plan
+from hardware.frames import GeodeticLike, GeoPoint, geodetic_to_plan
 from hardware.ugps import LocatorGlobal, LocatorRelative, UgpsClient, UgpsError
 
 DEFAULT_LATENCY_S = 0.5  # acoustic round trip, processing and the device's filter (UGPS G2, order of magnitude)
@@ -64,7 +64,7 @@ class UgpsFix:
         return self.received_s - self.latency_s
 
 
-def fix_to_plan_ne(fix: UgpsFix, plan_origin: GeoPoint) -> np.ndarray:
+def fix_to_plan_ne(fix: UgpsFix, plan_origin: GeodeticLike) -> np.ndarray:
     """(2,) plan-frame north, east (m) of ``fix`` (pymap3d through ``hardware.frames``)."""
     ned = geodetic_to_plan(GeoPoint(fix.lat_deg, fix.lon_deg, plan_origin.alt_m), plan_origin)
     return ned[:2].copy()

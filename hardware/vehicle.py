@@ -23,7 +23,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from hardware.commands import CommandClient, CommandOutcome
-from hardware.frames import FrameMap, GeoPoint
+from hardware.frames import FrameMap, GeodeticLike, GeoPoint
 from hardware.link import AUTOPILOT_COMPONENT_ID, MavlinkLink
 from hardware.params import ParamClient
 from hardware.setpoints import Setpoint
@@ -66,7 +66,7 @@ class VehicleAdapter(ABC):
     mode_names: dict[int, str] = {}
     position_source: str = "local"
 
-    def __init__(self, link: MavlinkLink, *, plan_origin: GeoPoint, name: str | None = None,
+    def __init__(self, link: MavlinkLink, *, plan_origin: GeodeticLike, name: str | None = None,
                  extra_rates_hz: dict[int, float] | None = None) -> None:
         self.link = link
         self.name = name or link.name
@@ -213,7 +213,7 @@ class VehicleAdapter(ABC):
         state = self.wait_vehicle_s(lambda s: s.ekf_origin is not None, timeout_s, floor_s=0.3)
         return state.ekf_origin if state else None
 
-    def set_origin(self, origin: GeoPoint, *, timeout_s: float = 3.0, attempts: int = 4) -> GeoPoint | None:
+    def set_origin(self, origin: GeodeticLike, *, timeout_s: float = 3.0, attempts: int = 4) -> GeoPoint | None:
         """SET_GPS_GLOBAL_ORIGIN (ArduPilot takes one per boot); the origin the vehicle then reports.
         Sent again (the same origin: harmless) while no origin comes back, as a lossy link may drop either."""
         target = self.link.system_id

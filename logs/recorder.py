@@ -33,6 +33,7 @@ from typing import IO, Any, Callable
 
 import orjson
 
+from coralguide.geodesy import GeoPoint
 from logs import mavlink_codec, scene
 from logs.channels import ChannelSpec, SchemaSpec, Sink
 from logs.mcap_writer import GroupedMcapWriter
@@ -123,7 +124,7 @@ class RunRecorder:
         self._raw_channels: dict[tuple[str, str], tuple[int, list[Any]]] = {}
         self._decoded_channels: dict[tuple[tuple[str, str], str], tuple[int, list[Any]]] = {}
         self._decoders = {(v, d): mavlink_codec.FrameDecoder() for v in VEHICLES for d in ("rx", "tx")}
-        self._origin: tuple[float, float, float] | None = None
+        self._origin: GeoPoint | None = None
         self._lock = threading.Lock()
         self._clock = clock
         self._interval_s = float(flush_interval_s)
@@ -207,7 +208,7 @@ class RunRecorder:
             self._check()
             origin = plan.get("origin") or {}
             if all(_finite(origin.get(k)) for k in ("lat_deg", "lon_deg", "alt_m")):
-                self._origin = (float(origin["lat_deg"]), float(origin["lon_deg"]), float(origin["alt_m"]))
+                self._origin = GeoPoint(float(origin["lat_deg"]), float(origin["lon_deg"]), float(origin["alt_m"]))
             self._emit(self._channel(PLAN_TOPIC, "json", PLAN_SCHEMA, ChunkGroup.MISSION), log_time_ns, log_time_ns, data)
             self._foxglove(SCENE_WORLD_TOPIC, scene.SceneUpdate, log_time_ns, scene.world_scene(log_time_ns, plan))
             self._foxglove(SCENE_PLAN_TOPIC, scene.SceneUpdate, log_time_ns, scene.plan_scene(log_time_ns, plan, int(plan_id)))
@@ -251,10 +252,10 @@ class RunRecorder:
     def _derived(self, vehicle: str, msg_type: str, msg: Any, log_time_ns: int) -> None:
         """Foxglove views of telemetry: ground truth poses, the boat's location fix."""
         if msg_type == _SIM_STATE and self._origin is not None:
-            import pymap3d
+            from coralguide.geodesy import geodetic_to_plan_exact
 
             lat, lon, alt = mavlink_codec.sim_state_geodetic(msg)
-            n, e, d = pymap3d.geodetic2ned(lat, lon, alt, *self._origin)
+            n, e, d = geodetic_to_plan_exact(lat, lon, alt, self._origin)[0]
             self._foxglove(truth_pose_topic(vehicle), scene.PoseInFrame, log_time_ns,
                            scene.pose_in_frame(log_time_ns, (float(n), float(e), float(d)), float(msg.yaw)))  # fmt: skip
         elif msg_type == "GLOBAL_POSITION_INT" and vehicle == "asv":

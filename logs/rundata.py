@@ -4,7 +4,8 @@ ground truth and autopilot positions per vehicle, events.
 :func:`load_mcap` reads a run log topic by topic (:class:`logs.reader.LogReader`):
 ``/plan``, ``/mission/state``, ``/mission/events`` and the decoded ``SIM_STATE`` and
 ``GLOBAL_POSITION_INT`` from each vehicle, and none of the rest. All positions are
-plan-frame NED metres; geodetic positions are mapped with pymap3d from plan 0's origin.
+plan-frame NED metres; geodetic positions are mapped from plan 0's origin on the exact tangent
+plane (``coralguide.geodesy.geodetic_to_plan_exact``).
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from typing import Any, Sequence
 
 import numpy as np
 import orjson
-import pymap3d
 
+from coralguide.geodesy import GeoPoint, geodetic_to_plan_exact
 from coralguide.planfile import PlanData, parse_plan
 from logs.reader import LogFileError, LogReader
 from logs.topics import EVENTS_TOPIC, PLAN_TOPIC, STATE_TOPIC, VEHICLES, decoded_topic
@@ -83,15 +84,6 @@ def _vec(value: Any) -> tuple[float, float, float]:
     return (math.nan, math.nan, math.nan)
 
 
-def geodetic_to_plan(lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray, origin: dict[str, float]) -> np.ndarray:
-    """(N, 3) plan-frame NED of geodetic points (pymap3d, exact tangent plane)."""
-    if len(lat_deg) == 0:
-        return np.zeros((0, 3))
-    n, e, d = pymap3d.geodetic2ned(np.asarray(lat_deg, float), np.asarray(lon_deg, float), np.asarray(alt_m, float),
-                                   origin["lat_deg"], origin["lon_deg"], origin["alt_m"])  # fmt: skip
-    return np.column_stack([n, e, d])
-
-
 def sim_state_row(log_ns: int, f: dict[str, Any]) -> tuple[float, ...]:
     """(log_ns, lat_deg, lon_deg, alt_m, vn, ve, vd) of a decoded SIM_STATE (1e-7 degree
     integers when the sender filled them: float32 degrees alone are good to ~0.5 m)."""
@@ -137,12 +129,12 @@ class Columns:
         return t[order], values[order]
 
 
-def geodetic_track(rows: Columns, origin: dict[str, float]) -> Track:
+def geodetic_track(rows: Columns, origin: GeoPoint) -> Track:
     """A track from (log_ns, lat, lon, alt, vn, ve, vd) rows, in the plan frame; rows without a position dropped."""
     if not len(rows):
         return Track(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
     t, a = rows.arrays()
-    pos = geodetic_to_plan(a[:, 0], a[:, 1], a[:, 2], origin)
+    pos = geodetic_to_plan_exact(a[:, 0], a[:, 1], a[:, 2], origin)
     ok = np.all(np.isfinite(pos), axis=1)
     return Track(t[ok], pos[ok], a[ok, 3:6])
 

@@ -31,8 +31,9 @@ from typing import Callable, Mapping
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from coralguide.geodesy import GeoPoint, geodetic_to_plan
 from coralguide.planfile import PlanData
-from hardware.frames import FrameMap, GeoPoint, geodetic_to_plan
+from hardware.frames import FrameMap
 from hardware.setpoints import POS_IGNORE, VEL_IGNORE
 from hardware.vehicle import VehicleAdapter
 from mission.failsafes import Action, Trigger
@@ -245,11 +246,10 @@ class EnvelopeGuards:
     def install(cls, adapters: Mapping[str, VehicleAdapter], plan: PlanData, options: EnvelopeOptions = EnvelopeOptions(), *,
                 report: Callable[[str, str, dict], None] | None = None) -> "EnvelopeGuards":
         """Guard every adapter's link with the plan's envelope; ``report(vehicle, text, data)`` on refusals."""
-        origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
         guards = {}
         for vehicle, adapter in adapters.items():
             guard = SetpointGuard(
-                SetpointEnvelope.of_plan(plan, vehicle, options), frame_map=lambda a=adapter: a.frame_map, plan_origin=origin,
+                SetpointEnvelope.of_plan(plan, vehicle, options), frame_map=lambda a=adapter: a.frame_map, plan_origin=plan.origin,
                 estimate=lambda a=adapter: _vehicle_position(a), clock_s=lambda a=adapter: a.link.clock.last_vehicle_s,
                 report=(lambda text, data, v=vehicle: report(v, text, data)) if report is not None else None, options=options,
                 wall_clock=adapter.link.wall_clock,

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coralguide.geodesy import GeoPoint
 from hardware.dvl_a50_protocol import VelocityReport
 from hardware.ekf_boat import BoatEkf, BoatEkfConfig
 from hardware.ekf_rov import RovEkf, RovEkfConfig
@@ -81,9 +82,9 @@ class CrossCheck:
 class BoatCrossCheck(CrossCheck):
     """The boat's raw GPS, heading and course/speed through ``BoatEkf``."""
 
-    def __init__(self, plan_origin: tuple[float, float, float], *, sigmas: float = 4.0, floor_m: float = 2.0) -> None:
+    def __init__(self, plan_origin: GeoPoint, *, sigmas: float = 4.0, floor_m: float = 2.0) -> None:
         super().__init__(sigmas=sigmas, floor_m=floor_m)
-        self.ekf = BoatEkf(BoatEkfConfig(), origin=plan_origin)
+        self.ekf = BoatEkf(BoatEkfConfig(), origin=(plan_origin.lat_deg, plan_origin.lon_deg, plan_origin.alt_m))
         self._last_gps_t: float | None = None
         self._last_att_t: float | None = None
 
@@ -139,7 +140,7 @@ class VehicleEstimates:
     position is known (``start_rov_check``, at arming: its dead reckoning starts there).
     """
 
-    def __init__(self, plan_origin: tuple[float, float, float], boat_surface_down_m: float) -> None:
+    def __init__(self, plan_origin: GeoPoint, boat_surface_down_m: float) -> None:
         self.estimators = {"asv": AutopilotEstimator(surface_down_m=boat_surface_down_m), "auv": AutopilotEstimator()}
         self.checks: dict[str, CrossCheck] = {"asv": BoatCrossCheck(plan_origin)}
         self.results: dict[str, CrossCheckResult | None] = {"asv": None, "auv": None}

@@ -97,7 +97,7 @@ class MissionExecutor(MissionEnd):
         self.governor = ClockGovernor(sync)
         self.tether = TetherMonitor(plan, options.tether)
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
-        self.estimates = VehicleEstimates((plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"]),
+        self.estimates = VehicleEstimates(plan.origin,
                                           float(plan.position["asv"][0][2]))
         # One guidance per vehicle, chosen once by its adapter and role (mission.vehicle_guidance).
         self.guidance: dict[str, VehicleGuidance] = {v: guidance_for(adapters[v], surface=v == "asv", boat=options.boat) for v in VEHICLES}

@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from coralguide.planfile import PlanData
-from hardware.frames import GeoPoint
 from mission.events import EventBus, Subscriber
 from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
 from mission.progress import ProgressDisplay
@@ -52,10 +51,6 @@ def unattended_confirm(accept_registration: bool) -> Callable[[str, str], bool]:
     return lambda gate, _question: accept_registration if gate == "registration" else True
 
 
-def plan_origin(plan: PlanData) -> GeoPoint:
-    return GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
-
-
 @dataclass
 class PreparedFlight:
     """Both vehicles connected, an executor built on them (not started), the run log open."""
@@ -78,8 +73,7 @@ def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_op
     ``prepare(session)``, once the links are up, gives the plan to fly instead (``--resume``:
     ``mission.resume.reattach``)."""
     bus = bus or EventBus()
-    origin = plan_origin(plan)
-    with VehicleSession(session_options, origin, warn=warn) as session:
+    with VehicleSession(session_options, plan.origin, warn=warn) as session:
         for problem in session.setup_signing():
             warn(problem)
         if prepare is not None:

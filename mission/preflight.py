@@ -27,7 +27,7 @@ from coralguide.planfile import PlanData
 from coralguide.verify import check_plan
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
-from hardware.frames import FrameMap, GeoPoint
+from hardware.frames import FrameMap
 from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
 from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
@@ -105,7 +105,7 @@ class Preflight:
         self._report_cb = report
         self._sleep = sleep
         self.result = PreflightReport()
-        self.plan_origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
+        self.plan_origin = plan.origin
         self.parameters: dict[str, dict[str, float]] = {}
         self._confirm = confirm  # the operator's answer at a gate (here: "registration")
         self.ugps = ugps  # (mission.ugps.UgpsFixes, LocalHistory) of the ROV's USBL, or None

@@ -19,7 +19,7 @@ import numpy as np
 from coralguide.obstacles import Obstacle
 from coralguide.planfile import PlanData, parse_plan
 from coralguide.planner import PlannerOptions, PlanningError, plan
-from coralguide.scenario import Origin, Scenario, TetherSpec, VehicleTask
+from coralguide.scenario import Scenario, TetherSpec, VehicleTask
 from coralguide.world import World
 from mission.plan_track import PlanTrack
 
@@ -92,10 +92,9 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
         clearance_m=float(tether_raw.get("clearance_m", _DEFAULT_TETHER_CLEARANCE_M)),
         lumped_points=int(data.lumped_points),
     )
-    origin = Origin(data.origin["lat_deg"], data.origin["lon_deg"], data.origin["alt_m"])
     resolution = float(raw.get("resolution_m", raw.get("planner", {}).get("resolution_m", _DEFAULT_RESOLUTION_M)))
     return Scenario(
-        name=f"{data.scenario or 'plan'}-replan", source=f"replan of {data.source}", origin=origin, world=world,
+        name=f"{data.scenario or 'plan'}-replan", source=f"replan of {data.source}", origin=data.origin, world=world,
         resolution_m=resolution, tether=tether, asv=tasks["asv"], auv=tasks["auv"], first_vehicle=data.first_vehicle,
         asv_vehicle=data.asv_vehicle,
     )

@@ -20,9 +20,9 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from coralguide.geodesy import GeoPoint
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
-from hardware.frames import GeoPoint
 from hardware.link import LinkOptions, MavlinkLink
 from hardware.radio import RadioOptions, SharedRadio
 from hardware.radio_fit import radio_fitter

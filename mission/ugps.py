@@ -37,7 +37,8 @@ from typing import Callable
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from hardware.frames import FrameMap, GeoPoint
+from coralguide.geodesy import GeoPoint
+from hardware.frames import FrameMap
 from hardware.ugps_feed import UgpsFeed, UgpsFix, fix_to_plan_ne
 from hardware.vehicle import VehicleAdapter
 from mission.registration import Registration

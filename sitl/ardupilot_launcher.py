@@ -32,9 +32,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import IO, Callable, Sequence
 
-import pymap3d
-
-from coralguide.scenario import Origin, Scenario
+from coralguide.geodesy import GeoPoint, plan_to_geodetic
+from coralguide.scenario import Scenario
 from sitl.ardupilot_params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
 
 SUB_BINARY = "ardusub"
@@ -108,15 +107,15 @@ class SitlHome:
         return f"{self.lat_deg:.9f},{self.lon_deg:.9f},{self.alt_m:.3f},{self.yaw_deg:.2f}"
 
 
-def home_for_start(origin: Origin, start_ned: Sequence[float], start_yaw_rad: float) -> SitlHome:
+def home_for_start(origin: GeoPoint, start_ned: Sequence[float], start_yaw_rad: float) -> SitlHome:
     """The SITL home for a vehicle starting at ``start_ned`` (metres from the scenario origin).
 
     The home is on the surface above the start (altitude = origin altitude): a built-in
     model starts the vehicle at its home (a sub then dives from there); ArduSub's simulated
     pressure sensor expects a home at sea level (origin altitude 0), reference section 8.
     """
-    lat, lon, _ = pymap3d.ned2geodetic(start_ned[0], start_ned[1], 0.0, origin.lat_deg, origin.lon_deg, origin.alt_m)
-    return SitlHome(float(lat), float(lon), origin.alt_m, math.degrees(start_yaw_rad) % 360.0)
+    home = plan_to_geodetic((start_ned[0], start_ned[1], 0.0), origin)
+    return SitlHome(home.lat_deg, home.lon_deg, origin.alt_m, math.degrees(start_yaw_rad) % 360.0)
 
 
 @dataclass(frozen=True)
@@ -360,7 +359,7 @@ class ArduPilotPair:
         self,
         sitl_dir: str | os.PathLike[str],
         *,
-        origin: Origin,
+        origin: GeoPoint,
         auv_start_ned: Sequence[float] = (0.0, 0.0, 0.0),
         auv_start_yaw_rad: float = 0.0,
         asv_start_ned: Sequence[float] = (0.0, 0.0, 0.0),
@@ -389,7 +388,7 @@ class ArduPilotPair:
         else:
             raise SitlLaunchError(f"--asv-vehicle {opt.asv_vehicle!r}: use blueboat or bluerov2")
 
-    def _process(self, name: str, binary: Path, instance: int, json_port: int | None, origin: Origin,
+    def _process(self, name: str, binary: Path, instance: int, json_port: int | None, origin: GeoPoint,
                  start_ned: Sequence[float], start_yaw_rad: float,
                  params: Callable[[Physics], dict[str, float]], extra_defaults: tuple[Path, ...],
                  param_file: str, builtin_model: str) -> SitlProcess:

@@ -43,7 +43,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from sitl.mavlink.frames import SimFrame
 
 _HISTORY_S = 5.0  # truth kept for the latency (more than any latency_s used)
@@ -120,7 +120,7 @@ class UgpsEmulation:
     with ``antenna_heading_deg`` (clockwise from north) as its 'Forward'.
     """
 
-    def __init__(self, origin: Origin, seed: int, *, model: UgpsErrorModel | None = None,
+    def __init__(self, origin: GeoPoint, seed: int, *, model: UgpsErrorModel | None = None,
                  antenna_plan_ne_m: Sequence[float] | None = None, antenna_heading_deg: float = 0.0) -> None:
         self.model = model or UgpsErrorModel()
         self.frame = SimFrame(origin)

@@ -22,7 +22,7 @@ import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any, Sequence
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from sitl.ugps_model import UgpsEmulation, UgpsErrorModel
 
 DEVICE_PORT = 80  # the topside's web server (default address 192.168.2.94)
@@ -39,7 +39,7 @@ class UgpsServer:
     antenna (None: on the boat). ``requests``: {path: count} served.
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, *, origin: Origin, seed: int = 0,
+    def __init__(self, host: str = "127.0.0.1", port: int = 0, *, origin: GeoPoint, seed: int = 0,
                  model: UgpsErrorModel | None = None, antenna_plan_ne_m: Sequence[float] | None = None,
                  antenna_heading_deg: float = 0.0) -> None:
         self.emulation = UgpsEmulation(origin, seed, model=model, antenna_plan_ne_m=antenna_plan_ne_m,

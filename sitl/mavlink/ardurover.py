@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Demand, SensorFrame
 from sitl.mavlink import arming as arm
 from sitl.mavlink import commands as cmds
@@ -38,7 +39,6 @@ from sitl.mavlink import telemetry as tm
 from sitl.mavlink import telemetry_builder as tb
 from sitl.mavlink.autopilot import SimAutopilot
 from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING, RoverEkfFailsafe, RoverGcsFailsafe
-from sitl.mavlink.frames import Geodetic
 from sitl.mavlink.mission_run import MissionRun
 from sitl.mavlink.navigation import Aiding
 from sitl.mavlink.modes import (
@@ -150,7 +150,7 @@ class ArduRoverAutopilot(SimAutopilot):
         if change is Aiding.AIDING:
             self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} is using GPS"))
             if nav.origin is None and gps is not None:
-                self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
+                self._set_origin(GeoPoint(gps.lat_deg, gps.lon_deg, gps.alt_m))
         elif change is Aiding.NONE:
             self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         self._update_home()
@@ -398,7 +398,7 @@ class ArduRoverAutopilot(SimAutopilot):
             return cmds.DENIED
         if self.nav.ekf is None or (self._mode != ROVER_GUIDED and not self._set_mode(ROVER_GUIDED)):
             return cmds.FAILED
-        target = self.nav.ekf.geodetic_to_sim(Geodetic(location[0], location[1], self.nav.ekf.origin.alt_m))
+        target = self.nav.ekf.geodetic_to_sim(GeoPoint(location[0], location[1], self.nav.ekf.origin.alt_m))
         target[2] = float(self._state.position_ned[2])
         if math.isfinite(cmd.params[0]) and cmd.params[0] > 0.0:
             self._speed_override_m_s = cmd.params[0]

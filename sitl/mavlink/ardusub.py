@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Demand
 from sitl.mavlink import arming as arm
 from sitl.mavlink import commands as cmds
@@ -39,7 +40,7 @@ from sitl.mavlink.autopilot import SimAutopilot
 from sitl.mavlink.failsafes import (
     SEVERITY_INFO, SEVERITY_WARNING, LeakFailsafe, PilotInputFailsafe, SubEkfFailsafe, SubGcsFailsafe,
 )  # fmt: skip
-from sitl.mavlink.frames import Geodetic, valid_lat_lon
+from sitl.mavlink.frames import valid_lat_lon
 from sitl.mavlink.mission_run import MissionRun
 from sitl.mavlink.navigation import Aiding
 from sitl.mavlink.modes import (
@@ -146,7 +147,7 @@ class ArduSubAutopilot(SimAutopilot):
             self._send_texts(self._boot_seq.each_lane("EKF3 IMU{} stopped aiding"))
         if source == SRC_GPS and nav.origin is None and nav.horizontal_ok and sensors.gps is not None:
             gps = sensors.gps
-            self._set_origin(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
+            self._set_origin(GeoPoint(gps.lat_deg, gps.lon_deg, gps.alt_m))
         if nav.home is None and nav.position_ok():
             where = nav.location(self._state.position_ned)
             if where is not None:
@@ -208,7 +209,7 @@ class ArduSubAutopilot(SimAutopilot):
             if lat == 0.0 or lon == 0.0:
                 self.send_text(SEVERITY_WARNING, "Backup location parameters are missing or zero")
             elif valid_lat_lon(lat, lon):
-                self._set_origin(Geodetic(lat, lon, self.params.get("ORIGIN_ALT")))
+                self._set_origin(GeoPoint(lat, lon, self.params.get("ORIGIN_ALT")))
                 return True
         self.send_text(SEVERITY_WARNING, "Compass performance degraded")
         if self._check_enabled(arm.CHECK_PARAMETERS):
@@ -401,7 +402,7 @@ class ArduSubAutopilot(SimAutopilot):
         base = (self.nav.home.alt_m if self.nav.home else self.nav.ekf.origin.alt_m) if relative else 0.0
         if self._mode != SUB_GUIDED and not self._set_mode(SUB_GUIDED):
             return cmds.FAILED
-        target = self.nav.ekf.geodetic_to_sim(Geodetic(lat, lon, base + alt))
+        target = self.nav.ekf.geodetic_to_sim(GeoPoint(lat, lon, base + alt))
         self._guided = GuidedTarget(ControlKind.POSITION, position_ned=target)
         self._guided_time_s = self._now or 0.0
         self._target_seq += 1

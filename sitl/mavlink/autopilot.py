@@ -29,7 +29,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from sitl.interface import Demand, SensorFrame, SimEvent, SimVehicle, Truth
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.arming import STATUSTEXT_CHUNK, ArmingMixin
@@ -40,7 +40,7 @@ from sitl.mavlink.endpoint import MavlinkEndpoint
 from sitl.mavlink.estimator import Estimator, PerfectEstimate
 from sitl.mavlink.failsafe_actions import FailsafeMixin
 from sitl.mavlink.failsafes import SEVERITY_CRITICAL, SEVERITY_INFO, SEVERITY_WARNING, BatteryFailsafe
-from sitl.mavlink.frames import Geodetic, SimFrame, valid_lat_lon
+from sitl.mavlink.frames import SimFrame, valid_lat_lon
 from sitl.mavlink.guidance import GuidanceMixin
 from sitl.mavlink.link_services import LinkServicesMixin
 from sitl.mavlink.mission_link import MissionMixin
@@ -61,13 +61,13 @@ log = logging.getLogger(__name__)
 __all__ = ["AutopilotOptions", "Command", "SimAutopilot"]
 
 
-def _as_origin(origin: Origin | tuple[float, float, float] | Sequence[float]) -> Origin:
-    if isinstance(origin, Origin):
+def _as_origin(origin: GeoPoint | tuple[float, float, float] | Sequence[float]) -> GeoPoint:
+    if isinstance(origin, GeoPoint):
         return origin
     lat, lon, alt = (float(v) for v in origin)
     if not valid_lat_lon(lat, lon) or not math.isfinite(alt):
         raise ValueError(f"origin {origin!r} is not a valid (lat_deg, lon_deg, alt_m)")
-    return Origin(lat, lon, alt)
+    return GeoPoint(lat, lon, alt)
 
 
 class SimAutopilot(
@@ -98,7 +98,7 @@ class SimAutopilot(
         endpoints: Sequence[MavlinkEndpoint],
         *,
         system_id: int = 1,
-        origin: Origin | tuple[float, float, float],
+        origin: GeoPoint | tuple[float, float, float],
         params: Mapping[str, float] | None = None,
         options: AutopilotOptions | None = None,
         boot_time_s: float = 0.0,
@@ -156,12 +156,12 @@ class SimAutopilot(
         return self._armed
 
     @property
-    def ekf_origin(self) -> Geodetic | None:
+    def ekf_origin(self) -> GeoPoint | None:
         """The EKF origin (None until set)."""
         return self.nav.origin
 
     @property
-    def home(self) -> Geodetic | None:
+    def home(self) -> GeoPoint | None:
         return self.nav.home
 
     @property
@@ -481,14 +481,14 @@ class SimAutopilot(
         if msg.get_srcSystem() == self._gcs_sysid():
             self._gcs_last_seen_s = self._now
 
-    def _set_home(self, home: Geodetic) -> None:
+    def _set_home(self, home: GeoPoint) -> None:
         self.nav.home = home
         self.mission.home_written = True  # AP_AHRS::set_home -> AP_Mission::write_home_to_storage
         msg = self._home_position()
         if msg is not None:
             self._broadcast(msg)
 
-    def _set_origin(self, origin: Geodetic) -> bool:
+    def _set_origin(self, origin: GeoPoint) -> bool:
         """Set the EKF origin (once per boot) and tell every channel, as set_ekf_origin does."""
         if not self.nav.set_origin(origin):
             return False
@@ -505,4 +505,4 @@ class SimAutopilot(
         lat, lon, alt = msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3
         if not valid_lat_lon(lat, lon) or not self._accepts_external_origin():
             return
-        self._set_origin(Geodetic(lat, lon, alt))
+        self._set_origin(GeoPoint(lat, lon, alt))

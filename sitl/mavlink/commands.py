@@ -15,9 +15,10 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from coralguide.geodesy import GeoPoint
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.channel import Channel
-from sitl.mavlink.frames import Geodetic, valid_lat_lon
+from sitl.mavlink.frames import valid_lat_lon
 from sitl.mavlink.navigation import ORIGIN_MAX_DISTANCE_M
 from sitl.mavlink.streams import MESSAGE_GROUPS
 from sitl.mavlink.telemetry_builder import DEFAULT_INTERVALS_S
@@ -183,7 +184,7 @@ class CommandMixin:
         location = cmd.location()
         if location is None or self.nav.ekf is None:
             return FAILED
-        home = Geodetic(*location)
+        home = GeoPoint(*location)
         if np.hypot(*self.nav.ekf.geodetic_to_sim(home)[:2] - self.nav.ekf.to_sim(np.zeros(3))[:2]) > ORIGIN_MAX_DISTANCE_M:
             return FAILED
         self._set_home(home)

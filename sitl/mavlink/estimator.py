@@ -37,8 +37,9 @@ from typing import Protocol
 
 import numpy as np
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Demand, SensorFrame, Truth
-from sitl.mavlink.frames import Geodetic, SimFrame
+from sitl.mavlink.frames import SimFrame
 from sitl.mavlink.navigation import Aiding
 from sitl.physics.noise import NormalStream
 
@@ -316,7 +317,7 @@ class GpsFollowingEstimate(_DriftingEstimate):
             return
         if gps is not self._gps:  # a new fix (5 Hz); the autopilot runs faster
             self._gps = gps
-            ned = self._frame.to_ned(Geodetic(gps.lat_deg, gps.lon_deg, gps.alt_m))
+            ned = self._frame.to_ned(GeoPoint(gps.lat_deg, gps.lon_deg, gps.alt_m))
             self._gps_ned = (float(ned[0]), float(ned[1]))
         north, east = self._gps_ned
         target = (north - float(truth.position_ned[0]), east - float(truth.position_ned[1]))

@@ -14,10 +14,11 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from coralguide.geodesy import GeoPoint
 from sitl.mavlink.channel import Channel
 from sitl.mavlink.commands import ACCEPTED, CMD_DO_REPOSITION, Command
 from sitl.mavlink.failsafes import SEVERITY_INFO, SEVERITY_WARNING
-from sitl.mavlink.frames import Geodetic, valid_lat_lon
+from sitl.mavlink.frames import valid_lat_lon
 from sitl.mavlink.mission import NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT, MissionItem, MissionResult
 from sitl.mavlink.mission_run import MissionRun, Reached
 
@@ -102,7 +103,7 @@ class MissionMixin:
             alt = (self.nav.home.alt_m if self.nav.home else self.nav.ekf.origin.alt_m) + item.z
         else:
             alt = item.z
-        return self.nav.ekf.geodetic_to_sim(Geodetic(lat, lon, alt))
+        return self.nav.ekf.geodetic_to_sim(GeoPoint(lat, lon, alt))
 
     def _update_mission(self) -> None:
         """AUTO: follow the mission (see ``mission_run``); report arrivals, end as the firmware does."""

@@ -14,8 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import Vec3
-from sitl.mavlink.frames import EkfFrame, Geodetic, SimFrame
+from sitl.mavlink.frames import EkfFrame, SimFrame
 
 # EKF_STATUS_FLAGS (ardupilotmega.xml)
 EKF_ATTITUDE = 1
@@ -113,7 +114,7 @@ class Navigation:
 
     sim: SimFrame
     ekf: EkfFrame | None = None
-    home: Geodetic | None = None
+    home: GeoPoint | None = None
     started: bool = False  # EKF3 running (after the boot delay)
     aligned: bool = True  # tilt and yaw aligned: attitude known
     aiding: AidingMonitor = field(default_factory=lambda: AidingMonitor(0.0, 10.0, 0.0))
@@ -124,11 +125,11 @@ class Navigation:
         return self.aiding.state is not Aiding.NONE
 
     @property
-    def origin(self) -> Geodetic | None:
+    def origin(self) -> GeoPoint | None:
         """The EKF origin, None until set."""
         return self.ekf.origin if self.ekf is not None else None
 
-    def set_origin(self, origin: Geodetic) -> bool:
+    def set_origin(self, origin: GeoPoint) -> bool:
         """Set the EKF origin once per boot; False if already set."""
         if self.ekf is not None:
             return False
@@ -139,7 +140,7 @@ class Navigation:
         """ArduPilot's position_ok(): an absolute horizontal position is available."""
         return self.started and self.ekf is not None and self.horizontal_ok
 
-    def location(self, position_ned: Vec3) -> Geodetic | None:
+    def location(self, position_ned: Vec3) -> GeoPoint | None:
         """Where the EKF says a simulator-frame position is; None without an origin."""
         if self.ekf is None:
             return None

@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Vec3
-from sitl.mavlink.frames import EkfFrame, Geodetic, valid_lat_lon
+from sitl.mavlink.frames import EkfFrame, valid_lat_lon
 
 # POSITION_TARGET_TYPEMASK bits (MAVLink common.xml)
 POS_IGNORE = 0b111
@@ -143,7 +144,7 @@ def sub_local_ned(msg, pose: Pose, ekf: EkfFrame | None) -> TargetResult:
     return TargetResult(GuidedTarget(kind, position, velocity, yaw, yaw_rate, times_out))
 
 
-def sub_global_int(msg, pose: Pose, ekf: EkfFrame | None, home: Geodetic | None, *, alt_hold: bool) -> TargetResult:
+def sub_global_int(msg, pose: Pose, ekf: EkfFrame | None, home: GeoPoint | None, *, alt_hold: bool) -> TargetResult:
     """ArduSub SET_POSITION_TARGET_GLOBAL_INT (GCS_MAVLink_Sub.cpp).
 
     The altitude's frame is the coordinate frame's (``mavlink_coordinate_frame_to_location_alt_frame``):
@@ -178,7 +179,7 @@ def sub_global_int(msg, pose: Pose, ekf: EkfFrame | None, home: Geodetic | None,
         alt_amsl_m = home.alt_m + float(msg.alt)
     else:
         return TargetResult()  # terrain frames need terrain data; other frames are not locations
-    position = ekf.geodetic_to_sim(Geodetic(lat_deg, lon_deg, alt_amsl_m))
+    position = ekf.geodetic_to_sim(GeoPoint(lat_deg, lon_deg, alt_amsl_m))
     if velocity is None:
         return TargetResult(GuidedTarget(ControlKind.POSITION, position_ned=position))
     return TargetResult(GuidedTarget(ControlKind.POSVEL, position, velocity, times_out=True))
@@ -269,7 +270,7 @@ def rover_global_int(msg, pose: Pose, ekf: EkfFrame | None, *, speed_max_m_s: fl
         lat_deg, lon_deg = msg.lat_int * 1e-7, msg.lon_int * 1e-7
         if not valid_lat_lon(lat_deg, lon_deg):
             return TargetResult()
-        position = ekf.geodetic_to_sim(Geodetic(lat_deg, lon_deg, ekf.origin.alt_m))
+        position = ekf.geodetic_to_sim(GeoPoint(lat_deg, lon_deg, ekf.origin.alt_m))
         position[2] = float(pose.position_ned[2])
     return _rover_target(
         position, msg.vx, msg.vy, flags, msg.yaw, msg.yaw_rate, pose, False, speed_max_m_s, "SET_POSITION_TARGET_GLOBAL_INT"

@@ -11,8 +11,8 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import GpsFix, SensorFrame, Truth, Vec3
-from sitl.mavlink.frames import Geodetic
 from sitl.physics.body import ned_to_frd
 
 GRAVITY_M_S2 = 9.80665
@@ -100,7 +100,7 @@ def local_position_ned(time_boot_ms: int, position_ekf_ned: Vec3, velocity_ned: 
 
 
 def global_position_int(
-    time_boot_ms: int, where: Geodetic | None, alt_msl_m: float, relative_alt_m: float, velocity_ned: Vec3, yaw_rad: float
+    time_boot_ms: int, where: GeoPoint | None, alt_msl_m: float, relative_alt_m: float, velocity_ned: Vec3, yaw_rad: float
 ) -> mavlink2.MAVLink_message:
     """GLOBAL_POSITION_INT; lat/lon 0 while the EKF has no position (as ArduPilot's stale location)."""
     lat = clamp_int(where.lat_deg * 1e7, INT32) if where else 0
@@ -211,7 +211,7 @@ def system_time(time_unix_usec: int, time_boot_ms: int) -> mavlink2.MAVLink_mess
     return mavlink2.MAVLink_system_time_message(clamp_int(time_unix_usec, UINT64), clamp_int(time_boot_ms, UINT32))
 
 
-def simstate(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
+def simstate(truth: Truth, where: GeoPoint) -> mavlink2.MAVLink_message:
     """SIMSTATE (ardupilotmega): ground-truth attitude, body specific force, rates, position."""
     roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
     f_body = _specific_force_frd(truth)
@@ -221,7 +221,7 @@ def simstate(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
     )
 
 
-def sim_state(truth: Truth, where: Geodetic) -> mavlink2.MAVLink_message:
+def sim_state(truth: Truth, where: GeoPoint) -> mavlink2.MAVLink_message:
     """SIM_STATE (common): ground truth with quaternion, velocity NED and altitude."""
     roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
     x, y, z, w = _quaternion_xyzw(roll, pitch, yaw)
@@ -241,7 +241,7 @@ def _specific_force_frd(truth: Truth) -> list[float]:
     return list(ned_to_frd(roll, pitch, yaw, an, ae, ad - GRAVITY_M_S2))
 
 
-def home_position(home: Geodetic, home_ekf_ned: Vec3, time_usec: int) -> mavlink2.MAVLink_message:
+def home_position(home: GeoPoint, home_ekf_ned: Vec3, time_usec: int) -> mavlink2.MAVLink_message:
     """HOME_POSITION: geodetic (1e7 deg, mm AMSL) and local NED from the EKF origin (m)."""
     x, y, z = _fs(home_ekf_ned)
     return mavlink2.MAVLink_home_position_message(
@@ -250,7 +250,7 @@ def home_position(home: Geodetic, home_ekf_ned: Vec3, time_usec: int) -> mavlink
     )  # fmt: skip
 
 
-def gps_global_origin(origin: Geodetic, time_usec: int) -> mavlink2.MAVLink_message:
+def gps_global_origin(origin: GeoPoint, time_usec: int) -> mavlink2.MAVLink_message:
     """GPS_GLOBAL_ORIGIN: the EKF origin (1e7 deg, mm AMSL)."""
     return mavlink2.MAVLink_gps_global_origin_message(
         clamp_int(origin.lat_deg * 1e7, INT32), clamp_int(origin.lon_deg * 1e7, INT32), clamp_int(origin.alt_m * 1000.0, INT32), time_usec
@@ -272,7 +272,7 @@ def position_target_local_ned(time_boot_ms: int, type_mask: int, position: Vec3,
     return mavlink2.MAVLink_position_target_local_ned_message(time_boot_ms, 1, type_mask, *p, *v, 0.0, 0.0, 0.0, _f(yaw_rad), _f(yaw_rate_rad_s))
 
 
-def position_target_global_int(time_boot_ms: int, target: Geodetic) -> mavlink2.MAVLink_message:
+def position_target_global_int(time_boot_ms: int, target: GeoPoint) -> mavlink2.MAVLink_message:
     """POSITION_TARGET_GLOBAL_INT as ArduPilot reports its destination (frame GLOBAL, position only)."""
     type_mask = 0b111 << 3 | 0b111 << 6 | 1 << 10 | 1 << 11 | 0xF000
     return mavlink2.MAVLink_position_target_global_int_message(

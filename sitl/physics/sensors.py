@@ -24,9 +24,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-import pymap3d
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint, plan_to_geodetic
 from sitl.interface import DvlReading, GpsFix, SensorFrame
 from sitl.physics.battery import Battery
 from sitl.physics.body import RigidBody, ned_to_frd
@@ -210,7 +209,7 @@ class SensorSuite:
     def __init__(
         self,
         config: SensorConfig,
-        origin: Origin,
+        origin: GeoPoint,
         seed: int,
         range_down: RangeDown,
     ) -> None:
@@ -229,10 +228,10 @@ class SensorSuite:
         self._schedules = [t for t in (self._t_imu, self._t_mag, self._t_press, self._t_bat, self._t_gps, self._t_dvl) if t]
         self._next_due_s = 0.0
         # Linearised geodetic conversion about the origin: exact to millimetres over the
-        # few hundred metres of a scenario, and ~100x cheaper than pymap3d per fix.
-        lat1, lon1, _ = pymap3d.ned2geodetic(100.0, 100.0, 0.0, origin.lat_deg, origin.lon_deg, origin.alt_m)
-        self._deg_per_m_n = (float(lat1) - origin.lat_deg) / 100.0
-        self._deg_per_m_e = (float(lon1) - origin.lon_deg) / 100.0
+        # few hundred metres of a scenario, and ~100x cheaper than the exact one per fix.
+        probe = plan_to_geodetic((100.0, 100.0, 0.0), origin)
+        self._deg_per_m_n = (probe.lat_deg - origin.lat_deg) / 100.0
+        self._deg_per_m_e = (probe.lon_deg - origin.lon_deg) / 100.0
         self._gps_err = [0.0, 0.0, 0.0]
         self._gps_first = True
         self._rtk_since_s: float | None = None  # when the RTK receiver (re)gained its fix

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Demand, SensorFrame, Truth
 from sitl.physics.battery import Battery, BatteryParams
 from sitl.physics.boat import BoatDynamics, BoatParams, skid_mix
@@ -58,7 +58,7 @@ class _SimVehicleBase:
     controller: Any  # SubController or BoatController
 
     def __init__(self, name: str, radius_m: float, attach_offset_ned: Triple, battery: BatteryParams,
-                 sensors: SensorConfig, origin: Origin, seed: int, range_down: RangeDown) -> None:
+                 sensors: SensorConfig, origin: GeoPoint, seed: int, range_down: RangeDown) -> None:
         self.name = name
         self.radius_m = float(radius_m)
         self.attach_offset_ned = tuple(float(x) for x in attach_offset_ned)
@@ -178,7 +178,7 @@ class SimAuv(_SimVehicleBase):
         start_ned: Triple,
         start_yaw_rad: float,
         *,
-        origin: Origin,
+        origin: GeoPoint,
         seed: int,
         range_down: RangeDown,
         radius_m: float = 0.35,
@@ -220,7 +220,7 @@ class SimAsv(_SimVehicleBase):
         start_ned: Triple,
         start_yaw_rad: float,
         *,
-        origin: Origin,
+        origin: GeoPoint,
         seed: int,
         range_down: RangeDown,
         radius_m: float = 0.6,

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from plan_samples import make_plan
 
+from coralguide.geodesy import GeoPoint
 from coralguide.obstacles import Box, Cylinder, Sphere
 from coralguide.planfile import FORMAT, VERSION, PlanFileError, load_plan, parse_plan, save_plan, to_json_safe
 
@@ -52,7 +53,7 @@ def test_save_and_load_round_trip(tmp_path: Path, kwargs: dict) -> None:
     assert data.source == str(path)
     assert data.raw["format"] == FORMAT and data.raw["version"] == VERSION
     assert data.scenario == "sample" and data.first_vehicle == "asv"
-    assert data.origin == plan["origin"]
+    assert data.origin == GeoPoint(**plan["origin"]) and data.origin.as_dict() == plan["origin"]
     np.testing.assert_allclose(data.t_s, plan["t"], atol=1e-6)
     for v in ("asv", "auv"):
         for key in ("position", "velocity", "yaw"):

@@ -42,3 +42,17 @@ def test_registration_corrects_only_the_axes_named():
 def test_mavlink_integers():
     point = GeoPoint.from_e7(565500000, 22500000, -7500)
     assert (point.lat_deg, point.lon_deg, point.alt_m) == (56.55, 2.25, -7.5)
+
+
+@given(coord, coord, st.floats(-10, 100), st.floats(-60, 60), st.floats(-170, 170), st.floats(-20, 20))
+def test_hardwares_geodesy_is_the_projects(n, e, d, lat0, lon0, alt0):
+    """hardware imports nothing of ours, so it keeps its own point and conversion: the same numbers
+    as coralguide.geodesy's, and it takes that GeoPoint (the plan's origin) as it is."""
+    from coralguide import geodesy
+
+    origin = geodesy.GeoPoint(lat0, lon0, alt0)
+    ours = plan_to_geodetic([n, e, d], origin)
+    theirs = geodesy.plan_to_geodetic([n, e, d], origin)
+    assert (ours.lat_deg, ours.lon_deg, ours.alt_m) == (theirs.lat_deg, theirs.lon_deg, theirs.alt_m)
+    assert np.array_equal(geodetic_to_plan(ours, origin), geodesy.geodetic_to_plan(theirs, origin))
+    assert GeoPoint.from_e7(565500001, -22500000, -1500) == GeoPoint(*geodesy.GeoPoint.from_e7(565500001, -22500000, -1500).as_dict().values())

@@ -23,7 +23,6 @@ from coralguide.scenario import load_scenario
 from loopback_proxy import LoopbackProxy
 from mission.events import EventBus, MissionEvent, MissionSnapshot
 from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
-from mission.flight import plan_origin
 from mission.preflight import PreflightOptions
 from mission.session import SessionOptions, VehicleSession
 from logs.analysis import analyze
@@ -167,7 +166,7 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
             urls[v] = proxy.url
         try:
             connections = {"link": urls["link"]} if "link" in urls else {"asv": urls["asv"], "auv": urls["auv"]}
-            with VehicleSession(SessionOptions(**connections, **{"asv_vehicle": data.asv_vehicle, **session_extra}), plan_origin(data)) as session:
+            with VehicleSession(SessionOptions(**connections, **{"asv_vehicle": data.asv_vehicle, **session_extra}), data.origin) as session:
                 problems = session.setup_signing()
                 assert not problems, problems
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)

@@ -11,14 +11,13 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from flight_harness import planned
-from hardware.frames import GeoPoint
 from hardware.setpoints import Setpoint
 from memory_link import memory_vehicles, sent_messages
 from mission.envelope import EnvelopeGuards, EnvelopeOptions, SetpointEnvelope
 
 pytestmark = pytest.mark.timeout(300)
 PLAN = planned("bop", "asv")
-ORIGIN = GeoPoint(PLAN.origin["lat_deg"], PLAN.origin["lon_deg"], PLAN.origin["alt_m"])
+ORIGIN = PLAN.origin
 OPTIONS = EnvelopeOptions()
 B = PLAN.world.bounds
 LIMIT = {v: OPTIONS.speed_factor * PLAN.limits[v].max_speed_m_s for v in ("asv", "auv")}

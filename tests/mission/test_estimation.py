@@ -2,8 +2,8 @@
 
 import numpy as np
 
+from coralguide.geodesy import GeoPoint, plan_to_geodetic
 from hardware.dvl_a50_protocol import VelocityReport
-from hardware.frames import GeoPoint, plan_to_geodetic
 from hardware.telemetry import VehicleState
 from mission.estimation import AutopilotEstimator, BoatCrossCheck, RovCrossCheck
 from mission.events import Kinematics
@@ -24,7 +24,7 @@ def _boat_state(t, where_ned, yaw=0.0):
 
 
 def test_boat_autopilot_agreeing_with_its_gps_is_not_divergent_one_far_off_is():
-    check = BoatCrossCheck((ORIGIN.lat_deg, ORIGIN.lon_deg, ORIGIN.alt_m))
+    check = BoatCrossCheck(ORIGIN)
     here = np.array([3.0, -2.0, 0.0])
     for i in range(50):
         result = check.update(_boat_state(i * 0.2, here), Kinematics(here + [0.1, 0.0, 0.0]))

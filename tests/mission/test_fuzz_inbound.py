@@ -23,8 +23,8 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from flight_harness import planned
-from hardware.frames import GeoPoint, geodetic_to_plan
 from memory_link import MAV_TYPES, SYSIDS, VehicleVoice, memory_vehicles, sent_messages
+from coralguide.geodesy import GeoPoint, geodetic_to_plan
 from mission.envelope import EnvelopeGuards, EnvelopeOptions
 from mission.estimation import AutopilotEstimator
 from mission.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
@@ -36,7 +36,7 @@ CASES = int(__import__("os").environ.get("FUZZ_CASES", 10_000))
 PLAN = planned("bop", "asv")
 TRACK = PlanTrack(PLAN)
 POINTS = {v: [TRACK.at(v, i / 39 * TRACK.duration_s) for i in range(40)] for v in ("asv", "auv")}
-ORIGIN = GeoPoint(PLAN.origin["lat_deg"], PLAN.origin["lon_deg"], PLAN.origin["alt_m"])
+ORIGIN = PLAN.origin
 OPTIONS = EnvelopeOptions()
 B = PLAN.world.bounds
 TARGETS = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")

@@ -289,6 +289,6 @@ class PlanFlier:
 def tracks_from_plan(plan, vehicles: Sequence[str] = ("asv", "auv")) -> dict[str, PlanTrack]:  # type: ignore[no-untyped-def]
     """PlanTracks from a ``coralguide.planfile.PlanData``."""
     o = plan.origin
-    origin = (float(o["lat_deg"]), float(o["lon_deg"]), float(o["alt_m"]))
+    origin = (o.lat_deg, o.lon_deg, o.alt_m)
     return {v: PlanTrack(np.asarray(plan.t_s, float), np.asarray(plan.position[v], float),
                          np.asarray(plan.velocity[v], float), origin) for v in vehicles}

@@ -11,7 +11,8 @@ from pathlib import Path
 import pymap3d
 import pytest
 
-from coralguide.scenario import Origin, load_scenario
+from coralguide.geodesy import GeoPoint
+from coralguide.scenario import load_scenario
 from sitl.ardupilot_launcher import (
     ArduPilotPair,
     PairOptions,
@@ -193,7 +194,7 @@ def test_free_ports_are_free() -> None:
 
 
 def test_home_is_on_the_surface_above_the_start() -> None:
-    origin = Origin(56.55, 2.25, 0.0)
+    origin = GeoPoint(56.55, 2.25, 0.0)
     home = home_for_start(origin, (30.0, -40.0, 7.5), -math.pi / 2)
     n, e, d = pymap3d.geodetic2ned(home.lat_deg, home.lon_deg, home.alt_m, origin.lat_deg, origin.lon_deg, origin.alt_m)
     assert (n, e) == pytest.approx((30.0, -40.0), abs=1e-3) and abs(d) < 0.01

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from sitl.mavlink.estimator import DvlDeadReckoning, EstimationErrorConfig
-from sitl.mavlink.frames import Geodetic, SimFrame
+from sitl.mavlink.frames import SimFrame
 from stepped_sim import SYSIDS, SteppedSim
 
 pytestmark = [pytest.mark.timeout(180), pytest.mark.flight]
@@ -22,17 +22,17 @@ POSITION_ONLY = 0b0000_1101_1111_1000
 
 def _frame(sim: SteppedSim) -> SimFrame:
     o = sim.runner.scenario.origin
-    return SimFrame(Origin(o.lat_deg, o.lon_deg, o.alt_m))
+    return SimFrame(GeoPoint(o.lat_deg, o.lon_deg, o.alt_m))
 
 
 def _true_ned(sim: SteppedSim, msg) -> np.ndarray:
     """SIM_STATE in the scenario frame (lat_int/lon_int: the float degrees are ~0.5 m coarse)."""
-    return _frame(sim).to_ned(Geodetic(msg.lat_int * 1e-7, msg.lon_int * 1e-7, msg.alt))
+    return _frame(sim).to_ned(GeoPoint(msg.lat_int * 1e-7, msg.lon_int * 1e-7, msg.alt))
 
 
 def _believed_ned(sim: SteppedSim, msg) -> np.ndarray:
     """GLOBAL_POSITION_INT (1e7 degrees, mm) in the scenario frame."""
-    return _frame(sim).to_ned(Geodetic(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3))
+    return _frame(sim).to_ned(GeoPoint(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3))
 
 
 def _paired(sim: SteppedSim, vehicle: str, since_s: float = 0.0) -> list[tuple[float, np.ndarray, np.ndarray]]:
@@ -126,7 +126,7 @@ def test_boat_gps_error_wanders_slowly_and_gps_raw_int_agrees_with_the_ekf() -> 
         assert corr > 0.6, f"the error 10 s apart should be alike (correlation {corr:.2f}): slowly varying"
         gps = [m for t, m in sim.received["asv"] if t >= sim.time_s - 10.0 and m.get_type() == "GPS_RAW_INT"]
         frame = _frame(sim)
-        gps_ned = np.array([frame.to_ned(Geodetic(g.lat * 1e-7, g.lon * 1e-7, 0.0))[:2] for g in gps])
+        gps_ned = np.array([frame.to_ned(GeoPoint(g.lat * 1e-7, g.lon * 1e-7, 0.0))[:2] for g in gps])
         _, believed, true = pairs[-1]
         assert np.linalg.norm(gps_ned.mean(axis=0) - believed[:2]) < 0.3  # the EKF follows its GPS ...
         assert np.linalg.norm(gps_ned.mean(axis=0) - true[:2]) > 0.1  # ... which is wrong

@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from hardware.frames import GeoPoint, geodetic_to_plan
 from hardware.ugps import UgpsClient
 from hardware.ugps_feed import UgpsFeed, fix_to_plan_ne
@@ -23,7 +23,7 @@ from sitl.ugps_server import UgpsServer
 
 pytestmark = pytest.mark.timeout(90)
 
-ORIGIN = Origin(59.9, 10.7, 0.0)
+ORIGIN = GeoPoint(59.9, 10.7, 0.0)
 DT = 0.02
 
 

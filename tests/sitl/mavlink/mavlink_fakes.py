@@ -15,9 +15,9 @@ from typing import Any, Callable
 import numpy as np
 from pymavlink import mavutil
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Demand, DvlReading, GpsFix, SensorFrame, Truth
 from sitl.mavlink.frames import SimFrame
-from coralguide.scenario import Origin
 
 ORIGIN = (47.0, 8.0, 0.0)
 
@@ -45,7 +45,7 @@ class KinematicVehicle:
         self.yaw = 0.0
         self._hold: np.ndarray | None = None
         self._kind: ControlKind | None = None
-        self._frame = SimFrame(Origin(*ORIGIN))
+        self._frame = SimFrame(GeoPoint(*ORIGIN))
 
     def set_demand(self, demand: Demand) -> None:
         if demand.kind is not self._kind:

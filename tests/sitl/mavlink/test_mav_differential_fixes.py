@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from mavlink_fakes import ORIGIN, KinematicVehicle, Loop, command, connect_client, of_type, stream_manual_control, texts
 
+from coralguide.geodesy import GeoPoint
 from sitl.mavlink import ArduRoverAutopilot, ArduSubAutopilot, AutopilotOptions, open_endpoint
 from sitl.mavlink.frames import SimFrame
-from coralguide.scenario import Origin
 
 pytestmark = pytest.mark.timeout(30)
 
@@ -18,7 +18,7 @@ SET_MODE, ARM, SET_INTERVAL = 176, 400, 511
 SUB_ALT_HOLD, SUB_GUIDED, SUB_SURFACE = 2, 4, 9
 ROVER_MANUAL, ROVER_DOCK, ROVER_AUTO, ROVER_GUIDED = 0, 8, 10, 15
 MSG_HOME_POSITION = 242
-SIM = SimFrame(Origin(*ORIGIN))
+SIM = SimFrame(GeoPoint(*ORIGIN))
 
 
 def _loop(autopilot_cls, vehicle: KinematicVehicle, system_id: int, **options: float) -> Loop:

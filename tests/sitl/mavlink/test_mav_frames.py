@@ -6,10 +6,10 @@ import numpy as np
 import pymap3d
 import pytest
 
-from coralguide.scenario import Origin
-from sitl.mavlink.frames import EkfFrame, Geodetic, SimFrame, valid_lat_lon
+from coralguide.geodesy import GeoPoint
+from sitl.mavlink.frames import EkfFrame, SimFrame, valid_lat_lon
 
-ORIGIN = Origin(56.55, 2.25, 0.0)
+ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
 
 @pytest.mark.parametrize("distance_m, tolerance_m", [(200.0, 0.01), (500.0, 0.05), (1000.0, 0.2)])
@@ -29,9 +29,9 @@ def test_ekf_frame_is_a_horizontal_shift_with_the_boot_datum() -> None:
     ekf = EkfFrame(sim, sim.to_geodetic(np.array([10.0, -20.0, 0.0])))
     np.testing.assert_allclose(ekf.from_sim(np.array([10.0, -20.0, 4.0])), [0.0, 0.0, 4.0], atol=1e-6)
     np.testing.assert_allclose(ekf.to_sim(np.array([1.0, 2.0, 3.0])), [11.0, -18.0, 3.0], atol=1e-6)
-    high = EkfFrame(sim, Geodetic(ORIGIN.lat_deg, ORIGIN.lon_deg, 12.0))
+    high = EkfFrame(sim, GeoPoint(ORIGIN.lat_deg, ORIGIN.lon_deg, 12.0))
     assert high.sim_to_geodetic(np.array([0.0, 0.0, 2.0])).alt_m == pytest.approx(10.0)
-    np.testing.assert_allclose(high.geodetic_to_sim(Geodetic(ORIGIN.lat_deg, ORIGIN.lon_deg, 9.0)), [0, 0, 3.0], atol=1e-6)
+    np.testing.assert_allclose(high.geodetic_to_sim(GeoPoint(ORIGIN.lat_deg, ORIGIN.lon_deg, 9.0)), [0, 0, 3.0], atol=1e-6)
 
 
 def test_valid_lat_lon() -> None:

@@ -7,16 +7,16 @@ import pytest
 from mavlink_fakes import ORIGIN, KinematicVehicle, Loop, command, connect_client, of_type, stream_heartbeats, texts
 from pymavlink import mavutil
 
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind
 from sitl.mavlink import ArduRoverAutopilot, AutopilotOptions, open_endpoint
 from sitl.mavlink.frames import SimFrame
-from coralguide.scenario import Origin
 
 pytestmark = pytest.mark.timeout(20)
 
 MANUAL, HOLD, LOITER, AUTO, GUIDED, INITIALISING = 0, 4, 5, 10, 15, 16
 SET_MODE, ARM = 176, 400
-SIM = SimFrame(Origin(*ORIGIN))
+SIM = SimFrame(GeoPoint(*ORIGIN))
 
 
 @pytest.fixture

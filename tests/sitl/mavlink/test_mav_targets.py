@@ -10,13 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from coralguide.scenario import Origin
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind
-from sitl.mavlink.frames import EkfFrame, Geodetic, SimFrame
+from sitl.mavlink.frames import EkfFrame, SimFrame
 from sitl.mavlink.targets import Pose, rover_global_int, rover_local_ned, sub_global_int, sub_local_ned
 
 POS_ONLY, POS_YAW, VEL_ONLY, VEL_YAW_RATE, POS_VEL = 0x0DF8, 0x09F8, 0x0DC7, 0x05C7, 0x0DC0
-SIM = SimFrame(Origin(47.0, 8.0, 0.0))
+SIM = SimFrame(GeoPoint(47.0, 8.0, 0.0))
 # EKF origin 10 m north, 20 m east of the simulator origin
 EKF = EkfFrame(SIM, SIM.to_geodetic(np.array([10.0, 20.0, 0.0])))
 HERE = Pose(np.array([1.0, 2.0, 3.0]), math.pi / 2)  # facing east
@@ -80,7 +80,7 @@ def test_sub_needs_an_origin() -> None:
 
 
 def test_sub_global_int_relative_alt_and_alt_hold_depth() -> None:
-    home = Geodetic(47.0, 8.0, 0.0)
+    home = GeoPoint(47.0, 8.0, 0.0)
     where = SIM.to_geodetic(np.array([30.0, -5.0, 0.0]))
     target = sub_global_int(glob(6, POS_ONLY, where.lat_deg, where.lon_deg, -4.0), HERE, EKF, home, alt_hold=False).target
     np.testing.assert_allclose(target.position_ned, [30.0, -5.0, 4.0], atol=0.02)
@@ -99,7 +99,7 @@ def test_sub_global_int_amsl_frames_take_the_altitude_above_sea_level(north, eas
     """GLOBAL / GLOBAL_INT: the altitude is above mean sea level whatever home's altitude
     (real ArduSub 4.7 flies it; differential step sub.guided.global_int.pos_amsl)."""
     where = SIM.to_geodetic(np.array([north, east, 0.0]))
-    home = Geodetic(47.0, 8.0, home_alt)
+    home = GeoPoint(47.0, 8.0, home_alt)
     target = sub_global_int(glob(frame, POS_ONLY, where.lat_deg, where.lon_deg, alt_amsl), HERE, EKF, home,
                             alt_hold=False).target
     assert target is not None and target.kind is ControlKind.POSITION

@@ -9,8 +9,8 @@ import numpy as np
 import pymap3d
 import pytest
 
-from coralguide.scenario import Origin
 from sim_scenarios import build_scenario
+from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind as K
 from sitl.interface import Demand
 from sitl.physics.battery import Battery, BatteryParams
@@ -27,7 +27,7 @@ from sitl.physics.sensors import (
 )
 from sitl.world import SimWorld
 
-ORIGIN = Origin(56.55, 2.25, 0.0)
+ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
 
 def _body(down_m: float = 5.0, yaw_rad: float = 0.0) -> RigidBody:
