@@ -37,6 +37,7 @@ from sim_fixtures import running_simulator  # noqa: E402
 
 from coralguide.planner import plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402
+from coralguide.vehicles import ROV_FIRST  # noqa: E402
 from sitl.ardupilot_launcher import SITL_DIR_ENV, PairOptions  # noqa: E402
 from sitl.ardupilot_params import Physics  # noqa: E402
 from sitl.ardupilot_session import start_ardupilot  # noqa: E402
@@ -91,7 +92,7 @@ def step_table(sitl_dir: str, speedup: float) -> None:
     print("MANUAL steps held 10 s: steady speed (m/s; yaw rad/s) and 10-90 % rise time (s), "
           "JSON bridge / firmware's own model")
     print(f"{'':6s} {'step':24s} {'bridge':>16s} {'own model':>16s} {'ratio':>12s}")
-    for vehicle in ("auv", "asv"):
+    for vehicle in ROV_FIRST:
         for ours, theirs in zip(results[Physics.JSON][vehicle], results[Physics.BUILTIN][vehicle]):
             rise_a, rise_b = ours.rise_time_s, theirs.rise_time_s
             rise_ratio = f"{rise_a / rise_b:5.2f}" if rise_a and rise_b else "  -  "

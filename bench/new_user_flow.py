@@ -28,6 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from coralguide.vehicles import VEHICLES  # noqa: E402
 from logs.analysis import analyze  # noqa: E402
 from logs.rundata import load_mcap  # noqa: E402
 
@@ -74,7 +75,7 @@ def fly(plan: Path, scenario: str, current: str, speedup: float, log: Path, *ext
     summary = analyze(load_mcap(log)).summary
     truth = summary["sources"].get("truth") or {}
     row["contacts"] = len((summary.get("contacts") or {}).get("in_flight") or [])
-    row["deviation"] = {v: (truth.get("deviation") or {}).get(v) for v in ("asv", "auv")}
+    row["deviation"] = {v: (truth.get("deviation") or {}).get(v) for v in VEHICLES}
     row["holding"] = truth.get("holding")
     return row
 
@@ -82,10 +83,10 @@ def fly(plan: Path, scenario: str, current: str, speedup: float, log: Path, *ext
 def _line(row: dict) -> str:
     text = f"exit {row['code']}: {row['ended'][:240]}"
     dev = row.get("deviation") or {}
-    if row["code"] == 0 and all(dev.get(v) for v in ("asv", "auv")):
-        parts = [f"{v} {'/'.join(f'{x:.0f}' for x in dev[v]['mean_abs_mm'])} mm" for v in ("asv", "auv")]
+    if row["code"] == 0 and all(dev.get(v) for v in VEHICLES):
+        parts = [f"{v} {'/'.join(f'{x:.0f}' for x in dev[v]['mean_abs_mm'])} mm" for v in VEHICLES]
         held = row.get("holding") or {}
-        at20 = [f"{v} {(held.get(v) or {}).get('at_mm', {}).get('20')}" for v in ("asv", "auv")]
+        at20 = [f"{v} {(held.get(v) or {}).get('at_mm', {}).get('20')}" for v in VEHICLES]
         text += f"\n      true mean N/E/D: {', '.join(parts)}; contacts from arming {row.get('contacts')}; from goal 20 s after done [mm]: {', '.join(at20)}"
     return text
 
@@ -101,7 +102,7 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="new-user-"))
     stopped = flown = 0
     for i in range(args.draws):
-        scenario, first = SCENARIOS[i % len(SCENARIOS)], ("asv", "auv")[(i // len(SCENARIOS)) % 2]
+        scenario, first = SCENARIOS[i % len(SCENARIOS)], VEHICLES[(i // len(SCENARIOS)) % 2]
         speed, angle = rng.uniform(0.05, args.current_max), rng.uniform(0, 2 * math.pi)
         current = f"{speed * math.cos(angle):.3f},{speed * math.sin(angle):.3f},0"
         plan = work / f"{i}.plan.json"

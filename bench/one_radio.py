@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 from campaign import STALL_TOLERANT, vehicle_times_s  # noqa: E402
 from flight_harness import fly_scenario, planned  # noqa: E402
 
-VEHICLES = ("asv", "auv")
+from coralguide.vehicles import VEHICLES  # noqa: E402
 
 
 def _figures(flight, log: Path) -> dict:

@@ -23,6 +23,7 @@ import time
 
 from coralguide.planner import PlannerOptions, plan
 from coralguide.scenario import builtin_names, load_scenario
+from coralguide.vehicles import VEHICLES
 from coralguide.verify import check_plan
 
 TARGET_MS = 100.0
@@ -47,7 +48,7 @@ def main() -> None:
     worst = 0.0
     for name in args.scenarios:
         scenario = load_scenario(name)
-        for first in ("asv", "auv"):
+        for first in VEHICLES:
             cg_ms, result = _median_ms(lambda: plan(scenario, PlannerOptions(first_vehicle=first), stopwatch=time.perf_counter), args.repeats)
             check_ms, _ = _median_ms(lambda: check_plan(result.data), args.repeats)
             base_ms, _ = _median_ms(lambda: plan(scenario, PlannerOptions(first_vehicle=first, baseline=True)), args.repeats)

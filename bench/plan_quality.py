@@ -56,8 +56,10 @@ from typing import Any
 
 import numpy as np
 
+from coralguide.vehicles import VEHICLES
+
 SCENARIOS = ("open", "bop", "turbine", "bop_turbine", "tank")
-FIRSTS = ("asv", "auv")
+FIRSTS = VEHICLES
 OVER_ACCEL = 1.25  # a plan "breaks" the acceleration limit past this ratio (issue 10)
 RADIUS_TOL = 0.01  # the boat is "below" its min radius under (1 - tol) x min_turn_radius
 

@@ -30,6 +30,8 @@ import math
 import multiprocessing as mp
 import time
 
+from coralguide.vehicles import VEHICLES
+
 TARGET_SPEED = 50.0
 FAULTS = ("auv:battery:drain=2x", "auv:thruster:6=0.8", "auv:leak")
 VARIANTS = {
@@ -110,7 +112,7 @@ def run_variant(scenario, seconds: float, options: dict) -> dict:
     stop, counts = ctx.Event(), ctx.Queue()
     stations = [
         ctx.Process(target=ground_station, args=(v, f"udpout:127.0.0.1:{endpoints[v][0].port}", origin, stop, counts), daemon=True)
-        for v in ("asv", "auv")
+        for v in VEHICLES
     ]
     for p in stations:
         p.start()

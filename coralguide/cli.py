@@ -16,6 +16,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from coralguide.vehicles import VEHICLES
+
 EXIT_OK = 0
 EXIT_VIOLATIONS = 1
 EXIT_BAD_INPUT = 2
@@ -168,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan both vehicles for a scenario and print the metrics")
     p.add_argument("scenario", help="built-in scenario name (see `coralguide scenarios`) or a scenario .toml file")
-    p.add_argument("--first", choices=("asv", "auv"), help="vehicle planned first (default: the scenario's)")
+    p.add_argument("--first", choices=VEHICLES, help="vehicle planned first (default: the scenario's)")
     p.add_argument("--seed", type=int, help="randomise starts and goals with this seed, as the paper's evaluation does")
     p.add_argument("--baseline", action="store_true", help="the paper's ablation: plain A*, no pairing, sync or optimization")
     p.add_argument("-o", "--output", help="write the plan file (JSON) here")

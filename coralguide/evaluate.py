@@ -13,6 +13,7 @@ import numpy as np
 
 from coralguide.planner import PlannerOptions, PlanningError, plan
 from coralguide.scenario import ScenarioError, load_scenario, randomized
+from coralguide.vehicles import VEHICLES
 
 PAPER_SCENARIOS = ("open", "bop", "turbine", "bop_turbine")
 COLUMNS = ("LASV", "LAUV", "NC", "NT", "CASV", "CAUV", "AVGD", "STDS", "STDU", "STDT", "DOBS")
@@ -45,7 +46,7 @@ def evaluate(
     failures: list[str] = []
     for name in names:
         base = load_scenario(name)
-        for first in ("asv", "auv"):
+        for first in VEHICLES:
             per_algo: dict[str, list[dict[str, Any]]] = {"CoralGuide": [], "A*": []}
             for seed in range(seed0, seed0 + runs):
                 try:

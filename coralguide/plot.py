@@ -36,6 +36,7 @@ from coralguide.export import (
 )
 from coralguide.obstacles import Box, Cylinder, FloatArray, Obstacle, Sphere, obstacle_from_dict
 from coralguide.tether import catenary_points
+from coralguide.vehicles import VEHICLES
 from coralguide.world import Seabed
 
 if TYPE_CHECKING:
@@ -100,10 +101,10 @@ class _PlanView:
 def _read_plan(plan: dict) -> _PlanView:
     check_plan_header(plan)
     t = plan_times(plan)
-    positions = {v: plan_positions(plan, v, t.size) for v in ("asv", "auv")}
+    positions = {v: plan_positions(plan, v, t.size) for v in VEHICLES}
     waypoints: dict[str, FloatArray] = {}
     if plan.get("waypoints"):
-        for v in ("asv", "auv"):
+        for v in VEHICLES:
             waypoints[v] = plan_waypoints(plan, v)[1]
     obstacles_raw = plan.get("obstacles", [])
     if not isinstance(obstacles_raw, list):
@@ -125,7 +126,7 @@ def _read_plan(plan: dict) -> _PlanView:
     metrics = plan.get("metrics")
     return _PlanView(
         scenario=str(plan.get("scenario", "plan")),
-        first_vehicle=first if first in ("asv", "auv") else "asv",
+        first_vehicle=first if first in VEHICLES else "asv",
         t=t,
         positions=positions,
         waypoints=waypoints,
@@ -144,7 +145,7 @@ def _read_plan(plan: dict) -> _PlanView:
 
 def _section(view: _PlanView) -> _Section:
     """Side-view plane along the first vehicle's start-to-goal bearing (else the other's, else north)."""
-    order = [view.first_vehicle] + [v for v in ("asv", "auv") if v != view.first_vehicle]
+    order = [view.first_vehicle] + [v for v in VEHICLES if v != view.first_vehicle]
     for v in order:
         p = view.positions[v]
         delta = p[-1, :2] - p[0, :2]
@@ -287,7 +288,7 @@ def plan_figure(plan: dict, *, tether_instants: int = 6) -> Figure:
             side.plot(section.x(cable), cable[:, 2], color=color, linewidth=1.2, alpha=0.9, label=label, gid="tether")
 
     # Paths, waypoints, start and goal ----------------------------------------------
-    for v in ("asv", "auv"):
+    for v in VEHICLES:
         p = view.positions[v]
         color, name = _COLORS[v], _LABELS[v]
         top.plot(p[:, 1], p[:, 0], color=color, linewidth=2.0, label=f"{name} path", gid=f"path-{v}")

@@ -51,7 +51,7 @@ class ArduRoverAdapter(VehicleAdapter):
         target = self.link.system_id
         if target is None or not setpoint.is_finite():
             return False
-        position_only = Setpoint(np.asarray(setpoint.position_ned, dtype=float))
+        position_only = Setpoint(np.asarray(setpoint.position_plan_ned, dtype=float))
         return self.link.send(global_int_target(position_only, self.plan_origin, target, self.vehicle_time_ms()))
 
     def send_heading_speed(self, heading_rad: float, speed_m_s: float) -> bool:

@@ -40,11 +40,11 @@ from hardware.transport import ConnectionSpec, LinkClosed, Transport, open_trans
 
 log = logging.getLogger(__name__)
 
-VEHICLES = ("asv", "auv")
-ROLE_TYPES = {
+ROLE_TYPES = {  # the pair's roles (coralguide.vehicles.VEHICLES: hardware imports nothing of ours) by MAV_TYPE
     "asv": frozenset({mavlink2.MAV_TYPE_SURFACE_BOAT, mavlink2.MAV_TYPE_GROUND_ROVER}),
     "auv": frozenset({mavlink2.MAV_TYPE_SUBMARINE}),
 }
+VEHICLES = tuple(ROLE_TYPES)
 ROLE_WORDS = {"asv": "the boat", "auv": "the ROV"}
 _NOT_A_VEHICLE = {mavlink2.MAV_TYPE_GCS, mavlink2.MAV_TYPE_ONBOARD_CONTROLLER, mavlink2.MAV_TYPE_CAMERA, mavlink2.MAV_TYPE_GIMBAL}
 _PORT_QUEUE_BYTES = 1 << 20  # a port whose link stopped reading keeps at most this much (oldest dropped)

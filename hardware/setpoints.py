@@ -37,32 +37,33 @@ MASK_VELOCITY_YAW = POS_IGNORE | ACC_IGNORE | YAW_RATE_IGNORE  # 0x09C7
 
 @dataclass(frozen=True)
 class Setpoint:
-    """A target in the plan frame: position NED [m], velocity feed-forward NED [m/s] or None,
-    yaw [rad, 0 north, clockwise] or None."""
+    """A target in the plan frame: position NED [m], velocity feed-forward NED [m/s] or None
+    (the plan's axes are the vehicle's: a velocity needs no mapping), yaw [rad, 0 north,
+    clockwise] or None."""
 
-    position_ned: np.ndarray
-    velocity_ned: np.ndarray | None = None
+    position_plan_ned: np.ndarray
+    velocity_plan_ned: np.ndarray | None = None
     yaw_rad: float | None = None
 
     def is_finite(self) -> bool:
-        parts = [self.position_ned] + ([self.velocity_ned] if self.velocity_ned is not None else [])
+        parts = [self.position_plan_ned] + ([self.velocity_plan_ned] if self.velocity_plan_ned is not None else [])
         return all(np.all(np.isfinite(p)) for p in parts) and (self.yaw_rad is None or math.isfinite(self.yaw_rad))
 
 
 def _mask(setpoint: Setpoint) -> int:
-    if setpoint.velocity_ned is None:
+    if setpoint.velocity_plan_ned is None:
         return MASK_POSITION if setpoint.yaw_rad is None else MASK_POSITION_YAW
     return MASK_POSVEL if setpoint.yaw_rad is None else MASK_POSVEL_YAW
 
 
 def local_ned_target(setpoint: Setpoint, frame_map: FrameMap, target_system: int, time_boot_ms: int) -> mavlink2.MAVLink_message:
     """SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED (the vehicle's EKF frame)."""
-    x, y, z = frame_map.to_vehicle(setpoint.position_ned)
-    vx, vy, vz = setpoint.velocity_ned if setpoint.velocity_ned is not None else (0.0, 0.0, 0.0)
+    vehicle_north_m, vehicle_east_m, vehicle_down_m = frame_map.to_vehicle(setpoint.position_plan_ned)
+    vx, vy, vz = setpoint.velocity_plan_ned if setpoint.velocity_plan_ned is not None else (0.0, 0.0, 0.0)
     yaw = setpoint.yaw_rad if setpoint.yaw_rad is not None else 0.0
     return mavlink2.MAVLink_set_position_target_local_ned_message(
         time_boot_ms & 0xFFFFFFFF, target_system, AUTOPILOT_COMPONENT_ID, mavlink2.MAV_FRAME_LOCAL_NED, _mask(setpoint),
-        float(x), float(y), float(z), float(vx), float(vy), float(vz), 0.0, 0.0, 0.0, float(yaw), 0.0,
+        float(vehicle_north_m), float(vehicle_east_m), float(vehicle_down_m), float(vx), float(vy), float(vz), 0.0, 0.0, 0.0, float(yaw), 0.0,
     )
 
 
@@ -70,12 +71,12 @@ def global_int_target(setpoint: Setpoint, plan_origin: GeodeticLike, target_syst
                       *, relative_alt_home: GeodeticLike | None = None) -> mavlink2.MAVLink_message:
     """SET_POSITION_TARGET_GLOBAL_INT: AMSL altitude (MAV_FRAME_GLOBAL_INT), or above home
     (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, what newer ArduSub requires) when ``relative_alt_home`` is given."""
-    where = plan_to_geodetic(setpoint.position_ned, plan_origin)
+    where = plan_to_geodetic(setpoint.position_plan_ned, plan_origin)
     if relative_alt_home is not None:
         frame, alt = mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, where.alt_m - relative_alt_home.alt_m
     else:
         frame, alt = mavlink2.MAV_FRAME_GLOBAL_INT, where.alt_m
-    vx, vy, vz = setpoint.velocity_ned if setpoint.velocity_ned is not None else (0.0, 0.0, 0.0)
+    vx, vy, vz = setpoint.velocity_plan_ned if setpoint.velocity_plan_ned is not None else (0.0, 0.0, 0.0)
     yaw = setpoint.yaw_rad if setpoint.yaw_rad is not None else 0.0
     return mavlink2.MAVLink_set_position_target_global_int_message(
         time_boot_ms & 0xFFFFFFFF, target_system, AUTOPILOT_COMPONENT_ID, frame, _mask(setpoint),

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coralguide.planfile import PlanData
+from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds
 from mission.events import Kinematics
 from mission.plan_track import PlanPoint
@@ -89,7 +90,7 @@ class ApproachTrack:
             if check_clear:
                 self._check(plan, vehicle, leg)
             self._legs[vehicle] = leg
-        if check_clear and set(self._legs) == {"asv", "auv"}:
+        if check_clear and set(self._legs) == set(VEHICLES):
             self._check_tether(plan)
 
     @staticmethod

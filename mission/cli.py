@@ -15,6 +15,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
+from coralguide.vehicles import VEHICLES
+
 # Only argparse at import time: `coralguide plan` builds these parsers too and must stay light.
 if TYPE_CHECKING:
     from hardware.signing import SigningKey
@@ -145,7 +147,7 @@ def add_parsers(sub: Any, *, demo_available: bool = True) -> None:
 def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p = sub.add_parser("demo", help="plan a scenario and fly it headless on the built-in simulator; prints the deviation table")
     p.add_argument("scenario", nargs="?", default="bop", help="built-in scenario or .toml file (default bop)")
-    p.add_argument("--first", choices=("asv", "auv"), help="vehicle planned first (default: the scenario's)")
+    p.add_argument("--first", choices=VEHICLES, help="vehicle planned first (default: the scenario's)")
     p.add_argument("--seed", type=int, help="randomise starts and goals, as `coralguide plan --seed`")
     p.add_argument("--speedup", type=float, default=10.0, help="simulated seconds per wall second (default 10)")
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
@@ -349,7 +351,7 @@ def cmd_upload(args: argparse.Namespace) -> int:
     plan = load_plan(args.plan)
     print(f"warning: {WARNING}", file=sys.stderr)
     link = connections.get("link")
-    ids = {**SYSTEM_IDS, **{v: connections[f"{v}_sysid"] for v in ("asv", "auv") if connections.get(f"{v}_sysid") is not None}}
+    ids = {**SYSTEM_IDS, **{v: connections[f"{v}_sysid"] for v in VEHICLES if connections.get(f"{v}_sysid") is not None}}
     try:
         reports = upload(plan, {"asv": link or connections["asv"], "auv": link or connections["auv"]}, system_ids=ids,
                          gcs_system_id=args.gcs_sysid)

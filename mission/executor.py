@@ -26,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from coralguide.planfile import PlanData
+from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
@@ -51,7 +52,6 @@ from mission.vehicle_control import VehicleControl
 
 log = logging.getLogger(__name__)
 __all__ = ["ExecutorOptions", "MissionExecutor", "MissionResult"]
-VEHICLES = ("asv", "auv")
 # confirm(gate, question) -> yes? Gates: "registration" (the ROV's registration disagrees with its EKF
 # origin's map), "arm" (after preflight), "start" (both armed: fly to the plan and run it), "rearm" (a
 # vehicle its own failsafe disarmed, to resume), "disarm" (after an abort).

@@ -12,9 +12,9 @@ from __future__ import annotations
 import threading
 from typing import Callable
 
+from coralguide.vehicles import ROV_FIRST
 from hardware.vehicle import VehicleAdapter
 
-_ORDER = ("auv", "asv")
 
 
 class MissionClock:
@@ -40,10 +40,10 @@ class MissionClock:
         with self._lock:
             wall = self._wall()
             readings = {}
-            for vehicle in _ORDER:
+            for vehicle in ROV_FIRST:
                 link = self._adapters[vehicle].link
                 readings[vehicle] = link.clock.now_s() if link.connected and link.clock.known else None
-            ref = next((v for v in _ORDER if readings[v] is not None), None)
+            ref = next((v for v in ROV_FIRST if readings[v] is not None), None)
             if self._now is None:
                 if ref is None:
                     return None

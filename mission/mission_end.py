@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 
 from mission.events import MissionState
@@ -22,7 +23,6 @@ from mission.failsafes import Action
 from mission.plan_track import PlanPoint
 from mission.release import read_release_params, release_statement
 
-VEHICLES = ("asv", "auv")
 
 
 class MissionEnd:

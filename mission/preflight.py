@@ -24,6 +24,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.planfile import PlanData
+from coralguide.vehicles import ROV_FIRST
 from coralguide.verify import check_plan
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
@@ -205,7 +206,7 @@ class Preflight:
 
     def _estimators(self) -> dict[str, bool]:
         ready = {}
-        for vehicle in ("auv", "asv"):
+        for vehicle in ROV_FIRST:
             adapter = self.adapters[vehicle]
             def has_position(s, local=adapter.position_source == "local"):
                 usable = s.ekf is not None and s.ekf.has_absolute_position

@@ -13,6 +13,7 @@ from typing import TextIO
 
 import numpy as np
 
+from coralguide.vehicles import VEHICLES
 from mission.events import EventBus, MissionEvent, MissionSnapshot
 
 _LEVELS = {"debug": 0, "info": 1, "warning": 2, "error": 3, "critical": 4}
@@ -21,7 +22,7 @@ _LEVELS = {"debug": 0, "info": 1, "warning": 2, "error": 3, "critical": 4}
 def progress_line(s: MissionSnapshot) -> str:
     """``[running] 12.3/47.7 s  wp 5/26  asv 0.21 m  auv 0.08 m  tether 88%``."""
     parts = [f"[{s.state.value}] {s.plan_time_s:5.1f}/{s.plan_duration_s:.1f} s", f"wp {min(s.waypoint_index + 1, s.waypoint_count)}/{s.waypoint_count}"]
-    for v in ("asv", "auv"):
+    for v in VEHICLES:
         dev = s.vehicles[v].deviation_ned_m if v in s.vehicles else None
         parts.append(f"{v} {float(np.linalg.norm(dev)):.2f} m" if dev is not None else f"{v} -")
     if s.tether is not None:

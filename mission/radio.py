@@ -12,12 +12,12 @@ from __future__ import annotations
 
 from typing import Mapping
 
+from coralguide.vehicles import VEHICLES
 from hardware.param_checks import ardurover_rules, ardusub_rules
 from hardware.radio import SharedRadio
 from hardware.vehicle import VehicleAdapter
 from mission.failsafes import Trigger
 
-VEHICLES = ("asv", "auv")
 WHO = {"asv": "the boat", "auv": "the ROV"}
 DEFAULT_GCS_TIMEOUT_S = 5.0  # FS_GCS_TIMEOUT's default on ArduSub and ArduRover
 # The other vehicle's silence, as a share of the link-loss time, at which one vehicle's loss is taken

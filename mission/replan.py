@@ -20,6 +20,7 @@ from coralguide.obstacles import Obstacle
 from coralguide.planfile import PlanData, parse_plan
 from coralguide.planner import PlannerOptions, PlanningError, plan
 from coralguide.scenario import Scenario, TetherSpec, VehicleTask
+from coralguide.vehicles import VEHICLES
 from coralguide.world import World
 from mission.plan_track import PlanTrack
 
@@ -66,9 +67,9 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
     obstacles = list(extra_obstacles)
     if obstacles:
         world = World(world.bounds, world.seabed, list(world.obstacles) + obstacles)
-    goals = goals or {v: data.position[v][-1] for v in ("asv", "auv")}
+    goals = goals or {v: data.position[v][-1] for v in VEHICLES}
     tasks = {}
-    for vehicle in ("asv", "auv"):
+    for vehicle in VEHICLES:
         limits = data.limits[vehicle]
         raw_limits = raw.get("limits", {}).get(vehicle, {})
         margin = limits.radius_m + limits.clearance_m
@@ -134,10 +135,10 @@ def replanned_track(track: PlanTrack, estimates: dict, why: str, report: Callabl
     """The next plan (``track``'s id + 1) from the vehicles' ``estimates``, reported as events
     (``report(kind, text, level, **data)``: a ``replan`` event counts it, RFRQ); None when a
     vehicle has no estimate or the planner finds no plan (reported, the mission holds)."""
-    if any(estimates[v] is None for v in ("asv", "auv")):
+    if any(estimates[v] is None for v in VEHICLES):
         return None
-    starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in ("asv", "auv")}
-    yaws = {v: yaw_or(estimates[v].yaw_rad, track.start_yaw(v)) for v in ("asv", "auv")}
+    starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in VEHICLES}
+    yaws = {v: yaw_or(estimates[v].yaw_rad, track.start_yaw(v)) for v in VEHICLES}
     plan_id = track.plan_id + 1
     report("info", f"replanning ({why})", "warning", plan_id=plan_id)
     try:
@@ -154,7 +155,7 @@ def strayed_from_plan(points: dict, estimates: dict, limit_m: float | None) -> s
     """Which vehicle is more than ``limit_m`` from its plan point, in words (None: neither, or no limit)."""
     if limit_m is None:
         return None
-    for v in ("asv", "auv"):
+    for v in VEHICLES:
         e = estimates[v]
         if e is not None and e.position_ned is not None:
             distance = float(np.linalg.norm(np.asarray(e.position_ned) - points[v].position_ned))

@@ -27,6 +27,7 @@ import orjson
 
 from coralguide.errors import SourcedError
 from coralguide.planfile import PlanData, parse_plan
+from coralguide.vehicles import VEHICLES
 from hardware.frames import FrameMap
 from logs.reader import LogReader
 from logs.topics import PLAN_TOPIC, STATE_TOPIC, decoded_topic
@@ -66,7 +67,7 @@ class ResumePoint:
         local: list[tuple[int, tuple[float, float, float]]] = []
         newest: dict[str, float] = {}
         local_topic = decoded_topic("auv", "rx", "LOCAL_POSITION_NED")
-        stamped = {decoded_topic(v, "rx", t): v for v in ("asv", "auv") for t in _TIMESTAMPED}
+        stamped = {decoded_topic(v, "rx", t): v for v in VEHICLES for t in _TIMESTAMPED}
         with LogReader(path) as reader:
             metadata = dict(reader.metadata)
             for message in reader.messages([PLAN_TOPIC, STATE_TOPIC, local_topic, *stamped]):
@@ -107,7 +108,7 @@ class ResumePoint:
             state=str(last.get("state", "")), reason=str(last.get("reason", "")), endpoints=endpoints,
             gcs_system_id=int(gcs) if isinstance(gcs, (int, float, str)) and str(gcs).isdigit() else None,
             rov_frame=_rov_frame(states, local), vehicle_time_s=newest,
-            estimates={v: _estimate(last, v) for v in ("asv", "auv")}, log_end_unix_s=states[-1][0] / 1e9,
+            estimates={v: _estimate(last, v) for v in VEHICLES}, log_end_unix_s=states[-1][0] / 1e9,
         )
 
 

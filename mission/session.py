@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from coralguide.geodesy import GeoPoint
+from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.link import LinkOptions, MavlinkLink
@@ -91,7 +92,7 @@ class VehicleSession:
             for vehicle, spec in specs.items():
                 if spec.listens_on_all_interfaces:
                     warn(f"--{vehicle} {spec.text} listens on every network interface: anyone on the network can reach it")
-            self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in ("asv", "auv")}
+            self.links = {v: MavlinkLink(specs[v], name=v, options=link_options, wall_clock=wall_clock) for v in VEHICLES}
         self.adapters = {"asv": surface_adapter(options, self.links["asv"], plan_origin),
                          "auv": ArduSubAdapter(self.links["auv"], plan_origin=plan_origin, name="auv")}
         capacity = capacity_of_baud(options.link_rate_baud) if options.link_rate_baud else None
@@ -166,7 +167,7 @@ def open_radio(options: SessionOptions, link_options: LinkOptions, *, warn: Call
         warn(f"--link {spec.text} listens on every network interface: anyone on the network can reach both vehicles")
     ids = {v: s for v, s in (("asv", options.asv_sysid), ("auv", options.auv_sysid)) if s is not None}
     radio = SharedRadio(spec, RadioOptions(system_ids=ids), wall_clock=wall_clock)
-    for vehicle in ("asv", "auv"):
+    for vehicle in VEHICLES:
         radio.link(vehicle, link_options)
     return radio
 

@@ -14,7 +14,7 @@ import threading
 import time
 from typing import Callable
 
-from coralguide.vehicles import VEHICLES
+from coralguide.vehicles import ROV_FIRST, VEHICLES
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.failsafes import FailsafeOptions
@@ -34,14 +34,14 @@ class VehicleControl:
 
     def arm_both(self, *, force: bool) -> str | None:
         """GUIDED on both, then both armed (ROV first); None, or why not after disarming what was armed."""
-        for vehicle in ("asv", "auv"):
+        for vehicle in VEHICLES:
             result = self.adapters[vehicle].set_mode("GUIDED")
             self._emit("arming", str(result), "info" if result.ok else "error", vehicle)
             if not result.ok:
                 self.disarm_all()
                 return f"{vehicle} refused GUIDED: {result}"
             self.expect[vehicle]["guided"] = True
-        for vehicle in ("auv", "asv"):
+        for vehicle in ROV_FIRST:
             result = self.adapters[vehicle].arm(force=force)
             self._emit("arming", str(result), "info" if result.ok else "error", vehicle)
             if not result.ok:
@@ -59,7 +59,7 @@ class VehicleControl:
     def rearm(self, ask: Callable[[str, str], bool], *, force: bool) -> str | None:
         """Both back in GUIDED, a vehicle its own failsafe disarmed armed again once the operator
         agrees; None, or why not."""
-        for vehicle in ("asv", "auv"):
+        for vehicle in VEHICLES:
             adapter = self.adapters[vehicle]
             if not adapter.link.connected:
                 return f"no link to {vehicle}"
@@ -68,7 +68,7 @@ class VehicleControl:
             if not result.ok:
                 return str(result)
             self.expect[vehicle]["guided"] = True
-        for vehicle in ("auv", "asv"):
+        for vehicle in ROV_FIRST:
             adapter = self.adapters[vehicle]
             # Judge arming by a heartbeat heard now, not the last one before a link cut (the
             # vehicle's own failsafe may have disarmed it meanwhile).

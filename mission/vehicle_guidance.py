@@ -62,7 +62,7 @@ class RovGuidance:
              lead_point: PlanPoint | None = None) -> Kinematics:
         setpoint = rov_setpoint(point, rate)
         self.adapter.send_setpoint(setpoint)
-        return Kinematics(setpoint.position_ned, setpoint.velocity_ned, setpoint.yaw_rad)
+        return Kinematics(setpoint.position_plan_ned, setpoint.velocity_plan_ned, setpoint.yaw_rad)
 
 
 class BoatGuidancePath:
@@ -121,7 +121,7 @@ class SurfaceRovGuidance:
              lead_point: PlanPoint | None = None) -> Kinematics:
         setpoint = self.setpoint(point, rate)
         self.adapter.send_setpoint(setpoint)
-        return Kinematics(setpoint.position_ned, setpoint.velocity_ned, setpoint.yaw_rad)
+        return Kinematics(setpoint.position_plan_ned, setpoint.velocity_plan_ned, setpoint.yaw_rad)
 
 
 def guidance_for(adapter: VehicleAdapter, *, surface: bool, boat: BoatGuidanceOptions = BoatGuidanceOptions(),

@@ -40,6 +40,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from coralguide.vehicles import ROV_FIRST
 from sitl.ardupilot_json import (
     DEFAULT_PHYSICS_PORT,
     JsonSensorState,
@@ -50,7 +51,6 @@ from sitl.ardupilot_json import (
 from sitl.physics.sensors import GRAVITY_M_S2
 from sitl.world import SimWorld
 
-VEHICLES = ("auv", "asv")
 DEFAULT_INSTANCES = {"auv": 0, "asv": 1}  # SITL -I of each binary, as the launcher starts them
 DEFAULT_ABSENT_AFTER_S = 2.5
 _TIME_EPS_S = 1e-9
@@ -221,7 +221,7 @@ class JsonBridge:
         self,
         world: SimWorld,
         *,
-        vehicles: Sequence[str] = VEHICLES,
+        vehicles: Sequence[str] = ROV_FIRST,
         ports: Mapping[str, int] | None = None,
         host: str = "127.0.0.1",
         absent_after_s: float = DEFAULT_ABSENT_AFTER_S,
@@ -229,9 +229,9 @@ class JsonBridge:
         home_ned: Mapping[str, Sequence[float]] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        unknown = set(vehicles) - set(VEHICLES)
+        unknown = set(vehicles) - set(ROV_FIRST)
         if unknown or not vehicles or len(set(vehicles)) != len(vehicles):
-            raise ValueError(f"vehicles must be distinct names from {VEHICLES}, got {tuple(vehicles)}")
+            raise ValueError(f"vehicles must be distinct names from {ROV_FIRST}, got {tuple(vehicles)}")
         if absent_after_s <= 0:
             raise ValueError(f"absent_after_s must be positive, got {absent_after_s}")
         self.world = world
@@ -260,7 +260,7 @@ class JsonBridge:
         except OSError as err:
             self._release()
             raise OSError(f"JSON bridge could not bind UDP {host}:{wanted[name]} for {name}: {err}") from err
-        for name in VEHICLES:
+        for name in ROV_FIRST:
             vehicle = world.vehicle(name)
             vehicle.set_motor_override((0.0,) * len(maps[name].channels))  # type: ignore[union-attr]
 

@@ -16,6 +16,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from coralguide.vehicles import VEHICLES
+
 _READY_TIMEOUT_S = 30.0
 
 
@@ -70,7 +72,7 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
-    urls = {v: endpoints[v][0].client_url if endpoints[v] else "" for v in ("asv", "auv")}
+    urls = {v: endpoints[v][0].client_url if endpoints[v] else "" for v in VEHICLES}
     conn.send(("ready", SimulatorEndpoints(urls["asv"], urls["auv"], dvl.address if dvl is not None else None,
                                            ugps=ugps.address if ugps is not None else None,
                                            radio=radio[0].client_url if radio else None)))

@@ -44,9 +44,9 @@ import threading
 from dataclasses import dataclass, replace
 from typing import Callable, Mapping, Sequence
 
+from coralguide.vehicles import ROV_FIRST
 from sitl.physics.sensors import DVL_DROPOUT, DVL_NO_LOCK, DVL_OK
 
-VEHICLES = ("auv", "asv")
 MOTORS = {"auv": 6, "asv": 2}
 
 
@@ -59,14 +59,14 @@ class _Kind:
 
 KINDS: dict[str, _Kind] = {
     "leak": _Kind(("auv",), part="leak detector"),
-    "battery": _Kind(("auv", "asv"), "drain=Nx or charge=P%"),
+    "battery": _Kind(ROV_FIRST, "drain=Nx or charge=P%"),
     "dvl-dropout": _Kind(("auv",), part="DVL"),
     "dvl-no-lock": _Kind(("auv",), part="DVL"),
     "gps-loss": _Kind(("asv",), part="GPS"),
-    "thruster": _Kind(("auv", "asv"), "N or N=EFFICIENCY"),
-    "ekf-variance": _Kind(("auv", "asv")),
-    "link-drop": _Kind(("auv", "asv")),
-    "link-close": _Kind(("auv", "asv")),
+    "thruster": _Kind(ROV_FIRST, "N or N=EFFICIENCY"),
+    "ekf-variance": _Kind(ROV_FIRST),
+    "link-drop": _Kind(ROV_FIRST),
+    "link-close": _Kind(ROV_FIRST),
 }
 
 _SPEC = re.compile(
@@ -108,7 +108,7 @@ def parse_fault(text: str, *, source: str = "--fault") -> Fault:
     if not found:
         raise ValueError(f"{where}: expected [VEHICLE:]KIND[:ARG][@T][+D], e.g. auv:leak@120 or gps-loss@90+30")
     vehicle, kind, arg = found["vehicle"], found["kind"], found["arg"]
-    if vehicle is not None and vehicle not in VEHICLES:
+    if vehicle is not None and vehicle not in ROV_FIRST:
         # "battery:drain=3x" parses as vehicle "battery": re-read it without a vehicle
         if vehicle in KINDS and found["kind"]:
             kind, arg, vehicle = vehicle, found["kind"] + (f":{arg}" if arg else ""), None
@@ -272,7 +272,7 @@ class FaultInjector:
                 self._scheduled.remove(item)
                 self._log(now_s, f, "end", "")
                 touched.add((f.vehicle, f.kind))
-        for vehicle in VEHICLES:
+        for vehicle in ROV_FIRST:
             if vehicle in self._reopen_failed:
                 touched.add((vehicle, "link-close"))
         for vehicle, kind in touched:

@@ -19,6 +19,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from coralguide.scenario import Scenario
+from coralguide.vehicles import ROV_FIRST
 from sitl.dvl_a50 import DvlA50Server
 from sitl.faults import FaultEvent, FaultInjector, FaultTargets, parse_faults
 from sitl.interface import SimEvent
@@ -34,7 +35,6 @@ from sitl.ugps_server import UgpsServer
 from sitl.radio import RadioHub
 from sitl.world import SimWorld
 
-VEHICLES = ("auv", "asv")
 # As ArduPilot SITL: instance 0 (the ROV) on TCP 5760, instance 1 (the boat) +10.
 DEFAULT_ENDPOINTS = {"auv": "tcpin:127.0.0.1:5760", "asv": "tcpin:127.0.0.1:5770"}
 SYSTEM_IDS = {"auv": 1, "asv": 2}
@@ -123,7 +123,7 @@ class SimulatorRunner:
             raise ValueError("speedup must be positive (or 0 for as fast as possible)")
         if config.control_rate_hz <= 0:
             raise ValueError("control_rate_hz must be positive")
-        unknown = set(config.params) - set(VEHICLES)
+        unknown = set(config.params) - set(ROV_FIRST)
         if unknown:
             raise ValueError(f"params for unknown vehicles {sorted(unknown)}; use 'asv' or 'auv'")
         initial_faults = parse_faults(config.faults)
@@ -145,7 +145,7 @@ class SimulatorRunner:
         def wrap(vehicle: str, index: int, endpoint: MavlinkEndpoint) -> MavlinkEndpoint:
             if vehicle not in impairments:
                 return endpoint
-            seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, VEHICLES.index(vehicle), index]).generate_state(1)[0])
+            seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, ROV_FIRST.index(vehicle), index]).generate_state(1)[0])
             return ImpairedEndpoint(endpoint, impairments[vehicle], clock=lambda: self.world.time_s, seed=seed)  # type: ignore[arg-type]
 
         self.radios: list[RadioHub] = []
@@ -153,12 +153,12 @@ class SimulatorRunner:
             impairments = self._radio_impairment(impairments, config)
             for index, endpoint in enumerate(radio):
                 if impairments.get("radio") is not None:
-                    seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, len(VEHICLES), index]).generate_state(1)[0])
+                    seed = int(np.random.SeedSequence([config.seed, _LINK_STREAM, len(ROV_FIRST), index]).generate_state(1)[0])
                     endpoint = ImpairedEndpoint(endpoint, impairments["radio"], clock=lambda: self.world.time_s, seed=seed)  # type: ignore[arg-type]
                 self.radios.append(RadioHub(endpoint))
         self.endpoints: dict[str, list[GatedEndpoint]] = {
             v: [GatedEndpoint(wrap(v, i, e)) for i, e in enumerate(endpoints.get(v, ()))]  # type: ignore[arg-type]
-            + [GatedEndpoint(hub.tap(SYSTEM_IDS[v])) for hub in self.radios] for v in VEHICLES  # type: ignore[arg-type]
+            + [GatedEndpoint(hub.tap(SYSTEM_IDS[v])) for hub in self.radios] for v in ROV_FIRST  # type: ignore[arg-type]
         }
         self.impairments = impairments
         self.autopilots: dict[str, SimAutopilot] = {
@@ -222,7 +222,7 @@ class SimulatorRunner:
         self.stats.ticks += 1
 
     def _report(self, event: SimEvent) -> None:
-        targets = VEHICLES if event.vehicle not in VEHICLES else (event.vehicle,)
+        targets = ROV_FIRST if event.vehicle not in ROV_FIRST else (event.vehicle,)
         for vehicle in targets:
             self.autopilots[vehicle].report_event(event)
 
@@ -267,7 +267,7 @@ class SimulatorRunner:
             link = f"; radio link {self.impairments['radio'].describe()}" if "radio" in self.impairments else ""
             lines.append(f"one radio for both (system ids {SYSTEM_IDS['asv']} boat, {SYSTEM_IDS['auv']} ROV, merged as the boat's "
                          f"router would): {hub.client_url}{link}")
-        for vehicle in VEHICLES:
+        for vehicle in ROV_FIRST:
             urls = ", ".join(e.client_url for e in self.endpoints[vehicle][:len(self.endpoints[vehicle]) - len(self.radios)]) or "(no endpoint)"
             link = f"; link {self.impairments[vehicle].describe()}" if vehicle in self.impairments else ""
             firmware = SURFACE_FIRMWARE["bluerov2" if self.surface_rov else "blueboat"] if vehicle == "asv" else FIRMWARE[vehicle]
@@ -339,10 +339,10 @@ def open_endpoints(specs: Mapping[str, Sequence[str]]) -> dict[str, list[Mavlink
     Raises ValueError naming the vehicle and the spec when one is malformed or its
     port cannot be bound; endpoints opened before the failure are closed.
     """
-    opened: dict[str, list[MavlinkEndpoint]] = {v: [] for v in VEHICLES}
+    opened: dict[str, list[MavlinkEndpoint]] = {v: [] for v in ROV_FIRST}
     try:
         for vehicle, vehicle_specs in specs.items():
-            if vehicle not in VEHICLES:
+            if vehicle not in ROV_FIRST:
                 raise ValueError(f"unknown vehicle {vehicle!r}; use 'asv' or 'auv'")
             for spec in vehicle_specs:
                 try:

@@ -17,6 +17,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from coralguide.vehicles import VEHICLES
+
 _SALT = 0x5EE9  # separates this draw from randomized()'s generator on the same seed
 
 
@@ -103,7 +105,7 @@ def draw_run(options: SweepOptions, index: int) -> RunSpec:
     seed = options.seed0 + index
     scenario = options.scenarios[index % len(options.scenarios)]
     rng = np.random.default_rng([seed, _SALT])
-    first = ("asv", "auv")[int(rng.integers(2))]
+    first = VEHICLES[int(rng.integers(2))]
     speed = float(rng.uniform(0.0, options.current_max_m_s))
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
     current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)

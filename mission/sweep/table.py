@@ -23,8 +23,10 @@ import math
 from pathlib import Path
 from typing import Any, Iterable
 
+from coralguide.vehicles import VEHICLES
+
 _INT, _FLOAT, _STR, _BOOL = int, float, str, bool
-_DEVIATION = [(f"{v}_{kind}_abs_{a}_mm", _FLOAT) for v in ("asv", "auv") for kind in ("mean", "max") for a in ("n", "e", "d")]
+_DEVIATION = [(f"{v}_{kind}_abs_{a}_mm", _FLOAT) for v in VEHICLES for kind in ("mean", "max") for a in ("n", "e", "d")]
 COLUMN_TYPES: dict[str, type] = dict([
     ("run", _INT), ("seed", _INT), ("scenario", _STR), ("first", _STR),
     ("current_n_m_s", _FLOAT), ("current_e_m_s", _FLOAT), ("current_d_m_s", _FLOAT), ("current_speed_m_s", _FLOAT),

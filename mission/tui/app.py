@@ -32,6 +32,7 @@ from textual.css.query import NoMatches
 from textual.message import Message
 from textual.widgets import ContentSwitcher, Footer, Input, Static
 
+from coralguide.vehicles import VEHICLES
 from mission.tui.commands import OperatorCommands
 from mission.tui.model import ConsoleModel, ConsoleView, level_rank
 from mission.tui.notices import Notices
@@ -272,7 +273,7 @@ class ConsoleApp(OperatorCommands, App):
         if self.current_screen == "console":
             hint = "press p to run preflight" if self.live else ""
             self._q(MissionPanel).show(view, live=self.live, idle_hint=hint)
-            for v in ("asv", "auv"):
+            for v in VEHICLES:
                 panel = self._q(f"#{v}", VehiclePanel)
                 panel.display = self.focus_vehicle in (None, v)
                 panel.set_class(self.focus_vehicle == v, "-focused")

@@ -28,8 +28,8 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 from coralguide.planfile import PlanData, PlanFileError, parse_plan
+from coralguide.vehicles import VEHICLES
 
-VEHICLES = ("asv", "auv")
 LEVELS = ("debug", "info", "warning", "error", "critical")
 FLYING_STATES = frozenset({"approach", "running"})
 ACTIVE_STATES = frozenset({"preflight", "ready", "arming", "approach", "running", "paused", "holding"})

@@ -37,9 +37,9 @@ from typing import Callable, Mapping, Sequence
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from coralguide.vehicles import ROV_FIRST
 from sitl.mavlink.endpoint import Peer, SigningConfig, TcpServerEndpoint, UdpEndpoint
 
-VEHICLES = ("auv", "asv")
 BITS_PER_BYTE = 10  # start + 8 data + stop bits on a serial radio
 _STX_V2, _STX_V1 = 0xFD, 0xFE
 _SIGNATURE_LEN = 13
@@ -139,7 +139,7 @@ def parse_links(texts: Sequence[str] | None, *, source: str = "--link") -> dict[
     for text in texts or ():
         head, sep, rest = text.partition(":")
         vehicle = head.strip().lower() if sep else None
-        if vehicle is not None and vehicle not in VEHICLES:
+        if vehicle is not None and vehicle not in ROV_FIRST:
             raise ValueError(f"{source} {text!r}: vehicle {head!r} is not auv (the ROV) or asv (the boat)")
         impairment = parse_impairment(rest if vehicle else text, source=source)
         if vehicle is None:
@@ -150,7 +150,7 @@ def parse_links(texts: Sequence[str] | None, *, source: str = "--link") -> dict[
             raise ValueError(f"{source} {text!r}: {vehicle}'s link is given twice; combine them in one spec")
         else:
             named[vehicle] = impairment
-    out = {v: named.get(v, both) for v in VEHICLES}
+    out = {v: named.get(v, both) for v in ROV_FIRST}
     return {v: imp for v, imp in out.items() if imp is not None and not imp.is_clean}
 
 

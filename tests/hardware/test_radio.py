@@ -200,3 +200,11 @@ def test_the_radio_lost_is_both_links_lost_and_both_come_back():
     finally:
         _close(radio, links)
         router.close()
+
+
+def test_the_radios_roles_are_the_pairs_names():
+    """hardware imports nothing of ours: its roles name the pair again, held here to coralguide's."""
+    from coralguide.vehicles import VEHICLES as PAIR
+    from hardware.radio import ROLE_TYPES, ROLE_WORDS, VEHICLES
+
+    assert VEHICLES == tuple(ROLE_TYPES) == tuple(ROLE_WORDS) == PAIR

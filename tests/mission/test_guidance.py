@@ -18,7 +18,7 @@ def at(n, e):
 
 def test_rov_velocity_is_scaled_by_the_clock_rate():
     sp = rov_setpoint(PlanPoint(np.array([1.0, 2.0, 7.0]), np.array([0.2, 0.0, 0.1]), 0.3), 0.5)
-    assert np.allclose(sp.position_ned, [1, 2, 7]) and np.allclose(sp.velocity_ned, [0.1, 0, 0.05]) and sp.yaw_rad == 0.3
+    assert np.allclose(sp.position_plan_ned, [1, 2, 7]) and np.allclose(sp.velocity_plan_ned, [0.1, 0, 0.05]) and sp.yaw_rad == 0.3
 
 
 def test_boat_on_its_path_sails_the_plan():
