@@ -2,7 +2,7 @@
 
 Reads the vehicle's clock (time_boot_ms), mode and arming, the position it reports
 (GLOBAL_POSITION_INT) and the simulator's ground truth (SIM_STATE), all turned into the
-plan frame (NED metres from ``origin``) with pymap3d; keeps the firmware's failsafes quiet
+plan frame (NED metres from ``origin``, coralguide.geodesy); keeps the firmware's failsafes quiet
 with a heartbeat and pilot input every 0.1 s of the vehicle's clock (so at any speed-up);
 and runs bounded phases (``until``). Used by ``plan_flier`` and ``manual_steps``.
 """
@@ -16,8 +16,9 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-import pymap3d
 from pymavlink import mavutil
+
+from coralguide.geodesy import GeoPoint, geodetic_to_plan_exact, plan_to_geodetic_exact
 
 GCS_SYSID = 255
 GCS_COMPID = 190
@@ -86,13 +87,11 @@ class GcsLink:
     # ------------------------------------------------------------------ geodesy
 
     def to_plan(self, lat_deg: float, lon_deg: float, alt_m: float) -> np.ndarray:
-        lat0, lon0, alt0 = self.origin
-        return np.array(pymap3d.geodetic2ned(lat_deg, lon_deg, alt_m, lat0, lon0, alt0), dtype=float)
+        return geodetic_to_plan_exact(lat_deg, lon_deg, alt_m, GeoPoint(*self.origin))[0]
 
     def to_geodetic(self, ned: np.ndarray) -> tuple[float, float, float]:
-        lat0, lon0, alt0 = self.origin
-        lat, lon, alt = pymap3d.ned2geodetic(float(ned[0]), float(ned[1]), float(ned[2]), lat0, lon0, alt0)
-        return float(lat), float(lon), float(alt)
+        lat, lon, alt = plan_to_geodetic_exact(ned, GeoPoint(*self.origin))
+        return float(lat[0]), float(lon[0]), float(alt[0])
 
     # ------------------------------------------------------------------ receiving
 

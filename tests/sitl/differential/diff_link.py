@@ -4,7 +4,7 @@
 records everything a step may ask about on the **vehicle's clock** (the latest
 ``time_boot_ms`` seen): mode and arming (HEARTBEAT), every STATUSTEXT and COMMAND_ACK,
 arrival times per message type (for rates), PARAM_VALUE, MISSION_* replies, and the
-simulator's ground truth (SIM_STATE) in the plan frame (NED metres from ``origin``, pymap3d).
+simulator's ground truth (SIM_STATE) in the plan frame (NED metres from ``origin``, coralguide.geodesy).
 A second thread keeps the firmware's failsafes quiet: a GCS heartbeat (and, while
 ``pilot`` is set, pilot input) every 0.1 s of the vehicle's clock at the link's nominal
 speed-up, unless a step silences it. Waits are bounded in wall time and judged in vehicle
@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
-import pymap3d
 from pymavlink import mavutil
+
+from coralguide.geodesy import GeoPoint, geodetic_to_plan_exact, plan_to_geodetic_exact
 
 GCS_SYSID = 255
 GCS_COMPID = 190
@@ -226,14 +227,12 @@ class ProbeLink:
 
     def to_plan(self, lat_deg: float, lon_deg: float, alt_m: float) -> np.ndarray:
         """Plan-frame NED metres of a geodetic point (altitude metres AMSL)."""
-        lat0, lon0, alt0 = self.origin
-        return np.array(pymap3d.geodetic2ned(lat_deg, lon_deg, alt_m, lat0, lon0, alt0), dtype=float)
+        return geodetic_to_plan_exact(lat_deg, lon_deg, alt_m, GeoPoint(*self.origin))[0]
 
     def to_geodetic(self, ned: np.ndarray) -> tuple[float, float, float]:
         """(lat deg, lon deg, alt m AMSL) of a plan-frame NED point."""
-        lat0, lon0, alt0 = self.origin
-        lat, lon, alt = pymap3d.ned2geodetic(float(ned[0]), float(ned[1]), float(ned[2]), lat0, lon0, alt0)
-        return float(lat), float(lon), float(alt)
+        lat, lon, alt = plan_to_geodetic_exact(ned, GeoPoint(*self.origin))
+        return float(lat[0]), float(lon[0]), float(alt[0])
 
     # ------------------------------------------------------------------ sending
 
