@@ -31,7 +31,7 @@ from typing import Sequence
 import numpy as np
 
 from hardware.ekf_core import GatedEkf, constant_velocity_model, wrap_angle_rad
-from hardware.frames import GeoPoint, geodetic_to_plan
+from hardware.frames import GeodeticLike, GeoPoint, geodetic_to_plan
 
 N, E, VN, VE, YAW, YAW_RATE = range(6)
 DIM_X = 6
@@ -66,7 +66,7 @@ class BoatEkf(GatedEkf):
 
     Args:
         config: noise and gating.
-        origin: (lat_deg, lon_deg, alt_m) of the plan's frame (``plan["origin"]``).
+        origin: the plan's origin (any point with ``lat_deg``, ``lon_deg``, ``alt_m``).
         time_s: the vehicle's clock at start, or None to start at the first measurement.
 
     Attributes (beside those of ``GatedEkf``):
@@ -75,12 +75,12 @@ class BoatEkf(GatedEkf):
         has_fix: an accepted GPS fix has placed the boat.
     """
 
-    def __init__(self, config: BoatEkfConfig, origin: Sequence[float], time_s: float | None = None) -> None:
+    def __init__(self, config: BoatEkfConfig, origin: GeodeticLike, time_s: float | None = None) -> None:
         c = config
-        lat, lon, alt = (float(v) for v in origin)
+        lat, lon, alt = float(origin.lat_deg), float(origin.lon_deg), float(origin.alt_m)
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and math.isfinite(alt)):
-            raise ValueError(f"origin must be (lat_deg, lon_deg, alt_m) with |lat| <= 90, |lon| <= 180, got {tuple(origin)}")
-        self.origin = (lat, lon, alt)
+            raise ValueError(f"origin must be a point with |lat_deg| <= 90, |lon_deg| <= 180 and a finite alt_m, got {(lat, lon, alt)}")
+        self.origin = GeoPoint(lat, lon, alt)
         P0 = np.diag([c.unknown_position_std_m**2] * 2 + [c.initial_velocity_std_m_s**2] * 2
                      + [c.initial_yaw_std_rad**2, c.initial_yaw_rate_std_rad_s**2])
         super().__init__(np.zeros(DIM_X), P0, time_s, gate_probability=c.gate_probability, max_lag_s=c.max_lag_s,
@@ -121,8 +121,7 @@ class BoatEkf(GatedEkf):
 
     def to_plan_ned(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
         """(north_m, east_m) of a geodetic point in the plan frame (``hardware.frames``, WGS84)."""
-        plan_origin = GeoPoint(*self.origin)
-        north_m, east_m, _ = geodetic_to_plan(GeoPoint(float(lat_deg), float(lon_deg), plan_origin.alt_m), plan_origin)
+        north_m, east_m, _ = geodetic_to_plan(GeoPoint(float(lat_deg), float(lon_deg), self.origin.alt_m), self.origin)
         return float(north_m), float(east_m)
 
     # ------------------------------------------------------------------ model

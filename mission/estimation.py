@@ -84,7 +84,7 @@ class BoatCrossCheck(CrossCheck):
 
     def __init__(self, plan_origin: GeoPoint, *, sigmas: float = 4.0, floor_m: float = 2.0) -> None:
         super().__init__(sigmas=sigmas, floor_m=floor_m)
-        self.ekf = BoatEkf(BoatEkfConfig(), origin=(plan_origin.lat_deg, plan_origin.lon_deg, plan_origin.alt_m))
+        self.ekf = BoatEkf(BoatEkfConfig(), origin=plan_origin)
         self._last_gps_t: float | None = None
         self._last_att_t: float | None = None
 

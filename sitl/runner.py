@@ -140,7 +140,7 @@ class SimulatorRunner:
         self.world = SimWorld(scenario, current=current, seed=config.seed, waves=waves, auv_sensors=auv_sensors, asv_sensors=asv_sensors)
         origin = scenario.origin
         options = config.autopilot_options or (AutopilotOptions.fast() if config.fast_boot else AutopilotOptions())
-        common = dict(origin=(origin.lat_deg, origin.lon_deg, origin.alt_m), options=options)
+        common = dict(origin=origin, options=options)
         # Every endpoint behind a gate the link faults can silence or close (and an impaired link if asked).
         def wrap(vehicle: str, index: int, endpoint: MavlinkEndpoint) -> MavlinkEndpoint:
             if vehicle not in impairments:

@@ -14,6 +14,7 @@ from scipy.stats import chi2
 from hardware.ekf_boat import BoatEkf, BoatEkfConfig
 from hardware.ekf_core import constant_velocity_model, rotation_frd_to_ned, wrap_angle_rad
 from hardware.ekf_rov import RovEkf, RovEkfConfig
+from hardware.frames import GeoPoint
 
 ORIGIN = (56.0, 2.0, 0.0)
 
@@ -107,7 +108,7 @@ def boat_runs(runs: int, duration_s: float = 40.0, dt_s: float = 0.1, seed: int 
         x[4] = rng.uniform(-math.pi, math.pi)
         x[5] = rng.normal(0.0, c.initial_yaw_rate_std_rad_s)
         t = 50.0
-        ekf = BoatEkf(c, origin=ORIGIN)
+        ekf = BoatEkf(c, origin=GeoPoint(*ORIGIN))
         nees, nees_p = [], []
         for k in range(1, steps + 1):
             x[:4] = F4 @ x[:4] + L4 @ rng.normal(size=4)

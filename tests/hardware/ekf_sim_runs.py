@@ -214,7 +214,7 @@ def run_boat(duration_s: float = 300.0, *, seed: int = 5, outlier_at_s: float = 
     auv, asv = world.vehicle("auv"), world.vehicle("asv")
     auv.set_demand(Demand(kind=ControlKind.HOLD_POSITION, armed=True))
     o = scenario.origin
-    ekf = BoatEkf(config, origin=(o.lat_deg, o.lon_deg, o.alt_m))
+    ekf = BoatEkf(config, origin=o)
     start = asv.truth().position_ned.copy()
     centre = start + np.array([3.0, 0.0, 0.0])
     result = BoatRun()

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from ekf_montecarlo import ORIGIN, boat_runs
 from hardware.ekf_boat import BoatEkf, BoatEkfConfig
+from hardware.frames import GeoPoint
 
 
 def fix(n: float, e: float, origin=ORIGIN) -> tuple[float, float]:
@@ -27,7 +28,7 @@ def test_nees_is_consistent_over_monte_carlo_runs() -> None:
 
 
 def test_before_a_fix_the_position_is_unknown_then_the_first_fix_places_the_boat() -> None:
-    ekf = BoatEkf(BoatEkfConfig(), origin=ORIGIN)
+    ekf = BoatEkf(BoatEkfConfig(), origin=GeoPoint(*ORIGIN))
     assert not ekf.has_fix and ekf.time_s is None and ekf.position_std_m[0] > 100.0
     assert ekf.kf.x.shape == (6, 1) and ekf.covariance.shape == (6, 6)
     assert ekf.update_gps(5.0, *fix(120.0, -40.0), eph_m=0.5)
@@ -40,7 +41,7 @@ def test_before_a_fix_the_position_is_unknown_then_the_first_fix_places_the_boat
 @given(north=st.floats(-2000, 2000), east=st.floats(-2000, 2000), lat0=st.floats(-70, 70), lon0=st.floats(-179, 179))
 def test_gps_maps_into_the_plans_frame_about_the_plans_origin(north: float, east: float, lat0: float, lon0: float) -> None:
     origin = (lat0, lon0, 12.0)
-    ekf = BoatEkf(BoatEkfConfig(), origin=origin)
+    ekf = BoatEkf(BoatEkfConfig(), origin=GeoPoint(*origin))
     n, e = ekf.to_plan_ned(*fix(north, east, origin))
     assert (n, e) == pytest.approx((north, east), abs=1e-3)
 
@@ -48,7 +49,7 @@ def test_gps_maps_into_the_plans_frame_about_the_plans_origin(north: float, east
 def _cruising(seconds: float = 20.0, speed: float = 1.0, rng_seed: int = 0) -> tuple[BoatEkf, float, np.ndarray]:
     """A boat going north-east at ``speed`` with GPS at 5 Hz and heading at 10 Hz."""
     rng = np.random.default_rng(rng_seed)
-    ekf = BoatEkf(BoatEkfConfig(), origin=ORIGIN)
+    ekf = BoatEkf(BoatEkfConfig(), origin=GeoPoint(*ORIGIN))
     v = speed * np.array([math.cos(math.pi / 4), math.sin(math.pi / 4)])
     p = np.zeros(2)
     t = 0.0
@@ -84,7 +85,7 @@ def test_the_boat_track_follows_gps_heading_and_speed() -> None:
 
 
 def test_course_at_rest_does_not_pin_the_velocity_sideways() -> None:
-    ekf = BoatEkf(BoatEkfConfig(), origin=ORIGIN, time_s=0.0)
+    ekf = BoatEkf(BoatEkfConfig(), origin=GeoPoint(*ORIGIN), time_s=0.0)
     ekf.update_gps(0.0, *fix(0.0, 0.0), eph_m=0.5)
     assert ekf.update_course_speed(0.1, course_rad=1.0, speed_m_s=0.0)
     # at zero speed the course says nothing: the velocity std stays isotropic
@@ -95,7 +96,7 @@ def test_course_at_rest_does_not_pin_the_velocity_sideways() -> None:
 
 
 def test_heading_wraps_across_north() -> None:
-    ekf = BoatEkf(BoatEkfConfig(), origin=ORIGIN, time_s=0.0)
+    ekf = BoatEkf(BoatEkfConfig(), origin=GeoPoint(*ORIGIN), time_s=0.0)
     for k in range(40):
         yaw = -math.pi + 0.2 - 0.01 * k  # turning through south (+-pi)
         assert ekf.update_heading(0.1 * k, math.atan2(math.sin(yaw), math.cos(yaw)))
@@ -105,4 +106,4 @@ def test_heading_wraps_across_north() -> None:
 
 def test_a_bad_origin_is_refused() -> None:
     with pytest.raises(ValueError, match="origin must be"):
-        BoatEkf(BoatEkfConfig(), origin=(95.0, 0.0, 0.0))
+        BoatEkf(BoatEkfConfig(), origin=GeoPoint(95.0, 0.0, 0.0))
