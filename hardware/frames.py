@@ -12,7 +12,7 @@ by **registration**: "the vehicle is at this plan position now".
 
 Velocities need no mapping (same axes); yaw needs none either.
 
-Geodesy: this module is hardware's one place for it (pymap3d), with the same point type and the
+Geodesy: this module is hardware's one place for it (pymap3d), with a point of the same fields and the
 same vehicle convention as ``coralguide/geodesy.py``, the rest of the project's. Hardware
 imports nothing of ours and the planning core no other room, so no module serves both
 (docs/architecture.md, "Frames"); the functions here take any point with ``lat_deg``,
