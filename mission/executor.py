@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 
 from coralguide.planfile import PlanData
+from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
@@ -50,7 +51,6 @@ from mission.vehicle_control import VehicleControl
 
 log = logging.getLogger(__name__)
 __all__ = ["ExecutorOptions", "MissionExecutor", "MissionResult"]
-VEHICLES = ("asv", "auv")
 # confirm(gate, question) -> yes? Gates: "registration" (the ROV's registration disagrees with its EKF
 # origin's map), "arm" (after preflight), "start" (both armed: fly to the plan and run it), "rearm" (a
 # vehicle its own failsafe disarmed, to resume), "disarm" (after an abort).
@@ -96,7 +96,7 @@ class MissionExecutor(MissionEnd):
         self.governor = ClockGovernor(sync)
         self.tether = TetherMonitor(plan, options.tether)
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
-        self.estimates = VehicleEstimates((plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"]),
+        self.estimates = VehicleEstimates(plan.origin,
                                           float(plan.position["asv"][0][2]))
         # One guidance per vehicle, chosen once by its adapter and role (mission.vehicle_guidance).
         self.guidance: dict[str, VehicleGuidance] = {v: guidance_for(adapters[v], surface=v == "asv", boat=options.boat) for v in VEHICLES}

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from coralguide.planfile import PlanData
-from hardware.frames import GeoPoint
 from hardware.timebase import WALL, Timebase
 from hardware.transport import ConnectionSpec, Transport, open_transport
 from mission.events import EventBus, Subscriber
@@ -53,10 +52,6 @@ def unattended_confirm(accept_registration: bool) -> Callable[[str, str], bool]:
     return lambda gate, _question: accept_registration if gate == "registration" else True
 
 
-def plan_origin(plan: PlanData) -> GeoPoint:
-    return GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
-
-
 @dataclass
 class PreparedFlight:
     """Both vehicles connected, an executor built on them (not started), the run log open."""
@@ -79,10 +74,9 @@ def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_op
     links. Running the executor is the caller's: ``fly`` at once, the TUI on a key press.
     ``prepare(session)``, once the links are up, gives the plan to fly instead (``--resume``:
     ``mission.resume.reattach``). ``timebase``, ``transport_factory``: the computer's clock and
-    sockets, or a virtual-time flight's (``mission.virtual_flight``)."""
+    sockets, or a virtual-time flight's (``hardware.virtual_time``, ``hardware.memory_transport``)."""
     bus = bus or EventBus(timebase=timebase)
-    origin = plan_origin(plan)
-    with VehicleSession(session_options, origin, warn=warn, timebase=timebase, transport_factory=transport_factory) as session:
+    with VehicleSession(session_options, plan.origin, warn=warn, timebase=timebase, transport_factory=transport_factory) as session:
         for problem in session.setup_signing():
             warn(problem)
         if prepare is not None:

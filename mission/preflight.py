@@ -22,10 +22,11 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.planfile import PlanData
+from coralguide.vehicles import ROV_FIRST
 from coralguide.verify import check_plan
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
-from hardware.frames import FrameMap, GeoPoint
+from hardware.frames import FrameMap
 from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
 from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
@@ -104,7 +105,7 @@ class Preflight:
         self._timebase = adapters["auv"].link.timebase
         self._sleep = self._timebase.sleep
         self.result = PreflightReport()
-        self.plan_origin = GeoPoint(plan.origin["lat_deg"], plan.origin["lon_deg"], plan.origin["alt_m"])
+        self.plan_origin = plan.origin
         self.parameters: dict[str, dict[str, float]] = {}
         self._confirm = confirm  # the operator's answer at a gate (here: "registration")
         self.ugps = ugps  # (mission.ugps.UgpsFixes, LocalHistory) of the ROV's USBL, or None
@@ -205,7 +206,7 @@ class Preflight:
 
     def _estimators(self) -> dict[str, bool]:
         ready = {}
-        for vehicle in ("auv", "asv"):
+        for vehicle in ROV_FIRST:
             adapter = self.adapters[vehicle]
             def has_position(s, local=adapter.position_source == "local"):
                 usable = s.ekf is not None and s.ekf.has_absolute_position

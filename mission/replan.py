@@ -19,7 +19,8 @@ import numpy as np
 from coralguide.obstacles import Obstacle
 from coralguide.planfile import PlanData, parse_plan
 from coralguide.planner import PlannerOptions, PlanningError, plan
-from coralguide.scenario import Origin, Scenario, TetherSpec, VehicleTask
+from coralguide.scenario import Scenario, TetherSpec, VehicleTask
+from coralguide.vehicles import VEHICLES
 from coralguide.world import World
 from mission.plan_track import PlanTrack
 
@@ -66,9 +67,9 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
     obstacles = list(extra_obstacles)
     if obstacles:
         world = World(world.bounds, world.seabed, list(world.obstacles) + obstacles)
-    goals = goals or {v: data.position[v][-1] for v in ("asv", "auv")}
+    goals = goals or {v: data.position[v][-1] for v in VEHICLES}
     tasks = {}
-    for vehicle in ("asv", "auv"):
+    for vehicle in VEHICLES:
         limits = data.limits[vehicle]
         raw_limits = raw.get("limits", {}).get(vehicle, {})
         margin = limits.radius_m + limits.clearance_m
@@ -92,10 +93,9 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
         clearance_m=float(tether_raw.get("clearance_m", _DEFAULT_TETHER_CLEARANCE_M)),
         lumped_points=int(data.lumped_points),
     )
-    origin = Origin(data.origin["lat_deg"], data.origin["lon_deg"], data.origin["alt_m"])
     resolution = float(raw.get("resolution_m", raw.get("planner", {}).get("resolution_m", _DEFAULT_RESOLUTION_M)))
     return Scenario(
-        name=f"{data.scenario or 'plan'}-replan", source=f"replan of {data.source}", origin=origin, world=world,
+        name=f"{data.scenario or 'plan'}-replan", source=f"replan of {data.source}", origin=data.origin, world=world,
         resolution_m=resolution, tether=tether, asv=tasks["asv"], auv=tasks["auv"], first_vehicle=data.first_vehicle,
         asv_vehicle=data.asv_vehicle,
     )
@@ -135,10 +135,10 @@ def replanned_track(track: PlanTrack, estimates: dict, why: str, report: Callabl
     """The next plan (``track``'s id + 1) from the vehicles' ``estimates``, reported as events
     (``report(kind, text, level, **data)``: a ``replan`` event counts it, RFRQ); None when a
     vehicle has no estimate or the planner finds no plan (reported, the mission holds)."""
-    if any(estimates[v] is None for v in ("asv", "auv")):
+    if any(estimates[v] is None for v in VEHICLES):
         return None
-    starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in ("asv", "auv")}
-    yaws = {v: yaw_or(estimates[v].yaw_rad, track.start_yaw(v)) for v in ("asv", "auv")}
+    starts = {v: np.asarray(estimates[v].position_ned, dtype=float) for v in VEHICLES}
+    yaws = {v: yaw_or(estimates[v].yaw_rad, track.start_yaw(v)) for v in VEHICLES}
     plan_id = track.plan_id + 1
     report("info", f"replanning ({why})", "warning", plan_id=plan_id)
     try:
@@ -155,7 +155,7 @@ def strayed_from_plan(points: dict, estimates: dict, limit_m: float | None) -> s
     """Which vehicle is more than ``limit_m`` from its plan point, in words (None: neither, or no limit)."""
     if limit_m is None:
         return None
-    for v in ("asv", "auv"):
+    for v in VEHICLES:
         e = estimates[v]
         if e is not None and e.position_ned is not None:
             distance = float(np.linalg.norm(np.asarray(e.position_ned) - points[v].position_ned))
