@@ -101,6 +101,14 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.fly:  # flown, not just planned: mission/sweep, with the built-in simulator handed in
         from mission.sweep.cli import cmd_fly
 
+        if args.link:  # the simulator's syntax, checked before any run starts (mission never imports sitl)
+            from sitl.mavlink.impairment import parse_links
+
+            try:
+                parse_links([args.link], source="--link")
+            except ValueError as exc:
+                print(f"coralguide evaluate: error: {exc}", file=sys.stderr)
+                return 2
         return cmd_fly(args, _start_simulator)
     from coralguide.evaluate import evaluate, format_table
 

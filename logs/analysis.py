@@ -111,8 +111,9 @@ def analyze(run: RunData, *, plan_start_unix_s: float | None = None) -> Analysis
     for name in SOURCES:
         if named[name]:
             result.sources[name] = _judge(name, named[name], clock, curves, run)
-    evt = {v: estimate_vs_truth(named["estimate"][v], run.truth[v]) for v in VEHICLES if v in named["estimate"] and v in run.truth}
     spans = clock.flying_spans()
+    flying_ns = [(int(clock.log_ns[a]), int(clock.log_ns[b])) for a, b in spans]
+    evt = {v: estimate_vs_truth(named["estimate"][v], run.truth[v], flying_ns) for v in VEHICLES if v in named["estimate"] and v in run.truth}
     flown_s = float(sum(clock.mission_s[b] - clock.mission_s[a] for a, b in spans))
     first = run.plans[min(run.plans)]
     result.summary = {

@@ -119,14 +119,23 @@ def interpolate_track(track: Track, log_ns: np.ndarray, max_gap_s: float = MAX_T
     return pos, valid
 
 
-def estimate_vs_truth(estimate: Track, truth: Track) -> dict[str, Any] | None:
-    """Estimate minus ground truth (interpolated at the estimate's times), mm."""
+def estimate_vs_truth(estimate: Track, truth: Track, spans_ns: list[tuple[int, int]] | None = None) -> dict[str, Any] | None:
+    """Estimate minus ground truth (interpolated at the estimate's times), mm; with ``spans_ns``
+    only inside those [start, end] log-time spans (the plan's flight: before a boat's first GPS
+    fix its estimate is no position at all), and ``at_start_mm`` the error at the first one's
+    start, per axis: the registration the flight began with."""
     truth_p, valid = interpolate_track(truth, estimate.log_ns)
+    if spans_ns is not None:
+        inside = np.zeros(len(estimate.log_ns), bool)
+        for a, b in spans_ns:
+            inside |= (estimate.log_ns >= a) & (estimate.log_ns <= b)
+        valid &= inside
     if not valid.any():
         return None
     err = estimate.position_ned[valid] - truth_p[valid]
     norm = np.linalg.norm(err, axis=1)
     return {
+        "at_start_mm": [_mm(v) for v in err[0]],
         "samples": int(valid.sum()),
         "mean_abs_mm": [_mm(v) for v in np.mean(np.abs(err), axis=0)],
         "max_abs_mm": [_mm(v) for v in np.max(np.abs(err), axis=0)],

@@ -127,7 +127,9 @@ def format_report(summary: dict[str, Any]) -> str:
     if evt:
         rows = [(f"{v.upper()} {axis}", [_get(evt, v, "mean_abs_mm", i), _get(evt, v, "max_abs_mm", i)]) for v in VEHICLES for i, axis in enumerate(_AXES)]
         rows += [(f"{v.upper()} 3-D", [_get(evt, v, "mean_3d_mm"), _get(evt, v, "max_3d_mm")]) for v in VEHICLES]
-        lines += [""] + _table("Estimate - ground truth [mm]", ["mean", "max"], rows)
+        rows = [(label, vals + [_get(evt, label.split()[0].lower(), "at_start_mm", _AXES.index(label.split()[1]))
+                                if label.split()[1] in _AXES else None]) for label, vals in rows]
+        lines += [""] + _table("Estimate - ground truth while the plan flew [mm]", ["mean", "max", "at start"], rows)
     lines += [""] + _table("Arrival skew ASV - AUV at synchronized waypoints [s]", columns, _arrival_rows(lambda s, a, *f: get(s, a, *f)))
     lines += [""] + _table("Tether and clearance", columns, _tether_rows(get))
     table1 = [(key, [summary["planned_table1"].get(key)] + [_get(s, "table1", key) for s in srcs]) for key in _TABLE1]

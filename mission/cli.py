@@ -156,6 +156,11 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--current", metavar="N,E,D", help="uniform water current, m/s (default none)")
     p.add_argument("--current-variation", metavar="STD,TIME", help="let the current wander: standard deviation m/s, correlation time s")
     p.add_argument("--sim-seed", type=int, default=0, help="seed of the simulator's sensor noise and current variation (default 0)")
+    p.add_argument("--estimation-error", choices=("off", "realistic", "poor", "rtk"), default="off",
+                   help="how the simulated autopilots' estimates err (default off: they report the truth)")
+    p.add_argument("--sea-state", type=float, default=0.0, metavar="N", help="WMO sea state 0-6 of the waves the boat rides (default 0)")
+    p.add_argument("--link", metavar="SPEC", help="both simulated links impaired, as `coralguide sitl --link` (e.g. loss=0.05,delay=0.05)")
+    p.add_argument("--fault-at", metavar="NAME@SHARE", help="a fault of a sweep's list (e.g. leak@0.4) when the plan is SHARE through (a sweep's replay)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
     _common_flight_options(p)
@@ -386,6 +391,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     from coralguide.planfile import parse_plan, save_plan
     from hardware.timebase import WALL
     from hardware.virtual_time import VirtualTimebase
+    from mission.events import EventBus
     from coralguide.planner import PlannerOptions, plan as make_plan
     from coralguide.scenario import load_scenario, randomized
     from mission.flight import fly
@@ -398,6 +404,10 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         variation = parse_variation(args.current_variation)
         if args.speedup <= 0:
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
+        from mission.sweep.world import FaultTrigger, WorldOptions, parse_fault_at
+
+        world = WorldOptions(estimation_error=args.estimation_error, sea_state=args.sea_state, link=args.link or "")
+        fault = parse_fault_at(args.fault_at)
         virtual = getattr(args, "clock", "wall") == "virtual"
         if virtual and args.tui:
             raise ValueError("--tui: the console runs on the wall clock; use --clock wall (the default)")
@@ -422,7 +432,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     plan = parse_plan(result.plan, str(plan_path))
     print(f"planned '{scenario.name}', {plan.first_vehicle.upper()} first: {plan.t_s[-1]:.1f} s, "
           f"{len(plan.waypoint_t_s)} synchronized waypoints -> {plan_path}")
-    config = {"speedup": 1.0 if virtual else args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed}
+    config = {"speedup": 1.0 if virtual else args.speedup, "current_ned": current, "current_variation": variation, "seed": args.sim_seed,
+              **world.simulator_config()}
     if scenario.asv_vehicle != "blueboat":  # the simulator loads the scenario itself: tell it the platform
         config["asv_vehicle"] = scenario.asv_vehicle
     timebase = VirtualTimebase() if virtual else WALL
@@ -448,8 +459,13 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
                     outcome = run_live(plan, session, options, log_path=log_path, log_metadata=metadata, live=live, warn=warn,
                                        title=f"CoralGuide console - demo '{scenario.name}' on the built-in simulator")
                 else:
+                    bus = EventBus(timebase=timebase)
+                    if fault is not None:
+                        print(f"fault: {fault.describe()}")
+                        bus.subscribe("fault", on_snapshot=FaultTrigger(fault, sim.inject).on_snapshot, maxlen=1000)
                     outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn,
-                                  timebase=timebase, **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
+                                  bus=bus, timebase=timebase,
+                                  **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
             finally:
                 if live is not None:
                     live.close()

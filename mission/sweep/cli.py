@@ -26,12 +26,20 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("flown evaluation (--fly): with --fly, --runs is the total number of runs, "
                                 "spread over --scenarios in turn, and run i has seed --seed0 + i")
     g.add_argument("--fly", action="store_true", help="fly every run with the executor on the built-in simulator, not just plan it")
-    g.add_argument("--current-max", type=float, default=0.3, metavar="M_S", help="largest current, m/s; each run draws a magnitude up to it and a direction (default 0.3)")
+    g.add_argument("--current-max", type=float, default=None, metavar="M_S", help="largest current, m/s; each run draws a magnitude up to it and a direction (default 0.3)")
     g.add_argument("--current-variation", metavar="STD,TIME", help="let each run's current wander: standard deviation m/s, correlation time s (e.g. 0.05,60)")
     g.add_argument("--clock", choices=("virtual", "wall"), default="virtual",
                    help="virtual (default): each flight on its own deterministic clock, as fast as the CPU goes, the same "
                         "bytes every time; wall: a simulator process per run at --speedup, over loopback sockets")
     g.add_argument("--speedup", type=float, default=10.0, help="with --clock wall: simulated seconds per wall second of each simulator (default 10)")
+    g.add_argument("--world", choices=("sea",), help="the world's preset: sea = --estimation-error realistic --sea-state 3 "
+                   "--link loss=0.05,delay=0.05,jitter=0.02 --faults random, a current up to 0.3 m/s that wanders (0.05 m/s, 60 s); "
+                   "options given beside it win")
+    g.add_argument("--estimation-error", choices=("off", "realistic", "poor", "rtk"), help="how the autopilots' estimates err (default off: the truth)")
+    g.add_argument("--sea-state", type=float, metavar="N", help="WMO sea state 0-6 of the waves the boat rides (default 0)")
+    g.add_argument("--link", metavar="SPEC", help="both vehicles' links impaired as `coralguide sitl --link` (e.g. loss=0.05,delay=0.05,jitter=0.02)")
+    g.add_argument("--faults", choices=("none", "random"), help="random: one run in five meets one fault (mission.sweep.world.FAULTS) "
+                   "at 20-70 %% of its plan; the row names it (default none)")
     g.add_argument("--workers", type=int, help="runs at once in a process pool (default: all cores)")
     g.add_argument("--dask", metavar="SCHEDULER", help="run on this Dask distributed scheduler (tcp://HOST:PORT) instead of a local pool")
     g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
@@ -82,9 +90,10 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
 
     stream = stream or sys.stderr
     try:
+        world, current_max, variation = sweep_world(args)
         options = SweepOptions(scenarios=tuple(args.scenarios or PAPER_SCENARIOS), runs=args.runs, seed0=args.seed0,
-                               current_max_m_s=args.current_max, current_variation=parse_variation(args.current_variation),
-                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat", clock=args.clock)
+                               current_max_m_s=current_max, current_variation=variation,
+                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat", clock=args.clock, world=world)
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}: must be at least 1")
         if args.workers is not None and args.dask:
@@ -152,6 +161,23 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
         return EXIT_INTERRUPTED
     flown_failed = [r for r in rows if not r["passed"] and r["outcome"] != "plan-failed"]
     return EXIT_OK if not flown_failed else EXIT_FAILURES
+
+
+def sweep_world(args: argparse.Namespace):
+    """The world (``mission.sweep.world.WorldOptions``), the largest current and its variation
+    of ``evaluate --fly``'s options: ``--world``'s preset, then the options given beside it."""
+    from dataclasses import replace
+
+    from coralguide.cli_parsers import parse_variation
+    from mission.sweep.world import SEA_CURRENT_MAX_M_S, SEA_CURRENT_VARIATION, WORLDS, WorldOptions
+
+    preset = WORLDS[args.world] if getattr(args, "world", None) else WorldOptions()
+    given = {k: v for k, v in (("estimation_error", getattr(args, "estimation_error", None)), ("sea_state", getattr(args, "sea_state", None)),
+                               ("link", getattr(args, "link", None)), ("faults", getattr(args, "faults", None))) if v is not None}
+    world = replace(preset, **given)
+    current_max = args.current_max if args.current_max is not None else (SEA_CURRENT_MAX_M_S if args.world else 0.3)
+    variation = parse_variation(args.current_variation) if args.current_variation else (SEA_CURRENT_VARIATION if args.world else None)
+    return world, current_max, variation
 
 
 def _check_scenarios(names) -> None:

@@ -24,6 +24,7 @@ from typing import Any, Callable
 
 from coralguide.vehicles import VEHICLES
 from mission.sweep.spec import RunSpec
+from mission.sweep.world import FaultTrigger
 
 AXES = ("n", "e", "d")
 StartSimulator = Callable[[str, "int | None", dict], Any]
@@ -46,6 +47,7 @@ def fly_run(spec: RunSpec, start_simulator: StartSimulator, out_dir: str | Path,
     except Exception as exc:  # noqa: BLE001 - one broken run must not end the sweep
         row["outcome"], row["reason"] = "error", f"{type(exc).__name__}: {exc}"
         row["traceback"] = traceback.format_exc(limit=6)
+    row["safe"] = run_safe(row)
     row["passed"] = run_passed(row)
     if log_path.exists():
         if row["passed"] and not keep_logs:
@@ -65,7 +67,9 @@ def base_row(spec: RunSpec) -> dict[str, Any]:
     return {"run": spec.index, "seed": spec.seed, "scenario": spec.scenario, "first": spec.first,
             "current_n_m_s": n, "current_e_m_s": e, "current_d_m_s": d, "current_speed_m_s": round(spec.current_speed_m_s, 3),
             "current_variation": (f"{spec.current_variation[0]:g},{spec.current_variation[1]:g}" if spec.current_variation else ""),
-            "speedup": spec.speedup if spec.clock == "wall" else None, "clock": spec.clock, "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
+            "speedup": spec.speedup if spec.clock == "wall" else None, "clock": spec.clock,
+            "estimation_error": spec.world.estimation_error, "sea_state": spec.world.sea_state, "link": spec.world.link,
+            "fault": spec.fault.describe() if spec.fault is not None else "", "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
 
 
 def _plan(spec: RunSpec, row: dict[str, Any]):
@@ -114,6 +118,9 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
         watch = _Watchdog(bound_s, timebase)
         bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
         with start_simulator(spec.scenario, spec.seed, spec.simulator_config(), timebase=timebase) as sim:
+            trigger = FaultTrigger(spec.fault, sim.inject) if spec.fault is not None else None
+            if trigger is not None:  # the run's fault, when the plan's clock reaches its share of the plan
+                bus.subscribe("fault", on_snapshot=trigger.on_snapshot, maxlen=1000)
             session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
             outcome = fly(data, session, options, yes=True, progress=False, bus=bus, log_path=log_path,
                           log_metadata={"simulator": simulator, "current_ned": str(spec.current_ned_m_s),
@@ -121,10 +128,12 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
                           on_executor=lambda executor, _session: watch.start(executor), warn=lambda _text: None,
                           timebase=timebase, **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
             watch.finish()
-        return outcome, watch, sim.summary
+        return outcome, watch, sim.summary, trigger
 
-    outcome, watch, summary = timebase.run(flight)
+    outcome, watch, summary, trigger = timebase.run(flight)
     summary = summary or {}
+    if trigger is not None and trigger.injected_at_plan_s is not None:
+        row["fault_at_plan_s"] = round(trigger.injected_at_plan_s, 2)
     result = outcome.result
     row["replans"] = result.replans
     row["failsafes"] = "; ".join(dict.fromkeys(result.failsafes))
@@ -156,12 +165,18 @@ def _analysed(log_path: Path, row: dict[str, Any]) -> None:
     row["tether_ratio_max"] = tether.get("ratio_max")
     row["tether_slack_min_m"] = tether.get("slack_min_m")
     row["tether_obstacle_min_m"] = tether.get("tether_obstacle_min_m")
+    believed = summary.get("sources", {}).get("estimate") or {}
+    start = summary.get("estimate_vs_truth") or {}
     for vehicle in VEHICLES:
-        stats = (truth.get("deviation") or {}).get(vehicle) or {}
+        for prefix, source in (("", truth), ("believed_", believed)):
+            stats = (source.get("deviation") or {}).get(vehicle) or {}
+            for i, axis in enumerate(AXES):
+                row[f"{vehicle}_{prefix}mean_abs_{axis}_mm"] = stats["mean_abs_mm"][i] if stats.get("mean_abs_mm") else None
+                row[f"{vehicle}_{prefix}max_abs_{axis}_mm"] = stats["max_abs_mm"][i] if stats.get("max_abs_mm") else None
+        row[f"{vehicle}_max_3d_mm"] = ((truth.get("deviation") or {}).get(vehicle) or {}).get("max_3d_mm")
+        at_start = (start.get(vehicle) or {}).get("at_start_mm")
         for i, axis in enumerate(AXES):
-            row[f"{vehicle}_mean_abs_{axis}_mm"] = stats["mean_abs_mm"][i] if stats.get("mean_abs_mm") else None
-            row[f"{vehicle}_max_abs_{axis}_mm"] = stats["max_abs_mm"][i] if stats.get("max_abs_mm") else None
-        row[f"{vehicle}_max_3d_mm"] = stats.get("max_3d_mm")
+            row[f"{vehicle}_start_error_{axis}_mm"] = at_start[i] if at_start else None
     arrivals = (truth.get("arrivals") or {}).get("summary") or {}
     row["skew_max_abs_s"] = arrivals.get("max_abs_skew_s")
     row["skew_mean_abs_s"] = arrivals.get("mean_abs_skew_s")
@@ -178,10 +193,16 @@ def contacts_in_flight(row: dict[str, Any]) -> int | None:
     return sum(counts) - (row.get("contacts_before_arming") or 0)
 
 
-def run_passed(row: dict[str, Any]) -> bool:
-    """The run completed, nothing touched anything from arming on, the tether stayed within its length."""
+def run_safe(row: dict[str, Any]) -> bool:
+    """Nothing touched anything from arming on and the tether stayed within its length (by the truth)."""
     ratio = row.get("tether_ratio_max")
-    return row["outcome"] == "completed" and contacts_in_flight(row) == 0 and ratio is not None and ratio <= 1.0
+    return contacts_in_flight(row) == 0 and ratio is not None and ratio <= 1.0
+
+
+def run_passed(row: dict[str, Any]) -> bool:
+    """Safe, and completed, or held after the run's fault had happened (holding was the safe thing)."""
+    held_for_its_fault = row["outcome"] == "held" and row.get("fault_at_plan_s") is not None
+    return run_safe(row) and (row["outcome"] == "completed" or held_for_its_fault)
 
 
 class _Watchdog:

@@ -17,6 +17,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from mission.sweep.world import FaultDraw, WorldOptions, draw_fault
+
 from coralguide.vehicles import VEHICLES
 
 _SALT = 0x5EE9  # separates this draw from randomized()'s generator on the same seed
@@ -39,6 +41,7 @@ class SweepOptions:
     rate_hz: float = 10.0
     asv_vehicle: str = "blueboat"  # the surface role's platform (--asv-vehicle)
     clock: str = "virtual"
+    world: WorldOptions = WorldOptions()  # estimation error, waves, links, faults (mission.sweep.world)
 
     def __post_init__(self) -> None:
         if self.clock not in CLOCKS:
@@ -62,6 +65,8 @@ class SweepOptions:
             del d["clock"]  # sweeps from before virtual time flew on the wall clock
         else:
             del d["speedup"]  # a virtual clock has no speed-up
+        if self.world == WorldOptions():
+            del d["world"]  # a kind world, as every sweep before the world was a choice
         return d
 
 
@@ -79,6 +84,8 @@ class RunSpec:
     rate_hz: float
     asv_vehicle: str = "blueboat"
     clock: str = "virtual"
+    world: WorldOptions = WorldOptions()
+    fault: FaultDraw | None = None  # the fault this run meets (drawn when the world's faults are "random")
 
     @property
     def current_speed_m_s(self) -> float:
@@ -94,7 +101,7 @@ class RunSpec:
                   "seed": self.seed}
         if self.asv_vehicle != "blueboat":
             config["asv_vehicle"] = self.asv_vehicle
-        return config
+        return config | self.world.simulator_config()
 
     def replay_command(self) -> str:
         """The ``coralguide demo`` command that flies this run again (same plan, current and noise).
@@ -109,6 +116,15 @@ class RunSpec:
             parts += ["--rate", f"{self.rate_hz:g}"]
         if self.asv_vehicle != "blueboat":
             parts += ["--asv-vehicle", self.asv_vehicle]
+        w = self.world
+        if w.estimation_error != "off":
+            parts += ["--estimation-error", w.estimation_error]
+        if w.sea_state:
+            parts += ["--sea-state", f"{w.sea_state:g}"]
+        if w.link:
+            parts += ["--link", w.link]
+        if self.fault is not None:
+            parts += ["--fault-at", self.fault.replay_argument()]
         return " ".join(parts)
 
 
@@ -122,7 +138,7 @@ def draw_run(options: SweepOptions, index: int) -> RunSpec:
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
     current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)
     return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz, options.asv_vehicle,
-                   options.clock)
+                   options.clock, options.world, draw_fault(seed, options.world.faults))
 
 
 def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:

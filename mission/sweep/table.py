@@ -8,7 +8,12 @@ each column's type, and a resumed sweep appends to it.
 Units are in the column names: ``_mm`` millimetres, ``_m`` metres, ``_s`` seconds,
 ``_m_s`` metres per second; the current is NED (north, east, down). Deviation columns are
 by the simulator's ground truth, per vehicle and axis: ``asv_mean_abs_n_mm`` is the boat's
-mean absolute north deviation from the plan over the flight. ``collisions``,
+mean absolute north deviation from the plan over the flight; ``asv_believed_mean_abs_n_mm`` the
+same as the boat believed it (its autopilot's estimate); ``auv_start_error_n_mm`` the ROV's
+estimate less its truth when the plan started (the registration it flew with). ``fault``: the
+fault the run met (``mission.sweep.world``) and ``fault_at_plan_s`` when. ``safe``: nothing
+touched anything from arming on and the tether stayed within its length; ``passed``: safe, and
+completed, or held after its fault (the safe thing to do). ``collisions``,
 ``seabed_contacts`` and ``tether_snags`` are the simulator's counts over the whole run;
 ``contacts_before_arming`` how many of them it reported before the executor began arming
 (a vehicle drifting in the current while it boots; ``logs.contacts``). ``pilot_input_lost``: the ROV
@@ -27,14 +32,17 @@ from coralguide.vehicles import VEHICLES
 
 _INT, _FLOAT, _STR, _BOOL = int, float, str, bool
 _DEVIATION = [(f"{v}_{kind}_abs_{a}_mm", _FLOAT) for v in VEHICLES for kind in ("mean", "max") for a in ("n", "e", "d")]
+_BELIEVED = [(f"{v}_believed_{kind}_abs_{a}_mm", _FLOAT) for v in VEHICLES for kind in ("mean", "max") for a in ("n", "e", "d")]
+_START_ERROR = [(f"{v}_start_error_{a}_mm", _FLOAT) for v in VEHICLES for a in ("n", "e", "d")]
 COLUMN_TYPES: dict[str, type] = dict([
     ("run", _INT), ("seed", _INT), ("scenario", _STR), ("first", _STR),
     ("current_n_m_s", _FLOAT), ("current_e_m_s", _FLOAT), ("current_d_m_s", _FLOAT), ("current_speed_m_s", _FLOAT),
     ("current_variation", _STR), ("speedup", _FLOAT), ("clock", _STR),
-    ("outcome", _STR), ("passed", _BOOL), ("reason", _STR),
+    ("estimation_error", _STR), ("sea_state", _FLOAT), ("link", _STR), ("fault", _STR), ("fault_at_plan_s", _FLOAT),
+    ("outcome", _STR), ("passed", _BOOL), ("safe", _BOOL), ("reason", _STR),
     ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT), ("contacts_before_arming", _INT),
     ("tether_ratio_max", _FLOAT), ("tether_slack_min_m", _FLOAT), ("tether_obstacle_min_m", _FLOAT),
-    *_DEVIATION, ("asv_max_3d_mm", _FLOAT), ("auv_max_3d_mm", _FLOAT),
+    *_DEVIATION, ("asv_max_3d_mm", _FLOAT), ("auv_max_3d_mm", _FLOAT), *_BELIEVED, *_START_ERROR,
     ("skew_max_abs_s", _FLOAT), ("skew_mean_abs_s", _FLOAT), ("arrivals_with_both", _INT), ("arrivals_both_moving", _INT),
     ("waypoints", _INT),
     ("replans", _INT), ("failsafes", _STR), ("plan_duration_s", _FLOAT), ("flown_s", _FLOAT), ("sim_s", _FLOAT),
