@@ -70,6 +70,14 @@ def summarise(rows: Sequence[dict[str, Any]], *, worst: int = 5) -> dict[str, An
         v: {a: {"mean_abs_mm": percentiles([r.get(f"{v}_mean_abs_{a}_mm") for r in completed]),
                 "max_abs_mm": percentiles([r.get(f"{v}_max_abs_{a}_mm") for r in completed])} for a in AXES}
         for v in VEHICLES}
+    believed = {
+        v: {a: {"mean_abs_mm": percentiles([r.get(f"{v}_believed_mean_abs_{a}_mm") for r in completed]),
+                "max_abs_mm": percentiles([r.get(f"{v}_believed_max_abs_{a}_mm") for r in completed])} for a in AXES}
+        for v in VEHICLES}
+    start_error = {v: {a: percentiles([abs(x) if x is not None else None for x in (r.get(f"{v}_start_error_{a}_mm") for r in flown)])
+                       for a in AXES} for v in VEHICLES}
+    faulted = [r for r in rows if r.get("fault")]
+    met = [r for r in faulted if r.get("fault_at_plan_s") is not None]
     return {
         "runs": len(rows),
         "flown": len(flown),
@@ -77,6 +85,10 @@ def summarise(rows: Sequence[dict[str, Any]], *, worst: int = 5) -> dict[str, An
         "passed": len(passed),
         "completion_rate": round(len(completed) / len(flown), 4) if flown else None,
         "pass_rate": round(len(passed) / len(flown), 4) if flown else None,
+        "safe": sum(1 for r in rows if r.get("safe")),
+        "faults": {"drawn": len(faulted), "met_in_flight": len(met),
+                   "held": sum(1 for r in met if r["outcome"] == "held"), "completed": sum(1 for r in met if r["outcome"] == "completed"),
+                   "by_kind": dict(sorted(_count(r["fault"].split(" ", 1)[0] for r in faulted).items()))},
         "outcomes": dict(sorted(outcomes.items())),
         "collisions": {"total": int(sum(contacts)), "runs": sum(1 for c in contacts if c),
                        "obstacle": int(sum(r.get("collisions") or 0 for r in rows)),
@@ -89,6 +101,8 @@ def summarise(rows: Sequence[dict[str, Any]], *, worst: int = 5) -> dict[str, An
                    "snags": int(sum(r.get("tether_snags") or 0 for r in rows)),
                    "ratio_max": percentiles(ratios)},
         "deviation_of_completed_runs": deviation,
+        "believed_deviation_of_completed_runs": believed,
+        "start_error_abs_mm": start_error,
         "arrival_skew_s": {"max_abs": percentiles([r.get("skew_max_abs_s") for r in completed]),
                            "mean_abs": percentiles([r.get("skew_mean_abs_s") for r in completed])},
         "pilot_input_lost": sum(1 for r in rows if r.get("pilot_input_lost")),
@@ -97,6 +111,13 @@ def summarise(rows: Sequence[dict[str, Any]], *, worst: int = 5) -> dict[str, An
         "wall_s_per_run": percentiles([r.get("wall_s") for r in flown]),
         "worst": worst_runs(rows, worst),
     }
+
+
+def _count(items) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for item in items:
+        out[item] = out.get(item, 0) + 1
+    return out
 
 
 def worst_runs(rows: Sequence[dict[str, Any]], count: int = 5) -> list[dict[str, Any]]:
@@ -128,17 +149,26 @@ def format_summary(summary: dict[str, Any]) -> str:
     ratio = s["tether"]["ratio_max"]
     if ratio:
         lines.append("tether chord / length, per-run maximum: " + _cells(ratio, "{:.3f}"))
-    lines.append("")
-    lines.append("true deviation from the plan of the completed runs, mm (percentiles over runs of each run's figure):")
+    faults = s.get("faults") or {}
+    if faults.get("drawn"):
+        lines.append(f"faults: {faults['drawn']} runs drew one, {faults['met_in_flight']} met it in flight "
+                     f"({faults['held']} held, {faults['completed']} completed); " + ", ".join(f"{k} {v}" for k, v in faults["by_kind"].items()))
+    lines.append(f"safe (nothing touched from arming on, tether within its length): {s.get('safe', 0)} of {s['runs']} runs")
     head = f"  {'vehicle axis':14s} {'figure':9s}" + "".join(f"{k:>8s}" for k in ("p50", "p90", "p95", "p99", "max", "runs"))
-    lines.append(head)
-    for v in VEHICLES:
-        for a in AXES:
-            for fig in ("mean_abs_mm", "max_abs_mm"):
-                p = s["deviation_of_completed_runs"][v][a][fig]
-                if p is not None:
-                    lines.append(f"  {v + ' ' + a.upper():14s} {fig[:-3].replace('_', ' '):9s}"
-                                 + "".join(f"{p[k]:8.0f}" for k in ("p50", "p90", "p95", "p99", "max")) + f"{p['runs']:8d}")
+    tables = (("true deviation from the plan of the completed runs, mm (percentiles over runs of each run's figure):",
+               "deviation_of_completed_runs"),
+              ("believed deviation (each autopilot's own estimate) of the completed runs, mm:", "believed_deviation_of_completed_runs"))
+    for title, key in tables:
+        if key not in s or all(s[key][v][a][f] is None for v in VEHICLES for a in AXES for f in ("mean_abs_mm", "max_abs_mm")):
+            continue
+        lines += ["", title, head]
+        for v in VEHICLES:
+            for a in AXES:
+                for fig in ("mean_abs_mm", "max_abs_mm"):
+                    p = s[key][v][a][fig]
+                    if p is not None:
+                        lines.append(f"  {v + ' ' + a.upper():14s} {fig[:-3].replace('_', ' '):9s}"
+                                     + "".join(f"{p[k]:8.0f}" for k in ("p50", "p90", "p95", "p99", "max")) + f"{p['runs']:8d}")
     for fig in ("max_abs", "mean_abs"):
         p = s["arrival_skew_s"][fig]
         if p is not None:
