@@ -66,7 +66,11 @@ class VirtualTimebase:
 
     virtual = True
 
-    def __init__(self, *, start_s: float = 0.0, unix_at_zero_s: int = UNIX_AT_ZERO_S, stall_s: float = 120.0) -> None:
+    def __init__(self, *, start_s: float = 0.0, unix_at_zero_s: int = UNIX_AT_ZERO_S, stall_s: float = 120.0,
+                 wrap: Callable[[str, Callable[..., object]], Callable[..., object]] | None = None) -> None:
+        """``wrap(name, target)``: what each participant runs instead of its target (a benchmark's
+        per-thread profiler, say); None runs the targets as they are."""
+        self._wrap = wrap
         self._now = float(start_s)
         self._unix_at_zero_ns = int(unix_at_zero_s) * 1_000_000_000
         self.stall_s = stall_s
@@ -109,7 +113,7 @@ class VirtualTimebase:
         return _VirtualCondition(self, lock)
 
     def Thread(self, target: Callable[..., object], name: str, args: tuple = (), daemon: bool = True) -> "_VirtualThread":  # noqa: N802
-        return _VirtualThread(self, target, name, args)
+        return _VirtualThread(self, self._wrap(name, target) if self._wrap else target, name, args)
 
     # ------------------------------------------------------------------ running a flight
 

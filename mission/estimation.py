@@ -171,6 +171,14 @@ class VehicleEstimates:
             self.results[v] = check.update(states[v], estimates[v])
         return estimates
 
+    def uncertainty(self, vehicle: str) -> tuple[float, str] | None:
+        """The vehicle's live horizontal 1-sigma per axis (the larger of north and east, m) and its
+        source: its independent filter's covariance; None while no filter runs for it."""
+        result = self.results.get(vehicle)
+        if result is None:
+            return None
+        return float(max(result.position_std_m[0], result.position_std_m[1])), "independent filter's 1-sigma"
+
     def divergence(self, vehicle: str) -> str | None:
         """Why the autopilot's position is not to be trusted, or None."""
         result = self.results.get(vehicle)

@@ -20,7 +20,7 @@ from hardware.vehicle import VehicleAdapter
 from mission.envelope import EnvelopeGuards
 from mission.estimation import VehicleEstimates
 from mission.events import TetherSnapshot
-from mission.failsafes import Action, FailsafeMonitor, Trigger, VehicleWatch
+from mission.failsafes import Action, FailsafeMonitor, Trigger, Uncertainty, VehicleWatch
 from mission.radio import RadioLossJudge
 
 # event(kind, text, level, vehicle, **data): the executor's event publisher
@@ -31,8 +31,11 @@ class FailsafeWatch:
     """Runs the failsafe round for the executor; ``triggered`` lists every trigger's text."""
 
     def __init__(self, adapters: Mapping[str, VehicleAdapter], monitor: FailsafeMonitor, envelope: EnvelopeGuards,
-                 estimates: VehicleEstimates, expect: dict[str, dict[str, bool]], report: Report) -> None:
+                 estimates: VehicleEstimates, expect: dict[str, dict[str, bool]], report: Report,
+                 budget_m: Mapping[str, float] | None = None) -> None:
+        """``budget_m``: each vehicle's 1-sigma the plan was made for (its ``uncertainty``), or None."""
         self.adapters = adapters
+        self.budget_m = dict(budget_m or {})
         self.monitor = monitor
         self.envelope = envelope
         self.estimates = estimates
@@ -51,8 +54,10 @@ class FailsafeWatch:
         watches = {}
         for v in VEHICLES:
             link = self.adapters[v].link
+            live = self.estimates.uncertainty(v) if v in self.budget_m else None
+            uncertainty = Uncertainty(live[0], live[1], self.budget_m[v]) if live is not None else None
             watches[v] = VehicleWatch(states[v], estimates[v], link.silence_vehicle_s(), self.expect[v]["guided"] and not holding,
-                                      self.expect[v]["armed"], link.silence_wall_s(), self.estimates.divergence(v))
+                                      self.expect[v]["armed"], link.silence_wall_s(), self.estimates.divergence(v), uncertainty)
         first_acting = None
         lost_before = {v for v in VEHICLES if self.monitor.is_active("link", v)}
         triggers = self.monitor.check(watches, tether, now_v)

@@ -10,7 +10,10 @@ that have just started (each latches until its condition clears, so it fires onc
   position) or its position diverging from the independent filter beside it (``mission.estimation``);
 - ``geofence``: a vehicle outside the plan's bounds by more than ``geofence_margin_m``;
 - ``leak``: the firmware's "Leak Detected" STATUSTEXT;
-- ``battery``: below ``low_battery_pct``.
+- ``battery``: below ``low_battery_pct``;
+- ``uncertainty``: for ``uncertainty_s``, a vehicle's live position uncertainty (its independent
+  filter's 1-sigma, or the UGPS map's) above the 1-sigma the plan was budgeted for (the plan
+  file's ``uncertainty``): the plan's margins no longer cover where the vehicle may really be.
 
 Actions: ``warn`` (an event only), ``hold`` (both vehicles hold), ``surface`` (the ROV surfaces,
 the boat holds), ``abort`` (both hold, then disarm once the operator confirms).
@@ -42,9 +45,11 @@ class FailsafeOptions:
     estimator_s: float = 2.0
     geofence_margin_m: float = 1.0
     low_battery_pct: float = 20.0
+    uncertainty_s: float = 5.0
     actions: dict[str, Action] = field(default_factory=lambda: {
         "link": Action.HOLD, "mode": Action.HOLD, "disarmed": Action.HOLD, "tether": Action.HOLD,
         "estimator": Action.HOLD, "geofence": Action.HOLD, "leak": Action.SURFACE, "battery": Action.HOLD,
+        "uncertainty": Action.HOLD,
     })
 
     def action(self, kind: str) -> Action:
@@ -70,6 +75,20 @@ class VehicleWatch:
     expect_armed: bool
     silence_wall_s: float | None = None  # wall seconds since anything was heard
     divergence: str | None = None  # why the independent filter disagrees with the autopilot, if it does
+    uncertainty: "Uncertainty | None" = None  # its live position uncertainty against the plan's budget
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """A vehicle's live horizontal 1-sigma per axis (m), where it comes from, and the plan's budget (m)."""
+
+    sigma_m: float
+    source: str
+    budget_m: float
+
+    @property
+    def exceeded(self) -> bool:
+        return self.sigma_m > self.budget_m
 
 
 class FailsafeMonitor:
@@ -80,6 +99,7 @@ class FailsafeMonitor:
         self.options = options
         self._active: set[tuple[str, str | None]] = set()
         self._ekf_bad_since: dict[str, float] = {}
+        self._uncertain_since: dict[str, float] = {}
         self._leaks: set[str] = set()
         self.cleared: list[tuple[str, str | None]] = []
 
@@ -124,6 +144,14 @@ class FailsafeMonitor:
                     now_true[("estimator", name)] = f"{name} estimator unhealthy for {vehicle_time_s - since:.1f} s ({why})"
             else:
                 self._ekf_bad_since.pop(name, None)
+            u = w.uncertainty
+            if u is not None and u.exceeded:
+                since = self._uncertain_since.setdefault(name, vehicle_time_s)
+                if vehicle_time_s - since >= o.uncertainty_s:
+                    now_true[("uncertainty", name)] = (f"{name} position uncertainty {u.sigma_m:.2f} m ({u.source}) above the plan's "
+                                                       f"budget of {u.budget_m:.2f} m for {vehicle_time_s - since:.1f} s")
+            else:
+                self._uncertain_since.pop(name, None)
             if w.estimate is not None and w.estimate.position_ned is not None:
                 p = np.asarray(w.estimate.position_ned)
                 m = o.geofence_margin_m

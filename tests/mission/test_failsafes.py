@@ -4,16 +4,16 @@ import numpy as np
 
 from hardware.telemetry import Ekf, VehicleState
 from mission.events import Kinematics, TetherSnapshot
-from mission.failsafes import Action, FailsafeMonitor, FailsafeOptions, VehicleWatch
+from mission.failsafes import Action, FailsafeMonitor, FailsafeOptions, Uncertainty, VehicleWatch
 from mission_samples import planned
 
 BOUNDS = planned("open").world.bounds
 HEALTHY = Ekf(flags=1 | 2 | 4 | 8 | 16 | 32 | 256 | 512, velocity_variance=0.1, pos_horiz_variance=0.1, pos_vert_variance=0.1, compass_variance=0.1)
 
 
-def watch(*, silence=0.1, armed=True, mode="GUIDED", ekf=HEALTHY, at=(0.0, 0.0, 1.0), battery=90.0):
+def watch(*, silence=0.1, armed=True, mode="GUIDED", ekf=HEALTHY, at=(0.0, 0.0, 1.0), battery=90.0, uncertainty=None):
     state = VehicleState(mode_name=mode, armed=armed, ekf=ekf, battery_remaining_pct=battery)
-    return VehicleWatch(state, Kinematics(np.array(at), np.zeros(3), 0.0), silence, True, True)
+    return VehicleWatch(state, Kinematics(np.array(at), np.zeros(3), 0.0), silence, True, True, uncertainty=uncertainty)
 
 
 def check(monitor, t=10.0, tether=None, **auv):
@@ -63,3 +63,17 @@ def test_geofence_leak_battery_and_tether():
 def test_actions_are_configurable():
     monitor = FailsafeMonitor(BOUNDS, FailsafeOptions(actions={"link": Action.WARN}))
     assert check(monitor, silence=9.0)[0].action is Action.WARN
+
+
+def test_an_uncertainty_above_the_plans_budget_for_a_while_holds_saying_by_how_much():
+    monitor = FailsafeMonitor(BOUNDS, FailsafeOptions(uncertainty_s=5.0))
+    over = Uncertainty(1.3, "independent filter's 1-sigma", 0.7)
+    assert check(monitor, t=10.0, uncertainty=Uncertainty(0.5, "independent filter's 1-sigma", 0.7)) == []
+    assert check(monitor, t=11.0, uncertainty=over) == []
+    assert check(monitor, t=15.0, uncertainty=over) == [], "not yet 5 s"
+    fired = check(monitor, t=16.5, uncertainty=over)
+    assert [(t.kind, t.vehicle, t.action) for t in fired] == [("uncertainty", "auv", Action.HOLD)]
+    assert "1.30 m" in fired[0].text and "budget of 0.70 m" in fired[0].text and "filter" in fired[0].text
+    assert check(monitor, t=17.0, uncertainty=Uncertainty(0.6, "independent filter's 1-sigma", 0.7)) == []
+    assert ("uncertainty", "auv") in monitor.cleared
+    assert check(monitor, t=18.0, uncertainty=over) == [], "the clock restarts when it comes back"

@@ -1,0 +1,143 @@
+"""One mission in virtual time: virtual seconds per wall second, where the CPU goes, and the bytes.
+
+Flies the same plan, current and simulator seed twice in virtual time (``hardware.virtual_time``)
+and prints, for the first: the flight's virtual seconds per wall second; the CPU each thread
+took (the simulator; the two link readers; the executor and its helpers; the event bus's
+subscribers, the run log's feed among them) as shares of the whole; and the share of all of it
+spent packing and parsing MAVLink (the time inside pymavlink's code, by cProfile in every
+thread). Then it compares the two flights' run logs topic by topic (count and a SHA-256
+of every message's log time and bytes): identical, or which topics differ.
+
+    python bench/virtual_flight.py [--scenario bop] [--first auv] [--current 0.06,0.1,0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import hashlib
+import os
+import pstats
+import sys
+import tempfile
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from mcap.reader import make_reader  # noqa: E402
+
+from coralguide.cli import _start_simulator  # noqa: E402
+from coralguide.planfile import parse_plan  # noqa: E402
+from coralguide.planner import PlannerOptions, plan  # noqa: E402
+from coralguide.scenario import load_scenario  # noqa: E402
+from hardware.virtual_time import VirtualTimebase  # noqa: E402
+from mission.executor import ExecutorOptions  # noqa: E402
+from mission.flight import fly  # noqa: E402
+from mission.preflight import PreflightOptions  # noqa: E402
+from mission.session import SessionOptions  # noqa: E402
+
+
+
+class ThreadProfiles:
+    """Each participant's CPU seconds and cProfile, by thread group."""
+
+    def __init__(self) -> None:
+        self.cpu_s: dict[str, float] = defaultdict(float)
+        self.profiles: list[cProfile.Profile] = []
+        self._lock = threading.Lock()
+
+    def wrap(self, name: str, target):
+        group = _group(name)
+
+        def run(*args):
+            profile = cProfile.Profile()
+            started = time.thread_time()
+            profile.enable()
+            try:
+                return target(*args)
+            finally:
+                profile.disable()
+                with self._lock:
+                    self.cpu_s[group] += time.thread_time() - started
+                    self.profiles.append(profile)
+        return run
+
+    def encoding_share(self) -> float:
+        stats = pstats.Stats(self.profiles[0])
+        for p in self.profiles[1:]:
+            stats.add(p)
+        total = sum(v[2] for v in stats.stats.values())  # tottime
+        encoding = sum(v[2] for (path, _line, _func), v in stats.stats.items() if "pymavlink" in path)
+        return encoding / total if total else 0.0
+
+
+def _group(name: str) -> str:
+    if name == "simulator":
+        return "simulator"
+    if name.startswith("mavlink-"):
+        return "link readers"
+    if name.startswith("bus-"):
+        return "bus subscribers (run log feed)"
+    return "executor and helpers"
+
+
+def _fly(data, scenario: str, current, log: Path, wrap=None) -> tuple[float, float]:
+    tb = VirtualTimebase(wrap=wrap)
+    options = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
+
+    def flight():
+        config = {"speedup": 1.0, "current_ned": current, "seed": 0}
+        with _start_simulator(scenario, None, config, timebase=tb) as sim:
+            session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
+            outcome = fly(data, session, options, yes=True, progress=False, log_path=log, warn=lambda _t: None,
+                          timebase=tb, transport_factory=sim.transport_factory)
+        return outcome
+    started = time.monotonic()
+    outcome = tb.run(flight)
+    wall = time.monotonic() - started
+    print(f"  {outcome.result.state.value}: {outcome.result.reason}; {tb.monotonic():.1f} virtual s in {wall:.2f} wall s "
+          f"= {tb.monotonic() / wall:.1f} virtual s per wall s; {tb.switches} thread switches", flush=True)
+    return tb.monotonic(), wall
+
+
+def _topics(log: Path) -> dict[str, tuple[int, str]]:
+    digests = defaultdict(hashlib.sha256)
+    counts: dict[str, int] = defaultdict(int)
+    with log.open("rb") as f:
+        for _s, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            digests[channel.topic].update(message.log_time.to_bytes(8, "little") + message.data)
+            counts[channel.topic] += 1
+    return {t: (counts[t], d.hexdigest()) for t, d in digests.items()}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", default="bop")
+    p.add_argument("--first", default="auv")
+    p.add_argument("--current", default="0.06,0.1,0")
+    args = p.parse_args()
+    current = tuple(float(x) for x in args.current.split(","))
+    data = parse_plan(plan(load_scenario(args.scenario), PlannerOptions(first_vehicle=args.first)).plan, args.scenario)
+    with tempfile.TemporaryDirectory() as scratch:
+        print(f"{args.scenario}, {args.first.upper()} first, current {current} m/s, plan {data.t_s[-1]:.1f} s; without profiling:")
+        _fly(data, args.scenario, current, Path(scratch) / "a.mcap")
+        print("again (the second log), with a profiler in every thread (slower):")
+        profiles = ThreadProfiles()
+        _fly(data, args.scenario, current, Path(scratch) / "b.mcap", wrap=profiles.wrap)
+        total = sum(profiles.cpu_s.values())
+        print(f"CPU by thread group (of {total:.2f} s, profiled):")
+        for group, cpu in sorted(profiles.cpu_s.items(), key=lambda kv: -kv[1]):
+            print(f"  {group:32s} {cpu:6.2f} s  {100 * cpu / total:5.1f} %")
+        print(f"  MAVLink packing and parsing (inside pymavlink, all threads): {100 * profiles.encoding_share():.1f} % of the profiled time")
+        a, b = _topics(Path(scratch) / "a.mcap"), _topics(Path(scratch) / "b.mcap")
+        differ = sorted(t for t in set(a) | set(b) if a.get(t) != b.get(t))
+        mavlink = sum(n for t, (n, _) in a.items() if t.count("/") == 3 and t.startswith("/mavlink/"))
+        print(f"the two run logs: {len(a)} topics, {mavlink} raw MAVLink frames; "
+              + ("identical, topic by topic (log times and bytes)" if not differ else f"DIFFER in {', '.join(differ)}"))
+
+
+if __name__ == "__main__":
+    main()
