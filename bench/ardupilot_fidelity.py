@@ -38,9 +38,9 @@ from sim_fixtures import running_simulator  # noqa: E402
 from coralguide.planner import plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402
 from coralguide.vehicles import ROV_FIRST  # noqa: E402
-from sitl.ardupilot_launcher import SITL_DIR_ENV, PairOptions  # noqa: E402
-from sitl.ardupilot_params import Physics  # noqa: E402
-from sitl.ardupilot_session import start_ardupilot  # noqa: E402
+from sitl.ardupilot.launcher import SITL_DIR_ENV, PairOptions  # noqa: E402
+from sitl.ardupilot.params import Physics  # noqa: E402
+from sitl.ardupilot.session import start_ardupilot  # noqa: E402
 
 ROWS = {"builtin-sim": "built-in simulator", Physics.JSON: "real firmware, JSON bridge, this project's world",
         Physics.BUILTIN: "real firmware, its own physics (vectored, motorboat)"}

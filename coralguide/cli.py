@@ -135,7 +135,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_sitl(args: argparse.Namespace) -> int:
     from coralguide.scenario import load_scenario
-    from sitl.ardupilot_launcher import SitlLaunchError
+    from sitl.ardupilot.launcher import SitlLaunchError
     from sitl.cli_options import given_simulator_options, simulator_kwargs
     from coralguide.cli_parsers import parse_current, parse_variation
     from sitl.command import parse_dvl, parse_ugps, parse_ugps_antenna, run_ardupilot, run_sitl

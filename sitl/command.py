@@ -209,9 +209,9 @@ def run_ardupilot(
 
     Raises ``SitlLaunchError`` (a RuntimeError) naming the folder and what is missing.
     """
-    from sitl.ardupilot_launcher import PairOptions
-    from sitl.ardupilot_params import Physics
-    from sitl.ardupilot_session import start_ardupilot
+    from sitl.ardupilot.launcher import PairOptions
+    from sitl.ardupilot.params import Physics
+    from sitl.ardupilot.session import start_ardupilot
 
     stop = threading.Event()
     previous = {}

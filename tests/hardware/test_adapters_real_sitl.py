@@ -23,9 +23,9 @@ from hardware.ardusub import ArduSubAdapter
 from hardware.frames import FrameMap, GeoPoint, geodetic_to_plan
 from hardware.link import MavlinkLink
 from hardware.setpoints import Setpoint
-from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
-from sitl.ardupilot_params import Physics
-from sitl.ardupilot_session import start_ardupilot
+from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
+from sitl.ardupilot.params import Physics
+from sitl.ardupilot.session import start_ardupilot
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.real_sitl]
 

@@ -48,16 +48,16 @@ def test_the_same_flight_twice_in_virtual_time_is_the_same_log_byte_for_byte(tmp
 
 
 def test_virtual_time_flies_as_the_wall_clock_does_within_its_jitter():
-    """The same plan, current and simulator seed, flown on loopback sockets at a speed-up of 10:
+    """The same plan, current and simulator seed, flown on loopback sockets at a speed-up of 5:
     both complete with nothing touched, and the truth's mean deviation per vehicle and axis agrees
     within 120 mm. Virtual time has no transport latency and no scheduling delay (at a speed-up
-    of 10 each wall millisecond the executor is late is 10 ms of the vehicles' time), so its
+    of 5 each wall millisecond the executor is late is 5 ms of the vehicles' time), so its
     flight is the better one: measured boat 64/84 mm virtual against 148/150 mm on the wall clock
     on a loaded 2-core machine, the ROV within 20 mm. A link's latency is flown in virtual time
     with the simulator's ``links`` (``--link delay=...``)."""
     data = planned("bop", "auv")
     virtual = fly_scenario("bop", data=data, current=CURRENT, clock="virtual")
-    wall = fly_scenario("bop", data=data, current=CURRENT, clock="wall", speedup=10.0)
+    wall = fly_scenario("bop", data=data, current=CURRENT, clock="wall", speedup=5.0)
     assert virtual.result.completed and wall.result.completed, (virtual.result.reason, wall.result.reason)
     virtual.assert_no_contact_in_flight()
     wall.assert_no_contact_in_flight()

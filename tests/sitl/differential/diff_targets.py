@@ -25,8 +25,8 @@ from coralguide.scenario import load_scenario
 from diff_link import ProbeLink
 from diff_scenarios import VEHICLES, Scenario as DiffScenario, sequence
 from diff_steps import Answer, Budget, play
-from sitl.ardupilot_launcher import SITL_DIR_ENV, PairOptions
-from sitl.ardupilot_params import Physics
+from sitl.ardupilot.launcher import SITL_DIR_ENV, PairOptions
+from sitl.ardupilot.params import Physics
 from sitl.child import SimulatorChild, SimulatorSpec
 
 WORLD = Path(__file__).parent / "world.toml"  # open water, the ROV starting on the surface
@@ -65,7 +65,7 @@ def _real_child(target: str, world: str, speedup: float, workdir: str, conn: Any
     """Runs in a child process: both binaries (and with JSON physics this project's world and
     its bridge, whose 400 Hz physics then has an interpreter of its own) until ``stop``."""
     from coralguide.scenario import load_scenario as load
-    from sitl.ardupilot_session import start_ardupilot
+    from sitl.ardupilot.session import start_ardupilot
 
     try:
         folder = sitl_dir()

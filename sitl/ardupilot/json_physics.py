@@ -1,5 +1,5 @@
 """ArduPilot's JSON external-physics SITL interface: the packet codec (servo packets in,
-sensor JSON out, over UDP). ``sitl.ardupilot_bridge`` serves it for both vehicles.
+sensor JSON out, over UDP). ``sitl.ardupilot.bridge`` serves it for both vehicles.
 
 Run a binary with ``--model JSON:127.0.0.1 --sim-port-out <port>`` and it sends a servo
 packet to that UDP port every physics frame, then blocks until a sensor reply arrives

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sitl.ardupilot_json import (
+from sitl.ardupilot.json_physics import (
     SERVO_MAGIC_16,
     SERVO_MAGIC_32,
     JsonSensorState,

@@ -24,9 +24,9 @@ from dataclasses import replace
 import numpy as np
 
 from coralguide.scenario import Scenario
-from sitl.ardupilot_bridge import SUB_MOTORS, JsonBridge, documented_json_port
-from sitl.ardupilot_launcher import AUV_INSTANCE, ASV_INSTANCE, ArduPilotPair, PairOptions, SitlLaunchError, find_binaries
-from sitl.ardupilot_params import Physics
+from sitl.ardupilot.bridge import SUB_MOTORS, JsonBridge, documented_json_port
+from sitl.ardupilot.launcher import AUV_INSTANCE, ASV_INSTANCE, ArduPilotPair, PairOptions, SitlLaunchError, find_binaries
+from sitl.ardupilot.params import Physics
 from sitl.physics.current import CurrentModel
 from sitl.world import SimWorld
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from coralguide.scenario import load_scenario
-from sitl.ardupilot_bridge import (
+from sitl.ardupilot.bridge import (
     BOAT_MOTORS,
     SUB_MOTORS,
     JsonBridge,
@@ -19,7 +19,7 @@ from sitl.ardupilot_bridge import (
     documented_json_port,
     sensor_state,
 )
-from sitl.ardupilot_json import JsonSensorState, ServoPacket, decode_sensor_json, encode_servo_packet
+from sitl.ardupilot.json_physics import JsonSensorState, ServoPacket, decode_sensor_json, encode_servo_packet
 from sitl.interface import Truth
 from sitl.physics.rov import vectored_mix
 from sitl.physics.sensors import GRAVITY_M_S2

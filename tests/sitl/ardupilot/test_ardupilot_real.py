@@ -15,9 +15,9 @@ import pytest
 from pymavlink import mavutil
 
 from coralguide.scenario import load_scenario
-from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
-from sitl.ardupilot_params import Physics
-from sitl.ardupilot_session import start_ardupilot
+from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
+from sitl.ardupilot.params import Physics
+from sitl.ardupilot.session import start_ardupilot
 
 pytestmark = [pytest.mark.timeout(120), pytest.mark.flight, pytest.mark.real_sitl]
 

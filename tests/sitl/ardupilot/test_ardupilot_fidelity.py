@@ -23,9 +23,9 @@ from coralguide.planner import plan
 from coralguide.scenario import load_scenario
 from plan_flier import SETPOINT_PERIOD_S, PlanFlier, VehicleFlight, tracks_from_plan
 from sim_fixtures import running_simulator
-from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
-from sitl.ardupilot_params import Physics
-from sitl.ardupilot_session import start_ardupilot
+from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
+from sitl.ardupilot.params import Physics
+from sitl.ardupilot.session import start_ardupilot
 
 pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.real_sitl]
 

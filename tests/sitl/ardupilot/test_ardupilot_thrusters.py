@@ -20,9 +20,9 @@ import pytest
 
 from coralguide.scenario import load_scenario
 from manual_steps import QUANTITIES, StepResponse, run_both, slack_tether
-from sitl.ardupilot_launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
-from sitl.ardupilot_params import Physics
-from sitl.ardupilot_session import start_ardupilot
+from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
+from sitl.ardupilot.params import Physics
+from sitl.ardupilot.session import start_ardupilot
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.real_sitl]
 

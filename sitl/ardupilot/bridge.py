@@ -41,7 +41,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from coralguide.vehicles import ROV_FIRST
-from sitl.ardupilot_json import (
+from sitl.ardupilot.json_physics import (
     DEFAULT_PHYSICS_PORT,
     JsonSensorState,
     ServoPacketError,

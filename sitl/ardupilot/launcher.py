@@ -6,10 +6,10 @@ Each binary runs in its own working folder (its ``eeprom.bin`` and logs stay apa
 its output captured to a log file there, a parameter file written there and loaded with
 ``--defaults``, and its MAVLink on serial0 TCP. The physics is either the binary's own
 (``vectored`` for ArduSub, ``motorboat`` for ArduRover) or this project's ``SimWorld``
-with the tether and current, through ArduPilot's JSON interface (``sitl.ardupilot_bridge``).
-This module launches the binaries (``ArduPilotPair``); ``sitl.ardupilot_session.start_ardupilot``
+with the tether and current, through ArduPilot's JSON interface (``sitl.ardupilot.bridge``).
+This module launches the binaries (``ArduPilotPair``); ``sitl.ardupilot.session.start_ardupilot``
 adds the world and bridge and returns the running session; the parameter sets are in
-``sitl.ardupilot_params``.
+``sitl.ardupilot.params``.
 
 Facts used (ArduPilot ``libraries/AP_HAL_SITL/SITL_cmdline.cpp``, reference section 4.1):
 serial0 is TCP ``base_port``, serial1/serial2 ``base_port + 2/3``; ``-I n`` adds ``10 * n`` to
@@ -34,7 +34,7 @@ from typing import IO, Callable, Sequence
 
 from coralguide.geodesy import GeoPoint, plan_to_geodetic
 from coralguide.scenario import Scenario
-from sitl.ardupilot_params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
+from sitl.ardupilot.params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
 
 SUB_BINARY = "ardusub"
 ROVER_BINARY = "ardurover"

@@ -11,9 +11,9 @@ import pytest
 
 from coralguide.obstacles import Box
 from coralguide.scenario import load_scenario
-from sitl.ardupilot_launcher import PairOptions, SitlLaunchError
-from sitl.ardupilot_params import Physics
-from sitl.ardupilot_session import dive_obstruction_m, start_ardupilot, surface_boot
+from sitl.ardupilot.launcher import PairOptions, SitlLaunchError
+from sitl.ardupilot.params import Physics
+from sitl.ardupilot.session import dive_obstruction_m, start_ardupilot, surface_boot
 
 from fake_sitl import argv_of, fake_sitl_dir, flag_value
 

@@ -13,7 +13,7 @@ import pytest
 
 from coralguide.geodesy import GeoPoint
 from coralguide.scenario import load_scenario
-from sitl.ardupilot_launcher import (
+from sitl.ardupilot.launcher import (
     ArduPilotPair,
     PairOptions,
     SitlHome,
@@ -26,7 +26,7 @@ from sitl.ardupilot_launcher import (
     free_ports,
     home_for_start,
 )
-from sitl.ardupilot_params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
+from sitl.ardupilot.params import BlueBoatParams, BlueRov2Params, Physics, write_param_file
 
 from fake_sitl import argv_of, bindable, fake_sitl_dir, flag_value
 
