@@ -29,11 +29,11 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "sitl"))
+sys.path[:0] = [str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent.parent / "tests" / "sitl" / "ardupilot")]
 
 from manual_steps import run_both, slack_tether  # noqa: E402
 from plan_flier import PlanFlier, VehicleFlight, tracks_from_plan  # noqa: E402
-from sim_fixtures import running_simulator  # noqa: E402
+from tests.support.sim_fixtures import running_simulator  # noqa: E402
 
 from coralguide.planner import plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402

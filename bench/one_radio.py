@@ -20,12 +20,12 @@ import tempfile
 from pathlib import Path
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path[:0] = [ROOT, os.path.join(ROOT, "tests"), os.path.join(ROOT, "tests", "mission")]
+sys.path[:0] = [ROOT]
 
 import numpy as np  # noqa: E402
 
-from campaign import STALL_TOLERANT, vehicle_times_s  # noqa: E402
-from flight_harness import fly_scenario, planned  # noqa: E402
+from tests.support.campaign import STALL_TOLERANT, vehicle_times_s  # noqa: E402
+from tests.support.flight_harness import fly_scenario, planned  # noqa: E402
 
 from coralguide.vehicles import VEHICLES  # noqa: E402
 

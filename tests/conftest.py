@@ -1,16 +1,10 @@
-"""Test-wide set-up: the simulator fixtures of tests/sitl and the loopback helpers of tests/
-are shared with the hardware and mission tests, which fly the same built-in simulator."""
+"""Test-wide set-up: options, the fault campaign's figures across xdist workers, the flights'
+xdist group. The helpers several rooms share are a package, ``tests.support`` (the repository
+root is on the path: pyproject's ``pythonpath``)."""
 
 import sys
-from pathlib import Path
 
 import pytest
-
-# Appended, never prepended: tests/coralguide, tests/sitl ... have no __init__.py and
-# would otherwise shadow the packages they test as namespace packages.
-for folder in (Path(__file__).parent / "sitl", Path(__file__).parent):
-    if str(folder) not in sys.path:
-        sys.path.append(str(folder))
 
 
 def pytest_addoption(parser) -> None:  # type: ignore[no-untyped-def]
@@ -26,7 +20,7 @@ _WORKER_FIGURES: list[tuple[str, str]] = []
 
 def pytest_sessionfinish(session, exitstatus) -> None:  # type: ignore[no-untyped-def]  # noqa: ARG001
     workeroutput = getattr(session.config, "workeroutput", None)
-    campaign = sys.modules.get("campaign")
+    campaign = sys.modules.get("tests.support.campaign")
     if workeroutput is not None and campaign is not None:
         workeroutput["campaign_figures"] = [list(f) for f in campaign.FIGURES]
 

@@ -18,8 +18,8 @@ from hardware.frames import FrameMap, GeoPoint
 from hardware.link import MavlinkLink
 from hardware.setpoints import Setpoint
 from hardware.signing import SigningKey
-from loopback_proxy import LoopbackProxy
-from sim_fixtures import running_simulator
+from tests.support.loopback_proxy import LoopbackProxy
+from tests.support.sim_fixtures import running_simulator
 
 pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)

@@ -13,7 +13,7 @@ from hardware.frames import GeoPoint
 from hardware.inbound import InboundScreen
 from hardware.mavlink_parser import new_parser
 from hardware.signing import SigningKey
-from memory_link import MAV_TYPES, VehicleVoice, memory_vehicles
+from tests.support.memory_link import MAV_TYPES, VehicleVoice, memory_vehicles
 
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 

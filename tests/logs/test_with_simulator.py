@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "sitl"))
 from run_samples import planned  # noqa: E402
-from sim_fixtures import running_simulator  # noqa: E402
+from tests.support.sim_fixtures import running_simulator  # noqa: E402
 
 from coralguide.planfile import parse_plan  # noqa: E402
 from logs.recorder import RunRecorder  # noqa: E402

@@ -1,6 +1,6 @@
 """The fault campaign's figures, printed once at the end of the test session."""
 
-from campaign import FIGURES
+from tests.support.campaign import FIGURES
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):  # noqa: ARG001 - pytest's hook signature

@@ -29,7 +29,7 @@ import pytest
 from pymavlink import mavutil
 
 from conformance_helpers import MavlinkTap, MavproxyProcess, horizontal_distance_m, offset_location, wait_until
-from sim_fixtures import RunningSim, running_simulator
+from tests.support.sim_fixtures import RunningSim, running_simulator
 
 pytestmark = [pytest.mark.timeout(60), pytest.mark.flight]
 

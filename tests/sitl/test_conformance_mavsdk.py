@@ -37,7 +37,7 @@ import pytest
 from pymavlink import mavutil
 
 from conformance_helpers import horizontal_distance_m, offset_location, wait_until
-from sim_fixtures import RunningSim, running_simulator
+from tests.support.sim_fixtures import RunningSim, running_simulator
 
 # The native binding (mavsdk >= 4); the gRPC-era package (< 4) has none of these names.
 from mavsdk import Autopilot, ComponentType, Configuration, ConnectionResult, Mavsdk, MavsdkError, System, Vehicle

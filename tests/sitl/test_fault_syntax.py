@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, strategies as st
 
 from sitl.faults import KINDS, Fault, parse_fault
-from sim_fixtures import running_simulator
+from tests.support.sim_fixtures import running_simulator
 
 pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 

@@ -12,7 +12,7 @@ from coralguide.cli_parsers import parse_current, parse_variation
 from sitl.runner import SimulatorConfig, SimulatorRunner, open_endpoints
 from coralguide.scenario import load_scenario
 
-from sim_fixtures import running_simulator
+from tests.support.sim_fixtures import running_simulator
 
 pytestmark = [pytest.mark.timeout(90), pytest.mark.flight]
 

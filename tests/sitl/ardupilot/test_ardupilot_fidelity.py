@@ -22,7 +22,7 @@ import pytest
 from coralguide.planner import plan
 from coralguide.scenario import load_scenario
 from plan_flier import SETPOINT_PERIOD_S, PlanFlier, VehicleFlight, tracks_from_plan
-from sim_fixtures import running_simulator
+from tests.support.sim_fixtures import running_simulator
 from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot.params import Physics
 from sitl.ardupilot.session import start_ardupilot

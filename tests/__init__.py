@@ -1,0 +1,1 @@
+"""CoralGuide's tests; ``tests.support`` holds the helpers the rooms' tests share."""

@@ -1,0 +1,52 @@
+"""Flights registered and kept on the Water Linked UGPS (mission.ugps), judged by the truth.
+
+The built-in simulator serves the UGPS API from its truth with its documented error model
+(sitl/ugps_model.py: range noise, a bearing bias, latency, dropouts, outliers, the topside's
+GNSS); the autopilots' estimates err as the ``realistic`` and ``poor`` presets say, and the
+vehicles boot for real (tens of seconds) in a current, so the ROV has drifted before the run.
+(With ``poor`` the UGPS does not yet beat DVL-only: see docs/ugps.md, what is left.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
+from mission.preflight import PreflightOptions
+
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
+CURRENT = (0.08, 0.05, 0.0)
+# A fix is stamped on the ROV's clock when it is read: at a speed-up of K a wall millisecond of HTTP
+# or scheduling is K of them in vehicle time, and at 0.5 m/s each 0.1 s is 5 cm along the track.
+SPEEDUP = 4.0
+RTK_TOPSIDE_M = 0.02  # the topside's GNSS, 1-sigma per axis: an RTK receiver (the model's default, 0.3 m, is a plain one)
+
+
+def _fly(plan, registration: str, estimation: str, *, ugps: bool, seed: int = 1, gnss_sigma_m: float = 0.3):
+    options = replace(DEFAULT_OPTIONS, preflight=PreflightOptions(auv_registration=registration))
+    return fly_scenario("bop", data=plan, options=options, current=CURRENT, ugps=ugps, fast_boot=False, speedup=SPEEDUP,
+                        world={"estimation_error": estimation, "seed": seed, "ugps_gnss_sigma_m": gnss_sigma_m})
+
+
+def _rov_true_mean_mm(flight) -> np.ndarray:
+    return np.asarray(flight.truth["deviation"]["auv"]["mean_abs_mm"], dtype=float)
+
+
+def test_realistic_estimation_registered_and_kept_on_the_ugps_holds_the_rov_within_0_2_m():
+    """The USBL's own errors (range noise, bearing bias, latency, dropouts, outliers) with a topside
+    whose GNSS is RTK-grade: no USBL places the ROV better than its topside's GNSS (with the
+    default 0.3 m the ROV is as far off as that draw: docs/ugps.md). Seed 1 draws a bearing bias
+    of 1.27 degrees, inside the model's 1-2; a bias is an error across the line of sight of the
+    range times the bias (0.2 m at 9 m for 1.27 degrees) that no filtering of the fixes removes."""
+    flight = _fly(planned("bop", "auv"), "ugps", "realistic", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=1)
+    assert flight.result.completed, flight.result.reason
+    registered = next(e for e in flight.events if e.kind == "registration" and e.data.get("how") == "ugps")
+    assert registered.data["sigma_m"] < 0.5
+    corrections = [e for e in flight.events if e.kind == "ugps" and "correction_ne" in e.data]
+    assert corrections, "the map was kept on the fixes"
+    mean = _rov_true_mean_mm(flight)
+    assert np.all(mean <= 200.0), f"ROV true mean deviation N/E/D {mean} mm"
+    flight.assert_no_contact_in_flight()
