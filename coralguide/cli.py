@@ -50,12 +50,34 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _uncertainty(args: argparse.Namespace):
+    """The ``--uncertainty`` budget (None: not given); ValueError naming the option otherwise."""
+    from dataclasses import replace
+
+    from coralguide.cli_parsers import parse_uncertainty
+    from coralguide.uncertainty import UncertaintyError, budget_from_table
+
+    fields = parse_uncertainty(getattr(args, "uncertainty", None))
+    if fields is None:
+        return None
+    try:
+        budget = budget_from_table(fields, "--uncertainty")
+    except UncertaintyError as exc:
+        raise ValueError(f"--uncertainty {args.uncertainty!r}: {exc.reason}") from None
+    return replace(budget, source=f"--uncertainty {args.uncertainty}")
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     from coralguide.planfile import save_plan
     from coralguide.planner import PlannerOptions, plan
 
     scenario = _load_scenario(args)
-    result = plan(scenario, PlannerOptions(first_vehicle=args.first, baseline=args.baseline), stopwatch=time.perf_counter)
+    try:
+        budget = _uncertainty(args)
+    except ValueError as exc:
+        print(f"coralguide plan: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    result = plan(scenario, PlannerOptions(first_vehicle=args.first, baseline=args.baseline, uncertainty=budget), stopwatch=time.perf_counter)
     kind = "A* baseline" if args.baseline else "CoralGuide"
     leader = result.plan["first_vehicle"].upper()
     surface = " (surface role: a BlueROV2 held at the surface)" if scenario.asv_vehicle == "bluerov2" else ""
@@ -63,6 +85,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
           f"{len(result.data.waypoint_t_s)} synchronized waypoints")
     for key in METRIC_ORDER:
         print(f"  {key:9s} {_fmt(result.metrics.get(key))}")
+    if result.report.budget is not None:
+        print(f"  budget    {_budget_line(result.report.budget)}")
     if not result.report.ok:
         print(f"  {len(result.report.violations)} violations (this is the ablation baseline; `coralguide check` lists them)")
     if args.output:
@@ -74,6 +98,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
         plot_plan(result.plan, Path(args.plot))
         print(f"plot written to {args.plot}")
     return EXIT_OK
+
+
+def _budget_line(margins) -> str:
+    """The uncertainty budget and each margin left beyond it (``verify.BudgetMargins``)."""
+    b = margins.budget
+    return (f"{b.describe()}: margin left ASV {margins.clearance_m['asv']:.2f} m, AUV {margins.clearance_m['auv']:.2f} m, "
+            f"tether length {margins.tether_length_m:.2f} m, cable {margins.tether_clearance_m:.2f} m")
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -90,8 +121,12 @@ def cmd_check(args: argparse.Namespace) -> int:
               f"AUV {min(ins.body_obstacle_m['auv'].min(), ins.body_seabed_m['auv'].min()):.2f} m, "
               f"tether {min(ins.tether_obstacle_m.min(), ins.tether_seabed_m.min()):.2f} m; "
               f"tether at most {100 * ins.chord_m.max() / data.tether_length_m:.0f}% stretched")
+        if report.budget is not None:
+            print(f"  uncertainty budget {_budget_line(report.budget)}")
         return EXIT_OK
     print(f"{args.plan}: {len(report.violations)} violations", file=sys.stderr)
+    if report.budget is not None:
+        print(f"  uncertainty budget {_budget_line(report.budget)}", file=sys.stderr)
     for v in report.violations:
         print(f"  {v}", file=sys.stderr)
     return EXIT_VIOLATIONS
@@ -175,6 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baseline", action="store_true", help="the paper's ablation: plain A*, no pairing, sync or optimization")
     p.add_argument("-o", "--output", help="write the plan file (JSON) here")
     p.add_argument("--plot", help="write a top and side view of the plan (PNG) here")
+    p.add_argument("--uncertainty", metavar="SPEC",
+                   help="budget for position uncertainty: asv=S,auv=S[,auv_down=S][,k=K] (1-sigma per axis, m; k default 2) "
+                        "or an estimation preset (off, realistic, poor, rtk)[,k=K]; replaces the scenario's [uncertainty] (docs/uncertainty.md)")
     from mission.cli import add_asv_vehicle_option
 
     add_asv_vehicle_option(p)

@@ -19,6 +19,9 @@ NED metres, seconds and radians unless the name says otherwise:
 - ``waypoints``: synchronized waypoints ``{"t", "asv", "auv"}``: both vehicles are at
   these positions at that time.
 - ``obstacles``: as in scenario files; ``metrics``: the plan's Table I figures.
+- ``uncertainty`` (optional; its own ``version``, 1): the position-uncertainty budget the plan
+  was made with (``coralguide.uncertainty``): ``k`` and per vehicle ``sigma_h_m`` / ``sigma_v_m``
+  (1-sigma per axis, m), ``source``. Absent: a plan without a budget, as before it existed.
 - ``asv_vehicle`` (optional, default ``"blueboat"``): the platform flying the surface role,
   ``"blueboat"`` (ArduRover) or ``"bluerov2"`` (ArduSub held at the surface); files written
   before it existed are BlueBoat plans.
@@ -39,6 +42,7 @@ from coralguide.errors import SourcedError
 from coralguide.geodesy import GeoPoint
 from coralguide.obstacles import obstacle_from_dict
 from coralguide.platforms import DEFAULT_ASV_PLATFORM, check_asv_platform
+from coralguide.uncertainty import UncertaintyBudget, UncertaintyError, budget_from_dict
 from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds, Seabed, World
 
@@ -83,6 +87,7 @@ class PlanData:
     metrics: dict[str, Any]
     raw: dict[str, Any]
     asv_vehicle: str = DEFAULT_ASV_PLATFORM  # the surface role's platform (coralguide.platforms)
+    uncertainty: UncertaintyBudget | None = None  # the budget the plan was made with, if any
 
 
 def _get(data: Any, key: str, source: str, field: str) -> Any:
@@ -215,6 +220,10 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
     asv_vehicle = data.get("asv_vehicle", DEFAULT_ASV_PLATFORM)
     if check_asv_platform(asv_vehicle):
         raise PlanFileError(source, "asv_vehicle", check_asv_platform(asv_vehicle) or "")
+    try:
+        budget = budget_from_dict(data["uncertainty"], source) if "uncertainty" in data else None
+    except UncertaintyError as exc:
+        raise PlanFileError(source, exc.field, exc.reason) from None
     return PlanData(
         source=source,
         scenario=str(data.get("scenario", "")),
@@ -235,6 +244,7 @@ def parse_plan(data: Any, source: str = "<plan>") -> PlanData:
         metrics=dict(metrics),
         raw=data,
         asv_vehicle=asv_vehicle,
+        uncertainty=budget,
     )
 
 

@@ -16,6 +16,14 @@
 
 then verifies the result with the same checker as ``coralguide check``. A plan that
 fails the check is re-planned with wider margins; one that still fails is refused.
+
+With an uncertainty budget (``PlannerOptions.uncertainty`` or the scenario's
+``[uncertainty]``; ``coralguide.uncertainty``) every vehicle's clearance is widened by k times
+its sigma, the tether's chord limit holds for the chord the budget covers in the truth and its
+cable keeps each point's share of the errors clear; the plan file records the budget and the
+check verifies against it. Where no plan exists with the budget, ``budget_diagnosis`` says
+what is too tight by how much and the largest k that plans: the fixed starts and goals are
+measured before any search, in closed form.
 The core reads no clock: pass a ``stopwatch`` (e.g. ``time.perf_counter``) to get
 computation times in the metrics.
 """
@@ -46,6 +54,7 @@ from coralguide.search import PathResult, TetherReach, search_path
 from coralguide.smoothing import arc_lengths, blend_corners, shortcut, smooth_heading
 from coralguide.timing import VehiclePath, synchronize, trapezoid_time
 from coralguide.trajectory import Trajectory, interpolated_yaw, path_yaw, sample_motion, sample_times
+from coralguide.uncertainty import UncertaintyBudget
 from coralguide.vehicles import VEHICLES
 from coralguide.verify import CheckReport, check_plan
 from coralguide.warp import TimeWarp, WarpSettings, shared_warp
@@ -85,6 +94,9 @@ class PlannerOptions:
     tether_max_chord_ratio: float = 0.95
     heuristic_weight: float = 2.5
     retries: int = 2  # re-plans with wider margins if the check fails
+    # Position uncertainty to budget for (coralguide.uncertainty); None: the scenario's
+    # [uncertainty] section, if it has one. A zero budget plans as without one.
+    uncertainty: UncertaintyBudget | None = None
 
 
 @dataclass
@@ -125,26 +137,57 @@ class _Setup:
     pairing: PairingSettings
 
 
-def _planning_chord_ratio(scenario: Scenario, options: PlannerOptions) -> float:
-    """The share of the tether's length the plan keeps the attachment points within."""
+def active_budget(scenario: Scenario, options: PlannerOptions) -> UncertaintyBudget | None:
+    """The budget a plan is made with: the options', else the scenario's; None when zero and
+    for the baseline (the paper's plain A*, which knows no margins)."""
+    if options.baseline:
+        return None
+    budget = options.uncertainty if options.uncertainty is not None else scenario.uncertainty
+    return None if budget is None or budget.is_zero else budget
+
+
+def end_chords_ned(scenario: Scenario) -> dict[str, np.ndarray]:
+    """The tether's chord (ROV attachment minus boat attachment, NED) at the start and goal."""
     t = scenario.tether
-    ends = [
-        np.linalg.norm(np.add(scenario.auv.start_ned, t.auv_attach_ned) - np.add(scenario.asv.start_ned, t.asv_attach_ned)),
-        np.linalg.norm(np.add(scenario.auv.goal_ned, t.auv_attach_ned) - np.add(scenario.asv.goal_ned, t.asv_attach_ned)),
-    ]
+    return {
+        key: np.add(getattr(scenario.auv, key), t.auv_attach_ned) - np.add(getattr(scenario.asv, key), t.asv_attach_ned)
+        for key in ("start_ned", "goal_ned")
+    }
+
+
+def _planning_chord_ratio(scenario: Scenario, options: PlannerOptions, budget: UncertaintyBudget | None = None) -> float:
+    """The share of the tether's length the plan keeps the attachment points within (with a
+    budget: the chord the budget covers, ``UncertaintyBudget.budgeted_chord_m``)."""
+    t = scenario.tether
+    if budget is None:
+        ends = [float(np.linalg.norm(c)) for c in end_chords_ned(scenario).values()]
+    else:
+        # The chord whose reserve (1 - ratio) L, in quadrature with the budget's margin, the
+        # ends leave: L - sqrt(left^2 - margin^2), left = L - the budgeted chord without margin.
+        ends = []
+        for c in end_chords_ned(scenario).values():
+            bare = float(budget.with_k(0.0).budgeted_chord_m(c)[0])
+            margin = float(budget.budgeted_chord_m(c)[0]) - bare
+            left = t.length_m - bare
+            ends.append(t.length_m - math.sqrt(left**2 - margin**2) if left > margin else t.length_m)
     needed = max(ends) / t.length_m + 0.02
     return min(options.tether_max_chord_ratio, max(options.tether_slack_ratio, needed))
 
 
 def _setup(scenario: Scenario, options: PlannerOptions, widen_m: float, turn_margin: float = TURN_RADIUS_MARGIN, chord_ratio: float | None = None) -> _Setup:
     world = scenario.world
+    budget = active_budget(scenario, options)
     constraints = {
         v: VehicleConstraint(world, scenario.task(v).radius_m, scenario.task(v).clearance_m + widen_m, surface=v == "asv")
         for v in VEHICLES
     }
+    if budget is not None:
+        constraints = {v: replace(c, clearance_m=c.clearance_m + budget.clearance_margin_m(v)) for v, c in constraints.items()}
     base = scenario.tether_constraint()
-    ratio = _planning_chord_ratio(scenario, options) if chord_ratio is None else chord_ratio
+    ratio = _planning_chord_ratio(scenario, options, budget) if chord_ratio is None else chord_ratio
     tether = replace(base, clearance_m=base.clearance_m + 1.5 * widen_m, max_chord_ratio=ratio)
+    if budget is not None:
+        tether = replace(tether, budget=budget)
     cap = max(c.required_m for c in constraints.values()) + options.weights.influence_m + 1.0
     lattice = ClearanceLattice(world, scenario.resolution_m, cap_m=cap)
     auv = scenario.auv
@@ -319,8 +362,9 @@ def _time_synchronized(paths: dict[str, VehiclePath], options: PlannerOptions) -
     return warp, coord, info
 
 
-def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str, Any]) -> dict[str, Any]:
+def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str, Any], budget: UncertaintyBudget | None = None) -> dict[str, Any]:
     w = scenario.world
+    budget_field = {} if budget is None else {"uncertainty": budget.to_dict()}
     return to_json_safe(
         {
             "format": FORMAT,
@@ -356,6 +400,7 @@ def _assemble(scenario: Scenario, leader: str, traj: Trajectory, extra: dict[str
             "obstacles": [o.to_dict() for o in w.obstacles],
             "metrics": {},
             "planner": {"name": "coralguide", "version": __version__, **extra},
+            **budget_field,
         }
     )
 
@@ -454,12 +499,45 @@ def _baseline_trajectory(setup: _Setup, leader: str, options: PlannerOptions, cl
 def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwatch: Callable[[], float] | None = None) -> PlanResult:
     """Plan both vehicles for ``scenario``; raises ``PlanningError`` when it cannot.
 
-    A CoralGuide plan always passes ``check_plan``; the baseline is returned as it is,
-    violations and all (that is what it is for).
+    A CoralGuide plan always passes ``check_plan`` (against its uncertainty budget, if it has
+    one); the baseline is returned as it is, violations and all (that is what it is for).
+    Where no plan exists with the budget, the error (field ``uncertainty``) says what is too
+    tight by how much and the largest k that plans (``budget_diagnosis``).
     """
     leader = options.first_vehicle or scenario.first_vehicle
     if leader not in VEHICLES:
         raise PlanningError(scenario.source, "first_vehicle", f"must be 'asv' or 'auv', got {leader!r}")
+    budget = active_budget(scenario, options)
+    if budget is not None:
+        from coralguide.budget_diagnosis import ends_reason
+
+        reason = ends_reason(scenario, options, budget)
+        if reason is not None:  # no search can move a start or a goal
+            raise PlanningError(scenario.source, "uncertainty", reason)
+    try:
+        return _plan(scenario, options, leader, stopwatch)
+    except PlanningError as exc:
+        if budget is None:
+            raise
+        from coralguide.budget_diagnosis import search_reason
+
+        reason = search_reason(scenario, options, budget, exc, _plan_ok)
+        if reason is None:
+            raise
+        raise PlanningError(scenario.source, "uncertainty", reason) from None
+
+
+def _plan_ok(scenario: Scenario, options: PlannerOptions) -> bool:
+    """True when ``scenario`` plans with ``options`` (for the budget diagnosis)."""
+    try:
+        _plan(scenario, options, options.first_vehicle or scenario.first_vehicle, None)
+    except PlanningError:
+        return False
+    return True
+
+
+def _plan(scenario: Scenario, options: PlannerOptions, leader: str, stopwatch: Callable[[], float] | None) -> PlanResult:
+    budget = active_budget(scenario, options)
     last_report: CheckReport | None = None
     attempts = options.retries + 1 if not options.baseline else 1
     for attempt in range(attempts):
@@ -477,7 +555,7 @@ def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwat
             traj, info = build(relaxed, leader, options, clock)
             info["reserves"] = False
         info["attempt"] = attempt + 1
-        plan_dict = _assemble(scenario, leader, traj, info)
+        plan_dict = _assemble(scenario, leader, traj, info, budget)
         data = parse_plan(plan_dict, f"<plan of {scenario.name}>")
         report = check_plan(data)
         if report.ok or options.baseline:
@@ -495,4 +573,4 @@ def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwat
     raise PlanningError(scenario.source, "(plan)", f"no plan passed verification after {attempts} attempts: {first}")
 
 
-__all__ = ["PlanResult", "PlannerOptions", "PlanningError", "plan", "trapezoid_time"]
+__all__ = ["PlanResult", "PlannerOptions", "PlanningError", "active_budget", "plan", "trapezoid_time"]

@@ -24,6 +24,7 @@ from coralguide.constraints import TetherConstraint, VehicleConstraint
 from coralguide.geodesy import GeoPoint
 from coralguide.obstacles import Obstacle, obstacle_from_dict
 from coralguide.platforms import ASV_PLATFORMS, DEFAULT_ASV_PLATFORM, SURFACE_LIMITS, UNDERWATER_LIMITS, check_asv_platform
+from coralguide.uncertainty import UncertaintyBudget, UncertaintyError, budget_from_table
 from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds, Seabed, World
 
@@ -76,6 +77,7 @@ class Scenario:
     auv: VehicleTask
     first_vehicle: str
     asv_vehicle: str = DEFAULT_ASV_PLATFORM  # the surface role's platform (coralguide.platforms)
+    uncertainty: UncertaintyBudget | None = None  # the [uncertainty] section (coralguide.uncertainty)
 
     def task(self, vehicle: str) -> VehicleTask:
         return self.asv if vehicle == "asv" else self.auv
@@ -152,7 +154,7 @@ class _Reader:
         return tuple(out)
 
 
-_TOP = {"name", "description", "first_vehicle", "resolution_m", "origin", "bounds", "seabed", "tether", "obstacles", "asv", "auv"}
+_TOP = {"name", "description", "first_vehicle", "resolution_m", "origin", "bounds", "seabed", "tether", "obstacles", "asv", "auv", "uncertainty"}
 _LIMIT_KEYS = {"max_speed_m_s", "max_accel_m_s2", "clearance_m", "radius_m", "min_turn_radius_m"}
 _VEHICLE_KEYS = {"start_ned", "goal_ned", "start_yaw_deg", "goal_yaw_deg", *_LIMIT_KEYS}
 # [asv] also takes ``vehicle`` (its platform) and one limits table per platform ([asv.bluerov2]).
@@ -280,6 +282,10 @@ def parse_scenario(data: dict[str, Any], source: str, *, asv_vehicle: str | None
         clearance_m=r.number(t, "clearance_m", "tether", default=0.1),
         lumped_points=lumped,
     )
+    try:
+        budget = budget_from_table(d["uncertainty"], source) if "uncertainty" in d else None
+    except UncertaintyError as exc:
+        raise r.fail(exc.field, exc.reason) from None
     scenario = Scenario(
         name=name,
         source=source,
@@ -291,6 +297,7 @@ def parse_scenario(data: dict[str, Any], source: str, *, asv_vehicle: str | None
         auv=_parse_vehicle(r, d["auv"], "auv"),
         first_vehicle=first,
         asv_vehicle=asv_vehicle or (d["asv"].get("vehicle", DEFAULT_ASV_PLATFORM) if isinstance(d["asv"], dict) else DEFAULT_ASV_PLATFORM),
+        uncertainty=budget,
     )
     validate_tasks(scenario)
     return scenario

@@ -22,6 +22,12 @@ catenary at every dense instant, and every constraint of the contract is tested:
 - synchronization: both vehicles at each synchronized waypoint at its time, sample
   spacing at most 0.1 s.
 
+With an uncertainty budget recorded in the plan (``uncertainty``; ``coralguide.uncertainty``),
+the plan must also hold in the truth while each vehicle is only where it believes it is: each
+body k sigma clear (``budget_clearance``), the chord the budget covers within the tether's
+length (``budget_tether_length``) and every cable point its share of both errors clear
+(``budget_tether_clearance``); ``CheckReport.budget`` keeps the margin left of each.
+
 The tolerances on the limits only absorb the plan file's 6-decimal rounding: a
 trajectory within its limits at every instant is within them here.
 
@@ -37,6 +43,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from coralguide.planfile import MAX_SAMPLE_SPACING_S, VEHICLES, PlanData
 from coralguide.tether import catenary_batch
+from coralguide.uncertainty import UncertaintyBudget
 
 SPEED_TOLERANCE = 1.01
 ACCEL_TOLERANCE = 1.02
@@ -51,7 +58,7 @@ CHECK_TETHER_POINTS = 64
 class Violation:
     """A constraint broken from ``start_s`` to ``end_s`` (plan time)."""
 
-    kind: str  # collision, seabed, bounds, separation, surface, tether_length, tether_collision, speed, accel, turn, velocity, sync, sampling
+    kind: str  # collision, seabed, bounds, separation, surface, tether_length, tether_collision, speed, accel, turn, velocity, sync, sampling, budget_*
     subject: str  # asv, auv, tether, plan
     start_s: float
     end_s: float
@@ -77,10 +84,26 @@ class Inspection:
     separation_m: np.ndarray  # (N,) distance between the vehicles' bodies
 
 
+@dataclass(frozen=True)
+class BudgetMargins:
+    """What a plan has left beyond its uncertainty budget [m]; negative: the budget is broken.
+
+    ``clearance_m``: per vehicle, the smallest body clearance (obstacles and seabed) less k
+    sigma; ``tether_length_m``: the tether's length less the largest chord the budget covers;
+    ``tether_clearance_m``: the smallest clearance of a cable point less its share of the errors.
+    """
+
+    budget: UncertaintyBudget
+    clearance_m: dict[str, float]
+    tether_length_m: float
+    tether_clearance_m: float
+
+
 @dataclass
 class CheckReport:
     violations: list[Violation] = field(default_factory=list)
     inspection: Inspection | None = None
+    budget: BudgetMargins | None = None  # with a budget recorded in the plan
 
     @property
     def ok(self) -> bool:
@@ -204,6 +227,26 @@ def _limit_violations(plan: PlanData, v: str) -> list[Violation]:
     return out
 
 
+def _budget_checks(plan: PlanData, ins: Inspection, budget: UncertaintyBudget, add) -> BudgetMargins:
+    """The budget's three checks on the dense samples; their violations through ``add``."""
+    clearance = {}
+    for v in VEHICLES:
+        left = np.minimum(ins.body_obstacle_m[v], ins.body_seabed_m[v]) - budget.clearance_margin_m(v)
+        clearance[v] = float(left.min())
+        add("budget_clearance", v, left < 0, left,
+            lambda i, v=v, left=left: f"body {-left[i]:.3f} m closer to an obstacle or the seabed than its budget ({budget.clearance_margin_m(v):.3f} m)")
+    chord_vec = (ins.position["auv"] + plan.auv_attach_ned) - (ins.position["asv"] + plan.asv_attach_ned)
+    length_left = plan.tether_length_m - budget.budgeted_chord_m(chord_vec)
+    add("budget_tether_length", "tether", length_left < 0, length_left,
+        lambda i: f"the budget covers ends {plan.tether_length_m - length_left[i]:.3f} m apart, tether is {plan.tether_length_m:.3f} m")
+    inner = ins.tether_points[:, 1:-1]
+    margins = budget.tether_point_margins_m(inner.shape[1] + 2)[1:-1]
+    cable_left = (plan.world.clearance(inner) - margins).min(axis=1)
+    add("budget_tether_clearance", "tether", cable_left < 0, cable_left,
+        lambda i: f"cable {-cable_left[i]:.3f} m closer to an obstacle or the seabed than its budget")
+    return BudgetMargins(budget, clearance, float(length_left.min()), float(cable_left.min()))
+
+
 def check_plan(plan: PlanData, dense_dt_s: float = 0.025) -> CheckReport:
     """Every violation of the plan contract, merged into time intervals."""
     report = CheckReport()
@@ -240,6 +283,8 @@ def check_plan(plan: PlanData, dense_dt_s: float = 0.025) -> CheckReport:
     add("tether_length", "tether", over > 1e-6, -over, lambda i: f"ends {ins.chord_m[i]:.3f} m apart, tether is {plan.tether_length_m:.3f} m")
     add("tether_collision", "tether", ins.tether_obstacle_m < 0, ins.tether_obstacle_m, lambda i: f"{-ins.tether_obstacle_m[i]:.3f} m inside an obstacle")
     add("tether_seabed", "tether", ins.tether_seabed_m < 0, ins.tether_seabed_m, lambda i: f"{-ins.tether_seabed_m[i]:.3f} m below the seabed")
+    if plan.uncertainty is not None and not plan.uncertainty.is_zero:
+        report.budget = _budget_checks(plan, ins, plan.uncertainty, add)
 
     for v in VEHICLES:
         out.extend(_limit_violations(plan, v))
