@@ -166,8 +166,8 @@ def _planning_chord_ratio(scenario: Scenario, options: PlannerOptions, budget: U
         # ends leave: L - sqrt(left^2 - margin^2), left = L - the budgeted chord without margin.
         ends = []
         for c in end_chords_ned(scenario).values():
-            bare = float(budget.with_k(0.0).budgeted_chord_m(c)[0])
-            margin = float(budget.budgeted_chord_m(c)[0]) - bare
+            bare_m, margin_m = budget.chord_terms_m(c)
+            bare, margin = float(bare_m[0]), float(margin_m[0])
             left = t.length_m - bare
             ends.append(t.length_m - math.sqrt(left**2 - margin**2) if left > margin else t.length_m)
     needed = max(ends) / t.length_m + 0.02
@@ -527,13 +527,12 @@ def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwat
         raise PlanningError(scenario.source, "uncertainty", reason) from None
 
 
-def _plan_ok(scenario: Scenario, options: PlannerOptions) -> bool:
-    """True when ``scenario`` plans with ``options`` (for the budget diagnosis)."""
+def _plan_ok(scenario: Scenario, options: PlannerOptions) -> PlanResult | None:
+    """The plan of ``scenario`` with ``options``, None if there is none (for the budget diagnosis)."""
     try:
-        _plan(scenario, options, options.first_vehicle or scenario.first_vehicle, None)
+        return _plan(scenario, options, options.first_vehicle or scenario.first_vehicle, None)
     except PlanningError:
-        return False
-    return True
+        return None
 
 
 def _plan(scenario: Scenario, options: PlannerOptions, leader: str, stopwatch: Callable[[], float] | None) -> PlanResult:

@@ -8,7 +8,8 @@ and east alike, vertical for down) and a multiple ``k`` of it that the margins k
 
 Why ``k = 2`` by default: the margin toward an obstacle is one-sided along one axis (the
 direction to the obstacle), where a Gaussian error stays within 2 sigma with probability
-Phi(2) = 97.7 % (95.4 % two-sided per axis). ``k = 3`` is 99.87 % one-sided.
+Phi(2) = 97.7 % (95.4 % two-sided per axis); the tether's chord is covered in at least about
+95 % of draws (``budgeted_chord_m``). ``k = 3`` is 99.87 % one-sided.
 
 What the planner does with it (``coralguide.planner``; geometry in the functions below):
 
@@ -81,7 +82,7 @@ class UncertaintyBudget:
         """True when the budget widens nothing (plans are then as without a budget)."""
         return self.k == 0.0 or not any((self.asv_sigma_h_m, self.auv_sigma_h_m, self.auv_sigma_v_m))
 
-    def with_k(self, k: float) -> "UncertaintyBudget":
+    def with_k(self, k: float) -> UncertaintyBudget:
         return replace(self, k=float(k))
 
     def clearance_margin_m(self, vehicle: str) -> float:
@@ -109,9 +110,13 @@ class UncertaintyBudget:
         where u.r has the sigma ``s_along`` = sqrt(sigma_rel_h^2 h^2 + sigma_rel_v^2 v^2)
         (h, v: the horizontal and vertical shares of u) and ``r_perp`` (the two axes across the
         chord) has the mean square ``s_across^2`` = sigma_rel_h^2 (1 + v^2) + sigma_rel_v^2 h^2.
-        The budget covers the along term at k sigma and the across term at its mean:
+        The budget covers both at k sigma:
 
-            c + k s_along + s_across^2 / (2 c).
+            c + k s_along + (k s_across)^2 / (2 c).
+
+        Sampled (tests/coralguide/test_uncertainty.py), k = 2 leaves the true chord beyond this
+        in at most about 5 % of draws (2.3 % where the along term dominates, 4.6 % for a
+        horizontal chord with only a vertical error, whose across term is one-dimensional).
 
         This is the "slack covers k sqrt(sigma_asv^2 + sigma_auv^2)" of the chord's own
         direction: a nearly vertical cable (the ROV under the boat) spends little of its slack
@@ -120,9 +125,15 @@ class UncertaintyBudget:
         ``reserve_m``: the planner's own slack in reserve for the vehicles' tracking errors
         (``(1 - max_chord_ratio) * length``); tracking and estimation errors are independent,
         so the reserve and the along term add in quadrature: c + sqrt((k s_along)^2 +
-        reserve^2) + s_across^2 / (2 c). The planner keeps this within the tether's length;
+        reserve^2) + (k s_across)^2 / (2 c). The planner keeps this within the tether's length;
         ``coralguide check`` the chord without reserve.
         """
+        bare, margin = self.chord_terms_m(chord_ned)
+        return bare + np.hypot(margin, reserve_m)
+
+    def chord_terms_m(self, chord_ned: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(bare, margin), each (M,): ``budgeted_chord_m`` = bare + sqrt(margin^2 + reserve^2),
+        bare = c + (k s_across)^2 / (2 c), margin = k s_along."""
         d = np.atleast_2d(np.asarray(chord_ned, float))
         c = np.linalg.norm(d, axis=-1)
         sh, sv = self.relative_sigmas_m()
@@ -132,7 +143,7 @@ class UncertaintyBudget:
         along = np.sqrt(sh**2 * h2 + sv**2 * v2)
         across2 = sh**2 * (1.0 + v2) + sv**2 * h2
         # (Below half a metre the expansion no longer holds; such chords are far from taut.)
-        return c + np.hypot(self.k * along, reserve_m) + across2 / (2.0 * np.maximum(c, 0.5))
+        return c + self.k**2 * across2 / (2.0 * np.maximum(c, 0.5)), self.k * along
 
     def tether_point_margins_m(self, n_points: int) -> np.ndarray:
         """(n_points,) extra clearance [m] of each lumped point of the cable, the boat's end
