@@ -91,14 +91,10 @@ def main() -> None:
         worst_ratio[spec] = 0.0
         for name, first, scenario, plain, base_ms in rows:
             options = PlannerOptions(first_vehicle=first, uncertainty=budget)
+            t0 = time.perf_counter()
             try:
                 plan(scenario, options)
             except PlanningError as exc:
-                t0 = time.perf_counter()
-                try:
-                    plan(scenario, options)
-                except PlanningError:
-                    pass
                 ms = (time.perf_counter() - t0) * 1e3
                 failed.setdefault(spec, []).append(f"{name}/{first}")
                 print(f"{spec:<16} {name:<12} {first:<5} {ms:11.1f} {'-':>6}  no plan ({ms / base_ms:.1f}x to say so): {exc.reason[:150]}", flush=True)

@@ -48,8 +48,9 @@ class EndLimit:
     k_max: float
 
 
-def end_limits(scenario: Scenario, options: PlannerOptions, budget: UncertaintyBudget) -> list[EndLimit]:
-    """The budget's requirement at every start and goal, with the largest k each allows."""
+def end_limits(scenario: Scenario, max_chord_ratio: float, budget: UncertaintyBudget) -> list[EndLimit]:
+    """The budget's requirement at every start and goal, with the largest k each allows;
+    ``max_chord_ratio``: the planner's largest share of the tether (``PlannerOptions.tether_max_chord_ratio``)."""
     out: list[EndLimit] = []
     world = scenario.world
     unit = budget.with_k(1.0)
@@ -63,8 +64,8 @@ def end_limits(scenario: Scenario, options: PlannerOptions, budget: UncertaintyB
             out.append(EndLimit(f"the {v.upper()}'s {key[:-4]} is {clear:.2f} m clear, the budget needs {need:.2f} m "
                                 f"(clearance {task.clearance_m:.2f} + k sigma {budget.clearance_margin_m(v):.2f})", need - clear, max(k_max, 0.0)))
     t = scenario.tether
-    limit = options.tether_max_chord_ratio * t.length_m
-    tc = replace(scenario.tether_constraint(), max_chord_ratio=options.tether_max_chord_ratio)
+    limit = max_chord_ratio * t.length_m
+    tc = replace(scenario.tether_constraint(), max_chord_ratio=max_chord_ratio)
     for key in ("start_ned", "goal_ned"):
         asv = np.asarray(getattr(scenario.asv, key), float)[None, :]
         auv = np.asarray(getattr(scenario.auv, key), float)[None, :]
@@ -103,7 +104,7 @@ def end_limits(scenario: Scenario, options: PlannerOptions, budget: UncertaintyB
 
 def ends_reason(scenario: Scenario, options: PlannerOptions, budget: UncertaintyBudget) -> str | None:
     """Why the ends cannot hold the budget, by how much and the largest k they allow; None if they can."""
-    limits = end_limits(scenario, options, budget)
+    limits = end_limits(scenario, options.tether_max_chord_ratio, budget)
     broken = [e for e in limits if e.shortfall_m > 0]
     if not broken:
         return None

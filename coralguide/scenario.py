@@ -398,6 +398,7 @@ def randomized(
     max_path_m: float = 10.0,
     engage_m: float | None = 1.5,
     attempts: int = 20000,
+    budget: UncertaintyBudget | None = None,
 ) -> Scenario:
     """The scenario with starts and goals drawn at random, as the paper's evaluation does.
 
@@ -406,7 +407,14 @@ def randomized(
     straight start-goal distance within [min_path_m, max_path_m]. Where the world has
     obstacles, some vehicle's straight run passes within ``engage_m`` of one (None:
     anywhere), as in the paper's scenarios, which are built around their structure.
+    With an uncertainty ``budget``, only draws whose starts and goals hold it
+    (``coralguide.budget_diagnosis.end_limits``) are kept; without one (or a zero one) the
+    draws are as they always were.
     """
+    if budget is not None and budget.is_zero:
+        budget = None
+    if budget is not None:
+        from coralguide.budget_diagnosis import end_limits  # lazily: the diagnosis reads plans
     rng = np.random.default_rng(seed)
     w = scenario.world
     tc = scenario.tether_constraint()
@@ -470,6 +478,10 @@ def randomized(
         if engage_m is not None and w.obstacles and not _engages(w, starts, goals, engage_m):
             continue
         yaw = {v: float(rng.uniform(-np.pi, np.pi)) for v in VEHICLES}
+        if budget is not None:
+            ends = {v: replace(scenario.task(v), start_ned=tuple(starts[v]), goal_ned=tuple(goals[v])) for v in VEHICLES}
+            if any(e.shortfall_m > 0 for e in end_limits(scenario.with_tasks(ends["asv"], ends["auv"]), tc.max_chord_ratio, budget)):
+                continue
         tasks = {
             v: replace(
                 scenario.task(v),

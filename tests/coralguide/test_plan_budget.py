@@ -159,3 +159,16 @@ def test_cli_plan_uncertainty_and_check(tmp_path: Path, capsys) -> None:
     assert main(["plan", str(scenario), "--uncertainty", "auv=x"]) == 2
     assert "--uncertainty 'auv=x'" in capsys.readouterr().err
     assert np.isfinite(load_plan(tmp_path / "plan.json").t_s[-1])
+
+
+@pytest.mark.parametrize("name", ("bop", "turbine"))
+def test_randomized_draws_ends_that_hold_the_budget(name: str) -> None:
+    from coralguide.budget_diagnosis import end_limits
+    from coralguide.scenario import randomized
+
+    base = load_scenario(name)
+    budget = budget_for_preset("realistic")
+    for seed in range(3):
+        assert randomized(base, seed) == randomized(base, seed, budget=UncertaintyBudget())
+        drawn = randomized(base, seed, budget=budget)
+        assert all(e.shortfall_m <= 0 for e in end_limits(drawn, 0.95, budget))
