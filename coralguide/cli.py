@@ -52,19 +52,9 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _uncertainty(args: argparse.Namespace):
     """The ``--uncertainty`` budget (None: not given); ValueError naming the option otherwise."""
-    from dataclasses import replace
+    from coralguide.uncertainty import budget_of_option
 
-    from coralguide.cli_parsers import parse_uncertainty
-    from coralguide.uncertainty import UncertaintyError, budget_from_table
-
-    fields = parse_uncertainty(getattr(args, "uncertainty", None))
-    if fields is None:
-        return None
-    try:
-        budget = budget_from_table(fields, "--uncertainty")
-    except UncertaintyError as exc:
-        raise ValueError(f"--uncertainty {args.uncertainty!r}: {exc.reason}") from None
-    return replace(budget, source=f"--uncertainty {args.uncertainty}")
+    return budget_of_option(getattr(args, "uncertainty", None))
 
 
 def cmd_plan(args: argparse.Namespace) -> int:

@@ -300,7 +300,34 @@ def budget_for_preset(name: str, k: float = DEFAULT_K, *, rov_travel_m: float = 
     return UncertaintyBudget(asv_sigma_h_m=boat, auv_sigma_h_m=rov, k=float(k), source=f"preset {str(name).strip().lower()}")
 
 
+def budget_of_option(text: str | None, option: str = "--uncertainty") -> UncertaintyBudget | None:
+    """The budget an ``--uncertainty`` option gives (``asv=0.7,auv=0.3[,k=2]``, or a preset name
+    first: ``realistic,k=1.5``); None when not given; ValueError naming the option otherwise."""
+    from coralguide.cli_parsers import parse_uncertainty
+
+    fields = parse_uncertainty(text)
+    if fields is None:
+        return None
+    try:
+        budget = budget_from_table(fields, option)
+    except UncertaintyError as exc:
+        raise ValueError(f"{option} {text!r}: {exc.reason}") from None
+    return replace(budget, source=f"{option} {text}")
+
+
+def sweep_budget(option: str, estimation_error: str) -> UncertaintyBudget | None:
+    """A sweep's budget: ``auto``, the one of the runs' estimation preset (none for ``off``);
+    ``none``; or an ``--uncertainty`` spec (``budget_of_option``)."""
+    if option == "none":
+        return None
+    if option == "auto":
+        budget = budget_for_preset(estimation_error)
+        return None if budget.is_zero else budget
+    return budget_of_option(option)
+
+
 __all__ = [
     "DEFAULT_K", "PRESETS", "UncertaintyBudget", "UncertaintyError", "budget_for_preset", "budget_from_dict",
+    "budget_of_option", "sweep_budget",
     "budget_from_table", "preset_sigmas_m", "rov_dead_reckoning_sigma_m",
 ]

@@ -30,7 +30,7 @@ from typing import Sequence
 
 import numpy as np
 
-from hardware.ekf_core import GatedEkf, constant_velocity_model, wrap_angle_rad
+from hardware.ekf_core import GatedEkf, constant_velocity_model
 from hardware.frames import GeodeticLike, GeoPoint, geodetic_to_plan
 
 N, E, VN, VE, YAW, YAW_RATE = range(6)

@@ -101,9 +101,11 @@ class ApproachTrack:
             points[:, 2] = 0.0
         limits = plan.limits[vehicle]
         clearance = plan.world.clearance(points)
-        # The plan's own margin (body radius plus clearance, as the planner keeps): a leg flown in
-        # a current is set off it. A vehicle that drifted closer than that may leave, not get closer.
-        need = min(limits.radius_m + limits.clearance_m, max(float(clearance[0]), limits.radius_m))
+        # The plan's own margin (body radius plus clearance, and its uncertainty budget's k sigma, as
+        # the planner keeps): a leg flown in a current is set off it, and the vehicle is only where it
+        # believes. A vehicle that drifted closer than that may leave, not get closer.
+        budget = plan.uncertainty.clearance_margin_m(vehicle) if plan.uncertainty is not None else 0.0
+        need = min(limits.radius_m + limits.clearance_m + budget, max(float(clearance[0]), limits.radius_m))
         bad = np.flatnonzero(clearance < need - 1e-9)
         if len(bad):
             where = np.round(points[bad[0]], 2).tolist()

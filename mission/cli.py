@@ -160,6 +160,8 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
                    help="how the simulated autopilots' estimates err (default off: they report the truth)")
     p.add_argument("--sea-state", type=float, default=0.0, metavar="N", help="WMO sea state 0-6 of the waves the boat rides (default 0)")
     p.add_argument("--link", metavar="SPEC", help="both simulated links impaired, as `coralguide sitl --link` (e.g. loss=0.05,delay=0.05)")
+    p.add_argument("--uncertainty", metavar="SPEC", help="plan with this uncertainty budget, as `coralguide plan --uncertainty` "
+                   "(e.g. realistic, or asv=0.7,auv=0.2,k=2); the executor holds when a vehicle's live uncertainty exceeds it")
     p.add_argument("--fault-at", metavar="NAME@SHARE", help="a fault of a sweep's list (e.g. leak@0.4) when the plan is SHARE through (a sweep's replay)")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
@@ -406,7 +408,10 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
             raise ValueError(f"--speedup {args.speedup:g}: must be positive (the executor follows the vehicles' clock)")
         from mission.sweep.world import FaultTrigger, WorldOptions, parse_fault_at
 
+        from coralguide.uncertainty import budget_of_option
+
         world = WorldOptions(estimation_error=args.estimation_error, sea_state=args.sea_state, link=args.link or "")
+        budget = budget_of_option(args.uncertainty)
         fault = parse_fault_at(args.fault_at)
         virtual = getattr(args, "clock", "wall") == "virtual"
         if virtual and args.tui:
@@ -422,8 +427,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         return EXIT_BAD_INPUT
     scenario = load_scenario(args.scenario, asv_vehicle=args.asv_vehicle)
     if args.seed is not None:
-        scenario = randomized(scenario, args.seed)
-    result = make_plan(scenario, PlannerOptions(first_vehicle=args.first))
+        scenario = randomized(scenario, args.seed, budget=budget)
+    result = make_plan(scenario, PlannerOptions(first_vehicle=args.first, uncertainty=budget))
     log_path = _log_target(args, scenario.name)
     plan_path = (log_path.with_suffix(".plan.json") if log_path is not None
                  else Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}-{scenario.name}.plan.json")

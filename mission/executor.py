@@ -121,7 +121,10 @@ class MissionExecutor(MissionEnd):
         # The setpoint envelope (mission.envelope): every target any code sends is judged on its way to the link.
         self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
             "failsafe", text, "error", v, failsafe="envelope", **data))
-        self.watch = FailsafeWatch(adapters, self.failsafes, self.envelope, self.estimates, self._expect, self._event)
+        # The plan's margins cover each vehicle's uncertainty up to its budget (coralguide.uncertainty): beyond it, hold.
+        budget = plan.uncertainty
+        budget_m = {v: budget.sigma_h_m(v) for v in VEHICLES if budget.sigma_h_m(v) > 0} if budget is not None and not budget.is_zero else None
+        self.watch = FailsafeWatch(adapters, self.failsafes, self.envelope, self.estimates, self._expect, self._event, budget_m)
 
     # ------------------------------------------------------------------ operator commands (any thread)
 

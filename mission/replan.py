@@ -116,7 +116,8 @@ def replan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_rad: dict[st
     for pivot in (0.0, *_BOAT_PIVOTS_RAD):
         scenario = scenario_from_plan(data, starts, {**start_yaw_rad, "asv": boat_yaw + pivot}, goals, extra_obstacles)
         try:
-            result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle))
+            # The flown plan's uncertainty budget holds for its replans too (the vehicles' beliefs are no better).
+            result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle, uncertainty=data.uncertainty))
         except PlanningError as exc:
             first_error = first_error or exc
             continue

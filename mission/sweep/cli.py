@@ -40,6 +40,9 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--link", metavar="SPEC", help="both vehicles' links impaired as `coralguide sitl --link` (e.g. loss=0.05,delay=0.05,jitter=0.02)")
     g.add_argument("--faults", choices=("none", "random"), help="random: one run in five meets one fault (mission.sweep.world.FAULTS) "
                    "at 20-70 %% of its plan; the row names it (default none)")
+    g.add_argument("--uncertainty", default="auto", metavar="auto|none|SPEC",
+                   help="the plans' uncertainty budget: auto (default) the runs' --estimation-error preset's (none with off), none, "
+                        "or as `coralguide plan --uncertainty` (asv=0.7,auv=0.2,k=2)")
     g.add_argument("--workers", type=int, help="runs at once in a process pool (default: all cores)")
     g.add_argument("--dask", metavar="SCHEDULER", help="run on this Dask distributed scheduler (tcp://HOST:PORT) instead of a local pool")
     g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
@@ -80,7 +83,6 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
 
     from mission.sweep.flight import fly_run
     from mission.sweep.progress import SweepProgress
-    from coralguide.cli_parsers import parse_variation
     from mission.sweep.spec import SweepOptions, draw_runs
     from mission.sweep.summary import format_summary, summarise
     from mission.sweep.sweep import StopRequest, install_sigint, run_sweep
@@ -93,7 +95,8 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
         world, current_max, variation = sweep_world(args)
         options = SweepOptions(scenarios=tuple(args.scenarios or PAPER_SCENARIOS), runs=args.runs, seed0=args.seed0,
                                current_max_m_s=current_max, current_variation=variation,
-                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat", clock=args.clock, world=world)
+                               speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat", clock=args.clock, world=world,
+                               uncertainty=args.uncertainty)
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}: must be at least 1")
         if args.workers is not None and args.dask:

@@ -78,9 +78,11 @@ def _plan(spec: RunSpec, row: dict[str, Any]):
     from coralguide.planner import PlannerOptions, plan
     from coralguide.scenario import load_scenario, randomized
 
-    try:
-        scenario = randomized(load_scenario(spec.scenario, asv_vehicle=spec.asv_vehicle), spec.seed)
-        result = plan(scenario, PlannerOptions(first_vehicle=spec.first))
+    budget = spec.budget()
+    row["budget"] = budget.describe() if budget is not None else ""
+    try:  # with a budget, only starts and goals that hold it are drawn, and the plan keeps its margins
+        scenario = randomized(load_scenario(spec.scenario, asv_vehicle=spec.asv_vehicle), spec.seed, budget=budget)
+        result = plan(scenario, PlannerOptions(first_vehicle=spec.first, uncertainty=budget))
     except SourcedError as exc:  # no valid draw, or no plan: the planner's failure, not the flight's
         row["outcome"], row["reason"] = "plan-failed", str(exc)
         return None
@@ -149,10 +151,10 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     row["sim_s"] = round(float(summary["sim_s"]), 1) if "sim_s" in summary else None
     row["log_dropped"] = outcome.log_dropped
     row["pilot_input_lost"] = watch.pilot_input_lost
-    _analysed(log_path, row)
+    _analysed(log_path, row, spec)
 
 
-def _analysed(log_path: Path, row: dict[str, Any]) -> None:
+def _analysed(log_path: Path, row: dict[str, Any], spec: RunSpec) -> None:
     """The figures of ``coralguide analyze --json``'s ground truth (``sources.truth``)."""
     from logs.analysis import analyze
     from logs.rundata import load_mcap
@@ -177,11 +179,27 @@ def _analysed(log_path: Path, row: dict[str, Any]) -> None:
         at_start = (start.get(vehicle) or {}).get("at_start_mm")
         for i, axis in enumerate(AXES):
             row[f"{vehicle}_start_error_{axis}_mm"] = at_start[i] if at_start else None
+    row["budget_held"] = _budget_held(spec, start)
     arrivals = (truth.get("arrivals") or {}).get("summary") or {}
     row["skew_max_abs_s"] = arrivals.get("max_abs_skew_s")
     row["skew_mean_abs_s"] = arrivals.get("mean_abs_skew_s")
     row["arrivals_with_both"] = arrivals.get("with_both")
     row["arrivals_both_moving"] = arrivals.get("both_moving")
+
+
+def _budget_held(spec: RunSpec, estimate_vs_truth: dict[str, Any]) -> bool | None:
+    """Each vehicle stayed within k sigma of where it believed it was, north and east, while the
+    plan flew (its largest estimate error against the budget); None without a budget or a truth."""
+    budget = spec.budget()
+    if budget is None or not estimate_vs_truth:
+        return None
+    for vehicle in VEHICLES:
+        worst = (estimate_vs_truth.get(vehicle) or {}).get("max_abs_mm")
+        if worst is None:
+            return None
+        if max(worst[0], worst[1]) / 1000.0 > budget.k * budget.sigma_h_m(vehicle):
+            return False
+    return True
 
 
 def contacts_in_flight(row: dict[str, Any]) -> int | None:

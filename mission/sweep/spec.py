@@ -42,8 +42,14 @@ class SweepOptions:
     asv_vehicle: str = "blueboat"  # the surface role's platform (--asv-vehicle)
     clock: str = "virtual"
     world: WorldOptions = WorldOptions()  # estimation error, waves, links, faults (mission.sweep.world)
+    # The plans' uncertainty budget (coralguide.uncertainty.sweep_budget): "auto" = the runs'
+    # estimation preset's, "none", or an --uncertainty spec ("asv=0.7,auv=0.3,k=2").
+    uncertainty: str = "auto"
 
     def __post_init__(self) -> None:
+        from coralguide.uncertainty import sweep_budget
+
+        sweep_budget(self.uncertainty, self.world.estimation_error)  # a bad spec: ValueError naming --uncertainty
         if self.clock not in CLOCKS:
             raise ValueError(f"--clock {self.clock!r}: use {' or '.join(CLOCKS)}")
         if not self.scenarios:
@@ -67,6 +73,8 @@ class SweepOptions:
             del d["speedup"]  # a virtual clock has no speed-up
         if self.world == WorldOptions():
             del d["world"]  # a kind world, as every sweep before the world was a choice
+        if self.uncertainty == "auto":
+            del d["uncertainty"]
         return d
 
 
@@ -86,6 +94,13 @@ class RunSpec:
     clock: str = "virtual"
     world: WorldOptions = WorldOptions()
     fault: FaultDraw | None = None  # the fault this run meets (drawn when the world's faults are "random")
+    uncertainty: str = "auto"
+
+    def budget(self):
+        """The ``coralguide.uncertainty.UncertaintyBudget`` this run plans with, or None."""
+        from coralguide.uncertainty import sweep_budget
+
+        return sweep_budget(self.uncertainty, self.world.estimation_error)
 
     @property
     def current_speed_m_s(self) -> float:
@@ -125,6 +140,10 @@ class RunSpec:
             parts += ["--link", w.link]
         if self.fault is not None:
             parts += ["--fault-at", self.fault.replay_argument()]
+        if self.uncertainty == "auto" and self.world.estimation_error != "off":
+            parts += ["--uncertainty", self.world.estimation_error]
+        elif self.uncertainty not in ("auto", "none"):
+            parts += ["--uncertainty", self.uncertainty]
         return " ".join(parts)
 
 
@@ -138,7 +157,7 @@ def draw_run(options: SweepOptions, index: int) -> RunSpec:
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
     current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)
     return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz, options.asv_vehicle,
-                   options.clock, options.world, draw_fault(seed, options.world.faults))
+                   options.clock, options.world, draw_fault(seed, options.world.faults), options.uncertainty)
 
 
 def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:

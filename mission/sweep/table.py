@@ -39,6 +39,7 @@ COLUMN_TYPES: dict[str, type] = dict([
     ("current_n_m_s", _FLOAT), ("current_e_m_s", _FLOAT), ("current_d_m_s", _FLOAT), ("current_speed_m_s", _FLOAT),
     ("current_variation", _STR), ("speedup", _FLOAT), ("clock", _STR),
     ("estimation_error", _STR), ("sea_state", _FLOAT), ("link", _STR), ("fault", _STR), ("fault_at_plan_s", _FLOAT),
+    ("budget", _STR), ("budget_held", _BOOL),
     ("outcome", _STR), ("passed", _BOOL), ("safe", _BOOL), ("reason", _STR),
     ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT), ("contacts_before_arming", _INT),
     ("tether_ratio_max", _FLOAT), ("tether_slack_min_m", _FLOAT), ("tether_obstacle_min_m", _FLOAT),
