@@ -14,6 +14,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from sitl.mavlink.endpoint import MavlinkEndpoint, TcpServerEndpoint
+from sitl.mavlink.packing import pack_unsigned
 from sitl.mavlink.streams import MessageScheduler, StreamGroup
 
 AUTOPILOT_COMPONENT_ID = 1
@@ -65,8 +66,12 @@ class Channel:
 
     def send(self, msg: mavlink2.MAVLink_message) -> None:
         """Pack ``msg`` with this channel's sequence number and queue it for ``flush``."""
+        encoder = self._encoder
         try:
-            packet = msg.pack(self._encoder)
+            if encoder.signing.sign_outgoing:
+                packet = msg.pack(encoder)
+            else:
+                packet = pack_unsigned(msg, encoder.seq, encoder.srcSystem, encoder.srcComponent)
         except (struct.error, ValueError, OverflowError, TypeError):
             self.dropped_packets += 1
             return

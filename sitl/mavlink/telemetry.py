@@ -45,7 +45,8 @@ def clamp_int(value: float, bounds: tuple[int, int]) -> int:
     low, high = bounds
     if not math.isfinite(value):
         return 0 if low <= 0 <= high else low
-    return int(min(max(round(value), low), high))
+    rounded = round(value)
+    return int(low if rounded < low else high if rounded > high else rounded)
 
 
 def _f(value: float) -> float:

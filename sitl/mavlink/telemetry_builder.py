@@ -9,6 +9,7 @@ each channel's scheduler (``streams``) which are due. A message that cannot be b
 
 from __future__ import annotations
 
+import functools
 import logging
 
 import numpy as np
@@ -60,7 +61,7 @@ class TelemetryMixin:
                 if msg is not None:
                     channel.send(msg)
 
-    @property
+    @functools.cached_property
     def _scheduled_ids(self) -> tuple[int, ...]:
         """What the scheduler may send: the streams, and HOME_POSITION / GPS_GLOBAL_ORIGIN
         when a SET_MESSAGE_INTERVAL asks for them (GCS_MAVLINK sends any message it can
