@@ -362,8 +362,9 @@ class ArduRoverAutopilot(SimAutopilot):
             self._hold_ned = np.asarray(self._state.position_ned, dtype=float).copy()
             return
         if g.kind is ControlKind.POSITION and g.position_ned is not None and not self._wp_reached_sent:
-            here = np.asarray(self._state.position_ned, dtype=float)
-            if float(np.hypot(*(here[:2] - np.asarray(g.position_ned)[:2]))) <= self._mission_reached_radius_m():
+            here, target = self._state.position_ned, g.position_ned
+            off_n, off_e = float(here[0]) - float(target[0]), float(here[1]) - float(target[1])  # per step: no arrays
+            if float(np.hypot(off_n, off_e)) <= self._mission_reached_radius_m():
                 self._wp_reached_sent = True
                 self._broadcast(mavlink2.MAVLink_mission_item_reached_message(0))
 

@@ -132,6 +132,7 @@ class SimAutopilot(
         self._leak = False  # the leak detector (fault injection); survives a reboot, as water does
         self._ekf_fault = False
         self._handlers: dict[int, Callable[[Channel, Any], None]] = self._message_handlers()
+        self._shared_values = {}
         self._boot(float(boot_time_s))
 
     # ------------------------------------------------------------------ public API

@@ -8,6 +8,7 @@ SI (m, m/s, rad, Pa, A, V); conversions to MAVLink units happen here only.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
@@ -133,23 +134,22 @@ def gps_raw_int(time_usec: int, gps: GpsFix | None) -> mavlink2.MAVLink_message:
     )
 
 
-def _imu_fields(sensors: SensorFrame) -> list[int]:
+def imu_fields(sensors: SensorFrame) -> list[int]:
+    """The nine IMU fields RAW_IMU and SCALED_IMU2 share: accel mG, gyro mrad/s, mag mGauss (FRD)."""
     acc = [clamp_int(a * (1000.0 / GRAVITY_M_S2), INT16) for a in _fs(sensors.accel_frd_m_s2)]  # mG
     gyr = [clamp_int(w * 1000.0, INT16) for w in _fs(sensors.gyro_frd_rad_s)]  # mrad/s
     mag = [clamp_int(m * 1000.0, INT16) for m in _fs(sensors.mag_frd_gauss)]  # mGauss
     return acc + gyr + mag
 
 
-def raw_imu(time_usec: int, sensors: SensorFrame) -> mavlink2.MAVLink_message:
-    """RAW_IMU (ArduPilot fills it with scaled values: mG, mrad/s, mGauss)."""
-    temperature = clamp_int(sensors.temperature_c * 100.0, INT16)
-    return mavlink2.MAVLink_raw_imu_message(time_usec, *_imu_fields(sensors), 0, temperature)
+def raw_imu(time_usec: int, imu: list[int], temperature_c: float) -> mavlink2.MAVLink_message:
+    """RAW_IMU (ArduPilot fills it with scaled values: mG, mrad/s, mGauss; ``imu`` from ``imu_fields``)."""
+    return mavlink2.MAVLink_raw_imu_message(time_usec, *imu, 0, clamp_int(temperature_c * 100.0, INT16))
 
 
-def scaled_imu2(time_boot_ms: int, sensors: SensorFrame) -> mavlink2.MAVLink_message:
+def scaled_imu2(time_boot_ms: int, imu: list[int], temperature_c: float) -> mavlink2.MAVLink_message:
     """SCALED_IMU2 (second IMU; same readings)."""
-    temperature = clamp_int(sensors.temperature_c * 100.0, INT16)
-    return mavlink2.MAVLink_scaled_imu2_message(time_boot_ms, *_imu_fields(sensors), temperature)
+    return mavlink2.MAVLink_scaled_imu2_message(time_boot_ms, *imu, clamp_int(temperature_c * 100.0, INT16))
 
 
 def scaled_pressure(time_boot_ms: int, pressure_pa: float, temperature_c: float, *, instance: int) -> mavlink2.MAVLink_message:
@@ -212,25 +212,37 @@ def system_time(time_unix_usec: int, time_boot_ms: int) -> mavlink2.MAVLink_mess
     return mavlink2.MAVLink_system_time_message(clamp_int(time_unix_usec, UINT64), clamp_int(time_boot_ms, UINT32))
 
 
-def simstate(truth: Truth, where: GeoPoint) -> mavlink2.MAVLink_message:
+class TrueMotion(NamedTuple):
+    """Ground truth as SIMSTATE and SIM_STATE report it, as finite floats: attitude (rad),
+    specific force (body FRD, m/s^2, what an ideal accelerometer reads), body rates (rad/s)
+    and velocity (NED, m/s); ``true_motion`` converts it once for both messages."""
+
+    rpy_rad: list[float]
+    specific_force_frd_m_s2: list[float]
+    rate_frd_rad_s: list[float]
+    velocity_ned_m_s: list[float]
+
+
+def true_motion(truth: Truth) -> TrueMotion:
+    return TrueMotion(_fs(truth.attitude_rpy_rad), _specific_force_frd(truth), _fs(truth.angular_rate_frd_rad_s), _fs(truth.velocity_ned))
+
+
+def simstate(motion: TrueMotion, where: GeoPoint) -> mavlink2.MAVLink_message:
     """SIMSTATE (ardupilotmega): ground-truth attitude, body specific force, rates, position."""
-    roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
-    f_body = _specific_force_frd(truth)
-    gyro = _fs(truth.angular_rate_frd_rad_s)
+    roll, pitch, yaw = motion.rpy_rad
     return mavlink2.MAVLink_simstate_message(
-        roll, pitch, yaw, *f_body, *gyro, clamp_int(where.lat_deg * 1e7, INT32), clamp_int(where.lon_deg * 1e7, INT32)
-    )
+        roll, pitch, yaw, *motion.specific_force_frd_m_s2, *motion.rate_frd_rad_s,
+        clamp_int(where.lat_deg * 1e7, INT32), clamp_int(where.lon_deg * 1e7, INT32),
+    )  # fmt: skip
 
 
-def sim_state(truth: Truth, where: GeoPoint) -> mavlink2.MAVLink_message:
+def sim_state(motion: TrueMotion, where: GeoPoint) -> mavlink2.MAVLink_message:
     """SIM_STATE (common): ground truth with quaternion, velocity NED and altitude."""
-    roll, pitch, yaw = _fs(truth.attitude_rpy_rad)
+    roll, pitch, yaw = motion.rpy_rad
     x, y, z, w = _quaternion_xyzw(roll, pitch, yaw)
-    f_body = _specific_force_frd(truth)
-    gyro = _fs(truth.angular_rate_frd_rad_s)
-    vn, ve, vd = _fs(truth.velocity_ned)
+    vn, ve, vd = motion.velocity_ned_m_s
     return mavlink2.MAVLink_sim_state_message(
-        float(w), float(x), float(y), float(z), roll, pitch, yaw, *f_body, *gyro,
+        float(w), float(x), float(y), float(z), roll, pitch, yaw, *motion.specific_force_frd_m_s2, *motion.rate_frd_rad_s,
         float(where.lat_deg), float(where.lon_deg), float(where.alt_m), 0.0, 0.0, vn, ve, vd,
         clamp_int(where.lat_deg * 1e7, INT32), clamp_int(where.lon_deg * 1e7, INT32),
     )  # fmt: skip

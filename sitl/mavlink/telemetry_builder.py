@@ -11,15 +11,18 @@ from __future__ import annotations
 
 import functools
 import logging
+from typing import Any, Callable, TypeVar
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from sitl.interface import ControlKind
+from coralguide.geodesy import GeoPoint
+from sitl.interface import ControlKind, Truth
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.navigation import AIDED_TEST_RATIO
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 # Message ids the builders know
 MSG_HEARTBEAT, MSG_SYS_STATUS, MSG_SYSTEM_TIME = 0, 1, 2
@@ -47,6 +50,8 @@ FAULT_TEST_RATIO = 1.5
 
 class TelemetryMixin:
     """Outgoing telemetry of ``SimAutopilot`` (see the module docstring)."""
+
+    _shared_values: dict[str, tuple[Any, Any]]  # see _shared
 
     def _heartbeat(self) -> mavlink2.MAVLink_message:
         return tm.heartbeat(self.mav_type(), self.base_mode(), self._mode, self.system_status())
@@ -100,9 +105,9 @@ class TelemetryMixin:
             yaw = float(truth.attitude_rpy_rad[2])
             return tm.global_position_int(boot_ms, where, self._alt_msl_m(), self._relative_alt_m(), truth.velocity_ned, yaw)
         if msg_id == MSG_RAW_IMU:
-            return tm.raw_imu(int(self._uptime_s * 1e6), sensors)
+            return tm.raw_imu(int(self._uptime_s * 1e6), self._shared("imu", sensors, tm.imu_fields), sensors.temperature_c)
         if msg_id == MSG_SCALED_IMU2:
-            return tm.scaled_imu2(boot_ms, sensors)
+            return tm.scaled_imu2(boot_ms, self._shared("imu", sensors, tm.imu_fields), sensors.temperature_c)
         if msg_id == MSG_SCALED_PRESSURE:
             return tm.scaled_pressure(boot_ms, self._board_pressure_pa(), sensors.temperature_c, instance=0)
         if msg_id == MSG_VFR_HUD:
@@ -125,9 +130,8 @@ class TelemetryMixin:
         if msg_id == MSG_SYSTEM_TIME:
             return tm.system_time(self._unix_time_us(), boot_ms)
         if msg_id in (MSG_SIMSTATE, MSG_SIM_STATE):  # the simulator's truth, not the estimate
-            true = self._true_state
-            where = self._sim_frame.to_geodetic(true.position_ned)
-            return tm.simstate(true, where) if msg_id == MSG_SIMSTATE else tm.sim_state(true, where)
+            motion, where = self._shared("truth", self._true_state, self._true_motion)
+            return tm.simstate(motion, where) if msg_id == MSG_SIMSTATE else tm.sim_state(motion, where)
         if msg_id == MSG_MISSION_CURRENT:
             return self._mission_current()
         if msg_id == MSG_GPS_GLOBAL_ORIGIN:
@@ -144,6 +148,19 @@ class TelemetryMixin:
         if msg_id == MSG_POSITION_TARGET_LOCAL_NED:
             return self._position_target_local()
         return self._build_firmware(msg_id)
+
+    def _shared(self, key: str, source: Any, compute: Callable[[Any], T]) -> T:
+        """``compute(source)``, once per ``source`` (this step's truth or sensor frame, replaced
+        every step) for the messages that report the same conversion of it."""
+        cached = self._shared_values.get(key)
+        if cached is not None and cached[0] is source:
+            return cached[1]
+        value = compute(source)
+        self._shared_values[key] = (source, value)
+        return value
+
+    def _true_motion(self, true: Truth) -> tuple[tm.TrueMotion, GeoPoint]:
+        return tm.true_motion(true), self._sim_frame.to_geodetic(true.position_ned)
 
     def _test_ratios(self) -> tuple[float, float, float]:
         """EKF innovation test ratios (velocity, horizontal position, compass), as AP_AHRS

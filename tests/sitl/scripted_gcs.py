@@ -4,8 +4,8 @@ on in-process byte pipes: the same seed gives the same bytes, whatever the machi
 ``ScriptedPipe`` is a vehicle's end of a pipe (``sitl.mavlink.memory_endpoint.PipeEnd``) that
 keeps every write the vehicle makes; ``ScriptedGroundStation`` writes the script's packets into
 it before each tick: open loop (it never reads), so what it sends depends on simulated time
-only. ``scripted_flight`` builds the runner, flies the script for ``sim_s`` seconds and
-returns each vehicle's writes. The script asks for everything a ground station of this
+only. ``ScriptedFlight`` builds the runner and ticks it with the script (``bench/sim_speed.py``
+times it); ``scripted_flight`` flies it for ``sim_s`` seconds and returns each vehicle's writes. The script asks for everything a ground station of this
 project asks for: every data stream at 10 Hz, HOME_POSITION and POSITION_TARGET_LOCAL_NED by
 SET_MESSAGE_INTERVAL, AUTOPILOT_VERSION by REQUEST_MESSAGE, the parameter list, the EKF
 origin (ROV), GUIDED and arming until they stick, heartbeats, pilot input and a moving target.
@@ -120,23 +120,39 @@ class ScriptedGroundStation:
                                                    0, 0, 0, 0, 0, 0, 0, 0)
 
 
+class ScriptedFlight:
+    """Both vehicles of ``scenario`` on scripted pipes, ticked by ``run``; ``config``: ``SimulatorConfig``
+    fields (``ALL_MODELS`` when none are given); ``pipes[v].writes`` keeps what each vehicle sent."""
+
+    def __init__(self, *, scenario: str = "bop", seed: int = 1, **config: object) -> None:
+        self.pipes = {v: ScriptedPipe(v) for v in ROV_FIRST}
+        loaded = load_scenario(scenario)
+        self.runner = SimulatorRunner(loaded, {v: [MemoryEndpoint(p)] for v, p in self.pipes.items()},
+                                      SimulatorConfig(speedup=0, seed=seed, current_ned=(0.2, 0.1, 0.0), **(config or ALL_MODELS)))
+        origin = (loaded.origin.lat_deg, loaded.origin.lon_deg, loaded.origin.alt_m)
+        self.stations = [ScriptedGroundStation(v, self.pipes[v], origin) for v in ROV_FIRST]
+
+    def run(self, until_s: float) -> None:
+        """Tick (the script first, then the simulator) until simulated time ``until_s``."""
+        runner = self.runner
+        while runner.time_s < until_s - 1e-9:
+            for station in self.stations:
+                station.step(runner.time_s)
+            for pipe in self.pipes.values():
+                pipe.tick += 1
+            runner.tick()
+
+    def close(self) -> None:
+        self.runner.close()
+
+
 def scripted_flight(sim_s: float, *, scenario: str = "bop", seed: int = 1, **config: object) -> dict[str, list[tuple[int, bytes]]]:
     """Every write each vehicle made in ``sim_s`` simulated seconds of the script, with its tick
     (0: the runner's construction; tick ``n`` ends at ``n / control_rate_hz`` s); ``config``:
     ``SimulatorConfig`` fields, ``ALL_MODELS`` when none are given."""
-    pipes = {v: ScriptedPipe(v) for v in ROV_FIRST}
-    loaded = load_scenario(scenario)
-    runner = SimulatorRunner(loaded, {v: [MemoryEndpoint(p)] for v, p in pipes.items()},
-                             SimulatorConfig(speedup=0, seed=seed, current_ned=(0.2, 0.1, 0.0), **(config or ALL_MODELS)))
-    origin = (loaded.origin.lat_deg, loaded.origin.lon_deg, loaded.origin.alt_m)
-    stations = [ScriptedGroundStation(v, pipes[v], origin) for v in ROV_FIRST]
+    flight = ScriptedFlight(scenario=scenario, seed=seed, **config)
     try:
-        while runner.time_s < sim_s - 1e-9:
-            for station in stations:
-                station.step(runner.time_s)
-            for pipe in pipes.values():
-                pipe.tick += 1
-            runner.tick()
+        flight.run(sim_s)
     finally:
-        runner.close()
-    return {v: p.writes for v, p in pipes.items()}
+        flight.close()
+    return {v: p.writes for v, p in flight.pipes.items()}
