@@ -19,7 +19,9 @@ of the simulator process's CPU time; the cost of each model is its share of the
 baseline's wall time per simulated second. In the same run: ``all`` in process, as a
 virtual-time flight has it (the scripted ground station of ``tests/sitl/scripted_gcs.py``
 on in-memory pipes, no sockets, no other process), and the world alone (physics, tether
-and sensors, no MAVLink), each 'all' figure with its ratio to the world alone.
+and sensors, no MAVLink, the vehicles idle), each 'all' figure with its ratio to the world
+alone. The in-process run also times its parts apart: the world's steps there (the vehicles
+flying, their controllers and the curved tether busy) cost about twice the idle world's.
 
     python bench/sim_speed.py [--scenario bop] [--seconds 120] [--only all]
 """
@@ -136,6 +138,20 @@ def in_process_speed(scenario_name: str, seconds: float, options: dict) -> dict:
     flight.run(45.0)  # both vehicles through the firmware's start-up, armed and in GUIDED
     runner = flight.runner
     armed_before = {v: ap.armed for v, ap in runner.autopilots.items()}
+    # Where the CPU goes: the world's step (physics, controllers, tether, sensors) and the
+    # autopilots' updates (MAVLink in and out, failsafes, guidance) timed apart.
+    spent = {"world": 0.0, "autopilots": 0.0}
+
+    def timed(part: str, step):
+        def run(*args):
+            start = time.process_time()
+            step(*args)
+            spent[part] += time.process_time() - start
+        return run
+
+    runner.world.step = timed("world", runner.world.step)
+    for autopilot in runner.autopilots.values():
+        autopilot.update = timed("autopilots", autopilot.update)
     t0, cpu0, sim0 = time.perf_counter(), time.process_time(), runner.time_s
     flight.run(sim0 + seconds)
     wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
@@ -143,7 +159,8 @@ def in_process_speed(scenario_name: str, seconds: float, options: dict) -> dict:
     simulated = runner.time_s - sim0
     flight.close()
     return {"speed": simulated / wall, "cpu_speed": simulated / cpu, "armed": (armed_before, armed_after),
-            "errors": sum(ap.handler_errors for ap in runner.autopilots.values())}
+            "errors": sum(ap.handler_errors for ap in runner.autopilots.values()),
+            "world_speed": simulated / spent["world"], "autopilots_speed": simulated / spent["autopilots"]}
 
 
 def world_speed(scenario, seconds: float, **world_options) -> float:
@@ -227,7 +244,8 @@ def main() -> None:
     if "all" in results:
         a = results["all"]
         print(f"  'all' over sockets: {a['speed']:.0f}x wall, {a['cpu_speed']:.0f}x CPU = {a['cpu_speed'] / alone_waves:.2f} of the world alone (sea state 3)")
-    print(f"  'all' in process: {r['speed']:.0f}x wall, {r['cpu_speed']:.0f}x CPU = {r['cpu_speed'] / alone_waves:.2f} of the world alone (sea state 3)")
+    print(f"  'all' in process: {r['speed']:.0f}x wall, {r['cpu_speed']:.0f}x CPU = {r['cpu_speed'] / alone_waves:.2f} of the world alone (sea state 3); "
+          f"its world's steps alone {r['world_speed']:.0f}x, its autopilots' updates alone {r['autopilots_speed']:.0f}x (CPU)")
     print(f"  target: 'all' >= {TARGET_SPEED:.0f}x real time")
     last = results[names[-1]]
     print(f"  messages received by the ground stations ({names[-1]}): {last['received']}")

@@ -86,11 +86,6 @@ class MessageScheduler:
         self._defaults = dict(default_interval_s)
         self._overrides_s: dict[int, float] = {}  # msg id -> interval, -1.0 = stopped
         self._next_due_s: dict[int, float] = {}
-        # What the last full pass of ``due`` found: for these candidates nothing with a next-due
-        # time falls due before ``_wake_s``; only the idle ones (no interval then) need a look.
-        self._planned_for: tuple[int, ...] | None = None
-        self._wake_s = 0.0
-        self._idle_ids: tuple[int, ...] = ()
 
     def known(self, msg_id: int) -> bool:
         """True if this channel can schedule ``msg_id``."""
@@ -121,27 +116,21 @@ class MessageScheduler:
         else:
             self._overrides_s[msg_id] = min(max(interval_us * 1e-6, _MIN_INTERVAL_S), _MAX_INTERVAL_S)
         self._next_due_s.pop(msg_id, None)
-        self._planned_for = None
 
     def reset_timing(self) -> None:
         """Forget next-due times, e.g. after stream rates changed, so new rates apply at once."""
         self._next_due_s.clear()
-        self._planned_for = None
 
     def due(self, now_s: float, candidates: Iterable[int]) -> list[int]:
         """Messages among ``candidates`` due at ``now_s``; their next due time is advanced.
 
         The interval is looked up only when a message falls due, so a rate change made
         through the parameters takes effect after at most one old interval (or at once
-        after ``reset_timing``). A message not being sent is looked at on every call.
-        Between due times only those are: the others' next-due times cannot change
-        without ``set_interval`` or ``reset_timing``, which make the next call look at all.
+        after ``reset_timing``).
         """
-        candidates = tuple(candidates)
-        full = candidates != self._planned_for or now_s >= self._wake_s
         out: list[int] = []
         next_due_s = self._next_due_s
-        for msg_id in candidates if full else self._idle_ids:
+        for msg_id in candidates:
             pending = next_due_s.get(msg_id)
             if pending is not None and now_s < pending:
                 continue
@@ -154,13 +143,4 @@ class MessageScheduler:
                 out.append(msg_id)
                 base = now_s if next_due is None or now_s - next_due > interval else next_due
                 self._next_due_s[msg_id] = base + interval
-        if full or out:
-            self._plan(candidates)
         return out
-
-    def _plan(self, candidates: tuple[int, ...]) -> None:
-        """Note when the next of ``candidates`` falls due, and which have no due time."""
-        pending = [self._next_due_s.get(msg_id) for msg_id in candidates]
-        self._planned_for = candidates
-        self._wake_s = min((t for t in pending if t is not None), default=float("inf"))
-        self._idle_ids = tuple(msg_id for msg_id, t in zip(candidates, pending) if t is None)
