@@ -96,7 +96,7 @@ def ground_station(vehicle: str, port: int, origin: tuple[float, float, float], 
         while True:
             try:
                 datagram = sock.recv(65535)
-            except (socket.timeout, BlockingIOError, ConnectionRefusedError):
+            except (TimeoutError, BlockingIOError, ConnectionRefusedError):
                 break
             n, seen_armed = count_packets(datagram, sysid)
             received += n

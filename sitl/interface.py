@@ -62,7 +62,7 @@ class Demand:
     speed_limit_m_s: float | None = None
     target_seq: int = 0
 
-    def __copy__(self) -> "Demand":
+    def __copy__(self) -> Demand:
         """A shallow copy: the same fields, without ``copy.copy``'s generic reduce path
         (a demand is copied twice per control step)."""
         out = type(self).__new__(type(self))

@@ -14,7 +14,7 @@ from typing import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from sitl.mavlink.endpoint import MavlinkEndpoint, TcpServerEndpoint
-from sitl.mavlink.packing import pack_unsigned
+from sitl.mavlink.packing import Outgoing, as_message, pack_unsigned
 from sitl.mavlink.streams import MessageScheduler, StreamGroup
 
 AUTOPILOT_COMPONENT_ID = 1
@@ -45,7 +45,7 @@ class Channel:
         self._encoder = mavlink2.MAVLink(None, system_id, AUTOPILOT_COMPONENT_ID)
         self._queue: list[bytes] = []
         self._queued_bytes = 0
-        self._held_texts: deque[tuple[float, mavlink2.MAVLink_message]] = deque(maxlen=TEXT_QUEUE_LENGTH)
+        self._held_texts: deque[tuple[float, mavlink2.MAVLink_message | Outgoing]] = deque(maxlen=TEXT_QUEUE_LENGTH)
 
     def set_system_id(self, system_id: int) -> None:
         """Send as ``system_id`` from now on."""
@@ -64,12 +64,12 @@ class Channel:
         self._encoder.signing.secret_key = None
         self._encoder.signing.sign_outgoing = False
 
-    def send(self, msg: mavlink2.MAVLink_message) -> None:
+    def send(self, msg: mavlink2.MAVLink_message | Outgoing) -> None:
         """Pack ``msg`` with this channel's sequence number and queue it for ``flush``."""
         encoder = self._encoder
         try:
             if encoder.signing.sign_outgoing:
-                packet = msg.pack(encoder)
+                packet = as_message(msg).pack(encoder)
             else:
                 packet = pack_unsigned(msg, encoder.seq, encoder.srcSystem, encoder.srcComponent)
         except (struct.error, ValueError, OverflowError, TypeError):
@@ -87,7 +87,7 @@ class Channel:
         endpoint = getattr(self.endpoint, "inner", self.endpoint)
         return not isinstance(endpoint, TcpServerEndpoint) or bool(endpoint.peers())
 
-    def send_text(self, msg: mavlink2.MAVLink_message, now_s: float) -> None:
+    def send_text(self, msg: mavlink2.MAVLink_message | Outgoing, now_s: float) -> None:
         """A STATUSTEXT: sent now, or held (after any held before it) until the channel can send."""
         if self._held_texts or not self.can_send():
             self._held_texts.append((now_s, msg))

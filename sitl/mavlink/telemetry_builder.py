@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import functools
 import logging
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from coralguide.geodesy import GeoPoint
 from sitl.interface import ControlKind, Truth
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.navigation import AIDED_TEST_RATIO
+from sitl.mavlink.packing import Outgoing
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -53,11 +54,11 @@ class TelemetryMixin:
 
     _shared_values: dict[str, tuple[Any, Any]]  # see _shared
 
-    def _heartbeat(self) -> mavlink2.MAVLink_message:
+    def _heartbeat(self) -> Outgoing:
         return tm.heartbeat(self.mav_type(), self.base_mode(), self._mode, self.system_status())
 
     def _send_due(self) -> None:
-        built: dict[int, mavlink2.MAVLink_message | None] = {}
+        built: dict[int, Outgoing | None] = {}
         for channel in self._channels:
             for msg_id in channel.scheduler.due(self._now or 0.0, self._scheduled_ids):
                 if msg_id not in built:
@@ -74,7 +75,7 @@ class TelemetryMixin:
         on request: step sub.streams.home_position_1hz)."""
         return (MSG_HEARTBEAT, *self.TELEMETRY_IDS, MSG_HOME_POSITION, MSG_GPS_GLOBAL_ORIGIN)
 
-    def _build_safely(self, msg_id: int) -> mavlink2.MAVLink_message | None:
+    def _build_safely(self, msg_id: int) -> Outgoing | None:
         try:
             return self._build(msg_id)
         except Exception:  # noqa: BLE001 - a bad physics value must not stop telemetry
@@ -85,7 +86,7 @@ class TelemetryMixin:
     def _buildable_ids(self) -> set[int]:
         return {MSG_HEARTBEAT, MSG_GPS_GLOBAL_ORIGIN, MSG_HOME_POSITION, MSG_AUTOPILOT_VERSION, *self.TELEMETRY_IDS}
 
-    def _build(self, msg_id: int) -> mavlink2.MAVLink_message | None:
+    def _build(self, msg_id: int) -> Outgoing | None:
         """The message ``msg_id`` as the firmware would send it now; None when it sends nothing."""
         truth, sensors, boot_ms = self._state, self._sensors, self.time_boot_ms
         if msg_id == MSG_HEARTBEAT:
@@ -173,7 +174,7 @@ class TelemetryMixin:
             return max(ratio, FAULT_TEST_RATIO), ratio, FAULT_TEST_RATIO
         return ratio, ratio, compass
 
-    def _build_firmware(self, msg_id: int) -> mavlink2.MAVLink_message | None:
+    def _build_firmware(self, msg_id: int) -> Outgoing | None:
         """Messages only one firmware sends (GPS_RAW_INT, SCALED_PRESSURE2)."""
         return None
 
@@ -205,7 +206,7 @@ class TelemetryMixin:
             healthy &= ~tm.SENSOR_AHRS
         return present, healthy
 
-    def _mission_current(self) -> mavlink2.MAVLink_message:
+    def _mission_current(self) -> Outgoing:
         total = len(self.mission.items)
         if total <= 1:
             state = 1  # MISSION_STATE_NO_MISSION
@@ -217,14 +218,14 @@ class TelemetryMixin:
             state = 2
         return tm.mission_current(self._mission_run.seq if total > 1 else 0, total, state)
 
-    def _home_position(self) -> mavlink2.MAVLink_message | None:
+    def _home_position(self) -> Outgoing | None:
         home = self.nav.home
         if home is None:
             return None
         local = self.nav.local_ned(self.nav.ekf.geodetic_to_sim(home)) if self.nav.ekf else np.zeros(3)
         return tm.home_position(home, local if local is not None else np.zeros(3), int(self._uptime_s * 1e6))
 
-    def _position_target_local(self) -> mavlink2.MAVLink_message | None:
+    def _position_target_local(self) -> Outgoing | None:
         if self.nav.ekf is None:
             return None
         demand = self._last_demand

@@ -23,7 +23,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 sys.path.insert(0, str(Path(__file__).parent))
-from scripted_gcs import GUIDED, scripted_flight  # noqa: E402
+from scripted_gcs import GUIDED, scripted_flight
 
 RECORD = Path(__file__).parent / "data" / "sim_bytes_bop_seed1.json"
 SIM_S = 60.0
