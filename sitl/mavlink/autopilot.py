@@ -49,6 +49,7 @@ from sitl.mavlink.mission_service import MissionService
 from sitl.mavlink.modes import ModeSpec
 from sitl.mavlink.navigation import AidingMonitor, Navigation
 from sitl.mavlink.options import AutopilotOptions
+from sitl.mavlink.packing import Outgoing
 from sitl.mavlink.param_defaults import MAX_CHANNELS
 from sitl.mavlink.param_link import LinkPacing, ParamLinkMixin
 from sitl.mavlink.param_service import ParamService
@@ -416,11 +417,11 @@ class SimAutopilot(
 
     # ------------------------------------------------------------------ sending
 
-    def _broadcast(self, msg: mavlink2.MAVLink_message) -> None:
+    def _broadcast(self, msg: mavlink2.MAVLink_message | Outgoing) -> None:
         for channel in self._channels:
             channel.send(msg)
 
-    def _broadcast_text(self, msg: mavlink2.MAVLink_message) -> None:
+    def _broadcast_text(self, msg: mavlink2.MAVLink_message | Outgoing) -> None:
         """STATUSTEXT to every channel, held for a channel that cannot send (GCS statustext queue)."""
         for channel in self._channels:
             channel.send_text(msg, self._now or 0.0)
