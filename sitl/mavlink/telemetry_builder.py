@@ -9,16 +9,21 @@ each channel's scheduler (``streams``) which are due. A message that cannot be b
 
 from __future__ import annotations
 
+import functools
 import logging
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from sitl.interface import ControlKind
+from coralguide.geodesy import GeoPoint
+from sitl.interface import ControlKind, Truth
 from sitl.mavlink import telemetry as tm
 from sitl.mavlink.navigation import AIDED_TEST_RATIO
+from sitl.mavlink.packing import Outgoing
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
 
 # Message ids the builders know
 MSG_HEARTBEAT, MSG_SYS_STATUS, MSG_SYSTEM_TIME = 0, 1, 2
@@ -47,11 +52,13 @@ FAULT_TEST_RATIO = 1.5
 class TelemetryMixin:
     """Outgoing telemetry of ``SimAutopilot`` (see the module docstring)."""
 
-    def _heartbeat(self) -> mavlink2.MAVLink_message:
+    _shared_values: dict[str, tuple[Any, Any]]  # see _shared
+
+    def _heartbeat(self) -> Outgoing:
         return tm.heartbeat(self.mav_type(), self.base_mode(), self._mode, self.system_status())
 
     def _send_due(self) -> None:
-        built: dict[int, mavlink2.MAVLink_message | None] = {}
+        built: dict[int, Outgoing | None] = {}
         for channel in self._channels:
             for msg_id in channel.scheduler.due(self._now or 0.0, self._scheduled_ids):
                 if msg_id not in built:
@@ -60,7 +67,7 @@ class TelemetryMixin:
                 if msg is not None:
                     channel.send(msg)
 
-    @property
+    @functools.cached_property
     def _scheduled_ids(self) -> tuple[int, ...]:
         """What the scheduler may send: the streams, and HOME_POSITION / GPS_GLOBAL_ORIGIN
         when a SET_MESSAGE_INTERVAL asks for them (GCS_MAVLINK sends any message it can
@@ -68,7 +75,7 @@ class TelemetryMixin:
         on request: step sub.streams.home_position_1hz)."""
         return (MSG_HEARTBEAT, *self.TELEMETRY_IDS, MSG_HOME_POSITION, MSG_GPS_GLOBAL_ORIGIN)
 
-    def _build_safely(self, msg_id: int) -> mavlink2.MAVLink_message | None:
+    def _build_safely(self, msg_id: int) -> Outgoing | None:
         try:
             return self._build(msg_id)
         except Exception:  # noqa: BLE001 - a bad physics value must not stop telemetry
@@ -79,7 +86,7 @@ class TelemetryMixin:
     def _buildable_ids(self) -> set[int]:
         return {MSG_HEARTBEAT, MSG_GPS_GLOBAL_ORIGIN, MSG_HOME_POSITION, MSG_AUTOPILOT_VERSION, *self.TELEMETRY_IDS}
 
-    def _build(self, msg_id: int) -> mavlink2.MAVLink_message | None:
+    def _build(self, msg_id: int) -> Outgoing | None:
         """The message ``msg_id`` as the firmware would send it now; None when it sends nothing."""
         truth, sensors, boot_ms = self._state, self._sensors, self.time_boot_ms
         if msg_id == MSG_HEARTBEAT:
@@ -99,9 +106,9 @@ class TelemetryMixin:
             yaw = float(truth.attitude_rpy_rad[2])
             return tm.global_position_int(boot_ms, where, self._alt_msl_m(), self._relative_alt_m(), truth.velocity_ned, yaw)
         if msg_id == MSG_RAW_IMU:
-            return tm.raw_imu(int(self._uptime_s * 1e6), sensors)
+            return tm.raw_imu(int(self._uptime_s * 1e6), self._shared("imu", sensors, tm.imu_fields), sensors.temperature_c)
         if msg_id == MSG_SCALED_IMU2:
-            return tm.scaled_imu2(boot_ms, sensors)
+            return tm.scaled_imu2(boot_ms, self._shared("imu", sensors, tm.imu_fields), sensors.temperature_c)
         if msg_id == MSG_SCALED_PRESSURE:
             return tm.scaled_pressure(boot_ms, self._board_pressure_pa(), sensors.temperature_c, instance=0)
         if msg_id == MSG_VFR_HUD:
@@ -124,9 +131,8 @@ class TelemetryMixin:
         if msg_id == MSG_SYSTEM_TIME:
             return tm.system_time(self._unix_time_us(), boot_ms)
         if msg_id in (MSG_SIMSTATE, MSG_SIM_STATE):  # the simulator's truth, not the estimate
-            true = self._true_state
-            where = self._sim_frame.to_geodetic(true.position_ned)
-            return tm.simstate(true, where) if msg_id == MSG_SIMSTATE else tm.sim_state(true, where)
+            motion, where = self._shared("truth", self._true_state, self._true_motion)
+            return tm.simstate(motion, where) if msg_id == MSG_SIMSTATE else tm.sim_state(motion, where)
         if msg_id == MSG_MISSION_CURRENT:
             return self._mission_current()
         if msg_id == MSG_GPS_GLOBAL_ORIGIN:
@@ -144,6 +150,19 @@ class TelemetryMixin:
             return self._position_target_local()
         return self._build_firmware(msg_id)
 
+    def _shared(self, key: str, source: Any, compute: Callable[[Any], T]) -> T:
+        """``compute(source)``, once per ``source`` (this step's truth or sensor frame, replaced
+        every step) for the messages that report the same conversion of it."""
+        cached = self._shared_values.get(key)
+        if cached is not None and cached[0] is source:
+            return cached[1]
+        value = compute(source)
+        self._shared_values[key] = (source, value)
+        return value
+
+    def _true_motion(self, true: Truth) -> tuple[tm.TrueMotion, GeoPoint]:
+        return tm.true_motion(true), self._sim_frame.to_geodetic(true.position_ned)
+
     def _test_ratios(self) -> tuple[float, float, float]:
         """EKF innovation test ratios (velocity, horizontal position, compass), as AP_AHRS
         get_variances gives them to EKF_STATUS_REPORT and the EKF failsafes."""
@@ -155,7 +174,7 @@ class TelemetryMixin:
             return max(ratio, FAULT_TEST_RATIO), ratio, FAULT_TEST_RATIO
         return ratio, ratio, compass
 
-    def _build_firmware(self, msg_id: int) -> mavlink2.MAVLink_message | None:
+    def _build_firmware(self, msg_id: int) -> Outgoing | None:
         """Messages only one firmware sends (GPS_RAW_INT, SCALED_PRESSURE2)."""
         return None
 
@@ -187,7 +206,7 @@ class TelemetryMixin:
             healthy &= ~tm.SENSOR_AHRS
         return present, healthy
 
-    def _mission_current(self) -> mavlink2.MAVLink_message:
+    def _mission_current(self) -> Outgoing:
         total = len(self.mission.items)
         if total <= 1:
             state = 1  # MISSION_STATE_NO_MISSION
@@ -199,14 +218,14 @@ class TelemetryMixin:
             state = 2
         return tm.mission_current(self._mission_run.seq if total > 1 else 0, total, state)
 
-    def _home_position(self) -> mavlink2.MAVLink_message | None:
+    def _home_position(self) -> Outgoing | None:
         home = self.nav.home
         if home is None:
             return None
         local = self.nav.local_ned(self.nav.ekf.geodetic_to_sim(home)) if self.nav.ekf else np.zeros(3)
         return tm.home_position(home, local if local is not None else np.zeros(3), int(self._uptime_s * 1e6))
 
-    def _position_target_local(self) -> mavlink2.MAVLink_message | None:
+    def _position_target_local(self) -> Outgoing | None:
         if self.nav.ekf is None:
             return None
         demand = self._last_demand
