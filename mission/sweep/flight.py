@@ -143,6 +143,8 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
         row["outcome"], row["reason"] = watch.why
     elif result.state is MissionState.DONE:
         row["outcome"], row["reason"] = "completed", result.reason
+    elif result.state is MissionState.FAILED and result.reason.startswith("preflight failed"):
+        row["outcome"], row["reason"] = "refused", result.reason  # preflight would not fly it (nothing armed)
     else:
         row["outcome"], row["reason"] = result.state.value, result.reason
     row["collisions"] = int(summary.get("collisions", 0)) if summary else None
@@ -217,10 +219,17 @@ def run_safe(row: dict[str, Any]) -> bool:
     return contacts_in_flight(row) == 0 and ratio is not None and ratio <= 1.0
 
 
+def kind_world(row: dict[str, Any]) -> bool:
+    """The run's world hid nothing from the vehicles: no estimation error, a flat sea, clean links, no fault."""
+    return (row.get("estimation_error") or "off") == "off" and not row.get("sea_state") and not row.get("link") and not row.get("fault")
+
+
 def run_passed(row: dict[str, Any]) -> bool:
-    """Safe, and completed, or held after the run's fault had happened (holding was the safe thing)."""
-    held_for_its_fault = row["outcome"] == "held" and row.get("fault_at_plan_s") is not None
-    return run_safe(row) and (row["outcome"] == "completed" or held_for_its_fault)
+    """Safe, and completed; or, in a world that is not kind (``kind_world``), held or refused by
+    preflight with its reason (the safe thing to do there, nobody being there to resume). In a
+    kind world a hold is a failure: nothing should have made it."""
+    stopped_safely = row["outcome"] in ("held", "refused") and not kind_world(row)
+    return run_safe(row) and (row["outcome"] == "completed" or stopped_safely)
 
 
 class _Watchdog:

@@ -114,5 +114,10 @@ def test_a_run_passes_on_what_it_touched_from_arming_on():
     assert run_passed({**row, "contacts_before_arming": 2})  # both while drifting at boot
     assert contacts_in_flight({**row, "contacts_before_arming": 1}) == 1
     assert not run_passed({**row, "contacts_before_arming": 2, "tether_ratio_max": 1.01})
-    assert not run_passed({**row, "contacts_before_arming": 2, "outcome": "held"})
+    assert not run_passed({**row, "contacts_before_arming": 2, "outcome": "held"}), "a kind world: nothing should hold"
+    sea = {**row, "contacts_before_arming": 2, "estimation_error": "realistic", "sea_state": 3.0}
+    assert run_passed({**sea, "outcome": "held"}) and run_passed({**sea, "outcome": "refused"}), "the safe thing at sea"
+    assert run_passed({**row, "contacts_before_arming": 2, "outcome": "held", "fault": "leak (auv:leak) at 40% of the plan"})
+    assert not run_passed({**sea, "outcome": "held", "contacts_before_arming": 1}), "held, but it touched something"
+    assert not run_passed({**sea, "outcome": "aborted"})
     assert not run_passed({**row, "collisions": None, "contacts_before_arming": 0})  # no counts: not a pass
