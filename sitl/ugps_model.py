@@ -137,6 +137,7 @@ class UgpsEmulation:
         self._dropout_until_s = -1.0
         self._next_dropout_s = float(self._rng.exponential(m.dropout_every_s)) if m.dropout_every_s > 0 else math.inf
         self._gps_error = self._rng.normal(0.0, m.master_gps_sigma_m, 2)
+        self._master_heading_noise_rad = 0.0  # the topside heading's error at its last update
         self._depth: tuple[float, float, float] | None = None  # depth m, temp C, sim time received
         self.orientation_deg: float | None = None
         self.records: list[UgpsFixRecord] = []
@@ -200,7 +201,8 @@ class UgpsEmulation:
             phi = math.exp(-_MASTER_PERIOD_S / m.master_gps_tau_s)
             self._gps_error = phi * self._gps_error + math.sqrt(1 - phi * phi) * self._rng.normal(0.0, m.master_gps_sigma_m, 2)
         _, antenna, heading, velocity = self._history[-1]
-        self._master_heading_rad = heading + math.radians(self._rng.normal(0.0, m.master_heading_noise_deg))
+        self._master_heading_noise_rad = math.radians(self._rng.normal(0.0, m.master_heading_noise_deg))
+        self._master_heading_rad = heading + self._master_heading_noise_rad
         position = antenna + self._gps_error
         point = self.frame.to_geodetic(np.array([position[0], position[1], 0.0]))
         speed = float(np.hypot(*velocity))
@@ -240,7 +242,9 @@ class UgpsEmulation:
             # the topside places the round with its GNSS and heading at the round's own instant (its
             # receiver interpolated), not with the 1 Hz /position/master answer, which on a moving boat
             # is up to a second (and metres) behind
-            mh = heading + (self._master_heading_rad - self._history[-1][2])
+            # the heading's own noise (drawn at the master's update), not the boat's turn since then: a
+            # boat turning 30 degrees a second would otherwise swing a fix 9 m away by metres
+            mh = heading + self._master_heading_noise_rad
             topside = antenna + self._gps_error
             n = topside[0] + math.cos(mh) * x - math.sin(mh) * y
             e = topside[1] + math.sin(mh) * x + math.cos(mh) * y

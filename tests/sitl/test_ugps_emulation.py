@@ -233,3 +233,19 @@ def test_sitl_refuses_a_bad_ugps_option_and_warns_of_every_interface() -> None:
         parse_ugps_antenna("pier")
     warnings = listening_warnings([], [], None, ("0.0.0.0", 8094))
     assert warnings and "--ugps 0.0.0.0:8094 serves the Underwater GPS on every network interface" in warnings[0]
+
+
+def test_a_turning_boat_does_not_swing_the_global_fix() -> None:
+    """The topside places a round with its heading at the round's instant: a boat turning 40 degrees
+    a second (as a BlueBoat pivots at a plan's start) with the ROV 8 m off must not rotate the global
+    fix about the antenna by the turn since the topside's last 1 Hz master update (metres at 8 m)."""
+    model = UgpsErrorModel(master_gps_sigma_m=0.0, dropout_every_s=0.0, outlier_probability=0.0, bearing_bias_deg=(1.0, 1.0))
+    emulation = UgpsEmulation(ORIGIN, seed=4, model=model)
+    rate = math.radians(40.0)
+    _run(emulation, 30.0, rov=lambda t: np.array([8.0, 0.0, 5.0]), boat=lambda t: (np.zeros(3), (rate * t) % (2 * math.pi)))
+    plan_origin = GeoPoint(ORIGIN.lat_deg, ORIGIN.lon_deg, 0.0)
+    errors = [float(np.hypot(*(geodetic_to_plan(GeoPoint(r.lat_deg, r.lon_deg), plan_origin)[:2] - np.array(r.true_rov_ne_m))))
+              for r in emulation.records if r.valid]
+    assert len(errors) > 60
+    # 0.19 m sigma per axis at 9.4 m slant, 1 degree of bias (0.14 m), 0.2 degrees of heading noise
+    assert max(errors) < 1.0 and float(np.median(errors)) < 0.4, (max(errors), float(np.median(errors)))
