@@ -17,8 +17,10 @@ interpolated, for the fix's latency) is one measurement of the map's offset.
   rotation of every antenna-to-ROV vector: an error across the line of sight of range times
   bias, which no averaging removes; observable as the boat and the ROV move around each
   other, from the antenna's position, the boat's), each fix gated (chi-square, 2 degrees of freedom;
-  every refusal counted; after ``reset_after`` refusals in a row the filter takes the fix, the
-  dead reckoning being the fault then). The map follows the filter at a bounded rate: at most
+  every refusal counted; after ``reset_after`` refusals in a row that agree with each other
+  (within ``restart_spread`` sigmas of their median) the filter restarts on their median, the
+  dead reckoning being the fault then; refusals that disagree among themselves are multipath,
+  outliers or a topside turning, and stay refused). The map follows the filter at a bounded rate: at most
   every ``period_s``, at most ``max_rate_m_s`` of correction per second, not for less than
   ``deadband_m``; each correction is a ``ugps`` event with its size, so that targets are flown
   where the ROV really is, and the log says by how much the belief was moved.
@@ -59,6 +61,7 @@ class UgpsOptions:
     drift_per_m: float = 0.1  # ... and per metre travelled (a DVL's 1-4 degrees of heading and 0.5-2 % of scale)
     min_sigma_m: float = 0.1
     reset_after: int = 8
+    restart_spread: float = 4.0  # ... if those fixes lie within this many of their sigmas of their median
     period_s: float = 1.0
     max_rate_m_s: float = 0.2  # a correction never moves a target faster than this
     deadband_m: float = 0.03  # the fixes' noise is not chased
@@ -206,6 +209,8 @@ class MapCorrector:
         self._t: float | None = None
         self._last_applied_s: float | None = None
         self._refused_in_a_row = 0
+        self._refused: list[tuple[np.ndarray, float]] = []  # the offsets and sigmas of the refused run
+        self.inconsistent_runs = 0  # runs of refusals that disagreed among themselves (no restart)
         self.accepted = 0
         self.rejected = 0
         self.resets = 0
@@ -255,20 +260,43 @@ class MapCorrector:
         y = z - H @ self.kf.x
         S = H @ self.kf.P @ H.T + R
         d2 = float((y.T @ np.linalg.solve(S, y))[0, 0])
-        if d2 > _CHI2_2DOF_999 and self._refused_in_a_row + 1 < self.options.reset_after:
-            self._refused_in_a_row += 1
-            self.rejected += 1
-            return
-        if d2 > _CHI2_2DOF_999:  # the fixes agree with each other, not with the map: the dead reckoning jumped
-            self.kf.x[:2], self.kf.P[:2, :2] = z - H[:, 2:] @ self.kf.x[2:], R.copy()
-            self.kf.P[:2, 2] = self.kf.P[2, :2] = 0.0
-            self.resets += 1
-            self._event("ugps", f"USBL: {self._refused_in_a_row + 1} fixes in a row {math.sqrt(d2):.0f} sigma off the map: "
-                        "the map restarts on the fixes", "warning", "auv", reset=True)
+        if d2 > _CHI2_2DOF_999:
+            # the offset this fix says, its bearing bias taken out as the filter has it
+            self._refused.append(((z - H[:, 2:] @ self.kf.x[2:]).ravel(), sigma))
+            del self._refused[:-self.options.reset_after]
+            if len(self._refused) < self.options.reset_after or not self._restart_on_refused(math.sqrt(d2)):
+                self._refused_in_a_row += 1
+                self.rejected += 1
+                return
         else:
             self.kf.update(z, R=R, H=H)
+        self._refused.clear()
         self._refused_in_a_row = 0
         self.accepted += 1
+
+    def _restart_on_refused(self, sigmas_off: float) -> bool:
+        """After ``reset_after`` refusals in a row: if those fixes agree with each other (each within
+        ``restart_spread`` of its sigma of their median) the dead reckoning jumped, and the filter
+        restarts on their median; if they do not (multipath, a burst of outliers, a topside that
+        turned), it keeps refusing (False)."""
+        offsets = np.array([o for o, _ in self._refused])
+        sigmas = np.array([s for _, s in self._refused])
+        median = np.median(offsets, axis=0)
+        spread = np.linalg.norm(offsets - median, axis=1) / sigmas
+        if float(spread.max()) > self.options.restart_spread:
+            if self._refused_in_a_row + 1 == self.options.reset_after:  # said once per run
+                self.inconsistent_runs += 1
+                self._event("ugps", f"USBL: {len(offsets)} fixes in a row off the map, and up to {spread.max():.0f} sigma off each "
+                            "other: still refused (multipath, outliers, or the topside turning), the map kept", "info", "auv",
+                            inconsistent=True)
+            return False
+        self.kf.x[:2, 0] = median
+        self.kf.P[:2, :2] = np.eye(2) * float(np.mean(sigmas ** 2))
+        self.kf.P[:2, 2] = self.kf.P[2, :2] = 0.0
+        self.resets += 1
+        self._event("ugps", f"USBL: {len(offsets)} fixes in a row {sigmas_off:.0f} sigma off the map, agreeing with each other: "
+                    "the map restarts on them", "warning", "auv", reset=True)
+        return True
 
     def step(self, now_s: float | None) -> None:
         """Take the fixes that came in, and move the map toward the filter (bounded)."""
@@ -297,4 +325,4 @@ class MapCorrector:
                     f"(dead reckoning {size:.2f} m off its fixes, map ±{self.sigma_m:.2f} m)", "info", "auv",
                     correction_ne=[float(step[0]), float(step[1])], gap_m=size, sigma_m=self.sigma_m,
                     bearing_bias_deg=round(self.bearing_bias_deg, 2),
-                    accepted=self.accepted, rejected=self.rejected)
+                    accepted=self.accepted, rejected=self.rejected, restarts=self.resets)
