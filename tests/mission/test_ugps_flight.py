@@ -74,8 +74,8 @@ def test_poor_estimation_the_ugps_at_least_halves_the_rov_true_deviation_against
     Not every ``poor`` draw can halve (docs/ugps.md, figures): on a draw whose boat GPS is 4-5 m
     off, the tether holds the ROV off its plan whatever it knows; and the simulated ArduSub's EKF
     flags the DVL's bias on some (the executor holds both runs alike). Seed 3 is neither: its boat
-    is about 2 m off, within the tether's slack; measured (bench): N/E 474/318 mm DVL only, 124/74
-    with UGPS."""
+    is about 2 m off, within the tether's slack; measured (bench/ugps_accuracy.py): N/E 481/314 mm
+    DVL only, 101/79 with UGPS (the poor draws flown to the end: 4 of 5 halve)."""
     plan = planned("bop", "auv")
     dvl = _fly(plan, "origin", "poor", ugps=False, gnss_sigma_m=RTK_TOPSIDE_M, seed=POOR_SEED)
     ugps = _fly(plan, "ugps", "poor", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=POOR_SEED)
