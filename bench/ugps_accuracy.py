@@ -9,13 +9,15 @@ the firmware's start-up (the ROV drifts before the run), speed-up ``--speedup``:
   topside's GNSS ``--topside-gnss-m``, 1-sigma per axis; 0.02 an RTK receiver), the same draw;
 - the ROV's true mean and max deviation from the plan per axis (SIM_STATE), the registration error at
   the plan's start (what the executor believes minus the truth, horizontal), the in-flight map
-  corrections (count, per minute of vehicle time, mean and max size) and restarts of the map;
+  corrections (count, per minute of vehicle time, mean and max size) and restarts of the map; the
+  ROV's mean |belief - truth| in flight; whether each flight reached the plan's end ("flown") and
+  did so without a contact ("clean");
 - the boat's true mean deviation with ``realistic`` GPS (the realistic DVL-only flight) and, in a
   flight of its own, with ``rtk``.
 
 Flights run one at a time (the machine's cores are shared). Judged by ``coralguide analyze``'s truth.
 
-    python bench/ugps_accuracy.py --draws 20 --presets realistic,poor
+    python bench/ugps_accuracy.py --draws 20 --presets realistic,poor   # ~130 s wall per draw
 """
 
 from __future__ import annotations

@@ -83,8 +83,8 @@ def test_a_jump_of_the_dead_reckoning_restarts_the_map_on_the_fixes():
     corrector, events = _fly(_History(10.0, (3.0, 0.0)), (0.0, 0.0), 20.0)
     assert corrector.resets == 1 and corrector.inconsistent_runs == 0
     assert np.allclose(corrector.offset_ne, [-3.0, 0.0], atol=0.15), corrector.offset_ne
-    restarts = [k for a, k in events if k.get("reset")]
-    assert len(restarts) == 1 and "agreeing with each other" in [a for a, k in events if k.get("reset")][0][1]
+    restarts = [a for a, k in events if k.get("reset")]
+    assert len(restarts) == 1 and "agreeing with each other" in restarts[0][1]
 
 
 def test_a_burst_of_fixes_that_disagree_with_each_other_is_refused_and_the_map_kept():
