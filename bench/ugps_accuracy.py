@@ -32,10 +32,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-for p in (ROOT, ROOT / "tests", ROOT / "tests" / "mission"):
-    sys.path.insert(0, str(p))
+sys.path.insert(0, str(ROOT))
 
-from flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
+from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
 
 from logs.rundata import load_mcap
 from mission.preflight import PreflightOptions
