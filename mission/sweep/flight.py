@@ -214,9 +214,11 @@ def contacts_in_flight(row: dict[str, Any]) -> int | None:
 
 
 def run_safe(row: dict[str, Any]) -> bool:
-    """Nothing touched anything from arming on and the tether stayed within its length (by the truth)."""
+    """Nothing touched anything from arming on and the tether stayed within its length (by the truth);
+    a run preflight refused armed nothing (no plan flown, so no tether figure to judge)."""
     ratio = row.get("tether_ratio_max")
-    return contacts_in_flight(row) == 0 and ratio is not None and ratio <= 1.0
+    within = ratio <= 1.0 if ratio is not None else row["outcome"] == "refused"
+    return contacts_in_flight(row) == 0 and within
 
 
 def kind_world(row: dict[str, Any]) -> bool:
