@@ -108,7 +108,8 @@ class VehicleState:
     battery_current_a: float | None = None
     gps_fix_type: int | None = None
     gps_satellites: int | None = None
-    gps_eph_m: float | None = None
+    gps_eph_m: float | None = None  # GPS_RAW_INT.eph / 100: ArduPilot puts HDOP x 100 there (unitless); the built-in simulator, metres
+    gps_h_acc_m: float | None = None  # GPS_RAW_INT.h_acc (MAVLink2 extension): the receiver's horizontal accuracy, m; None: not said
     gps_position: GeoPoint | None = None  # the receiver's own fix (GPS_RAW_INT), not the EKF's
     gps_speed_m_s: float | None = None
     gps_course_rad: float | None = None
@@ -118,6 +119,12 @@ class VehicleState:
     home: GeoPoint | None = None
     sensors_unhealthy: int = 0
     frame_map: FrameMap | None = None
+
+    @property
+    def gps_accuracy_m(self) -> float | None:
+        """The receiver's horizontal 1-sigma, m: its ``h_acc`` when it says, else ``eph`` read as
+        metres (what the built-in simulator sends; on ArduPilot that is HDOP, a rough stand-in)."""
+        return self.gps_h_acc_m if self.gps_h_acc_m is not None else self.gps_eph_m
 
     @property
     def has_position(self) -> bool:
@@ -254,6 +261,8 @@ class TelemetryDecoder:
         s["gps_fix_type"] = int(msg.fix_type)
         s["gps_satellites"] = int(msg.satellites_visible)
         s["gps_eph_m"] = None if msg.eph == _UNKNOWN_U16 else msg.eph / 100.0
+        h_acc = getattr(msg, "h_acc", 0) or 0  # 0: the receiver does not say (or a MAVLink1 frame without extensions)
+        s["gps_h_acc_m"] = h_acc / 1000.0 if h_acc > 0 else None
         if msg.fix_type >= 2:
             s["gps_position"] = GeoPoint.from_e7(msg.lat, msg.lon, msg.alt)
             s["gps_speed_m_s"] = None if msg.vel == _UNKNOWN_U16 else msg.vel / 100.0

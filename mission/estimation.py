@@ -91,7 +91,7 @@ class BoatCrossCheck(CrossCheck):
     def update(self, state: VehicleState, autopilot: Kinematics | None) -> CrossCheckResult | None:
         if state.gps_position is not None and state.gps_time_s is not None and state.gps_time_s != self._last_gps_t:
             self._last_gps_t = state.gps_time_s
-            self.ekf.update_gps(state.gps_time_s, state.gps_position.lat_deg, state.gps_position.lon_deg, state.gps_eph_m or 0.0)
+            self.ekf.update_gps(state.gps_time_s, state.gps_position.lat_deg, state.gps_position.lon_deg, state.gps_accuracy_m or 0.0)
             if state.gps_course_rad is not None and state.gps_speed_m_s is not None:
                 self.ekf.update_course_speed(state.gps_time_s, state.gps_course_rad, state.gps_speed_m_s)
         if state.yaw_rad is not None and state.attitude_time_s is not None and state.attitude_time_s != self._last_att_t:
