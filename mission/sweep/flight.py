@@ -111,8 +111,9 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     plan_s = float(data.t_s[-1]) / (plan_rate_for_current(data, reserve) if reserve > 0 else 1.0)
     virtual = spec.clock == "virtual"
     timebase = VirtualTimebase() if virtual else WALL
-    # The bound: in virtual time the flight's own seconds (its clock cannot be slowed by the machine).
-    bound_s = plan_s + _SIM_ALLOWANCE_S if virtual else _WALL_MARGIN_S + _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) / spec.speedup
+    # The bound, in the flight's own seconds in virtual time: the wall clock's in simulated seconds (a plan
+    # whose clock the governor slows for a lagging vehicle in a current takes several times its duration).
+    bound_s = _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) if virtual else _WALL_MARGIN_S + _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) / spec.speedup
     simulator = "built-in, virtual time" if virtual else f"built-in, speed-up {spec.speedup:g}"
 
     def flight():
