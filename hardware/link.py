@@ -15,8 +15,9 @@ network or the system id — unless ``expected_system_id`` fixes it. Messages of
 systems reach only subscriptions that ask for them; another autopilot heard on the same
 link is reported once per system id.
 
-Every wait is bounded; nothing here reads a global clock (``wall_clock`` is injected);
-``send`` may be called from any thread.
+Every wait is bounded; nothing here reads a global clock: clocks, waits and the reader thread come from
+the injected ``timebase`` (``hardware.timebase``: the computer's, or a virtual-time flight's); ``send`` may be
+called from any thread.
 """
 
 from __future__ import annotations
