@@ -38,21 +38,22 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:  # ty
         terminalreporter.write_line(f"{row}: {text}")
 
 
-FLIGHTS = "flights"  # the xdist group of every test marked flight
+WALL_CLOCK = "wall_clock"  # the xdist group of every test marked wall_clock
 
 
 def pytest_collection_modifyitems(config, items) -> None:  # type: ignore[no-untyped-def]
-    """Run in parallel (pytest-xdist, ``-n 2 --dist loadgroup``), every flight (``flight``: the
-    built-in simulator or ArduPilot SITL) is in one xdist group, so that one worker flies them one
-    after the other while the other runs the tests that fly nothing. Two flights side by side on
-    the 2-core machine, under other load, missed their timing (test_e2e's arrival skew 1.1-1.5 s
-    against its 1 s, twice in two tries; the differential tests' stream rates against real SITL),
-    and each passed alone; a flight beside a test that flies nothing keeps its timing. The
-    flights are handed out first, being the longer part. In one process the order is pytest's
-    own."""
+    """Run in parallel (pytest-xdist, ``-n 2 --dist loadgroup``), every test paced by the wall
+    clock (``wall_clock``: a simulator or the firmware at a speed-up over real sockets, judged on
+    its timing) is in one xdist group, so that one worker flies them one after the other while
+    the other runs everything else: the tests that fly nothing and the flights in virtual time
+    or stepped by the test, which no load can change. Two wall-clock flights side by side on the
+    2-core machine, under other load, missed their timing (test_e2e's arrival skew 1.1-1.5 s
+    against its 1 s; the differential tests' stream rates against real SITL); a wall-clock flight
+    beside one other test keeps it. The group is handed out first, being the longest part. In
+    one process the order is pytest's own."""
     for item in items:
-        if item.get_closest_marker("flight") is not None:
-            item.add_marker(pytest.mark.xdist_group(FLIGHTS))
+        if item.get_closest_marker("wall_clock") is not None:
+            item.add_marker(pytest.mark.xdist_group(WALL_CLOCK))
     if not hasattr(config, "workerinput"):
         return
-    items.sort(key=lambda item: item.get_closest_marker("flight") is None)  # stable: each module keeps its order
+    items.sort(key=lambda item: item.get_closest_marker("wall_clock") is None)  # stable: each module keeps its order

@@ -21,7 +21,7 @@ from hardware.signing import SigningKey
 from tests.support.loopback_proxy import LoopbackProxy
 from tests.support.sim_fixtures import running_simulator
 
-pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight, pytest.mark.wall_clock]
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
 

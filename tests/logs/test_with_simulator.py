@@ -20,7 +20,7 @@ from logs.recorder import RunRecorder  # noqa: E402
 from logs.rundata import load_mcap  # noqa: E402
 from logs.tlog import load_tlog  # noqa: E402
 
-pytestmark = pytest.mark.flight
+pytestmark = [pytest.mark.flight, pytest.mark.wall_clock]
 
 SIM_STATE_ID = 108
 

@@ -31,7 +31,7 @@ from pymavlink import mavutil
 from conformance_helpers import MavlinkTap, MavproxyProcess, horizontal_distance_m, offset_location, wait_until
 from tests.support.sim_fixtures import RunningSim, running_simulator
 
-pytestmark = [pytest.mark.timeout(60), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(60), pytest.mark.flight, pytest.mark.wall_clock]
 
 SPEEDUP = 3.0
 ROV, BOAT = 1, 2  # MAVLink system ids

@@ -48,7 +48,7 @@ from mavsdk.plugins.mission_raw import MissionRaw
 from mavsdk.plugins.param import Param
 from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
-pytestmark = [pytest.mark.timeout(60), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(60), pytest.mark.flight, pytest.mark.wall_clock]
 
 SPEEDUP = 3.0
 ROV, BOAT = 1, 2  # MAVLink system ids

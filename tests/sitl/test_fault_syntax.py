@@ -53,6 +53,7 @@ def test_the_brief_examples_and_their_defaults() -> None:
         parse_fault("asv:thruster:3")
 
 
+@pytest.mark.wall_clock
 def test_faults_injected_from_many_threads_start_and_end_on_the_simulated_clock() -> None:
     with running_simulator("open", speedup=10.0, max_wall_s=60) as sim:
         faults = sim.runner.faults

@@ -14,7 +14,7 @@ from coralguide.scenario import load_scenario
 
 from tests.support.sim_fixtures import running_simulator
 
-pytestmark = [pytest.mark.timeout(90), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(90), pytest.mark.flight, pytest.mark.wall_clock]
 
 GCS_SYSID = 255
 

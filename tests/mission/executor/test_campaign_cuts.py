@@ -27,7 +27,7 @@ from hardware.link import LinkOptions, MavlinkLink
 from logs.rundata import load_mcap
 from mission.events import MissionState
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.wall_clock]
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
 

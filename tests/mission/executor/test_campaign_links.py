@@ -18,7 +18,7 @@ import pytest
 from tests.support.campaign import SPEEDUP, STALL_TOLERANT as OPTIONS, count_frames, mean_abs_m, record, vehicle_times_s
 from tests.support.flight_harness import fly_scenario
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.wall_clock]
 LOSSY = "loss=0.2,delay=0.1,jitter=0.05"
 
 

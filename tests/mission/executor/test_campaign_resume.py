@@ -34,7 +34,7 @@ from logs.reader import LogReader
 from logs.rundata import load_mcap
 from logs.topics import STATE_TOPIC
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.wall_clock]
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 BOAT_FAILSAFE = {"FS_GCS_ENABLE": 1, "FS_ACTION": 2}
 ROVER_HOLD = 4

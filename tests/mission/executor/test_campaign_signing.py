@@ -21,7 +21,7 @@ from hardware.signing import SigningKey
 from logs.reader import LogReader
 from logs.topics import raw_topic
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.wall_clock]
 KEY = SigningKey.from_passphrase("coralguide campaign")
 ROGUE_KEY = hashlib.sha256(b"a guess").digest()
 ARM = mavlink2.MAV_CMD_COMPONENT_ARM_DISARM

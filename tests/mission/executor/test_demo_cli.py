@@ -6,7 +6,7 @@ import pytest
 
 from coralguide.cli import EXIT_OK, main
 
-pytestmark = [pytest.mark.timeout(180), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(180), pytest.mark.flight, pytest.mark.wall_clock]
 
 
 def test_demo_flies_the_open_scenario_and_reports_it(tmp_path, capsys, monkeypatch) -> None:

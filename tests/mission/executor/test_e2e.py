@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario
 
-pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.wall_clock]
 CURRENT_M_S = 0.2  # from the east: across the paper's scenarios, not onto the monopile the boat waits beside
 MAX_SKEW_S = 1.0  # flown: 0.3-0.65 s moving through, 0.04-0.55 s at stops
 MAX_GOAL_MM = 200.0  # the tracking budget; flown: 9-92 mm (the boat held downstream in the current)

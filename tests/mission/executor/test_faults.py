@@ -25,6 +25,7 @@ SPEEDUP = 10.0
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
 
+@pytest.mark.wall_clock
 def test_link_cut_for_5_s_both_hold_then_resume_and_complete():
     resumed = {}
 
@@ -55,6 +56,7 @@ def test_link_cut_for_5_s_both_hold_then_resume_and_complete():
     flight.assert_no_contact_in_flight()
 
 
+@pytest.mark.wall_clock
 def test_a_vehicle_that_refuses_to_arm_is_a_clear_error_and_nothing_moves():
     def another_gcs_breaks_the_boat(gate, question):
         if gate != "arm":
@@ -83,6 +85,7 @@ def test_a_vehicle_that_refuses_to_arm_is_a_clear_error_and_nothing_moves():
     assert flight.analysis["states"].get("running", 0) == 0 and flight.analysis["states"].get("approach", 0) == 0, "something flew"
 
 
+@pytest.mark.wall_clock
 def test_rov_disarmed_mid_mission_the_boat_holds():
     def disarm_the_rov(executor, proxies, snapshots):
         assert wait_for_state(snapshots, "running", 120, after_plan_s=8.0)

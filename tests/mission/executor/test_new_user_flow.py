@@ -24,8 +24,11 @@ from coralguide.scenario import load_scenario
 from logs.analysis import analyze
 from logs.rundata import load_mcap
 
-pytestmark = [pytest.mark.timeout(240), pytest.mark.flight]
-SCENARIO, FIRST, CURRENT = "bop_turbine", "auv", "0.1,0.05,0"
+pytestmark = [pytest.mark.timeout(240), pytest.mark.flight, pytest.mark.wall_clock]
+# The current sets the pair drifting north and a little west while they boot: at 0.1/0.05 (north-east)
+# the boat's drift line passed 1.1 m from the monopile's axis and met it after 7.8 m, which the
+# seconds the run takes to start (x10, the simulator's speed-up) reached under load.
+SCENARIO, FIRST, CURRENT = "bop_turbine", "auv", "0.1,-0.05,0"
 
 
 def _cli(*args: str, **kwargs) -> subprocess.Popen:

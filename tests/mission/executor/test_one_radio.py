@@ -94,6 +94,7 @@ def test_a_lossy_57600_baud_radio_one_budget_for_both(tmp_path):
            f"overflow {down['overflowed']}/{down['packets']}; {radio.describe().split(': ', 1)[1]}")
 
 
+@pytest.mark.wall_clock
 def test_the_radio_cut_is_one_event_saying_what_each_vehicle_does():
     def cut(executor, proxies, snapshots):
         if wait_for_state(snapshots, "running", 60.0, after_plan_s=3.0):

@@ -8,7 +8,7 @@ from coralguide.planfile import parse_plan
 from coralguide.verify import check_plan
 from tests.support.flight_harness import fly_scenario, wait_for_state
 
-pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.wall_clock]
 SPEEDUP = 10.0
 
 

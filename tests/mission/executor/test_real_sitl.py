@@ -29,7 +29,7 @@ from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot.params import Physics
 from sitl.ardupilot.session import start_ardupilot
 
-pytestmark = [pytest.mark.timeout(400), pytest.mark.flight, pytest.mark.real_sitl]
+pytestmark = [pytest.mark.timeout(400), pytest.mark.flight, pytest.mark.real_sitl, pytest.mark.wall_clock]
 FLOOR_MM = 50.0
 
 

@@ -24,7 +24,7 @@ from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot.params import Physics
 from sitl.ardupilot.session import start_ardupilot
 
-pytestmark = [pytest.mark.timeout(400), pytest.mark.flight, pytest.mark.real_sitl]
+pytestmark = [pytest.mark.timeout(400), pytest.mark.flight, pytest.mark.real_sitl, pytest.mark.wall_clock]
 MAX_MEAN_MM = 200.0  # as tests/mission/test_e2e.py
 
 

@@ -19,7 +19,7 @@ import pytest
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
 from mission.preflight import PreflightOptions
 
-pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.wall_clock]
 CURRENT = (0.08, 0.05, 0.0)
 # A fix is stamped on the ROV's clock when it is read: at a speed-up of K a wall millisecond of HTTP
 # or scheduling is K of them in vehicle time, and at 0.5 m/s each 0.1 s is 5 cm along the track.

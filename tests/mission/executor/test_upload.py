@@ -9,7 +9,7 @@ from mission.upload import UploadError, _mavsdk_url, upload
 from tests.support.mission_samples import planned
 from tests.support.sim_fixtures import running_simulator
 
-pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight, pytest.mark.wall_clock]
 
 
 def test_both_missions_land_on_their_vehicles():

@@ -47,6 +47,7 @@ def test_the_same_flight_twice_in_virtual_time_is_the_same_log_byte_for_byte(tmp
     assert first.sim_summary["sim_s"] == second.sim_summary["sim_s"]
 
 
+@pytest.mark.wall_clock
 def test_virtual_time_flies_as_the_wall_clock_does_within_its_jitter():
     """The same plan, current and simulator seed, flown on loopback sockets at a speed-up of 5:
     both complete with nothing touched, and the truth's mean deviation per vehicle and axis agrees

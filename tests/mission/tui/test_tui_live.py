@@ -23,7 +23,7 @@ from mission.tui.replay import ReplayControl, load_run_log
 from mission.tui.run import live_console
 from tests.support.tui_pilot import screen_text, wait_for, wait_for_text
 
-pytestmark = [pytest.mark.timeout(400), pytest.mark.flight]
+pytestmark = [pytest.mark.timeout(400), pytest.mark.flight, pytest.mark.wall_clock]
 SIZE = (80, 24)
 
 

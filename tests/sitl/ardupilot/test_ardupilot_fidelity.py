@@ -27,7 +27,7 @@ from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot.params import Physics
 from sitl.ardupilot.session import start_ardupilot
 
-pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.real_sitl]
+pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.real_sitl, pytest.mark.wall_clock]
 
 SCENARIO = "bop"
 SPEEDUP = 8.0  # asked of both simulators; the bridge achieves about 7x on two shared cores

@@ -19,7 +19,7 @@ from sitl.ardupilot.launcher import SITL_DIR_ENV, SKIP_REASON, PairOptions
 from sitl.ardupilot.params import Physics
 from sitl.ardupilot.session import start_ardupilot
 
-pytestmark = [pytest.mark.timeout(120), pytest.mark.flight, pytest.mark.real_sitl]
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight, pytest.mark.real_sitl, pytest.mark.wall_clock]
 
 MAV_TYPE_SURFACE_BOAT = 11
 MAV_TYPE_SUBMARINE = 12

@@ -16,7 +16,7 @@ import pytest
 from diff_compare import judge, load_differences
 from diff_scenarios import load_all
 
-pytestmark = [pytest.mark.timeout(900), pytest.mark.flight, pytest.mark.real_sitl]
+pytestmark = [pytest.mark.timeout(900), pytest.mark.flight, pytest.mark.real_sitl, pytest.mark.wall_clock]
 
 SCENARIOS = load_all()
 DIFFERENCES = load_differences()
