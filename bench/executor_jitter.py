@@ -35,8 +35,9 @@ from coralguide.planfile import parse_plan  # noqa: E402
 from coralguide.planner import PlannerOptions, plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402
 from mission.events import EventBus  # noqa: E402
-from mission.executor import ExecutorOptions, MissionExecutor  # noqa: E402
-from mission.preflight import PreflightOptions  # noqa: E402
+from mission.executor.mission_executor import MissionExecutor  # noqa: E402
+from mission.executor.options import ExecutorOptions  # noqa: E402
+from mission.executor.preflight import PreflightOptions  # noqa: E402
 from mission.session import SessionOptions, VehicleSession  # noqa: E402
 from sitl.child import SimulatorChild, SimulatorSpec  # noqa: E402
 

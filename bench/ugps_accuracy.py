@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
 
 from logs.rundata import load_mcap
-from mission.preflight import PreflightOptions
+from mission.executor.preflight import PreflightOptions
 
 CURRENT = (0.08, 0.05, 0.0)
 

@@ -34,9 +34,9 @@ from coralguide.planfile import parse_plan  # noqa: E402
 from coralguide.planner import PlannerOptions, plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402
 from hardware.virtual_time import VirtualTimebase  # noqa: E402
-from mission.executor import ExecutorOptions  # noqa: E402
+from mission.executor.options import ExecutorOptions  # noqa: E402
 from mission.flight import fly  # noqa: E402
-from mission.preflight import PreflightOptions  # noqa: E402
+from mission.executor.preflight import PreflightOptions  # noqa: E402
 from mission.session import SessionOptions  # noqa: E402
 
 

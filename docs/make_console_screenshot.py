@@ -21,9 +21,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from coralguide.planfile import parse_plan  # noqa: E402
 from coralguide.planner import PlannerOptions, plan  # noqa: E402
 from coralguide.scenario import load_scenario  # noqa: E402
-from mission.executor import ExecutorOptions  # noqa: E402
+from mission.executor.options import ExecutorOptions  # noqa: E402
+from mission.executor.preflight import PreflightOptions  # noqa: E402
 from mission.flight import prepared_flight  # noqa: E402
-from mission.preflight import PreflightOptions  # noqa: E402
 from mission.session import SessionOptions  # noqa: E402
 from mission.tui.control import LiveControl  # noqa: E402
 from mission.tui.gate import OperatorGate  # noqa: E402

@@ -20,7 +20,7 @@ from coralguide.vehicles import VEHICLES
 # Only argparse at import time: `coralguide plan` builds these parsers too and must stay light.
 if TYPE_CHECKING:
     from hardware.signing import SigningKey
-    from mission.executor import ExecutorOptions
+    from mission.executor.options import ExecutorOptions
     from mission.flight import FlightOutcome
 
 EXIT_OK, EXIT_INCOMPLETE, EXIT_BAD_INPUT = 0, 1, 2
@@ -192,9 +192,9 @@ def _link_rate(args: argparse.Namespace) -> float | None:
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
                       force_arm: bool = False, unattended: bool = False, current_reserve: float | None = None,
                       done_hold_s: float | None = None) -> "ExecutorOptions":
-    from mission.executor import ExecutorOptions
-    from mission.guidance import BoatGuidanceOptions
-    from mission.preflight import PreflightOptions
+    from mission.executor.guidance import BoatGuidanceOptions
+    from mission.executor.options import ExecutorOptions
+    from mission.executor.preflight import PreflightOptions
 
     ugps = getattr(args, "ugps", None)
     if ugps:
@@ -261,7 +261,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     prepare, log_metadata, registration = None, {}, args.auv_registration
     try:
         if args.resume:
-            from mission.resume import ResumePoint, describe, reattach
+            from mission.executor.resume import ResumePoint, describe, reattach
 
             if args.plan:
                 raise ValueError("--resume takes the plan from the run log: give no plan file")

@@ -101,7 +101,7 @@ class VehicleSnapshot:
     dvl_lock: bool | None = None
     depth_m: float | None = None
     ekf_ok: bool = False
-    check: dict[str, Any] | None = None  # the independent filter beside the autopilot (mission.estimation)
+    check: dict[str, Any] | None = None  # the independent filter beside the autopilot (mission.executor.estimation)
 
     def to_dict(self) -> dict[str, Any]:
         return {

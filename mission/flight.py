@@ -21,7 +21,8 @@ from coralguide.planfile import PlanData
 from hardware.timebase import WALL, Timebase
 from hardware.transport import ConnectionSpec, Transport, open_transport
 from mission.events import EventBus, Subscriber
-from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
+from mission.executor.mission_executor import MissionExecutor
+from mission.executor.options import ExecutorOptions, MissionResult
 from mission.progress import ProgressDisplay
 from mission.recording import record_run, run_metadata
 from mission.session import SessionOptions, VehicleSession
@@ -73,7 +74,7 @@ def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_op
     hook, open the run log on its bus; on the way out close the bus (and so the log) and the
     links. Running the executor is the caller's: ``fly`` at once, the TUI on a key press.
     ``prepare(session)``, once the links are up, gives the plan to fly instead (``--resume``:
-    ``mission.resume.reattach``). ``timebase``, ``transport_factory``: the computer's clock and
+    ``mission.executor.resume.reattach``). ``timebase``, ``transport_factory``: the computer's clock and
     sockets, or a virtual-time flight's (``hardware.virtual_time``, ``hardware.memory_transport``)."""
     bus = bus or EventBus(timebase=timebase)
     with VehicleSession(session_options, plan.origin, warn=warn, timebase=timebase, transport_factory=transport_factory) as session:

@@ -119,7 +119,7 @@ class VehicleSession:
                 raise ValueError(f"--dvl {options.dvl!r}: expected HOST:PORT (the A50 listens on 16171)")
             self.dvl = DvlA50Client(host, int(port))
 
-        self.ugps = None  # mission.ugps.UgpsFixes: the Water Linked UGPS topside's fixes of the ROV
+        self.ugps = None  # mission.executor.ugps.UgpsFixes: the Water Linked UGPS topside's fixes of the ROV
         if options.ugps:
             self.ugps = _open_ugps(options.ugps, self.adapters["auv"], plan_origin)
 
@@ -183,7 +183,7 @@ def _open_ugps(url: str, rov, plan_origin: GeoPoint):
     Locator (the A1 needs it) from its pressure sensor."""
     from hardware.ugps import UgpsClient, normalize_url
     from hardware.ugps_feed import UgpsFeed
-    from mission.ugps import UgpsFixes
+    from mission.executor.ugps import UgpsFixes
 
     client = UgpsClient(normalize_url(url))
 

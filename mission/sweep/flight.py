@@ -96,12 +96,12 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     from hardware.timebase import WALL
     from hardware.virtual_time import VirtualTimebase
     from mission.events import EventBus, MissionState
-    from mission.executor import ExecutorOptions
+    from mission.executor.options import ExecutorOptions
     from mission.flight import fly
-    from mission.preflight import PreflightOptions
+    from mission.executor.preflight import PreflightOptions
     from mission.session import SessionOptions
 
-    from mission.sync import plan_rate_for_current
+    from mission.executor.sync import plan_rate_for_current
 
     # As `coralguide demo` (the row's replay command): the executor knows the run's water.
     reserve = spec.current_speed_m_s + (2.0 * spec.current_variation[0] if spec.current_variation else 0.0)

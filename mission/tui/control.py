@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import threading
 
-from mission.executor import MissionExecutor, MissionResult
+from mission.executor.mission_executor import MissionExecutor
+from mission.executor.options import MissionResult
 from mission.tui.gate import OperatorGate
 
 ARM_GATES = ("arm", "rearm")

@@ -18,7 +18,7 @@ from typing import Callable
 
 from hardware.vehicle import VehicleAdapter
 from mission.events import EventBus, MissionEvent, MissionSnapshot
-from mission.snapshot import vehicle_snapshot
+from mission.executor.snapshot import vehicle_snapshot
 from mission.tui.model import ConsoleModel
 
 log = logging.getLogger(__name__)

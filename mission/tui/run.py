@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from coralguide.planfile import PlanData
-from mission.executor import ExecutorOptions
+from mission.executor.options import ExecutorOptions
 from mission.flight import FlightOutcome, PreparedFlight, flight_outcome, prepared_flight
 from mission.session import SessionOptions
 from mission.tui.app import ConsoleApp

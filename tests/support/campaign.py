@@ -12,7 +12,7 @@ from pathlib import Path
 
 from tests.support.flight_harness import DEFAULT_OPTIONS
 from logs.reader import LogReader
-from mission.failsafes import FailsafeOptions
+from mission.executor.failsafes import FailsafeOptions
 from logs.topics import decoded_topic, raw_topic
 
 FIGURES: list[tuple[str, str]] = []

@@ -25,8 +25,9 @@ from coralguide.planner import PlannerOptions, plan
 from coralguide.scenario import load_scenario
 from tests.support.loopback_proxy import LoopbackProxy
 from mission.events import EventBus, MissionEvent, MissionSnapshot
-from mission.executor import ExecutorOptions, MissionExecutor, MissionResult
-from mission.preflight import PreflightOptions
+from mission.executor.mission_executor import MissionExecutor
+from mission.executor.options import ExecutorOptions, MissionResult
+from mission.executor.preflight import PreflightOptions
 from mission.session import SessionOptions, VehicleSession
 from logs.analysis import analyze
 from logs.rundata import load_mcap

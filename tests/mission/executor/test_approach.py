@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from coralguide.constraints import TetherConstraint
-from mission.approach import ApproachError, ApproachTrack
+from mission.executor.approach import ApproachError, ApproachTrack
 from tests.support.mission_samples import planned
 
 PLAN = planned("bop")

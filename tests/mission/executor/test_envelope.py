@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st
 from tests.support.flight_harness import planned
 from hardware.setpoints import Setpoint
 from tests.support.memory_link import memory_vehicles, sent_messages
-from mission.envelope import EnvelopeGuards, EnvelopeOptions, SetpointEnvelope
+from mission.executor.envelope import EnvelopeGuards, EnvelopeOptions, SetpointEnvelope
 
 pytestmark = pytest.mark.timeout(300)
 PLAN = planned("bop", "asv")

@@ -4,7 +4,7 @@ import numpy as np
 
 from hardware.telemetry import Ekf, VehicleState
 from mission.events import Kinematics, TetherSnapshot
-from mission.failsafes import Action, FailsafeMonitor, FailsafeOptions, Uncertainty, VehicleWatch
+from mission.executor.failsafes import Action, FailsafeMonitor, FailsafeOptions, Uncertainty, VehicleWatch
 from tests.support.mission_samples import planned
 
 BOUNDS = planned("open").world.bounds

@@ -25,11 +25,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from tests.support.flight_harness import planned
 from tests.support.memory_link import MAV_TYPES, SYSIDS, VehicleVoice, memory_vehicles, sent_messages
 from coralguide.geodesy import GeoPoint, geodetic_to_plan
-from mission.envelope import EnvelopeGuards, EnvelopeOptions
-from mission.estimation import AutopilotEstimator
-from mission.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
-from mission.plan_track import PlanPoint, PlanTrack
-from mission.snapshot import vehicle_snapshot
+from mission.executor.envelope import EnvelopeGuards, EnvelopeOptions
+from mission.executor.estimation import AutopilotEstimator
+from mission.executor.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
+from mission.executor.plan_track import PlanPoint, PlanTrack
+from mission.executor.snapshot import vehicle_snapshot
 
 pytestmark = pytest.mark.timeout(600)
 CASES = int(__import__("os").environ.get("FUZZ_CASES", 10_000))

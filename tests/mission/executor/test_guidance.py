@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from mission.events import Kinematics
-from mission.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint
-from mission.plan_track import PlanPoint
+from mission.executor.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint
+from mission.executor.plan_track import PlanPoint
 
 EAST = PlanPoint(np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.3, 0.0]), math.pi / 2)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from mission.plan_track import PlanTrack, lag_s
+from mission.executor.plan_track import PlanTrack, lag_s
 from tests.support.mission_samples import planned
 
 TRACK = PlanTrack(planned("bop"))

@@ -1,4 +1,4 @@
-"""ROV registration that cannot be silently wrong (mission.registration, through the executor).
+"""ROV registration that cannot be silently wrong (mission.executor.registration, through the executor).
 
 Flown against the built-in simulator at rest in still water: a registration that disagrees
 with the ROV's EKF origin by more than 1 m is refused unless the operator accepts it at the
@@ -16,8 +16,8 @@ import pytest
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
 from mission.events import MissionState
 from mission.flight import unattended_confirm
-from mission.preflight import PreflightOptions
-from mission.release import boat_after_release, rov_after_release
+from mission.executor.preflight import PreflightOptions
+from mission.executor.release import boat_after_release, rov_after_release
 
 pytestmark = [pytest.mark.timeout(240), pytest.mark.flight]
 
@@ -119,7 +119,11 @@ class _Rov:
 
 def _watched():
     from hardware.frames import FrameMap
-    from mission.registration import Registration, RegistrationOptions, TrackWatch
+    from mission.executor.registration import (
+        Registration,
+        RegistrationOptions,
+        TrackWatch,
+    )
 
     frame_map = FrameMap((10.0, 20.0, 0.0), "registration")
     rov = _Rov(frame_map)
@@ -143,7 +147,7 @@ def test_the_track_check_passes_a_steady_drift_and_catches_a_reset_and_a_reboot(
 
 
 def test_the_release_of_a_bluerov2_in_the_surface_role_speaks_of_its_own_failsafes():
-    from mission.release import release_statement
+    from mission.executor.release import release_statement
 
     params = {v: {"FS_GCS_ENABLE": 2, "FS_GCS_TIMEOUT": 5, "FS_PILOT_INPUT": 0} for v in ("asv", "auv")}
     text = release_statement(params, "HOLD", "POSHOLD", surface_rov_mode="POSHOLD")

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from mission.replan import replan, scenario_from_plan
+from mission.executor.replan import replan, scenario_from_plan
 from tests.support.mission_samples import planned
 
 PLAN = planned("bop")

@@ -9,7 +9,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
 from tests.support.flight_harness import planned
 from logs.recorder import RunRecorder
-from mission.resume import ResumeError, ResumePoint
+from mission.executor.resume import ResumeError, ResumePoint
 
 PLAN = planned("open", "asv")
 OFFSET = np.array([1.5, -2.0, 0.25])  # plan = ROV EKF + OFFSET

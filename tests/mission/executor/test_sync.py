@@ -2,7 +2,7 @@
 
 import pytest
 
-from mission.sync import ClockGovernor, SyncOptions
+from mission.executor.sync import ClockGovernor, SyncOptions
 
 
 def settle(governor, lags, **kw):
@@ -39,7 +39,7 @@ def test_rate_changes_are_slewed():
 def test_in_a_current_the_clock_leaves_each_vehicle_speed_in_hand():
     from hypothesis import given, strategies as st
 
-    from mission.sync import rate_for_current
+    from mission.executor.sync import rate_for_current
 
     # A ROV planned at its full 0.5 m/s in a 0.2 m/s current: 0.6 of the plan's speed.
     assert rate_for_current({"asv": 0.77, "auv": 0.5}, {"asv": 0.8, "auv": 0.5}, 0.2) == pytest.approx(0.6)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mission.tether_monitor import TetherLimits, TetherMonitor
+from mission.executor.tether_monitor import TetherLimits, TetherMonitor
 from tests.support.mission_samples import planned
 
 PLAN = planned("bop")

@@ -1,4 +1,4 @@
-"""Flights registered and kept on the Water Linked UGPS (mission.ugps), judged by the truth.
+"""Flights registered and kept on the Water Linked UGPS (mission.executor.ugps), judged by the truth.
 
 The built-in simulator serves the UGPS API from its truth with its documented error model
 (sitl/ugps_model.py: range noise, a bearing bias, latency, dropouts, outliers, the topside's
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
-from mission.preflight import PreflightOptions
+from mission.executor.preflight import PreflightOptions
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 CURRENT = (0.08, 0.05, 0.0)

@@ -1,4 +1,4 @@
-"""The ROV's map kept on USBL fixes (``mission.ugps.MapCorrector``) on synthetic fixes: a jump of the
+"""The ROV's map kept on USBL fixes (``mission.executor.ugps.MapCorrector``) on synthetic fixes: a jump of the
 dead reckoning restarts the map on the fixes; a burst of fixes that disagree with each other (the
 topside turning, multipath) does not.
 
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hardware.frames import FrameMap
-from mission.ugps import MapCorrector, UgpsOptions
+from mission.executor.ugps import MapCorrector, UgpsOptions
 
 RATE_HZ = 4.0
 SIGMA_M = 0.15

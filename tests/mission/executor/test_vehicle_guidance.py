@@ -15,8 +15,8 @@ from hardware.frames import FrameMap, GeoPoint
 from hardware.link import LinkOptions, MavlinkLink
 from hardware.setpoints import MASK_POSVEL_YAW
 from hardware.transport import ConnectionSpec, parse_connection
-from mission.plan_track import PlanPoint
-from mission.vehicle_guidance import (
+from mission.executor.plan_track import PlanPoint
+from mission.executor.vehicle_guidance import (
     BoatGuidancePath, RovGuidance, SurfaceRovGuidance, SurfaceRovOptions, guidance_for,
 )  # fmt: skip
 

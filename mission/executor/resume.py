@@ -10,7 +10,7 @@ plan-frame position the executor made of it (median over the last snapshots).
 ``reattach`` (handed to ``mission.flight.fly`` as its ``prepare``) then, on the live links: waits
 for both vehicles, asks for their telemetry again, refuses a ROV that rebooted (its dead-reckoned
 frame is gone), re-registers the ROV with the logged offset, waits for both positions, and replans
-from where they are now to the logged plan's goals (``mission.replan``). The executor flies that
+from where they are now to the logged plan's goals (``mission.executor.replan``). The executor flies that
 plan as any other: preflight (keeping the registration), the operator's confirmations, arming
 (the vehicles' own failsafes may have disarmed them or put them in HOLD), and the rest.
 """
@@ -31,7 +31,7 @@ from coralguide.vehicles import VEHICLES
 from hardware.frames import FrameMap
 from logs.reader import LogReader
 from logs.topics import PLAN_TOPIC, STATE_TOPIC, decoded_topic
-from mission.replan import replan, yaw_or
+from mission.executor.replan import replan, yaw_or
 
 _TIMESTAMPED = ("ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT", "SYSTEM_TIME")
 _REGISTRATION_SNAPSHOTS = 50

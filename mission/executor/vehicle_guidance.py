@@ -4,9 +4,9 @@ The executor holds one ``VehicleGuidance`` per vehicle, chosen once from its ada
 (``guidance_for``), and never asks which vehicle it is talking to:
 
 - ``RovGuidance``: a BlueROV2 below (ArduSub): the plan as it is, one moving GUIDED target
-  (position, velocity feed-forward times the clock's rate, yaw): ``mission.guidance.rov_setpoint``.
+  (position, velocity feed-forward times the clock's rate, yaw): ``mission.executor.guidance.rov_setpoint``.
 - ``BoatGuidance`` through ``BoatGuidancePath``: a BlueBoat (ArduRover): heading and speed with
-  position feedback, or streamed positions (``mission.guidance``).
+  position feedback, or streamed positions (``mission.executor.guidance``).
 - ``SurfaceRovGuidance``: a BlueROV2 flying the surface role (ArduSub held at the surface), as
   in the seed paper's tank trials: the plan's horizontal position and velocity as a GUIDED
   position + velocity target at ``surface_depth_m`` (a few centimetres down, where its hull
@@ -27,8 +27,8 @@ from hardware.ardusub import ArduSubAdapter
 from hardware.setpoints import Setpoint
 from hardware.vehicle import VehicleAdapter
 from mission.events import Kinematics
-from mission.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint, stationary_setpoint
-from mission.plan_track import PlanPoint
+from mission.executor.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint, stationary_setpoint
+from mission.executor.plan_track import PlanPoint
 
 
 class VehicleGuidance(Protocol):
@@ -66,7 +66,7 @@ class RovGuidance:
 
 
 class BoatGuidancePath:
-    """A BlueBoat: ``mission.guidance.BoatGuidance``'s command, sent as heading and speed or as a position."""
+    """A BlueBoat: ``mission.executor.guidance.BoatGuidance``'s command, sent as heading and speed or as a position."""
 
     def __init__(self, adapter: ArduRoverAdapter, options: BoatGuidanceOptions = BoatGuidanceOptions()) -> None:
         self.adapter = adapter

@@ -43,7 +43,7 @@ from coralguide.geodesy import GeoPoint
 from hardware.frames import FrameMap
 from hardware.ugps_feed import UgpsFeed, UgpsFix, fix_to_plan_ne
 from hardware.vehicle import VehicleAdapter
-from mission.registration import Registration
+from mission.executor.registration import Registration
 
 _CHI2_2DOF_999 = 13.82  # chi-square quantile, 2 degrees of freedom, probability 0.999
 _BIAS_WANDER_RAD_S = math.radians(0.01)  # the bearing bias is the topside's alignment: all but constant
@@ -189,7 +189,7 @@ class MapCorrector:
                  on_fix: Callable[[np.ndarray, float, float], None] | None = None,
                  antenna_ne: Callable[[], np.ndarray | None] | None = None) -> None:
         """``on_correction(step_ne)`` after each correction of the map; ``on_fix(plan_ne, sigma_m,
-        measured_s)`` for each fix taken in (the ROV's EKF fuses them too: ``mission.estimation``);
+        measured_s)`` for each fix taken in (the ROV's EKF fuses them too: ``mission.executor.estimation``);
         ``antenna_ne()``: where the topside's antenna is now (plan north/east: the boat carrying it),
         for the bearing bias (None: not estimated)."""
         self.adapter = adapter

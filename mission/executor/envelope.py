@@ -36,7 +36,7 @@ from coralguide.planfile import PlanData
 from hardware.frames import FrameMap
 from hardware.setpoints import POS_IGNORE, VEL_IGNORE
 from hardware.vehicle import VehicleAdapter
-from mission.failsafes import Action, Trigger
+from mission.executor.failsafes import Action, Trigger
 
 _NEUTRAL_STICKS = (0, 0, 500, 0)
 _REFUSED_OUTRIGHT = {

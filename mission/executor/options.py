@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from mission.envelope import EnvelopeOptions
 from mission.events import MissionState
-from mission.failsafes import FailsafeOptions
-from mission.guidance import BoatGuidanceOptions
-from mission.preflight import PreflightOptions, PreflightReport
-from mission.sync import SyncOptions
-from mission.tether_monitor import TetherLimits
+from mission.executor.envelope import EnvelopeOptions
+from mission.executor.failsafes import FailsafeOptions
+from mission.executor.guidance import BoatGuidanceOptions
+from mission.executor.preflight import PreflightOptions, PreflightReport
+from mission.executor.sync import SyncOptions
+from mission.executor.tether_monitor import TetherLimits
 
 
 @dataclass(frozen=True)

@@ -216,7 +216,7 @@ class TrackWatch:
             self._last = (t, p, v)
 
     def shift(self, step_ne: np.ndarray) -> None:
-        """The map was corrected by ``step_ne`` (north, east m; ``mission.ugps``): the belief moves
+        """The map was corrected by ``step_ne`` (north, east m; ``mission.executor.ugps``): the belief moves
         by it on purpose, and so does the track it is checked against."""
         with self._lock:
             self._track += np.asarray(step_ne, float)[:2]
@@ -262,7 +262,7 @@ class RegistrationKeeper:
         self.track = track or TrackWatch(self.adapter, registration, self.options)
 
     def shift(self, step_ne: np.ndarray) -> None:
-        """The map was corrected on purpose (``mission.ugps``): so is the track it is checked against."""
+        """The map was corrected on purpose (``mission.executor.ugps``): so is the track it is checked against."""
         if self.track is not None:
             self.track.shift(step_ne)
 

@@ -15,7 +15,7 @@ from typing import Callable
 from coralguide.vehicles import ROV_FIRST, VEHICLES
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
-from mission.failsafes import FailsafeOptions
+from mission.executor.failsafes import FailsafeOptions
 
 HEARTBEAT_WAIT_S = 2.5  # vehicle seconds: autopilots beat at 1 Hz
 Emit = Callable[..., None]  # emit(kind, text, level, vehicle, **data)

@@ -1,13 +1,13 @@
 """The end of a mission: done, the hold at the goals, the release, an abort (a part of the executor).
 
-``MissionEnd`` is the phase of ``mission.executor.MissionExecutor`` that follows the plan's
+``MissionEnd`` is the phase of ``mission.executor.mission_executor.MissionExecutor`` that follows the plan's
 end, kept in a module of its own: with ``--on-done hold`` both vehicles stay in GUIDED on
 their goals, CoralGuide still sending heartbeats and the ROV's pilot input, until the operator
 releases them (``release``; unattended: after ``done_hold_s`` of vehicle time); a failsafe
 meanwhile puts them in their hold modes. Releasing puts both in their hold modes and says, from
 their own parameters, what each vehicle's failsafes will do once CoralGuide has left
-(``mission.release``). ``--on-done disarm`` disarms both at once; ``release`` releases at once.
-An outcome with contacts after arming is a failure (``mission.contact_watch``).
+(``mission.executor.release``). ``--on-done disarm`` disarms both at once; ``release`` releases at once.
+An outcome with contacts after arming is a failure (``mission.executor.contact_watch``).
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 
 from mission.events import MissionState
-from mission.executor_options import MissionResult
-from mission.failsafes import Action
-from mission.plan_track import PlanPoint
-from mission.release import read_release_params, release_statement
+from mission.executor.options import MissionResult
+from mission.executor.failsafes import Action
+from mission.executor.plan_track import PlanPoint
+from mission.executor.release import read_release_params, release_statement
 
 
 

@@ -159,7 +159,7 @@ class VehicleEstimates:
         self.checks["auv"] = check
 
     def ugps_fix(self, position_plan_ne_m: np.ndarray, sigma_m: float, measured_s: float) -> None:
-        """A USBL fix of the ROV (``mission.ugps``), fused by its independent EKF when one runs
+        """A USBL fix of the ROV (``mission.executor.ugps``), fused by its independent EKF when one runs
         (outliers gated there, each refusal counted: ``RovEkf.update_ugps``)."""
         check = self.checks.get("auv")
         if isinstance(check, RovCrossCheck):

@@ -30,10 +30,10 @@ from hardware.frames import FrameMap
 from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
 from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
-from mission.plan_track import PlanTrack
-from mission.registration import Registration, RegistrationOptions, TrackWatch, disagreement_text, moving_text, wait_at_rest
-from mission.radio import radio_missing
-from mission.ugps import UgpsOptions, register_by_ugps
+from mission.executor.plan_track import PlanTrack
+from mission.executor.registration import Registration, RegistrationOptions, TrackWatch, disagreement_text, moving_text, wait_at_rest
+from mission.executor.radio import radio_missing
+from mission.executor.ugps import UgpsOptions, register_by_ugps
 
 
 @dataclass(frozen=True)
@@ -74,9 +74,9 @@ class PreflightReport:
 class PreflightOptions:
     """``auv_registration``: "start" (the ROV is at its plan start now, horizontally), "origin"
     (trust its EKF origin), "N,E" (it is at that plan-frame position now), "ugps" (by its Water
-    Linked UGPS fixes: ``mission.ugps``), or "keep" (the frame map
+    Linked UGPS fixes: ``mission.executor.ugps``), or "keep" (the frame map
     the ROV's adapter already has: ``--resume`` set it from the run log); ``registration`` how
-    carefully (``mission.registration``)."""
+    carefully (``mission.executor.registration``)."""
 
     link_timeout_s: float = 15.0  # wall
     ekf_timeout_s: float = 120.0  # vehicle seconds: real SITL needs 20-45 s after boot
@@ -108,9 +108,9 @@ class Preflight:
         self.plan_origin = plan.origin
         self.parameters: dict[str, dict[str, float]] = {}
         self._confirm = confirm  # the operator's answer at a gate (here: "registration")
-        self.ugps = ugps  # (mission.ugps.UgpsFixes, LocalHistory) of the ROV's USBL, or None
+        self.ugps = ugps  # (mission.executor.ugps.UgpsFixes, LocalHistory) of the ROV's USBL, or None
         self.registration: Registration | None = None
-        self.rov_track: TrackWatch | None = None  # the ROV's own track since its registration (mission.registration)
+        self.rov_track: TrackWatch | None = None  # the ROV's own track since its registration (mission.executor.registration)
         self.origin_set_here = False  # CoralGuide set the ROV's EKF origin (to the plan's) in this preflight
 
     def _add(self, name: str, vehicle: str | None, passed: bool, reason: str, *, blocking: bool = True) -> bool:
@@ -246,7 +246,7 @@ class Preflight:
                   f"{counters.fixes} fixes so far ({counters.invalid} invalid)")
 
     def _registration(self) -> None:
-        """Register the ROV's dead-reckoned frame in the plan frame (``mission.registration``)."""
+        """Register the ROV's dead-reckoned frame in the plan frame (``mission.executor.registration``)."""
         rov = self.adapters["auv"]
         o = self.options.registration
         state = rov.state()
@@ -254,7 +254,7 @@ class Preflight:
         by_origin = FrameMap.from_origins(origin, self.plan_origin)
         how = self.options.auv_registration
         local = np.asarray(state.local_position_ned, dtype=float)
-        if how == "keep" and rov.frame_map is not None:  # --resume (mission.resume): registered from the log
+        if how == "keep" and rov.frame_map is not None:  # --resume (mission.executor.resume): registered from the log
             self._register(Registration("keep", rov.frame_map, None, local, rov.frame_map.to_plan(local), state.local_time_s, None,
                                         f"kept from the run log ({rov.frame_map.how}): plan = EKF + "
                                         f"{tuple(round(x, 2) for x in rov.frame_map.offset_ned)} m"))

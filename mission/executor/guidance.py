@@ -23,7 +23,7 @@ import numpy as np
 
 from hardware.setpoints import Setpoint
 from mission.events import Kinematics
-from mission.plan_track import PlanPoint
+from mission.executor.plan_track import PlanPoint
 
 
 def rov_setpoint(point: PlanPoint, rate: float) -> Setpoint:

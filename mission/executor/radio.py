@@ -1,7 +1,7 @@
 """The mission's side of one radio for the pair: its loss is one event, and what each vehicle does then.
 
 Over one radio (``hardware.radio``) the radio lost is both vehicles unreachable at once. The failsafe
-monitor (``mission.failsafes``) sees each vehicle's link go silent; ``RadioLossJudge`` turns the two
+monitor (``mission.executor.failsafes``) sees each vehicle's link go silent; ``RadioLossJudge`` turns the two
 into one ``link`` trigger for the whole mission ("radio lost: both vehicles unreachable"), naming
 what each vehicle's own GCS failsafe will do on its side (read from the parameters preflight read:
 ``hardware.param_checks``' wording), and keeps a vehicle lost alone over a radio that still
@@ -16,7 +16,7 @@ from coralguide.vehicles import VEHICLES
 from hardware.param_checks import ardurover_rules, ardusub_rules
 from hardware.radio import SharedRadio
 from hardware.vehicle import VehicleAdapter
-from mission.failsafes import Trigger
+from mission.executor.failsafes import Trigger
 
 WHO = {"asv": "the boat", "auv": "the ROV"}
 DEFAULT_GCS_TIMEOUT_S = 5.0  # FS_GCS_TIMEOUT's default on ArduSub and ArduRover

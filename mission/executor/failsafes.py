@@ -7,7 +7,7 @@ that have just started (each latches until its condition clears, so it fires onc
 - ``mode`` / ``disarmed``: a vehicle left GUIDED or disarmed without being told to;
 - ``tether``: the tether at its limit ratio (beyond the ``near`` ratio the plan clock already waits);
 - ``estimator``: for ``estimator_s``, the autopilot's EKF unhealthy (variances above 0.8, no absolute
-  position) or its position diverging from the independent filter beside it (``mission.estimation``);
+  position) or its position diverging from the independent filter beside it (``mission.executor.estimation``);
 - ``geofence``: a vehicle outside the plan's bounds by more than ``geofence_margin_m``;
 - ``leak``: the firmware's "Leak Detected" STATUSTEXT;
 - ``battery``: below ``low_battery_pct``;

@@ -1,13 +1,13 @@
 """The executor's failsafe round, every cycle: what fired, reported, and the first that acts.
 
-``FailsafeWatch.check`` puts together what ``mission.failsafes.FailsafeMonitor`` judges for
+``FailsafeWatch.check`` puts together what ``mission.executor.failsafes.FailsafeMonitor`` judges for
 each vehicle (its state and estimate, how long its link has been silent, whether it should be
 in GUIDED and armed, how far its autopilot's estimate diverges from the independent filter),
 reports every failsafe that has just fired or cleared as a ``failsafe`` event, and adds the
-setpoint envelope's own trigger (``mission.envelope``: targets refused for too long). While
+setpoint envelope's own trigger (``mission.executor.envelope``: targets refused for too long). While
 the vehicles already hold, failsafes are reported and none acts. Over one radio for the pair
 (``hardware.radio``) both vehicles going silent together is one event, the radio's loss, saying
-what each vehicle's own failsafe will do (``mission.radio``).
+what each vehicle's own failsafe will do (``mission.executor.radio``).
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ from typing import Callable, Mapping
 from hardware.radio import radio_of
 from coralguide.vehicles import VEHICLES
 from hardware.vehicle import VehicleAdapter
-from mission.envelope import EnvelopeGuards
-from mission.estimation import VehicleEstimates
+from mission.executor.envelope import EnvelopeGuards
+from mission.executor.estimation import VehicleEstimates
 from mission.events import TetherSnapshot
-from mission.failsafes import Action, FailsafeMonitor, Trigger, Uncertainty, VehicleWatch
-from mission.radio import RadioLossJudge
+from mission.executor.failsafes import Action, FailsafeMonitor, Trigger, Uncertainty, VehicleWatch
+from mission.executor.radio import RadioLossJudge
 
 # event(kind, text, level, vehicle, **data): the executor's event publisher
 Report = Callable[..., None]

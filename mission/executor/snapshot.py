@@ -7,7 +7,7 @@ import numpy as np
 from hardware.telemetry import VehicleState
 from hardware.vehicle import VehicleAdapter
 from mission.events import Kinematics, LinkHealth, VehicleSnapshot
-from mission.plan_track import PlanPoint
+from mission.executor.plan_track import PlanPoint
 
 
 def link_health(adapter: VehicleAdapter) -> LinkHealth:

@@ -24,8 +24,8 @@ from coralguide.planfile import PlanData
 from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds
 from mission.events import Kinematics
-from mission.plan_track import PlanPoint
-from mission.tether_monitor import plan_tether
+from mission.executor.plan_track import PlanPoint
+from mission.executor.tether_monitor import plan_tether
 
 
 class ApproachError(RuntimeError):

@@ -1,12 +1,12 @@
 """The mission executor: one plan flown by both vehicles at once, in GUIDED, kept in step.
 
 ``MissionExecutor.run()`` goes through the phases, each a module of its own:
-preflight (``mission.preflight``) and the operator's confirmation; arming (GUIDED, then
-arm, every ACK matched); the approach to the plan's start (``mission.approach``); the plan
-itself, streamed as setpoints at ``rate_hz`` of **vehicle** time (``mission.guidance``),
+preflight (``mission.executor.preflight``) and the operator's confirmation; arming (GUIDED, then
+arm, every ACK matched); the approach to the plan's start (``mission.executor.approach``); the plan
+itself, streamed as setpoints at ``rate_hz`` of **vehicle** time (``mission.executor.guidance``),
 with the plan clock slowed for both when one lags and stopped when the tether nears its
-length (``mission.sync``); failsafes watched every cycle (``mission.failsafe_watch``); replans
-when a vehicle strays too far (``mission.replan``). It ends done, aborted or failed, and
+length (``mission.executor.sync``); failsafes watched every cycle (``mission.executor.failsafe_watch``); replans
+when a vehicle strays too far (``mission.executor.replan``). It ends done, aborted or failed, and
 always with both vehicles in a safe state.
 
 Operators (the command line, the TUI, tests) act only through the thread-safe commands
@@ -29,28 +29,28 @@ from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
-from mission.approach import ApproachError, ApproachTrack, into_bounds, settled
-from mission.contact_watch import ContactWatch
-from mission.envelope import EnvelopeGuards
-from mission.estimation import VehicleEstimates
+from mission.executor.approach import ApproachError, ApproachTrack, into_bounds, settled
+from mission.executor.contact_watch import ContactWatch
+from mission.executor.envelope import EnvelopeGuards
+from mission.executor.estimation import VehicleEstimates
 from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
-from mission.failsafe_watch import FailsafeWatch
-from mission.failsafes import Action, FailsafeMonitor, Trigger
-from mission.vehicle_guidance import VehicleGuidance, guidance_for
-from mission.plan_track import PlanPoint, PlanTrack, lag_s
-from mission.mission_clock import MissionClock
-from mission.executor_options import ExecutorOptions, MissionResult
-from mission.preflight import Preflight, PreflightItem, PreflightReport
-from mission.mission_end import MissionEnd
-from mission.registration import RegistrationKeeper
-from mission.replan import replanned_track, strayed_from_plan, yaw_or
-from mission.snapshot import vehicle_snapshot
-from mission.sync import ClockGovernor, plan_rate_for_current
-from mission.tether_monitor import TetherMonitor
-from mission.vehicle_control import VehicleControl
+from mission.executor.failsafe_watch import FailsafeWatch
+from mission.executor.failsafes import Action, FailsafeMonitor, Trigger
+from mission.executor.vehicle_guidance import VehicleGuidance, guidance_for
+from mission.executor.plan_track import PlanPoint, PlanTrack, lag_s
+from mission.executor.mission_clock import MissionClock
+from mission.executor.options import ExecutorOptions, MissionResult
+from mission.executor.preflight import Preflight, PreflightItem, PreflightReport
+from mission.executor.mission_end import MissionEnd
+from mission.executor.registration import RegistrationKeeper
+from mission.executor.replan import replanned_track, strayed_from_plan, yaw_or
+from mission.executor.snapshot import vehicle_snapshot
+from mission.executor.sync import ClockGovernor, plan_rate_for_current
+from mission.executor.tether_monitor import TetherMonitor
+from mission.executor.vehicle_control import VehicleControl
 
 log = logging.getLogger(__name__)
-__all__ = ["ExecutorOptions", "MissionExecutor", "MissionResult"]
+__all__ = ["MissionExecutor"]
 # confirm(gate, question) -> yes? Gates: "registration" (the ROV's registration disagrees with its EKF
 # origin's map), "arm" (after preflight), "start" (both armed: fly to the plan and run it), "rearm" (a
 # vehicle its own failsafe disarmed, to resume), "disarm" (after an abort).
@@ -91,14 +91,14 @@ class MissionExecutor(MissionEnd):
         self._paused = False
         self.replans = 0
         sync = options.sync
-        if options.current_reserve_m_s > 0:  # speed in hand against a current (mission.sync)
+        if options.current_reserve_m_s > 0:  # speed in hand against a current (mission.executor.sync)
             sync = replace(sync, max_rate=min(sync.max_rate, plan_rate_for_current(plan, options.current_reserve_m_s)))
         self.governor = ClockGovernor(sync)
         self.tether = TetherMonitor(plan, options.tether)
         self.failsafes = FailsafeMonitor(plan.world.bounds, options.failsafes)
         self.estimates = VehicleEstimates(plan.origin,
                                           float(plan.position["asv"][0][2]))
-        # One guidance per vehicle, chosen once by its adapter and role (mission.vehicle_guidance).
+        # One guidance per vehicle, chosen once by its adapter and role (mission.executor.vehicle_guidance).
         self.guidance: dict[str, VehicleGuidance] = {v: guidance_for(adapters[v], surface=v == "asv", boat=options.boat) for v in VEHICLES}
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
         self.clock = MissionClock(adapters, self._wall)
@@ -109,16 +109,16 @@ class MissionExecutor(MissionEnd):
         self.preflight_parameters: dict[str, dict[str, float]] = {}
         self.result: MissionResult | None = None
         self._returning = False
-        self.contacts = ContactWatch()  # contacts the vehicles report from arming on (mission.contact_watch)
+        self.contacts = ContactWatch()  # contacts the vehicles report from arming on (mission.executor.contact_watch)
         self.registration = RegistrationKeeper(adapters["auv"], options.preflight.registration, self._event)
         self._ugps = None  # (UgpsFixes, LocalHistory) once attached
-        self.ugps_corrector = None  # mission.ugps.MapCorrector, from the registration on
+        self.ugps_corrector = None  # mission.executor.ugps.MapCorrector, from the registration on
         self._new_obstacles: list = []
         self._obstacles_lock = threading.Lock()
         for vehicle, adapter in adapters.items():
             adapter.on_statustext(lambda text, v=vehicle: self._on_statustext(v, text))
             adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot", "dropped", "stalled") else "info", v))
-        # The setpoint envelope (mission.envelope): every target any code sends is judged on its way to the link.
+        # The setpoint envelope (mission.executor.envelope): every target any code sends is judged on its way to the link.
         self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
             "failsafe", text, "error", v, failsafe="envelope", **data))
         # The plan's margins cover each vehicle's uncertainty up to its budget (coralguide.uncertainty): beyond it, hold.
@@ -163,7 +163,7 @@ class MissionExecutor(MissionEnd):
 
     def release(self) -> None:
         """After the mission: end the hold at the goals; each vehicle into its hold mode, then its own
-        failsafes (what they will do is said first: ``mission.release``)."""
+        failsafes (what they will do is said first: ``mission.executor.release``)."""
         self._commands.append("release")
 
     @property
@@ -208,9 +208,9 @@ class MissionExecutor(MissionEnd):
         self.estimates.attach_dvl(client)
 
     def attach_ugps(self, fixes) -> None:
-        """Use the ROV's Water Linked UGPS fixes (``mission.ugps.UgpsFixes``): to register it
+        """Use the ROV's Water Linked UGPS fixes (``mission.executor.ugps.UgpsFixes``): to register it
         (``--auv-registration ugps``) and, in flight, to keep its map on them (``MapCorrector``)."""
-        from mission.ugps import LocalHistory
+        from mission.executor.ugps import LocalHistory
 
         self._ugps = (fixes, LocalHistory(self.adapters["auv"]))
 
@@ -353,7 +353,7 @@ class MissionExecutor(MissionEnd):
     def _keep_map_on_ugps(self, sigma_m: float | None) -> None:
         if self._ugps is None:
             return
-        from mission.ugps import MapCorrector
+        from mission.executor.ugps import MapCorrector
 
         fixes, history = self._ugps
         self.ugps_corrector = MapCorrector(self.adapters["auv"], fixes, history, self.options.preflight.ugps, self._event,

@@ -22,7 +22,7 @@ from coralguide.planner import PlannerOptions, PlanningError, plan
 from coralguide.scenario import Scenario, TetherSpec, VehicleTask
 from coralguide.vehicles import VEHICLES
 from coralguide.world import World
-from mission.plan_track import PlanTrack
+from mission.executor.plan_track import PlanTrack
 
 _DEFAULT_RESOLUTION_M = 0.5
 _DEFAULT_TETHER_CLEARANCE_M = 0.1
