@@ -1,13 +1,13 @@
-"""The mission executor (``mission_executor.MissionExecutor``, set up by ``options.ExecutorOptions``)
-and its phases, a module each, in the order a run meets them:
+"""The mission executor (``mission_executor.MissionExecutor``, set up by ``options.ExecutorOptions``;
+its flying loop in ``flight_loop``) and its phases, a module each, in the order a run meets them:
 
 1. ``preflight``: everything checked before anything moves; within it ``registration`` (where the
    ROV's dead-reckoned frame sits in the plan frame), ``ugps`` (registering it by the Water Linked
    UGPS) and ``radio`` (one radio for the pair);
 2. arming, after the operator's confirmation: ``vehicle_control`` (GUIDED, armed, holding,
    disarmed); ``contact_watch`` from then on;
-3. ``approach``: both vehicles to the plan's start;
-4. the plan, cycle by cycle: ``plan_track`` (where each should be at plan time t), ``mission_clock``
+3. ``approach``: both vehicles to the plan's start (flown by ``flight_loop``);
+4. the plan, cycle by cycle (``flight_loop``): ``plan_track`` (where each should be at plan time t), ``mission_clock``
    (the vehicles' time), ``estimation`` (each position, checked by an independent filter),
    ``guidance`` and ``vehicle_guidance`` (the setpoints), ``envelope`` (every setpoint judged on its
    way to the link), ``sync`` (the plan clock's rate), ``tether_monitor``, ``failsafe_watch`` over

@@ -7,7 +7,11 @@ itself, streamed as setpoints at ``rate_hz`` of **vehicle** time (``mission.exec
 with the plan clock slowed for both when one lags and stopped when the tether nears its
 length (``mission.executor.sync``); failsafes watched every cycle (``mission.executor.failsafe_watch``); replans
 when a vehicle strays too far (``mission.executor.replan``). It ends done, aborted or failed, and
-always with both vehicles in a safe state.
+always with both vehicles in a safe state. This module holds the set-up, the operator's commands,
+the run from preflight through arming, the holds, replanning and the snapshots; the flying loop
+(approach and plan, cycle by cycle) is ``mission.executor.flight_loop.FlightLoop`` and what
+follows the plan's end ``mission.executor.mission_end.MissionEnd``, both mixed into
+``MissionExecutor``.
 
 Operators (the command line, the TUI, tests) act only through the thread-safe commands
 ``pause``, ``resume``, ``hold``, ``abort``, ``return_to_start`` and ``interrupt``, and learn
@@ -29,25 +33,25 @@ from coralguide.vehicles import VEHICLES
 from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
-from mission.executor.approach import ApproachError, ApproachTrack, into_bounds, settled
+from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
 from mission.executor.contact_watch import ContactWatch
 from mission.executor.envelope import EnvelopeGuards
 from mission.executor.estimation import VehicleEstimates
-from mission.events import EventBus, Kinematics, MavlinkFrame, MissionEvent, MissionSnapshot, MissionState, TetherSnapshot
 from mission.executor.failsafe_watch import FailsafeWatch
-from mission.executor.failsafes import Action, FailsafeMonitor, Trigger
-from mission.executor.vehicle_guidance import VehicleGuidance, guidance_for
-from mission.executor.plan_track import PlanPoint, PlanTrack, lag_s
+from mission.executor.failsafes import FailsafeMonitor
+from mission.executor.flight_loop import ABORT, COMPLETE, REPLAN, RETURN, STOP, FlightLoop
 from mission.executor.mission_clock import MissionClock
-from mission.executor.options import ExecutorOptions, MissionResult
-from mission.executor.preflight import Preflight, PreflightItem, PreflightReport
 from mission.executor.mission_end import MissionEnd
+from mission.executor.options import ExecutorOptions, MissionResult
+from mission.executor.plan_track import PlanPoint, PlanTrack
+from mission.executor.preflight import Preflight, PreflightItem, PreflightReport
 from mission.executor.registration import RegistrationKeeper
-from mission.executor.replan import replanned_track, strayed_from_plan, yaw_or
+from mission.executor.replan import replanned_track, yaw_or
 from mission.executor.snapshot import vehicle_snapshot
 from mission.executor.sync import ClockGovernor, plan_rate_for_current
 from mission.executor.tether_monitor import TetherMonitor
 from mission.executor.vehicle_control import VehicleControl
+from mission.executor.vehicle_guidance import VehicleGuidance, guidance_for
 
 log = logging.getLogger(__name__)
 __all__ = ["MissionExecutor"]
@@ -58,14 +62,7 @@ Confirm = Callable[[str, str], bool]
 GATES = ("registration", "arm", "start", "rearm", "disarm")
 
 
-class _Outcome(str):
-    """How a flying phase ended."""
-
-
-COMPLETE, HOLD, ABORT, RETURN, REPLAN, STOP = (_Outcome(x) for x in ("complete", "hold", "abort", "return", "replan", "stop"))
-
-
-class MissionExecutor(MissionEnd):
+class MissionExecutor(FlightLoop, MissionEnd):
     """Flies one plan on a surface vehicle (a BlueBoat on ArduRover, or a BlueROV2 on ArduSub
     held at the surface) and a ROV (ArduSub)."""
 
@@ -372,134 +369,6 @@ class MissionExecutor(MissionEnd):
         states = {v: self.adapters[v].state() for v in VEHICLES}
         return states, self.estimates.update(states)
 
-    def _approach_and_fly(self) -> _Outcome:
-        states, estimates = self._estimates()
-        here = {v: (estimates[v].position_ned if estimates[v] else None) for v in VEHICLES}
-        if any(p is None for p in here.values()):
-            self._safe_hold("no position for both vehicles")
-            return HOLD
-        targets = {v: self._track.at(v, self._t_plan) for v in VEHICLES}
-        far = {v: float(np.linalg.norm(np.asarray(here[v]) - targets[v].position_ned)) for v in VEHICLES}
-        if max(far.values()) > self.options.approach_tolerance_m:
-            try:
-                # A vehicle that drifted out of the plan's bounds (disarmed, in a current) starts its
-                # leg at the nearest point inside them: the setpoint envelope sends nothing outside.
-                approach = ApproachTrack(self._track.plan, {v: into_bounds(self._track.plan.world.bounds, p) for v, p in here.items()},
-                                         {v: targets[v].position_ned for v in VEHICLES}, {v: targets[v].yaw_rad for v in VEHICLES})
-            except ApproachError as exc:
-                self._event("failsafe", str(exc), "error")
-                if self._replan_to(str(exc)):
-                    return REPLAN
-                self._safe_hold(str(exc))
-                return HOLD
-            self._set_state(MissionState.APPROACH, "to the plan: " + ", ".join(f"{v} {d:.1f} m" for v, d in far.items()))
-            outcome = self._fly(approach, approach=True)
-            if outcome is not COMPLETE:
-                return outcome
-        self.failsafes.reset({"geofence", "tether"})  # judged afresh now that the vehicles are on the plan
-        problem = self.registration.problem("right before the plan starts")
-        if problem is not None:
-            self._safe_hold(problem)
-            return HOLD
-        self._set_state(MissionState.RUNNING, f"plan {self._track.plan_id} from t = {self._t_plan:.1f} s")
-        return self._fly(self._track, approach=False)
-
-    def _send(self, vehicle: str, point: PlanPoint, rate: float, estimate: Kinematics | None, dt_s: float,
-              lead: PlanPoint | None = None) -> None:
-        self._setpoints[vehicle] = self.guidance[vehicle].send(point, rate, estimate, dt_s, lead_point=lead)
-
-    def _fly(self, track: PlanTrack | ApproachTrack, *, approach: bool) -> _Outcome:
-        """Stream ``track`` until it is flown, or something stops it."""
-        o = self.options
-        period = 1.0 / o.rate_hz
-        t = 0.0 if approach else self._t_plan
-        self.governor.reset(0.0 if approach else self.governor.rate)
-        for guidance in self.guidance.values():
-            guidance.reset()
-        last_v = self._vehicle_now()
-        ended_at: float | None = None
-        strayed_since: float | None = None
-        while True:
-            now_v = self._vehicle_now()
-            if now_v is None or last_v is None:
-                self._sleep(0.01)
-                last_v = now_v
-                continue
-            dt = min(max(0.0, now_v - last_v), 0.5)
-            last_v = now_v
-            states, estimates = self._estimates()
-            tether = self._tether(estimates)
-            trigger = self.watch.check(states, estimates, tether, now_v, approach=approach)
-            if trigger is not None:
-                return self._on_failsafe(trigger)
-            command = self._next_command()
-            if command is not None and command != "resume":
-                if command == "pause":
-                    self._paused = True
-                    self._set_state(MissionState.PAUSED, "paused by the operator: both wait in GUIDED")
-                elif command == "hold":
-                    self._safe_hold("hold by the operator")
-                    return HOLD
-                elif command == "abort":
-                    return ABORT
-                elif command == "return":
-                    return RETURN
-                elif command == "stop":
-                    return STOP
-                elif command == "obstacle" and not approach:
-                    with self._obstacles_lock:
-                        seen, self._new_obstacles = self._new_obstacles, []
-                    if self._replan_to(f"{len(seen)} obstacle(s) reported", extra_obstacles=seen):
-                        return REPLAN
-            elif command == "resume" and self._paused:
-                self._paused = False
-                self._set_state(MissionState.APPROACH if approach else MissionState.RUNNING, "resumed by the operator")
-            lags = {}
-            for v in VEHICLES:
-                if estimates[v] is not None and estimates[v].position_ned is not None:
-                    position = np.asarray(estimates[v].position_ned)
-                    lags[v] = t - track.progress_s(v, t, position) if isinstance(track, PlanTrack) else lag_s(track.at(v, t), position)
-            near = tether is not None and tether.level == "near" and not approach  # the approach is what closes it up
-            rate = self.governor.update(lags, dt, tether_near=near, paused=self._paused)
-            t = min(t + rate * dt, track.duration_s)
-            points = {v: track.at(v, t) for v in VEHICLES}
-            for v in VEHICLES:
-                lead = self.guidance[v].lead_plan_s(rate)
-                self._send(v, points[v], rate, estimates[v], dt, track.at(v, t + lead) if lead > 0 else None)
-            if not approach:
-                self._t_plan = t
-                strayed = strayed_from_plan(points, estimates, o.replan_deviation_m)
-                if strayed is not None:
-                    strayed_since = strayed_since if strayed_since is not None else now_v
-                    if now_v - strayed_since >= o.replan_after_s and self.replans < o.max_replans:
-                        if self._replan_to(strayed):
-                            return REPLAN
-                        strayed_since = None
-                else:
-                    strayed_since = None
-            self._publish_snapshot(estimates=estimates, states=states, tether=tether, lags=lags, rate=rate, in_plan=isinstance(track, PlanTrack))
-            if t >= track.duration_s - 1e-9:
-                ended_at = ended_at if ended_at is not None else now_v
-                tolerance = o.approach_tolerance_m if approach else o.goal_tolerance_m
-                arrived = all(settled(estimates[v], points[v].position_ned, tolerance, o.settled_speed_m_s) for v in VEHICLES)
-                settle = o.approach_settle_s if approach else o.goal_settle_s
-                if arrived or now_v - ended_at >= settle:
-                    if not arrived:
-                        gaps = {v: float(np.linalg.norm(np.asarray(estimates[v].position_ned) - points[v].position_ned)) for v in VEHICLES if estimates[v]}
-                        self._event("info", f"{'approach' if approach else 'plan'} ended with {', '.join(f'{v} {d:.2f} m' for v, d in gaps.items())} to go",
-                                    "warning")
-                    return COMPLETE
-            self._wait_tick(now_v + period)
-
-    def _wait_tick(self, next_v: float) -> None:
-        """Sleep until the vehicle clock reaches ``next_v`` (bounded, in wall time)."""
-        now_v = self._vehicle_now()
-        rate = max(self.clock.rate, 1e-3)
-        if now_v is None:
-            self._sleep(0.01)
-            return
-        self._sleep(min(max(0.0, (next_v - now_v) / rate), 0.5))
-
     def _next_command(self) -> str | None:
         try:
             return self._commands.popleft()
@@ -513,13 +382,6 @@ class MissionExecutor(MissionEnd):
         return self.tether.watch(estimates["asv"].position_ned, estimates["auv"].position_ned, self._vehicle_now())
 
     # ------------------------------------------------------------------ holds
-
-    def _on_failsafe(self, trigger: Trigger) -> _Outcome:
-        if trigger.action is Action.ABORT:
-            self._safe_hold(trigger.text)
-            return ABORT
-        self._safe_hold(trigger.text, surface_rov=trigger.action is Action.SURFACE)
-        return HOLD
 
     def _safe_hold(self, reason: str, *, surface_rov: bool = False, level: str = "warning") -> None:
         """Both vehicles into their hold modes at once (each reachable one)."""

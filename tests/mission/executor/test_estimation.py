@@ -5,8 +5,12 @@ import numpy as np
 from coralguide.geodesy import GeoPoint, plan_to_geodetic
 from hardware.dvl_a50_protocol import VelocityReport
 from hardware.telemetry import VehicleState
-from mission.executor.estimation import AutopilotEstimator, BoatCrossCheck, RovCrossCheck
 from mission.events import Kinematics
+from mission.executor.estimation import (
+    AutopilotEstimator,
+    BoatCrossCheck,
+    RovCrossCheck,
+)
 
 ORIGIN = GeoPoint(56.55, 2.25, 0.0)
 
