@@ -2,6 +2,7 @@
 xdist group. The helpers several rooms share are a package, ``tests.support`` (the repository
 root is on the path: pyproject's ``pythonpath``)."""
 
+import os
 import sys
 
 import pytest
@@ -57,3 +58,22 @@ def pytest_collection_modifyitems(config, items) -> None:  # type: ignore[no-unt
     if not hasattr(config, "workerinput"):
         return
     items.sort(key=lambda item: item.get_closest_marker("wall_clock") is None)  # stable: each module keeps its order
+
+
+NICE_BESIDE_WALL_CLOCK = 10
+
+
+def pytest_runtest_setup(item) -> None:  # type: ignore[no-untyped-def]
+    """Under xdist, a worker lowers its own priority (``nice`` 10, with every process it starts:
+    the sweeps' pools, the CLI's children) before its first test that is not ``wall_clock``, so
+    that the other worker's wall-clock flights (their simulators, firmware and MAVProxy, at nice 0)
+    get the cores first: their outcome depends on timing, the rest's does not. The wall-clock
+    group is handed out first, so its worker lowers its priority only once the group is done.
+    Measured: with the sweeps' pools at equal priority beside them, a MAVProxy answer came after
+    its 5 s and a UGPS flight's fixes, stamped when read, put its ROV on the tether's snag."""
+    if "PYTEST_XDIST_WORKER" not in os.environ or item.get_closest_marker("wall_clock") is not None:
+        return
+    config = item.config
+    if not getattr(config, "_coralguide_niced", False):
+        os.nice(NICE_BESIDE_WALL_CLOCK)
+        config._coralguide_niced = True
