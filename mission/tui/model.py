@@ -1,8 +1,8 @@
 """What the console knows, fed from any thread, read by the app as one immutable view.
 
 Feeds (the bus subscriber, the idle-vehicle poller, the replay player) hand the model the
-run log's dicts: snapshots of ``/mission/state`` (CONTRACTS.md section 2) and events of
-``/mission/events`` (section 3), and plans (``coralguide.planfile.PlanData``). The model
+run log's dicts: snapshots of ``/mission/state`` and events of ``/mission/events``
+(docs/formats.md), and plans (``coralguide.planfile.PlanData``). The model
 keeps the latest snapshot, each vehicle's latest status, the flown tracks (plan-frame NED,
 thinned by distance), the event log, the preflight checklist, the question the executor is
 waiting on, and derives the alarms: a lost link, an acting failsafe, a tether at its limit,

@@ -16,6 +16,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from coralguide.planfile import parse_plan
+from coralguide.planner import PlannerOptions, plan as make_plan
+from coralguide.scenario import load_scenario
+from coralguide.uncertainty import budget_of_option
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
 from mission.executor.preflight import PreflightOptions
 
@@ -43,8 +47,15 @@ def test_realistic_estimation_registered_and_kept_on_the_ugps_holds_the_rov_with
     whose GNSS is RTK-grade: no USBL places the ROV better than its topside's GNSS (with the
     default 0.3 m the ROV is as far off as that draw: docs/ugps.md). Seed 1 draws a bearing bias
     of 1.27 degrees, inside the model's 1-2; a bias is an error across the line of sight of the
-    range times the bias (0.2 m at 9 m for 1.27 degrees) that no filtering of the fixes removes."""
-    flight = _fly(planned("bop", "auv"), "ugps", "realistic", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=1)
+    range times the bias (0.2 m at 9 m for 1.27 degrees) that no filtering of the fixes removes.
+
+    The plan budgets for the boat's ``realistic`` GPS (0.7 m 1-sigma, k = 1; k = 2 has no plan on
+    bop: docs/uncertainty.md), as an operator would plan at sea: this draw's boat is 1.4 m off its
+    plan by the truth, and on the unbudgeted plan its tether caught the BOP frame's corner in 1 of 4
+    flights (and twice in the suite's runs), the ROV itself within 0.1 m each time."""
+    budgeted = make_plan(load_scenario("bop"), PlannerOptions(first_vehicle="auv", uncertainty=budget_of_option("realistic,k=1")))
+    plan = parse_plan(budgeted.plan, "bop-auv-realistic-k1")
+    flight = _fly(plan, "ugps", "realistic", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=1)
     assert flight.result.completed, flight.result.reason
     registered = next(e for e in flight.events if e.kind == "registration" and e.data.get("how") == "ugps")
     assert registered.data["sigma_m"] < 0.5
@@ -53,7 +64,6 @@ def test_realistic_estimation_registered_and_kept_on_the_ugps_holds_the_rov_with
     mean = _rov_true_mean_mm(flight)
     assert np.all(mean <= 200.0), f"ROV true mean deviation N/E/D {mean} mm"
     flight.assert_no_contact_in_flight()
-
 
 
 def _flown_to_the_end(flight) -> bool:
