@@ -2,7 +2,6 @@
 xdist group. The helpers several rooms share are a package, ``tests.support`` (the repository
 root is on the path: pyproject's ``pythonpath``)."""
 
-import os
 import sys
 
 import pytest
@@ -43,15 +42,12 @@ WALL_CLOCK = "wall_clock"  # the xdist group of every test marked wall_clock
 
 
 def pytest_collection_modifyitems(config, items) -> None:  # type: ignore[no-untyped-def]
-    """Run in parallel (pytest-xdist, ``-n 2 --dist loadgroup``), every test paced by the wall
-    clock (``wall_clock``: a simulator or the firmware at a speed-up over real sockets, judged on
-    its timing) is in one xdist group, so that one worker flies them one after the other while
-    the other runs everything else: the tests that fly nothing and the flights in virtual time
-    or stepped by the test, which no load can change. Two wall-clock flights side by side on the
-    2-core machine, under other load, missed their timing (test_e2e's arrival skew 1.1-1.5 s
-    against its 1 s; the differential tests' stream rates against real SITL); a wall-clock flight
-    beside one other test keeps it. The group is handed out first, being the longest part. In
-    one process the order is pytest's own."""
+    """The README's test command runs the tests not marked ``wall_clock`` on two workers, then the
+    ``wall_clock`` ones in one process (docs/testing.md: beside any CPU-bound test on this 2-core
+    machine some missed their timing). Run with ``-n`` over everything, every ``wall_clock`` test
+    is in one xdist group, so that one worker flies them one after the other, handed out first
+    (the longest part), while the other runs everything else. In one process the order is
+    pytest's own."""
     for item in items:
         if item.get_closest_marker("wall_clock") is not None:
             item.add_marker(pytest.mark.xdist_group(WALL_CLOCK))
@@ -59,21 +55,3 @@ def pytest_collection_modifyitems(config, items) -> None:  # type: ignore[no-unt
         return
     items.sort(key=lambda item: item.get_closest_marker("wall_clock") is None)  # stable: each module keeps its order
 
-
-NICE_BESIDE_WALL_CLOCK = 10
-
-
-def pytest_runtest_setup(item) -> None:  # type: ignore[no-untyped-def]
-    """Under xdist, a worker lowers its own priority (``nice`` 10, with every process it starts:
-    the sweeps' pools, the CLI's children) before its first test that is not ``wall_clock``, so
-    that the other worker's wall-clock flights (their simulators, firmware and MAVProxy, at nice 0)
-    get the cores first: their outcome depends on timing, the rest's does not. The wall-clock
-    group is handed out first, so its worker lowers its priority only once the group is done.
-    Measured: with the sweeps' pools at equal priority beside them, a MAVProxy answer came after
-    its 5 s and a UGPS flight's fixes, stamped when read, put its ROV on the tether's snag."""
-    if "PYTEST_XDIST_WORKER" not in os.environ or item.get_closest_marker("wall_clock") is not None:
-        return
-    config = item.config
-    if not getattr(config, "_coralguide_niced", False):
-        os.nice(NICE_BESIDE_WALL_CLOCK)
-        config._coralguide_niced = True
