@@ -18,7 +18,6 @@ import argparse
 import math
 import os
 import random
-import re
 import subprocess
 import sys
 import tempfile
@@ -31,28 +30,14 @@ sys.path.insert(0, str(ROOT))
 from coralguide.vehicles import VEHICLES  # noqa: E402
 from logs.analysis import analyze  # noqa: E402
 from logs.rundata import load_mcap  # noqa: E402
+from tests.support.cli_processes import coralguide, start_sitl  # noqa: E402
 
 SCENARIOS = ("open", "bop", "turbine", "bop_turbine", "tank")
 
 
-def _cli(*args: str) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-m", "coralguide.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-
-
 def _vehicles(scenario: str, current: str, speedup: float) -> tuple[subprocess.Popen, dict[str, str]]:
-    sim = _cli("sitl", scenario, "--speedup", f"{speedup:g}", f"--current={current}", "--dvl", "off",  # = : it may start with a minus
-               "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--duration", "1200")
-    urls: dict[str, str] = {}
-    deadline = time.monotonic() + 90
-    while len(urls) < 2 and time.monotonic() < deadline:
-        line = sim.stdout.readline()
-        if not line:
-            break
-        found = re.match(r"\s+(AUV|ASV) (ArduSub|ArduRover).*: (tcp:127\.0\.0\.1:\d+)", line)
-        if found:
-            urls[found.group(1).lower()] = found.group(3)
-    return sim, urls
+    return start_sitl(scenario, "--speedup", f"{speedup:g}", f"--current={current}", "--dvl", "off",  # = : it may start with a minus
+                      "--duration", "1200", timeout_s=90)
 
 
 def fly(plan: Path, scenario: str, current: str, speedup: float, log: Path, *extra: str) -> dict:
@@ -63,7 +48,7 @@ def fly(plan: Path, scenario: str, current: str, speedup: float, log: Path, *ext
         return {"code": None, "ended": "the simulator did not print both endpoints"}
     try:
         time.sleep(3.0)
-        run = _cli("run", str(plan), "--asv", urls["asv"], "--auv", urls["auv"], "--yes", "--log", str(log), "--hold-s", "25", *extra)
+        run = coralguide("run", str(plan), "--asv", urls["asv"], "--auv", urls["auv"], "--yes", "--log", str(log), "--hold-s", "25", *extra)
         out, _ = run.communicate(timeout=600)
     finally:
         sim.terminate()

@@ -10,6 +10,8 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from tests.support.flight_harness import DEFAULT_OPTIONS
 from logs.reader import LogReader
 from mission.executor.failsafes import FailsafeOptions
@@ -38,6 +40,19 @@ def vehicle_times_s(path: Path, vehicle: str, direction: str, msg_type: str) -> 
     """The vehicle-clock stamps (publish time, s) of every ``msg_type`` logged for ``vehicle``, sorted."""
     with LogReader(path) as reader:
         return sorted(m.publish_time_ns / 1e9 for m in reader.messages([decoded_topic(vehicle, direction, msg_type)]))
+
+
+def setpoint_rates(flight, log: Path) -> dict[str, float]:
+    """Position setpoints sent per vehicle second to each vehicle while the plan ran (from the run
+    log), leaving out its first 2 s and last 1 s."""
+    running = [s for s in flight.snapshots if s.state.value == "running"]
+    t0, t1 = running[0].vehicle_time_s, running[-1].vehicle_time_s
+    rates = {}
+    for vehicle in ("asv", "auv"):
+        stamps = np.array(vehicle_times_s(log, vehicle, "tx", "SET_POSITION_TARGET_LOCAL_NED"))
+        inside = stamps[(stamps >= t0 + 2) & (stamps <= t1 - 1)]
+        rates[vehicle] = len(inside) / (t1 - 3 - t0)
+    return rates
 
 
 def mean_abs_m(flight, vehicle: str) -> list[float]:

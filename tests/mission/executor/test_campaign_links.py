@@ -12,10 +12,9 @@ Times are simulated (the links' delays and rates too), the speed-up modest, the 
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from tests.support.campaign import SPEEDUP, STALL_TOLERANT as OPTIONS, count_frames, mean_abs_m, record, vehicle_times_s
+from tests.support.campaign import SPEEDUP, STALL_TOLERANT as OPTIONS, count_frames, mean_abs_m, record, setpoint_rates
 from tests.support.flight_harness import fly_scenario
 
 pytestmark = [pytest.mark.timeout(420), pytest.mark.flight, pytest.mark.wall_clock]
@@ -78,13 +77,8 @@ def test_57600_baud_the_telemetry_is_fitted_and_the_setpoints_keep_their_rate(tm
     for vehicle in {"asv", "auv"} - {e.vehicle for e in fitted}:
         rx = flight.executor.adapters[vehicle].link.stats_snapshot().bytes_received / span_s
         assert rx <= 1.1 * 0.6 * 5760, f"{vehicle}: {rx:.0f} B/s of telemetry, not fitted to a 5760 B/s radio"
-    running = [s for s in flight.snapshots if s.state.value == "running"]
-    t0, t1 = running[0].vehicle_time_s, running[-1].vehicle_time_s
-    rates = {}
+    rates = setpoint_rates(flight, log)
     for vehicle in ("asv", "auv"):
-        stamps = np.array(vehicle_times_s(log, vehicle, "tx", "SET_POSITION_TARGET_LOCAL_NED"))
-        inside = stamps[(stamps >= t0 + 2) & (stamps <= t1 - 1)]
-        rates[vehicle] = len(inside) / (t1 - 3 - t0)
         assert rates[vehicle] >= 0.9 * 10.0, f"{vehicle}: {rates[vehicle]:.2f} setpoints per vehicle second"
     links = flight.sim_summary["links"]
     for vehicle in ("asv", "auv"):

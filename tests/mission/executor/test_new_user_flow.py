@@ -9,10 +9,7 @@ still within 0.5 m of their goals 20 s after "done", in the current.
 
 from __future__ import annotations
 
-import os
-import re
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -23,6 +20,7 @@ from coralguide.planner import PlannerOptions, plan as make_plan
 from coralguide.scenario import load_scenario
 from logs.analysis import analyze
 from logs.rundata import load_mcap
+from tests.support.cli_processes import coralguide, start_sitl
 
 pytestmark = [pytest.mark.timeout(240), pytest.mark.flight, pytest.mark.wall_clock]
 # The current sets the pair drifting north and a little west while they boot: at 0.1/0.05 (north-east)
@@ -31,23 +29,8 @@ pytestmark = [pytest.mark.timeout(240), pytest.mark.flight, pytest.mark.wall_clo
 SCENARIO, FIRST, CURRENT = "bop_turbine", "auv", "0.1,-0.05,0"
 
 
-def _cli(*args: str, **kwargs) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "coralguide.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"}, **kwargs)
-
-
 def _start_vehicles() -> tuple[subprocess.Popen, dict[str, str]]:
-    sim = _cli("sitl", SCENARIO, "--speedup", "10", "--current", CURRENT, "--dvl", "off",
-               "--asv", "tcpin:127.0.0.1:0", "--auv", "tcpin:127.0.0.1:0", "--duration", "900")
-    urls: dict[str, str] = {}
-    deadline = time.monotonic() + 30
-    while len(urls) < 2 and time.monotonic() < deadline:
-        line = sim.stdout.readline()
-        if not line:
-            break
-        found = re.match(r"\s+(AUV|ASV) (ArduSub|ArduRover).*: (tcp:127\.0\.0\.1:\d+)", line)
-        if found:
-            urls[found.group(1).lower()] = found.group(3)
+    sim, urls = start_sitl(SCENARIO, "--speedup", "10", "--current", CURRENT, "--dvl", "off", "--duration", "900")
     assert len(urls) == 2, "coralguide sitl did not print both endpoints"
     return sim, urls
 
@@ -56,7 +39,7 @@ def _fly(plan_path: Path, log: Path, *extra: str) -> tuple[int, str]:
     sim, urls = _start_vehicles()
     try:
         time.sleep(3.0)  # the user types the next command while the vehicles boot and drift
-        run = _cli("run", str(plan_path), "--asv", urls["asv"], "--auv", urls["auv"], "--yes", "--log", str(log), *extra)
+        run = coralguide("run", str(plan_path), "--asv", urls["asv"], "--auv", urls["auv"], "--yes", "--log", str(log), *extra)
         out, _ = run.communicate(timeout=200)
         return run.returncode, out
     finally:

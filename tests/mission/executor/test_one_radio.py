@@ -14,10 +14,9 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-import numpy as np
 import pytest
 
-from tests.support.campaign import STALL_TOLERANT, mean_abs_m, record, vehicle_times_s
+from tests.support.campaign import STALL_TOLERANT, mean_abs_m, record, setpoint_rates
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, wait_for_state
 from test_e2e import CURRENT_M_S, MAX_GOAL_MM, MAX_MEAN_MM, MAX_SKEW_S
 
@@ -45,17 +44,6 @@ def _worst_skew_s(flight) -> float:
     return max((abs(w["skew_s"]) for w in flight.truth["arrivals"]["waypoints"] if "skew_s" in w), default=0.0)
 
 
-def _setpoint_rates(flight, log) -> dict[str, float]:
-    running = [s for s in flight.snapshots if s.state.value == "running"]
-    t0, t1 = running[0].vehicle_time_s, running[-1].vehicle_time_s
-    rates = {}
-    for vehicle in ("asv", "auv"):
-        stamps = np.array(vehicle_times_s(log, vehicle, "tx", "SET_POSITION_TARGET_LOCAL_NED"))
-        inside = stamps[(stamps >= t0 + 2) & (stamps <= t1 - 1)]
-        rates[vehicle] = len(inside) / (t1 - 3 - t0)
-    return rates
-
-
 def test_the_e2e_mission_over_one_radio_within_the_e2e_bounds():
     options = replace(DEFAULT_OPTIONS, current_reserve_m_s=CURRENT_M_S)
     flight = fly_scenario("bop", first="asv", current=(0.0, CURRENT_M_S, 0.0), speedup=SPEEDUP, stop_on_hold=True,
@@ -78,7 +66,7 @@ def test_a_lossy_57600_baud_radio_one_budget_for_both(tmp_path):
     assert flight.result.completed, flight.result.reason
     fitted = [e.text for e in flight.events if e.kind == "link" and e.text.startswith("radio: telemetry at")]
     assert fitted and all("to fit 5760 B/s" in t for t in fitted), "both vehicles' telemetry fitted into the one radio"
-    rates = _setpoint_rates(flight, log)
+    rates = setpoint_rates(flight, log)
     for vehicle, rate in rates.items():
         assert rate >= 0.85 * 10.0, f"{vehicle}: {rate:.2f} setpoints per vehicle second over the shared radio"
     down = flight.sim_summary["links"]["radio"]["down"]
