@@ -483,7 +483,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     summary = sim.summary or {}
     _report(outcome, print)
     tether_ok = True
-    before_arming = 0  # contacts the simulator reported before arming began (drifting while it booted)
+    before_arming = 0  # contacts before either vehicle first armed (drifting while it booted)
     if log_path is not None:
         analysis = _analysis(log_path)
         print(_format(analysis))
@@ -492,7 +492,9 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         tether_ok = ratio is not None and ratio <= 1.0
         before_arming = len((analysis.get("contacts") or {}).get("before_arming") or [])
     else:
-        print("no run log (--no-log): no deviation table, every contact counts as the mission's")
+        print("no run log (--no-log): no deviation table")
+    if summary.get("contacts_before_arming") is not None:  # the simulator's own count: no STATUSTEXT it lost on a lossy link
+        before_arming = int(summary["contacts_before_arming"])
     contacts = int(summary.get("collisions", 0) + summary.get("seabed_contacts", 0))
     snags = int(summary.get("tether_snags", 0))
     print(f"simulator: {summary.get('sim_s', float('nan')):.0f} s simulated, collisions {contacts}, tether snags {snags}"

@@ -94,11 +94,8 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
         return stop.is_set() or os.getppid() != parent or time.monotonic() > deadline
 
     try:
-        stats = runner.run(should_stop)
-        counters = runner.world.counters
-        conn.send(("stopped", {"sim_s": stats.sim_s, "wall_s": stats.wall_s, "collisions": counters.collisions,
-                               "seabed_contacts": counters.seabed_contacts, "tether_snags": counters.tether_snags,
-                               "links": runner.link_stats(), "signing": runner.signing_stats()}))
+        runner.run(should_stop)
+        conn.send(("stopped", runner.summary()))
     finally:
         runner.close()
 

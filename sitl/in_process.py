@@ -84,10 +84,7 @@ class InProcessSimulator:
         self._stop = True
         if self._thread is not None:
             self._thread.join(timeout_s)
-        counters = runner.world.counters
-        self.summary = {"sim_s": runner.stats.sim_s, "wall_s": runner.stats.wall_s, "collisions": counters.collisions,
-                        "seabed_contacts": counters.seabed_contacts, "tether_snags": counters.tether_snags,
-                        "links": runner.link_stats(), "signing": runner.signing_stats()}
+        self.summary = runner.summary()
         return self.summary
 
     def inject(self, fault: str) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
 from sitl.physics.waves import WaveParams
 from sitl.ugps_server import UgpsServer
 from sitl.radio import RadioHub
-from sitl.world import SimWorld
+from sitl.world import CONTACT_COUNTERS, SimWorld
 
 # As ArduPilot SITL: instance 0 (the ROV) on TCP 5760, instance 1 (the boat) +10.
 DEFAULT_ENDPOINTS = {"auv": "tcpin:127.0.0.1:5760", "asv": "tcpin:127.0.0.1:5770"}
@@ -184,6 +184,11 @@ class SimulatorRunner:
         self._wall_clock = wall_clock
         self._sleep = sleep
         self.stats = RunStats()
+        # When either vehicle first armed [simulated s], and the contacts before it: what no mission
+        # commanded (a vehicle adrift while it boots), told apart by the truth, not by a STATUSTEXT a
+        # lossy link may have dropped.
+        self.first_armed_s: float | None = None
+        self.contacts_before_arming = 0
         self._closed = False
         for autopilot in self.autopilots.values():
             autopilot.update(self.world.time_s)
@@ -208,10 +213,14 @@ class SimulatorRunner:
         self.faults.apply(self.world.time_s)
         self.world.step(self.dt_s)
         for event in self.world.drain_events():
+            if self.first_armed_s is None and event.kind in CONTACT_COUNTERS:
+                self.contacts_before_arming += 1
             self._report(event)
         now = self.world.time_s
         for autopilot in self.autopilots.values():
             autopilot.update(now)
+        if self.first_armed_s is None and any(autopilot.armed for autopilot in self.autopilots.values()):
+            self.first_armed_s = now
         if self.dvl is not None:
             auv = self.world.auv
             if auv.dvl_state != DVL_DROPOUT:  # a DVL that drops out answers nothing at all
@@ -249,6 +258,15 @@ class SimulatorRunner:
         self.stats.sim_s += self.world.time_s - sim0
         self.stats.wall_s += self._wall_clock() - wall0
         return self.stats
+
+    def summary(self) -> dict[str, Any]:
+        """What the run did, for whoever started it: simulated and wall seconds, the contacts by
+        kind (all, and those before either vehicle first armed), the links and the signing."""
+        counters = self.world.counters
+        return {"sim_s": self.stats.sim_s, "wall_s": self.stats.wall_s, "collisions": counters.collisions,
+                "seabed_contacts": counters.seabed_contacts, "tether_snags": counters.tether_snags,
+                "contacts_before_arming": self.contacts_before_arming, "first_armed_s": self.first_armed_s,
+                "links": self.link_stats(), "signing": self.signing_stats()}
 
     def link_stats(self) -> dict[str, dict[str, dict[str, float]]]:
         """What each impaired link did: ``{vehicle: {"up"|"down": counters}}`` (``up``: to the vehicle)."""

@@ -30,7 +30,8 @@ from sitl.physics.waves import WaveField, WaveParams
 PHYSICS_RATE_HZ = 100.0
 MAX_EVENT_HISTORY = 1000  # SimCounters.events keeps the latest this many
 
-_COUNTED = {"collision": "collisions", "seabed": "seabed_contacts", "tether_seabed": "seabed_contacts", "tether_snag": "tether_snags"}
+# The world's events counted as contacts, by the counter (``SimCounters``) each adds to.
+CONTACT_COUNTERS = {"collision": "collisions", "seabed": "seabed_contacts", "tether_seabed": "seabed_contacts", "tether_snag": "tether_snags"}
 
 
 class SimWorld:
@@ -170,7 +171,7 @@ class SimWorld:
     def _record(self, events: list[SimEvent]) -> None:
         c = self.counters
         for event in events:
-            counter = _COUNTED.get(event.kind)
+            counter = CONTACT_COUNTERS.get(event.kind)
             if counter is not None:
                 setattr(c, counter, getattr(c, counter) + 1)
             c.events.append(event)

@@ -72,12 +72,15 @@ def scenario_from_plan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_
     for vehicle in VEHICLES:
         limits = data.limits[vehicle]
         raw_limits = raw.get("limits", {}).get(vehicle, {})
+        # The planner's margin around obstacles, with the plan's uncertainty budget as it keeps it: a
+        # start nudged only out of the bare margin is one the budgeted search refuses.
+        budget = data.uncertainty.clearance_margin_m(vehicle) if data.uncertainty is not None else 0.0
         margin = limits.radius_m + limits.clearance_m
         start = _inside(world, starts[vehicle], margin)
         goal = np.array(goals[vehicle], dtype=float)
         if vehicle == "asv":
             start[2] = goal[2] = float(data.position["asv"][0][2])
-        start = _inside(world, _clear_of_obstacles(world, start, margin + _START_EXTRA_M, surface=vehicle == "asv"), margin)
+        start = _inside(world, _clear_of_obstacles(world, start, margin + budget + _START_EXTRA_M, surface=vehicle == "asv"), margin)
         tasks[vehicle] = VehicleTask(
             start_ned=tuple(float(x) for x in start), goal_ned=tuple(float(x) for x in goal),
             start_yaw_rad=float(start_yaw_rad.get(vehicle, 0.0)), goal_yaw_rad=None,

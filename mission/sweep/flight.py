@@ -152,9 +152,12 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     row["seabed_contacts"] = int(summary.get("seabed_contacts", 0)) if summary else None
     row["tether_snags"] = int(summary.get("tether_snags", 0)) if summary else None
     row["sim_s"] = round(float(summary["sim_s"]), 1) if "sim_s" in summary else None
+    sim_before_arming = summary.get("contacts_before_arming")
     row["log_dropped"] = outcome.log_dropped
     row["pilot_input_lost"] = watch.pilot_input_lost
     _analysed(log_path, row, spec)
+    if sim_before_arming is not None:  # the simulator's own count (the log's STATUSTEXTs can be lost on a lossy link)
+        row["contacts_before_arming"] = int(sim_before_arming)
 
 
 def _analysed(log_path: Path, row: dict[str, Any], spec: RunSpec) -> None:
@@ -206,8 +209,8 @@ def _budget_held(spec: RunSpec, estimate_vs_truth: dict[str, Any]) -> bool | Non
 
 
 def contacts_in_flight(row: dict[str, Any]) -> int | None:
-    """The simulator's contacts from the start of arming on: its counts less what it reported
-    before (a report the log lost counts as in flight); None when it gave no counts."""
+    """The simulator's contacts from the first arming on: its counts less those before it
+    (``contacts_before_arming``); None when it gave no counts."""
     counts = [row.get(k) for k in ("collisions", "seabed_contacts", "tether_snags")]
     if any(c is None for c in counts):
         return None

@@ -15,8 +15,9 @@ fault the run met (``mission.sweep.world``) and ``fault_at_plan_s`` when. ``safe
 touched anything from arming on and the tether stayed within its length; ``passed``: safe, and
 completed, or held after its fault (the safe thing to do). ``collisions``,
 ``seabed_contacts`` and ``tether_snags`` are the simulator's counts over the whole run;
-``contacts_before_arming`` how many of them it reported before the executor began arming
-(a vehicle drifting in the current while it boots; ``logs.contacts``). ``pilot_input_lost``: the ROV
+``contacts_before_arming`` how many of them happened before either vehicle first armed
+(a vehicle drifting in the current while it boots: the simulator's count; a simulator that
+gives none, the STATUSTEXTs the log holds from before the executor began arming, ``logs.contacts``). ``pilot_input_lost``: the ROV
 said "Lost manual control" (ArduSub's pilot-input failsafe: the ground station sent no
 MANUAL_CONTROL for 3 vehicle seconds: 3/K wall seconds at speed-up K).
 """

@@ -2,6 +2,10 @@
 
 import numpy as np
 
+from coralguide.planfile import parse_plan
+from coralguide.planner import PlannerOptions, plan
+from coralguide.scenario import load_scenario
+from coralguide.uncertainty import budget_for_preset
 from mission.executor.replan import replan, scenario_from_plan
 from tests.support.mission_samples import planned
 
@@ -20,3 +24,25 @@ def test_a_start_inside_the_margin_of_the_bop_is_moved_just_out_of_it_and_a_plan
     assert np.allclose(scenario.asv.start_ned, starts["asv"])  # a start already clear is left where it is
     data = replan(PLAN, starts, {"asv": 0.0, "auv": 0.0})  # the search could not leave a start inside the margin
     assert np.allclose(data.position["auv"][0], start, atol=0.05)
+
+
+def test_a_boat_inside_its_uncertainty_budget_of_the_monopile_is_moved_out_of_the_budget_too():
+    # As a sea sweep's run (bop_turbine, the boat's realistic GPS budgeted; k = 2 there): the boat drifted
+    # while it booted to 0.55 m from the monopile; a start nudged only out of the bare margin
+    # (0.9 m) was one the budgeted search refused ("the ASV's start is 0.55 m clear, the budget
+    # needs 1.70 m"), and the mission held where it was.
+    result = plan(load_scenario("bop_turbine"), PlannerOptions(first_vehicle="asv", uncertainty=budget_for_preset("realistic", k=1.5)))
+    data = parse_plan(result.plan, "bop_turbine.json")
+    budget = data.uncertainty.clearance_margin_m("asv")
+    need = data.limits["asv"].radius_m + data.limits["asv"].clearance_m + budget
+    monopile = data.world.obstacles[0]  # Cylinder at N 2.5 E 3.0, radius 1 m
+    centre = np.array([*monopile.center_ne, 0.0])
+    boat_path = np.asarray(data.position["asv"])
+    k = int(np.argmin(data.world.clearance(boat_path)))  # where the boat's plan passes the monopile closest
+    towards_path = boat_path[k] - centre
+    boat = centre + (monopile.radius_m + 0.55) * towards_path / np.linalg.norm(towards_path)
+    assert abs(data.world.clearance(boat[None])[0] - 0.55) < 1e-6 and 0.55 < need
+    starts = {"asv": boat, "auv": np.asarray(data.position["auv"][k])}  # the ROV where the plan had it then
+    new = replan(data, starts, {"asv": 0.0, "auv": 0.0})
+    assert data.world.clearance(np.asarray(new.position["asv"][0])[None])[0] >= need - 1e-6
+    assert new.uncertainty == data.uncertainty  # the budget holds for the replan
