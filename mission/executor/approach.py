@@ -26,6 +26,7 @@ from coralguide.world import Bounds
 from mission.events import Kinematics
 from mission.executor.plan_track import PlanPoint
 from mission.executor.tether_monitor import plan_tether
+from mission.executor.vehicle_profile import Role
 
 
 class ApproachError(RuntimeError):
@@ -74,10 +75,12 @@ class _Leg:
 
 
 class ApproachTrack:
-    """Straight legs for both vehicles from ``here`` to ``there`` (plan-frame NED)."""
+    """Straight legs for both vehicles from ``here`` to ``there`` (plan-frame NED), each flown
+    and checked as its ``roles`` says (``mission.executor.vehicle_profile.Role``)."""
 
     def __init__(self, plan: PlanData, here: dict[str, np.ndarray], there: dict[str, np.ndarray],
-                 yaw_there: dict[str, float], *, speed_fraction: float = 0.6, check_clear: bool = True) -> None:
+                 yaw_there: dict[str, float], *, roles: dict[str, Role], speed_fraction: float = 0.6,
+                 check_clear: bool = True) -> None:
         self._legs: dict[str, _Leg] = {}
         for vehicle, start in here.items():
             start = np.asarray(start, dtype=float)
@@ -86,19 +89,17 @@ class ApproachTrack:
             delta = end - start
             heading = math.atan2(delta[1], delta[0]) if np.linalg.norm(delta[:2]) > 0.3 else yaw_there[vehicle]
             leg = _Leg(start, end, speed_fraction * limits.max_speed_m_s, speed_fraction * limits.max_accel_m_s2,
-                       heading if vehicle == "asv" else yaw_there[vehicle], yaw_there[vehicle])
+                       roles[vehicle].approach_yaw_rad(heading, yaw_there[vehicle]), yaw_there[vehicle])
             if check_clear:
-                self._check(plan, vehicle, leg)
+                self._check(plan, vehicle, roles[vehicle], leg)
             self._legs[vehicle] = leg
         if check_clear and set(self._legs) == set(VEHICLES):
             self._check_tether(plan)
 
     @staticmethod
-    def _check(plan: PlanData, vehicle: str, leg: _Leg) -> None:
+    def _check(plan: PlanData, vehicle: str, role: Role, leg: _Leg) -> None:
         n = max(2, int(leg.length_m / 0.1) + 1)
-        points = leg.start + np.linspace(0.0, 1.0, n)[:, None] * (leg.end - leg.start)
-        if vehicle == "asv":
-            points[:, 2] = 0.0
+        points = role.flattened(leg.start + np.linspace(0.0, 1.0, n)[:, None] * (leg.end - leg.start))
         limits = plan.limits[vehicle]
         clearance = plan.world.clearance(points)
         # The plan's own margin (body radius plus clearance, and its uncertainty budget's k sigma, as

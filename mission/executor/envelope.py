@@ -37,6 +37,7 @@ from hardware.frames import FrameMap
 from hardware.setpoints import POS_IGNORE, VEL_IGNORE
 from hardware.vehicle import VehicleAdapter
 from mission.executor.failsafes import Action, Trigger
+from mission.executor.vehicle_profile import Role
 
 _NEUTRAL_STICKS = (0, 0, 500, 0)
 _REFUSED_OUTRIGHT = {
@@ -71,10 +72,10 @@ class SetpointEnvelope:
     max_lead_m: float
 
     @classmethod
-    def of_plan(cls, plan: PlanData, vehicle: str, options: EnvelopeOptions = EnvelopeOptions()) -> "SetpointEnvelope":
+    def of_plan(cls, plan: PlanData, vehicle: str, options: EnvelopeOptions = EnvelopeOptions(), *, role: Role) -> "SetpointEnvelope":
+        """The envelope of ``vehicle`` in its ``role`` (the surface role's depth is not judged)."""
         b, m = plan.world.bounds, options.margin_m
-        depth = None if vehicle == "asv" else (-m, b.max_depth_m + m)
-        return cls(vehicle, (b.north_m[0] - m, b.north_m[1] + m), (b.east_m[0] - m, b.east_m[1] + m), depth,
+        return cls(vehicle, (b.north_m[0] - m, b.north_m[1] + m), (b.east_m[0] - m, b.east_m[1] + m), role.depth_range_m(b.max_depth_m, m),
                    options.speed_factor * plan.limits[vehicle].max_speed_m_s, options.max_lead_m)
 
     def refusal(self, position_ned=None, velocity_ned=None, speed_m_s: float | None = None, estimate_ned=None) -> str | None:
@@ -244,12 +245,13 @@ class EnvelopeGuards:
 
     @classmethod
     def install(cls, adapters: Mapping[str, VehicleAdapter], plan: PlanData, options: EnvelopeOptions = EnvelopeOptions(), *,
-                report: Callable[[str, str, dict], None] | None = None) -> "EnvelopeGuards":
-        """Guard every adapter's link with the plan's envelope; ``report(vehicle, text, data)`` on refusals."""
+                roles: Mapping[str, Role], report: Callable[[str, str, dict], None] | None = None) -> "EnvelopeGuards":
+        """Guard every adapter's link with the plan's envelope for the vehicle's role (``roles``);
+        ``report(vehicle, text, data)`` on refusals."""
         guards = {}
         for vehicle, adapter in adapters.items():
             guard = SetpointGuard(
-                SetpointEnvelope.of_plan(plan, vehicle, options), frame_map=lambda a=adapter: a.frame_map, plan_origin=plan.origin,
+                SetpointEnvelope.of_plan(plan, vehicle, options, role=roles[vehicle]), frame_map=lambda a=adapter: a.frame_map, plan_origin=plan.origin,
                 estimate=lambda a=adapter: _vehicle_position(a), clock_s=lambda a=adapter: a.link.clock.last_vehicle_s,
                 report=(lambda text, data, v=vehicle: report(v, text, data)) if report is not None else None, options=options,
                 wall_clock=adapter.link.wall_clock,

@@ -46,7 +46,8 @@ class FlightLoop:
                 # A vehicle that drifted out of the plan's bounds (disarmed, in a current) starts its
                 # leg at the nearest point inside them: the setpoint envelope sends nothing outside.
                 approach = ApproachTrack(self._track.plan, {v: into_bounds(self._track.plan.world.bounds, p) for v, p in here.items()},
-                                         {v: targets[v].position_ned for v in VEHICLES}, {v: targets[v].yaw_rad for v in VEHICLES})
+                                         {v: targets[v].position_ned for v in VEHICLES}, {v: targets[v].yaw_rad for v in VEHICLES},
+                                         roles=self.roles)
             except ApproachError as exc:
                 self._event("failsafe", str(exc), "error")
                 if self._replan_to(str(exc)):

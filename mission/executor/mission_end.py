@@ -15,8 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 from coralguide.vehicles import VEHICLES
-from hardware.ardurover import ArduRoverAdapter
-
 from mission.events import MissionState
 from mission.executor.options import MissionResult
 from mission.executor.failsafes import Action
@@ -97,9 +95,7 @@ class MissionEnd:
         """Both into their hold modes, what each vehicle's own failsafes will do said, and CoralGuide leaves."""
         self.control.hold_both("released after the mission", level="info")
         params = read_release_params(self.adapters, self.preflight_parameters, self.control.reachable)
-        surface = self.adapters["asv"]
-        surface_rov_mode = None if isinstance(surface, ArduRoverAdapter) else (surface.state().mode_name or "its hold mode")
-        statement = release_statement(params, getattr(surface, "hold_mode", "HOLD"), self.adapters["auv"].state().mode_name or "its hold mode",
-                                      surface_rov_mode=surface_rov_mode)
+        fates = {v: self.profiles[v].after_release(params.get(v, {})) for v in VEHICLES}
+        statement = release_statement(fates["asv"], fates["auv"])
         self._event("release", statement, "warning")
         return self._finish(MissionState.DONE, what + "; both released", release=statement)

@@ -52,6 +52,7 @@ from mission.executor.sync import ClockGovernor, plan_rate_for_current
 from mission.executor.tether_monitor import TetherMonitor
 from mission.executor.vehicle_control import VehicleControl
 from mission.executor.vehicle_guidance import VehicleGuidance, guidance_for
+from mission.executor.vehicle_profile import Role, VehicleProfile
 
 log = logging.getLogger(__name__)
 __all__ = ["MissionExecutor"]
@@ -97,9 +98,11 @@ class MissionExecutor(FlightLoop, MissionEnd):
                                           float(plan.position["asv"][0][2]))
         # One guidance per vehicle, chosen once by its adapter and role (mission.executor.vehicle_guidance).
         self.guidance: dict[str, VehicleGuidance] = {v: guidance_for(adapters[v], surface=v == "asv", boat=options.boat) for v in VEHICLES}
+        # What the other phases need of each vehicle's role and firmware (mission.executor.vehicle_profile).
+        self.profiles: dict[str, VehicleProfile] = {v: self.guidance[v].profile for v in VEHICLES}
         self._setpoints: dict[str, Kinematics | None] = {v: None for v in VEHICLES}
         self.clock = MissionClock(adapters, self._wall)
-        self.control = VehicleControl(adapters, self._event, options.failsafes)
+        self.control = VehicleControl(adapters, self.profiles, self._event, options.failsafes)
         self._expect = self.control.expect
         self._last_snapshot_v = -1e9
         self.preflight_report: PreflightReport | None = None
@@ -116,7 +119,7 @@ class MissionExecutor(FlightLoop, MissionEnd):
             adapter.on_statustext(lambda text, v=vehicle: self._on_statustext(v, text))
             adapter.link.on_event(lambda ev, v=vehicle: self._event("link", ev.text, "warning" if ev.kind in ("lost", "foreign_autopilot", "dropped", "stalled") else "info", v))
         # The setpoint envelope (mission.executor.envelope): every target any code sends is judged on its way to the link.
-        self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, report=lambda v, text, data: self._event(
+        self.envelope = EnvelopeGuards.install(adapters, plan, options.envelope, roles=self.roles, report=lambda v, text, data: self._event(
             "failsafe", text, "error", v, failsafe="envelope", **data))
         # The plan's margins cover each vehicle's uncertainty up to its budget (coralguide.uncertainty): beyond it, hold.
         budget = plan.uncertainty
@@ -174,6 +177,11 @@ class MissionExecutor(FlightLoop, MissionEnd):
     @property
     def track(self) -> PlanTrack:
         return self._track
+
+    @property
+    def roles(self) -> dict[str, Role]:
+        """Each vehicle's role (``mission.executor.vehicle_profile.Role``)."""
+        return {v: p.role for v, p in self.profiles.items()}
 
     # ------------------------------------------------------------------ events and state
 
@@ -238,7 +246,7 @@ class MissionExecutor(FlightLoop, MissionEnd):
 
     def _run(self) -> MissionResult:
         self._set_state(MissionState.PREFLIGHT, "checking both vehicles")
-        preflight = Preflight(self.adapters, self.original_plan, self.options.preflight, self._preflight_item,
+        preflight = Preflight(self.adapters, self.profiles, self.original_plan, self.options.preflight, self._preflight_item,
                               confirm=self._ask, ugps=self._ugps)
         self.preflight_report = preflight.run()
         self.preflight_parameters = preflight.parameters

@@ -24,16 +24,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from coralguide.planfile import PlanData
 from coralguide.vehicles import ROV_FIRST
 from coralguide.verify import check_plan
-from hardware.ardurover import ArduRoverAdapter
-from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
 from hardware.frames import FrameMap
-from hardware.param_checks import ardurover_rules, ardusub_rules, check_params
+from hardware.param_checks import check_params
 from hardware.radio import radio_of
 from hardware.vehicle import VehicleAdapter
 from mission.executor.plan_track import PlanTrack
 from mission.executor.registration import Registration, RegistrationOptions, TrackWatch, disagreement_text, moving_text, wait_at_rest
 from mission.executor.radio import radio_missing
 from mission.executor.ugps import UgpsOptions, register_by_ugps
+from mission.executor.vehicle_profile import VehicleProfile
 
 
 @dataclass(frozen=True)
@@ -92,12 +91,15 @@ class PreflightOptions:
 
 
 class Preflight:
-    """Runs the checklist on both vehicles; ``report(item)`` is called for each item as decided."""
+    """Runs the checklist on both vehicles; ``report(item)`` is called for each item as decided.
+    ``profiles``: each vehicle's role and firmware (``mission.executor.vehicle_profile``), which
+    decide the items that differ between an ArduSub and an ArduRover vehicle."""
 
-    def __init__(self, adapters: dict[str, VehicleAdapter], plan: PlanData, options: PreflightOptions,
-                 report: Callable[[PreflightItem], None], *,
+    def __init__(self, adapters: dict[str, VehicleAdapter], profiles: dict[str, VehicleProfile], plan: PlanData,
+                 options: PreflightOptions, report: Callable[[PreflightItem], None], *,
                  confirm: Callable[[str, str], bool] = lambda _gate, _question: False, ugps=None) -> None:
         self.adapters = adapters
+        self.profiles = profiles
         self.plan = plan
         self.track = PlanTrack(plan)
         self.options = options
@@ -126,18 +128,17 @@ class Preflight:
         self._types()
         for adapter in self.adapters.values():
             adapter.streams.request()
-        for adapter in self.adapters.values():
-            if isinstance(adapter, ArduSubAdapter):  # the ROV, and a BlueROV2 in the surface role
-                adapter.start_pilot_input()
-        self._rov_origin()
-        if self._surface_rov():
-            self._rov_origin("asv")
+        for vehicle in self.adapters:
+            self.profiles[vehicle].start_pilot_input()
+        for vehicle in ROV_FIRST:  # the ROV, and a BlueROV2 in the surface role
+            if self.profiles[vehicle].needs_origin:
+                self._rov_origin(vehicle)
         ready = self._estimators()
         if self.ugps is not None:
             self._ugps_topside()
         if ready.get("auv"):
             self._registration()
-        if ready.get("asv") and self._surface_rov():
+        if ready.get("asv") and self.profiles["asv"].needs_origin:
             self._surface_registration()
         self._gps()
         self._battery()
@@ -180,11 +181,9 @@ class Preflight:
             problem = adapter.check_type(adapter.state())
             self._add("firmware", vehicle, problem is None, problem or f"{adapter.firmware}, MAV_TYPE {adapter.state().mav_type}")
 
-    def _surface_rov(self) -> bool:
-        """A BlueROV2 (ArduSub) flies the surface role: no GPS, a position source of its own."""
-        return isinstance(self.adapters["asv"], ArduSubAdapter)
-
-    def _rov_origin(self, vehicle: str = "auv") -> None:
+    def _rov_origin(self, vehicle: str) -> None:
+        """The EKF origin of a vehicle on its local frame (the ROV, a BlueROV2 in the surface role):
+        read, or set to the plan's when it has none."""
         rov = self.adapters[vehicle]
         origin = rov.read_origin(timeout_s=2.0)
         if origin is not None:
@@ -212,8 +211,7 @@ class Preflight:
                 usable = s.ekf is not None and s.ekf.has_absolute_position
                 return usable and (s.local_position_ned is not None if local else s.global_position is not None)
             ok = self._wait_vehicle_s(adapter, self.options.ekf_timeout_s, has_position)
-            if ok and isinstance(adapter, ArduRoverAdapter):
-                # ArduRover drops GUIDED again while "AHRS: waiting for home": wait for its home too
+            if ok and self.profiles[vehicle].waits_for_home:
                 ok = self._wait_for_home(adapter)
             state = adapter.state()
             flags = ", ".join(state.ekf.flag_names()) if state.ekf else "no EKF_STATUS_REPORT"
@@ -330,7 +328,7 @@ class Preflight:
     def _gps(self) -> None:
         """The boat's GPS fix; a BlueROV2 in the surface role has no GPS (its position source is
         checked as the ROV's is: ``_estimators``)."""
-        if not isinstance(self.adapters["asv"], ArduRoverAdapter):
+        if not self.profiles["asv"].has_gps:
             return
         state = self.adapters["asv"].state()
         fix = state.gps_fix_type
@@ -352,11 +350,7 @@ class Preflight:
         found: dict[str, list] = {}
 
         def check(vehicle: str) -> None:
-            speed = self.track.max_speed_m_s(vehicle)
-            if isinstance(self.adapters[vehicle], ArduSubAdapter):
-                rules = ardusub_rules(gcs_system_id=o.gcs_system_id, pilot_input_period_s=PILOT_INPUT_PERIOD_S, plan_speed_m_s=speed)
-            else:
-                rules = ardurover_rules(gcs_system_id=o.gcs_system_id, plan_speed_m_s=speed)
+            rules = self.profiles[vehicle].param_rules(gcs_system_id=o.gcs_system_id, plan_speed_m_s=self.track.max_speed_m_s(vehicle))
             found[vehicle] = check_params(self.adapters[vehicle].params, rules, apply=o.apply_param_suggestions)
 
         threads = [self._timebase.Thread(check, f"params-{v}", args=(v,)) for v in self.adapters]
@@ -385,10 +379,7 @@ class Preflight:
                 why = " (not registered: see its registration item)" if vehicle == "auv" and self.registration is None else ""
                 self._add("start_position", vehicle, False, "no position to compare with the plan start" + why)
                 continue
-            start = self.track.start(vehicle)
-            delta = np.asarray(here, dtype=float) - start
-            if vehicle == "asv":
-                delta[2] = 0.0
+            delta = self.profiles[vehicle].role.flattened(np.asarray(here, dtype=float) - self.track.start(vehicle))
             distance = float(np.linalg.norm(delta))
             if distance <= o.start_tolerance_m:
                 self._add("start_position", vehicle, True, f"{distance:.2f} m from its plan start")

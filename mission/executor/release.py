@@ -61,12 +61,14 @@ def boat_after_release(params: dict[str, float], hold_mode: str) -> str:
     return f"boat: {held}; in {_seconds(params.get('FS_GCS_TIMEOUT'), DEFAULT_GCS_TIMEOUT_S):g} s its GCS failsafe {what}"
 
 
-def release_statement(params: dict[str, dict[str, float]], boat_hold_mode: str, rov_hold_mode: str, *,
-                      surface_rov_mode: str | None = None) -> str:
-    """Both vehicles' fates in one line; ``surface_rov_mode``: the surface role is a BlueROV2 (in this mode)."""
-    surface = ("surface BlueROV2" + rov_after_release(params.get("asv", {}), surface_rov_mode)[len("ROV"):]
-               if surface_rov_mode is not None else boat_after_release(params.get("asv", {}), boat_hold_mode))
-    return "released: " + surface + ". " + rov_after_release(params.get("auv", {}), rov_hold_mode) + "."
+def surface_rov_after_release(params: dict[str, float], hold_mode: str) -> str:
+    """A BlueROV2 in the surface role: the ROV's own failsafes (``rov_after_release``), under its name."""
+    return "surface BlueROV2" + rov_after_release(params, hold_mode)[len("ROV"):]
+
+
+def release_statement(surface_fate: str, rov_fate: str) -> str:
+    """Both vehicles' fates (each vehicle profile's ``after_release``) in one line."""
+    return "released: " + surface_fate + ". " + rov_fate + "."
 
 
 # What the statement needs beyond what preflight's parameter checks read.

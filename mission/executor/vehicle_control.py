@@ -13,17 +13,19 @@ from __future__ import annotations
 from typing import Callable
 
 from coralguide.vehicles import ROV_FIRST, VEHICLES
-from hardware.ardusub import ArduSubAdapter
 from hardware.vehicle import VehicleAdapter
 from mission.executor.failsafes import FailsafeOptions
+from mission.executor.vehicle_profile import VehicleProfile
 
 HEARTBEAT_WAIT_S = 2.5  # vehicle seconds: autopilots beat at 1 Hz
 Emit = Callable[..., None]  # emit(kind, text, level, vehicle, **data)
 
 
 class VehicleControl:
-    def __init__(self, adapters: dict[str, VehicleAdapter], emit: Emit, failsafes: FailsafeOptions) -> None:
+    def __init__(self, adapters: dict[str, VehicleAdapter], profiles: dict[str, VehicleProfile], emit: Emit,
+                 failsafes: FailsafeOptions) -> None:
         self.adapters = adapters
+        self.profiles = profiles  # each vehicle's hold (mission.executor.vehicle_profile)
         self._emit = emit
         self._failsafes = failsafes
         self._timebase = adapters["auv"].link.timebase
@@ -93,13 +95,13 @@ class VehicleControl:
         return link.connected and silence is not None and (silence <= o.link_loss_s or silence_wall <= o.link_loss_min_wall_s)
 
     def hold_both(self, reason: str, *, surface_rov: bool = False, level: str = "warning") -> None:
-        """Both vehicles into their hold modes at once, in parallel; every result an event."""
+        """Both vehicles into their hold modes at once, in parallel; every result an event.
+        ``surface_rov``: a vehicle that can dive goes up to the surface instead (the SURFACE failsafe)."""
         started = self._wall()
         results: dict[str, str] = {}
 
         def hold(vehicle: str) -> None:
-            adapter = self.adapters[vehicle]
-            result = adapter.surface() if surface_rov and isinstance(adapter, ArduSubAdapter) else adapter.hold()
+            result = self.profiles[vehicle].hold(surfacing=surface_rov)
             results[vehicle] = str(result)
             self._emit("hold", f"{result} ({reason})", level if result.ok else "error", vehicle, ok=result.ok, reason=reason)
 

@@ -1,7 +1,9 @@
 """One guidance interface over the three ways a vehicle is flown along the plan.
 
 The executor holds one ``VehicleGuidance`` per vehicle, chosen once from its adapter and role
-(``guidance_for``), and never asks which vehicle it is talking to:
+(``guidance_for``), and never asks which vehicle it is talking to: each guidance carries its
+vehicle's ``profile`` (``mission.executor.vehicle_profile``: its role and its firmware's ways,
+for the phases beyond streaming the plan).
 
 - ``RovGuidance``: a BlueROV2 below (ArduSub): the plan as it is, one moving GUIDED target
   (position, velocity feed-forward times the clock's rate, yaw): ``mission.executor.guidance.rov_setpoint``.
@@ -29,10 +31,13 @@ from hardware.vehicle import VehicleAdapter
 from mission.events import Kinematics
 from mission.executor.guidance import BoatGuidance, BoatGuidanceOptions, rov_setpoint, stationary_setpoint
 from mission.executor.plan_track import PlanPoint
+from mission.executor.vehicle_profile import Role, RoverProfile, SubProfile, VehicleProfile
 
 
 class VehicleGuidance(Protocol):
     """How one vehicle is sent the plan at plan time t."""
+
+    profile: VehicleProfile  # the vehicle's role and firmware, for the executor's other phases
 
     def reset(self) -> None:
         """Forget what the last flying phase built up (integrators, chosen headings)."""
@@ -51,6 +56,7 @@ class RovGuidance:
 
     def __init__(self, adapter: ArduSubAdapter) -> None:
         self.adapter = adapter
+        self.profile = SubProfile(adapter, Role(surface=False))
 
     def reset(self) -> None:
         pass
@@ -71,6 +77,7 @@ class BoatGuidancePath:
     def __init__(self, adapter: ArduRoverAdapter, options: BoatGuidanceOptions = BoatGuidanceOptions()) -> None:
         self.adapter = adapter
         self.guidance = BoatGuidance(options)
+        self.profile = RoverProfile(adapter)
 
     def reset(self) -> None:
         self.guidance.reset()
@@ -103,6 +110,7 @@ class SurfaceRovGuidance:
     def __init__(self, adapter: ArduSubAdapter, options: SurfaceRovOptions = SurfaceRovOptions()) -> None:
         self.adapter = adapter
         self.options = options
+        self.profile = SubProfile(adapter, Role(surface=True))
 
     def reset(self) -> None:
         pass

@@ -14,11 +14,13 @@ from tests.support.flight_harness import planned
 from hardware.setpoints import Setpoint
 from tests.support.memory_link import memory_vehicles, sent_messages
 from mission.executor.envelope import EnvelopeGuards, EnvelopeOptions, SetpointEnvelope
+from mission.executor.vehicle_profile import Role
 
 pytestmark = pytest.mark.timeout(300)
 PLAN = planned("bop", "asv")
 ORIGIN = PLAN.origin
 OPTIONS = EnvelopeOptions()
+ROLES = {"asv": Role(surface=True), "auv": Role(surface=False)}
 B = PLAN.world.bounds
 LIMIT = {v: OPTIONS.speed_factor * PLAN.limits[v].max_speed_m_s for v in ("asv", "auv")}
 TARGETS = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
@@ -28,7 +30,7 @@ TARGETS = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
 def fleet():
     vehicles = memory_vehicles(ORIGIN, rov_offset_ned=(3.0, -2.0, 0.0))
     reports = []
-    guards = EnvelopeGuards.install(vehicles.adapters, PLAN, OPTIONS, report=lambda v, text, data: reports.append((v, text, data)))
+    guards = EnvelopeGuards.install(vehicles.adapters, PLAN, OPTIONS, roles=ROLES, report=lambda v, text, data: reports.append((v, text, data)))
     yield vehicles, guards, reports
     vehicles.close()
 
@@ -158,7 +160,7 @@ def test_sticks_rc_overrides_and_foreign_frames_are_refused(fleet):
 
 
 def test_the_envelope_of_a_plan_is_its_bounds_plus_margin():
-    rov = SetpointEnvelope.of_plan(PLAN, "auv", EnvelopeOptions(margin_m=2.0))
+    rov = SetpointEnvelope.of_plan(PLAN, "auv", EnvelopeOptions(margin_m=2.0), role=ROLES["auv"])
     assert rov.north_m == (B.north_m[0] - 2.0, B.north_m[1] + 2.0) and rov.depth_m == (-2.0, B.max_depth_m + 2.0)
-    assert SetpointEnvelope.of_plan(PLAN, "asv").depth_m is None
+    assert SetpointEnvelope.of_plan(PLAN, "asv", role=ROLES["asv"]).depth_m is None
     assert rov.refusal([0, 0, 1], estimate_ned=None) == "no position of the vehicle to judge the target by"

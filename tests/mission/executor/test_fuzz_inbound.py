@@ -30,6 +30,7 @@ from mission.executor.estimation import AutopilotEstimator
 from mission.executor.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
 from mission.executor.plan_track import PlanPoint, PlanTrack
 from mission.executor.snapshot import vehicle_snapshot
+from mission.executor.vehicle_profile import Role
 
 pytestmark = pytest.mark.timeout(600)
 CASES = int(__import__("os").environ.get("FUZZ_CASES", 10_000))
@@ -38,6 +39,7 @@ TRACK = PlanTrack(PLAN)
 POINTS = {v: [TRACK.at(v, i / 39 * TRACK.duration_s) for i in range(40)] for v in ("asv", "auv")}
 ORIGIN = PLAN.origin
 OPTIONS = EnvelopeOptions()
+ROLES = {"asv": Role(surface=True), "auv": Role(surface=False)}
 B = PLAN.world.bounds
 TARGETS = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
 INTERESTING = sorted({getattr(mavlink2, f"MAVLINK_MSG_ID_{t}") for t in (
@@ -139,7 +141,7 @@ def _inside(p, vehicle: str) -> bool:
 
 def _world():
     vehicles = memory_vehicles(ORIGIN, rov_offset_ned=(1.0, -1.0, 0.0))
-    guards = EnvelopeGuards.install(vehicles.adapters, PLAN, OPTIONS)
+    guards = EnvelopeGuards.install(vehicles.adapters, PLAN, OPTIONS, roles=ROLES)
     reports = []
     for vehicle, adapter in vehicles.adapters.items():
         adapter.link.on_event(lambda ev, v=vehicle: reports.append((v, ev.kind, ev.text)))

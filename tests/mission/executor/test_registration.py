@@ -147,8 +147,8 @@ def test_the_track_check_passes_a_steady_drift_and_catches_a_reset_and_a_reboot(
 
 
 def test_the_release_of_a_bluerov2_in_the_surface_role_speaks_of_its_own_failsafes():
-    from mission.executor.release import release_statement
+    from mission.executor.release import release_statement, surface_rov_after_release
 
     params = {v: {"FS_GCS_ENABLE": 2, "FS_GCS_TIMEOUT": 5, "FS_PILOT_INPUT": 0} for v in ("asv", "auv")}
-    text = release_statement(params, "HOLD", "POSHOLD", surface_rov_mode="POSHOLD")
+    text = release_statement(surface_rov_after_release(params["asv"], "POSHOLD"), rov_after_release(params["auv"], "POSHOLD"))
     assert text.startswith("released: surface BlueROV2: POSHOLD; in 5 s its GCS failsafe") and "boat" not in text
