@@ -24,7 +24,7 @@ from coralguide.planfile import PlanData
 from coralguide.vehicles import VEHICLES
 from coralguide.world import Bounds
 from mission.events import Kinematics
-from mission.executor.plan_track import PlanPoint
+from mission.executor.plan_track import PlanPoint, lag_s
 from mission.executor.tether_monitor import plan_tether
 from mission.executor.vehicle_profile import Role
 
@@ -141,6 +141,12 @@ class ApproachTrack:
 
     def distance_m(self, vehicle: str) -> float:
         return self._legs[vehicle].length_m
+
+    def behind_s(self, vehicle: str, t_s: float, position_ned: np.ndarray) -> float:
+        """Seconds ``vehicle`` at ``position_ned`` is behind its leg at ``t_s`` (negative: ahead):
+        ``mission.executor.plan_track.lag_s`` of the leg's point then (a straight leg has no loop
+        to search along)."""
+        return lag_s(self.at(vehicle, t_s), position_ned)
 
 
 def into_bounds(bounds: Bounds, position_ned) -> np.ndarray:

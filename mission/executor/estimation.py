@@ -145,6 +145,7 @@ class VehicleEstimates:
         self.checks: dict[str, CrossCheck] = {"asv": BoatCrossCheck(plan_origin)}
         self.results: dict[str, CrossCheckResult | None] = {"asv": None, "auv": None}
         self._dvl = None
+        self._rov_check: RovCrossCheck | None = None  # the ROV's dead reckoning, once started
 
     def attach_dvl(self, client) -> None:
         """A ``hardware.dvl_a50.DvlA50Client`` for the ROV's independent dead reckoning."""
@@ -156,14 +157,13 @@ class VehicleEstimates:
             return
         check = RovCrossCheck(np.asarray(state.position_plan_ned, dtype=float), now_s)
         self._dvl.subscribe(lambda report: check.on_dvl(clock.now_s(), report), kinds=("velocity",))
-        self.checks["auv"] = check
+        self.checks["auv"] = self._rov_check = check
 
     def ugps_fix(self, position_plan_ne_m: np.ndarray, sigma_m: float, measured_s: float) -> None:
         """A USBL fix of the ROV (``mission.executor.ugps``), fused by its independent EKF when one runs
         (outliers gated there, each refusal counted: ``RovEkf.update_ugps``)."""
-        check = self.checks.get("auv")
-        if isinstance(check, RovCrossCheck):
-            check.ekf.update_ugps(position_plan_ne_m, sigma_m, measured_s)
+        if self._rov_check is not None:
+            self._rov_check.ekf.update_ugps(position_plan_ne_m, sigma_m, measured_s)
 
     def update(self, states: dict[str, VehicleState]) -> dict[str, Kinematics | None]:
         estimates = {v: self.estimators[v].update(states[v]) for v in states}

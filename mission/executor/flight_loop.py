@@ -19,7 +19,7 @@ from coralguide.vehicles import VEHICLES
 from mission.events import Kinematics, MissionState
 from mission.executor.approach import ApproachError, ApproachTrack, into_bounds, settled
 from mission.executor.failsafes import Action, Trigger
-from mission.executor.plan_track import PlanPoint, PlanTrack, lag_s
+from mission.executor.plan_track import PlanPoint, PlanTrack
 from mission.executor.replan import strayed_from_plan
 
 
@@ -120,7 +120,7 @@ class FlightLoop:
             for v in VEHICLES:
                 if estimates[v] is not None and estimates[v].position_ned is not None:
                     position = np.asarray(estimates[v].position_ned)
-                    lags[v] = t - track.progress_s(v, t, position) if isinstance(track, PlanTrack) else lag_s(track.at(v, t), position)
+                    lags[v] = track.behind_s(v, t, position)
             near = tether is not None and tether.level == "near" and not approach  # the approach is what closes it up
             rate = self.governor.update(lags, dt, tether_near=near, paused=self._paused)
             t = min(t + rate * dt, track.duration_s)
@@ -139,7 +139,7 @@ class FlightLoop:
                         strayed_since = None
                 else:
                     strayed_since = None
-            self._publish_snapshot(estimates=estimates, states=states, tether=tether, lags=lags, rate=rate, in_plan=isinstance(track, PlanTrack))
+            self._publish_snapshot(estimates=estimates, states=states, tether=tether, lags=lags, rate=rate, in_plan=not approach)
             if t >= track.duration_s - 1e-9:
                 ended_at = ended_at if ended_at is not None else now_v
                 tolerance = o.approach_tolerance_m if approach else o.goal_tolerance_m

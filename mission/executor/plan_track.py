@@ -101,6 +101,11 @@ class PlanTrack:
         cost = distance + time_weight_m_s * np.abs(t[lo:hi] - t_s)
         return float(t[lo + int(np.argmin(cost))])
 
+    def behind_s(self, vehicle: str, t_s: float, position_ned: np.ndarray) -> float:
+        """Plan seconds ``vehicle`` at ``position_ned`` is behind its plan at ``t_s`` (negative:
+        ahead): ``t_s`` less the plan time that best explains where it is (``progress_s``)."""
+        return t_s - self.progress_s(vehicle, t_s, position_ned)
+
     def max_speed_m_s(self, vehicle: str) -> float:
         return float(np.linalg.norm(self._vel[vehicle], axis=1).max())
 
