@@ -22,6 +22,7 @@ from mission.executor.estimation import VehicleEstimates
 from mission.events import TetherSnapshot
 from mission.executor.failsafes import Action, FailsafeMonitor, Trigger, Uncertainty, VehicleWatch
 from mission.executor.radio import RadioLossJudge
+from mission.executor.vehicle_profile import VehicleProfile
 
 # event(kind, text, level, vehicle, **data): the executor's event publisher
 Report = Callable[..., None]
@@ -30,10 +31,12 @@ Report = Callable[..., None]
 class FailsafeWatch:
     """Runs the failsafe round for the executor; ``triggered`` lists every trigger's text."""
 
-    def __init__(self, adapters: Mapping[str, VehicleAdapter], monitor: FailsafeMonitor, envelope: EnvelopeGuards,
-                 estimates: VehicleEstimates, expect: dict[str, dict[str, bool]], report: Report,
+    def __init__(self, adapters: Mapping[str, VehicleAdapter], profiles: Mapping[str, VehicleProfile], monitor: FailsafeMonitor,
+                 envelope: EnvelopeGuards, estimates: VehicleEstimates, expect: dict[str, dict[str, bool]], report: Report,
                  budget_m: Mapping[str, float] | None = None) -> None:
-        """``budget_m``: each vehicle's 1-sigma the plan was made for (its ``uncertainty``), or None."""
+        """``profiles``: each vehicle's firmware (``mission.executor.vehicle_profile``: what its own
+        failsafes do, for the radio's loss); ``budget_m``: each vehicle's 1-sigma the plan was made
+        for (its ``uncertainty``), or None."""
         self.adapters = adapters
         self.budget_m = dict(budget_m or {})
         self.monitor = monitor
@@ -43,7 +46,7 @@ class FailsafeWatch:
         self._report = report
         self.triggered: list[str] = []
         radio = radio_of(a.link for a in adapters.values())
-        self.radio = RadioLossJudge(radio, adapters, monitor.options.link_loss_s) if radio is not None else None
+        self.radio = RadioLossJudge(radio, profiles, monitor.options.link_loss_s) if radio is not None else None
 
     def check(self, states, estimates, tether: TetherSnapshot | None, now_v: float, *, approach: bool = False,
               holding: bool = False) -> Trigger | None:

@@ -124,7 +124,7 @@ class MissionExecutor(FlightLoop, MissionEnd):
         # The plan's margins cover each vehicle's uncertainty up to its budget (coralguide.uncertainty): beyond it, hold.
         budget = plan.uncertainty
         budget_m = {v: budget.sigma_h_m(v) for v in VEHICLES if budget.sigma_h_m(v) > 0} if budget is not None and not budget.is_zero else None
-        self.watch = FailsafeWatch(adapters, self.failsafes, self.envelope, self.estimates, self._expect, self._event, budget_m)
+        self.watch = FailsafeWatch(adapters, self.profiles, self.failsafes, self.envelope, self.estimates, self._expect, self._event, budget_m)
 
     # ------------------------------------------------------------------ operator commands (any thread)
 

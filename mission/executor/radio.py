@@ -10,13 +10,16 @@ hears the other (a tether cut, a vehicle's own fault) a loss of that vehicle onl
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 from coralguide.vehicles import VEHICLES
 from hardware.param_checks import ardurover_rules, ardusub_rules
 from hardware.radio import SharedRadio
 from hardware.vehicle import VehicleAdapter
 from mission.executor.failsafes import Trigger
+
+if TYPE_CHECKING:
+    from mission.executor.vehicle_profile import VehicleProfile
 
 WHO = {"asv": "the boat", "auv": "the ROV"}
 DEFAULT_GCS_TIMEOUT_S = 5.0  # FS_GCS_TIMEOUT's default on ArduSub and ArduRover
@@ -32,27 +35,40 @@ def _rule_text(rules, name: str, value: float | None) -> str:
     return rule.judge(value)[1]
 
 
-def own_failsafe(vehicle: str, params: Mapping[str, float]) -> str:
-    """What ``vehicle``'s own GCS failsafe does when its ground station goes silent (its parameters)."""
-    timeout = params.get("FS_GCS_TIMEOUT", DEFAULT_GCS_TIMEOUT_S)
+def own_failsafe(vehicle: str, profile: VehicleProfile) -> str:
+    """What ``vehicle``'s own GCS failsafe does when its ground station goes silent (its
+    firmware's rules, ``profile.gcs_loss``, over the parameters this session read)."""
+    return f"{WHO[vehicle]}: {profile.gcs_loss(parameters_of(profile.adapter))}"
+
+
+def _when(params: Mapping[str, float]) -> str:
     enable = params.get("FS_GCS_ENABLE")
     off = enable is not None and int(enable) == 0
-    when = "" if off or enable is None else f" after {timeout:g} s"
-    if vehicle == "auv":
-        rules = ardusub_rules(gcs_system_id=255, pilot_input_period_s=1.0, plan_speed_m_s=0.0)
-        text = _rule_text(rules, "FS_GCS_ENABLE", enable)
-        pilot = params.get("FS_PILOT_INPUT")
-        pilot_text = ""
-        if pilot is not None:
-            pilot_timeout = params.get("FS_PILOT_TIMEOUT")
-            after = f" after {pilot_timeout:g} s" if pilot_timeout is not None and int(pilot) != 0 else ""
-            pilot_text = f", {_rule_text(rules, 'FS_PILOT_INPUT', pilot)}{after}"
-        return f"{WHO[vehicle]}: {text}{when} (FS_GCS_ENABLE={_shown(enable)}){pilot_text}"
+    return "" if off or enable is None else f" after {params.get('FS_GCS_TIMEOUT', DEFAULT_GCS_TIMEOUT_S):g} s"
+
+
+def sub_gcs_loss(params: Mapping[str, float]) -> str:
+    """ArduSub's GCS failsafe (and its pilot-input failsafe) from its ``params``."""
+    rules = ardusub_rules(gcs_system_id=255, pilot_input_period_s=1.0, plan_speed_m_s=0.0)
+    enable = params.get("FS_GCS_ENABLE")
+    text = _rule_text(rules, "FS_GCS_ENABLE", enable)
+    pilot = params.get("FS_PILOT_INPUT")
+    pilot_text = ""
+    if pilot is not None:
+        pilot_timeout = params.get("FS_PILOT_TIMEOUT")
+        after = f" after {pilot_timeout:g} s" if pilot_timeout is not None and int(pilot) != 0 else ""
+        pilot_text = f", {_rule_text(rules, 'FS_PILOT_INPUT', pilot)}{after}"
+    return f"{text}{_when(params)} (FS_GCS_ENABLE={_shown(enable)}){pilot_text}"
+
+
+def rover_gcs_loss(params: Mapping[str, float]) -> str:
+    """ArduRover's GCS failsafe (with its ``FS_ACTION``) from its ``params``."""
     rules = ardurover_rules(gcs_system_id=255, plan_speed_m_s=0.0)
+    enable = params.get("FS_GCS_ENABLE")
     text = _rule_text(rules, "FS_GCS_ENABLE", enable)
     if enable is not None and int(enable) in (1, 2):
         text = f"GCS loss runs {_rule_text(rules, 'FS_ACTION', params.get('FS_ACTION'))}"
-    return f"{WHO[vehicle]}: {text}{when} (FS_GCS_ENABLE={_shown(enable)}, FS_ACTION={_shown(params.get('FS_ACTION'))})"
+    return f"{text}{_when(params)} (FS_GCS_ENABLE={_shown(enable)}, FS_ACTION={_shown(params.get('FS_ACTION'))})"
 
 
 def _shown(value: float | None) -> str:
@@ -77,14 +93,14 @@ def radio_missing(radio: SharedRadio, vehicle: str, timeout_s: float) -> str:
 class RadioLossJudge:
     """Merges the two vehicles' link losses over one radio into one event (the module docstring)."""
 
-    def __init__(self, radio: SharedRadio, adapters: Mapping[str, VehicleAdapter], link_loss_s: float) -> None:
+    def __init__(self, radio: SharedRadio, profiles: Mapping[str, VehicleProfile], link_loss_s: float) -> None:
         self.radio = radio
-        self.adapters = adapters
+        self.profiles = profiles  # each vehicle's adapter and firmware (mission.executor.vehicle_profile)
         self.link_loss_s = link_loss_s
         self._merged: set[str] = set()  # vehicles whose loss the radio-loss event already reported
 
     def what_each_does(self) -> str:
-        return "; ".join(own_failsafe(v, parameters_of(self.adapters[v])) for v in VEHICLES)
+        return "; ".join(own_failsafe(v, self.profiles[v]) for v in VEHICLES)
 
     def judge(self, triggers: list[Trigger], silence_s: Mapping[str, float | None], active_links: set[str]) -> list[Trigger]:
         """``triggers`` with the link losses of this round made one radio loss where they are one.
@@ -118,7 +134,7 @@ class RadioLossJudge:
         for t in fresh:
             heard = "auv" if t.vehicle == "asv" else "asv"
             out.append(Trigger(t.kind, t.vehicle, f"{t.text}; the radio still hears {WHO[heard]}: {WHO[t.vehicle]}'s side "
-                               f"(its tether, its router port, the vehicle itself); {own_failsafe(t.vehicle, parameters_of(self.adapters[t.vehicle]))}; "
+                               f"(its tether, its router port, the vehicle itself); {own_failsafe(t.vehicle, self.profiles[t.vehicle])}; "
                                "CoralGuide's action",
                                t.action))
         return out

@@ -10,7 +10,7 @@ firmware it is talking to:
 - ``SubProfile`` (ArduSub: the ROV, and a BlueROV2 in the surface role) and ``RoverProfile``
   (ArduRover: the BlueBoat): the pilot input, the EKF origin and its registration, the home and
   the GPS fix, the parameter rules, surfacing at a failsafe, and what the vehicle's own failsafes
-  do once CoralGuide releases it.
+  do once CoralGuide releases it or goes silent.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from hardware.ardurover import ArduRoverAdapter
 from hardware.ardusub import PILOT_INPUT_PERIOD_S, ArduSubAdapter
 from hardware.param_checks import ParamRule, ardurover_rules, ardusub_rules
 from hardware.vehicle import ActionResult, VehicleAdapter
+from mission.executor.radio import rover_gcs_loss, sub_gcs_loss
 from mission.executor.release import boat_after_release, rov_after_release, surface_rov_after_release
 
 
@@ -73,6 +74,9 @@ class VehicleProfile(Protocol):
     def after_release(self, params: Mapping[str, float]) -> str:
         """What the vehicle does once CoralGuide has released it in its hold mode, from its ``params``."""
 
+    def gcs_loss(self, params: Mapping[str, float]) -> str:
+        """What the vehicle's own GCS failsafe does when CoralGuide goes silent, from its ``params``."""
+
 
 class SubProfile:
     """ArduSub: the ROV below, or a BlueROV2 held at the surface (``role.surface``)."""
@@ -98,6 +102,9 @@ class SubProfile:
         mode = self.adapter.state().mode_name or "its hold mode"
         return surface_rov_after_release(params, mode) if self.role.surface else rov_after_release(params, mode)
 
+    def gcs_loss(self, params: Mapping[str, float]) -> str:
+        return sub_gcs_loss(params)
+
 
 class RoverProfile:
     """ArduRover: the BlueBoat, always in the surface role."""
@@ -121,3 +128,6 @@ class RoverProfile:
 
     def after_release(self, params: Mapping[str, float]) -> str:
         return boat_after_release(params, self.adapter.hold_mode)
+
+    def gcs_loss(self, params: Mapping[str, float]) -> str:
+        return rover_gcs_loss(params)
