@@ -5,8 +5,9 @@ upstream, or telemetry that lies).
 
 ``SetpointEnvelope`` is the rule, in the plan frame: a position target must lie within the plan's
 bounds grown by ``margin_m`` (north, east; depth from ``-margin_m`` to the deepest bound plus
-``margin_m``; the boat's depth is not judged), within ``max_lead_m`` of the vehicle's reported
-position (horizontally for the boat); a velocity (or the boat's signed speed) at most
+``margin_m``; the surface vehicle's depth is not judged: its ``Role``), within ``max_lead_m`` of
+the vehicle's reported position (horizontally for the surface vehicle); a velocity (or the
+boat's signed speed) at most
 ``speed_factor`` times the plan's speed limit of that vehicle; every number finite.
 
 ``SetpointGuard`` applies it to every message a link is about to send (``MavlinkLink.add_send_guard``):
@@ -67,7 +68,7 @@ class SetpointEnvelope:
     vehicle: str
     north_m: tuple[float, float]
     east_m: tuple[float, float]
-    depth_m: tuple[float, float] | None  # None: not judged (the boat)
+    depth_m: tuple[float, float] | None  # None: not judged (the surface role)
     max_speed_m_s: float
     max_lead_m: float
 

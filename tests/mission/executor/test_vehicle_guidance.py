@@ -19,6 +19,7 @@ from mission.executor.plan_track import PlanPoint
 from mission.executor.vehicle_guidance import (
     BoatGuidancePath, RovGuidance, SurfaceRovGuidance, SurfaceRovOptions, guidance_for,
 )  # fmt: skip
+from mission.executor.vehicle_profile import RoverProfile, SubProfile
 
 ORIGIN = GeoPoint(55.9097, -3.3206, 0.0)
 
@@ -47,6 +48,23 @@ def test_each_adapter_and_role_gets_its_guidance():
         assert isinstance(guidance_for(boat, surface=True), BoatGuidancePath)
         with pytest.raises(TypeError, match="underwater role"):
             guidance_for(boat, surface=False)
+    finally:
+        sub.link.close()
+        boat.link.close()
+
+
+def test_each_guidance_carries_the_profile_of_its_firmware_and_role():
+    sub, _ = _adapter(ArduSubAdapter, "asv", mavlink2.MAV_TYPE_SUBMARINE)
+    boat, _ = _adapter(ArduRoverAdapter, "asv", mavlink2.MAV_TYPE_SURFACE_BOAT)
+    try:
+        for guidance, firmware, surface in ((guidance_for(sub, surface=True), SubProfile, True),
+                                            (guidance_for(sub, surface=False), SubProfile, False),
+                                            (guidance_for(boat, surface=True), RoverProfile, True)):
+            profile = guidance.profile
+            assert isinstance(profile, firmware) and profile.role.surface is surface and profile.adapter is guidance.adapter
+            assert profile.has_gps is profile.waits_for_home is (firmware is RoverProfile) is not profile.needs_origin
+            names = {r.names[0] for r in profile.param_rules(gcs_system_id=255, plan_speed_m_s=0.5)}
+            assert ("FS_PILOT_TIMEOUT" in names) is (firmware is SubProfile)
     finally:
         sub.link.close()
         boat.link.close()
