@@ -5,8 +5,9 @@ upstream, or telemetry that lies).
 
 ``SetpointEnvelope`` is the rule, in the plan frame: a position target must lie within the plan's
 bounds grown by ``margin_m`` (north, east; depth from ``-margin_m`` to the deepest bound plus
-``margin_m``; the boat's depth is not judged), within ``max_lead_m`` of the vehicle's reported
-position (horizontally for the boat); a velocity (or the boat's signed speed) at most
+``margin_m``; the surface vehicle's depth is not judged: its ``Role``), within ``max_lead_m`` of
+the vehicle's reported position (horizontally for the surface vehicle); a velocity (or the
+boat's signed speed) at most
 ``speed_factor`` times the plan's speed limit of that vehicle; every number finite.
 
 ``SetpointGuard`` applies it to every message a link is about to send (``MavlinkLink.add_send_guard``):
@@ -37,6 +38,7 @@ from hardware.frames import FrameMap
 from hardware.setpoints import POS_IGNORE, VEL_IGNORE
 from hardware.vehicle import VehicleAdapter
 from mission.executor.failsafes import Action, Trigger
+from mission.executor.vehicle_profile import Role
 
 _NEUTRAL_STICKS = (0, 0, 500, 0)
 _REFUSED_OUTRIGHT = {
@@ -66,15 +68,15 @@ class SetpointEnvelope:
     vehicle: str
     north_m: tuple[float, float]
     east_m: tuple[float, float]
-    depth_m: tuple[float, float] | None  # None: not judged (the boat)
+    depth_m: tuple[float, float] | None  # None: not judged (the surface role)
     max_speed_m_s: float
     max_lead_m: float
 
     @classmethod
-    def of_plan(cls, plan: PlanData, vehicle: str, options: EnvelopeOptions = EnvelopeOptions()) -> "SetpointEnvelope":
+    def of_plan(cls, plan: PlanData, vehicle: str, options: EnvelopeOptions = EnvelopeOptions(), *, role: Role) -> "SetpointEnvelope":
+        """The envelope of ``vehicle`` in its ``role`` (the surface role's depth is not judged)."""
         b, m = plan.world.bounds, options.margin_m
-        depth = None if vehicle == "asv" else (-m, b.max_depth_m + m)
-        return cls(vehicle, (b.north_m[0] - m, b.north_m[1] + m), (b.east_m[0] - m, b.east_m[1] + m), depth,
+        return cls(vehicle, (b.north_m[0] - m, b.north_m[1] + m), (b.east_m[0] - m, b.east_m[1] + m), role.depth_range_m(b.max_depth_m, m),
                    options.speed_factor * plan.limits[vehicle].max_speed_m_s, options.max_lead_m)
 
     def refusal(self, position_ned=None, velocity_ned=None, speed_m_s: float | None = None, estimate_ned=None) -> str | None:
@@ -244,12 +246,13 @@ class EnvelopeGuards:
 
     @classmethod
     def install(cls, adapters: Mapping[str, VehicleAdapter], plan: PlanData, options: EnvelopeOptions = EnvelopeOptions(), *,
-                report: Callable[[str, str, dict], None] | None = None) -> "EnvelopeGuards":
-        """Guard every adapter's link with the plan's envelope; ``report(vehicle, text, data)`` on refusals."""
+                roles: Mapping[str, Role], report: Callable[[str, str, dict], None] | None = None) -> "EnvelopeGuards":
+        """Guard every adapter's link with the plan's envelope for the vehicle's role (``roles``);
+        ``report(vehicle, text, data)`` on refusals."""
         guards = {}
         for vehicle, adapter in adapters.items():
             guard = SetpointGuard(
-                SetpointEnvelope.of_plan(plan, vehicle, options), frame_map=lambda a=adapter: a.frame_map, plan_origin=plan.origin,
+                SetpointEnvelope.of_plan(plan, vehicle, options, role=roles[vehicle]), frame_map=lambda a=adapter: a.frame_map, plan_origin=plan.origin,
                 estimate=lambda a=adapter: _vehicle_position(a), clock_s=lambda a=adapter: a.link.clock.last_vehicle_s,
                 report=(lambda text, data, v=vehicle: report(v, text, data)) if report is not None else None, options=options,
                 wall_clock=adapter.link.wall_clock,
