@@ -42,11 +42,11 @@ from mission.executor.preflight import PreflightOptions
 CURRENT = (0.08, 0.05, 0.0)
 
 
-def _fly(plan, preset: str, seed: int, log: Path, *, ugps: bool, speedup: float, topside_m: float):
+def _fly(plan, preset: str, seed: int, log: Path, *, ugps: bool, speedup: float, topside_m: float, clock: str | None = None):
     options = replace(DEFAULT_OPTIONS, preflight=PreflightOptions(auv_registration="ugps" if ugps else "origin"))
     world = {"estimation_error": preset, "seed": seed, "ugps_gnss_sigma_m": topside_m}
     return fly_scenario("bop", data=plan, options=options, current=CURRENT, ugps=ugps, fast_boot=False, speedup=speedup, world=world,
-                        timeout_s=300.0, log_path=log)
+                        timeout_s=300.0, log_path=log, clock=clock or ("wall" if ugps else "virtual"))
 
 
 def _row(flight, log: Path) -> dict:
@@ -97,6 +97,10 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--presets", default="realistic,poor")
     ap.add_argument("--speedup", type=float, default=4.0, help="at most 4 for UGPS flights (fixes are stamped on read)")
+    ap.add_argument("--clock", choices=("wall", "virtual"), default=None,
+                    help="default (as docs/ugps.md's figures were measured): the UGPS flights on the wall clock (a simulator "
+                         "process, HTTP, --speedup), the others in virtual time; wall or virtual: every flight so (virtual: "
+                         "each on its own deterministic clock, the UGPS in memory)")
     ap.add_argument("--topside-gnss-m", type=float, default=0.02, help="the UGPS topside's GNSS, 1-sigma per axis (m)")
     ap.add_argument("--no-rtk", action="store_true", help="skip the boat-on-rtk flights")
     args = ap.parse_args()
@@ -110,7 +114,8 @@ def main() -> None:
         for preset in presets:
             for mode in ("dvl", "ugps"):
                 log = work / f"{seed}-{preset}-{mode}.mcap"
-                flight = _fly(plan, preset, seed, log, ugps=mode == "ugps", speedup=args.speedup, topside_m=args.topside_gnss_m)
+                flight = _fly(plan, preset, seed, log, ugps=mode == "ugps", speedup=args.speedup, topside_m=args.topside_gnss_m,
+                              clock=args.clock)
                 row = _row(flight, log)
                 rows.setdefault((preset, mode), []).append(row)
                 print(f"seed {seed} {preset:9s} {mode:4s}: {'completed' if row['completed'] else row['reason'][:70]}; ROV true mean N/E "
@@ -119,7 +124,8 @@ def main() -> None:
                       f"{row['corrections']} corrections, {row['restarts']} restarts; boat {_fmt(row['boat_mean'])} mm", flush=True)
         if not args.no_rtk:
             log = work / f"{seed}-rtk-dvl.mcap"
-            flight = _fly(plan, "rtk", seed, log, ugps=False, speedup=args.speedup, topside_m=args.topside_gnss_m)
+            flight = _fly(plan, "rtk", seed, log, ugps=False, speedup=args.speedup, topside_m=args.topside_gnss_m,
+                              clock=args.clock)
             row = _row(flight, log)
             rows.setdefault(("rtk", "dvl"), []).append(row)
             print(f"seed {seed} rtk       dvl : boat true mean N/E {_fmt(row['boat_mean'])} mm", flush=True)

@@ -288,8 +288,9 @@ def _start_simulator(scenario: str, seed: int | None, config: dict, *, ugps: boo
     """The built-in simulator (``coralguide demo``, ``evaluate --fly``); mission never imports sitl.
     On the wall clock a child process on loopback sockets; on a virtual timebase
     (``hardware.virtual_time``) a thread of the flight itself, each vehicle on an in-memory pipe
-    (its ``transport_factory`` opens them). ``ugps``: also serve the Underwater GPS API (its
-    address in ``endpoints.ugps``; sockets, so the wall clock only)."""
+    (its ``transport_factory`` opens them). ``ugps``: also serve the Underwater GPS API (its URL in
+    ``endpoints.ugps_url``: over HTTP on the wall clock; in virtual time in memory, the flight's
+    client reaching it through ``ugps_transport``, ``hardware.ugps_memory``)."""
     from sitl.child import SimulatorChild, SimulatorSpec
 
     spec = SimulatorSpec(scenario, seed, config, ugps=ugps)
@@ -298,11 +299,13 @@ def _start_simulator(scenario: str, seed: int | None, config: dict, *, ugps: boo
     from dataclasses import replace
 
     from hardware.memory_transport import MemoryPipes
+    from hardware.ugps_memory import MemoryUgpsTransport
     from sitl.in_process import InProcessSimulator
 
     pipes = MemoryPipes(("asv", "auv", "radio"), timebase)
     return InProcessSimulator(replace(spec, dvl=False), pipes.pipes, clock=timebase.monotonic, sleep=timebase.sleep,
-                              thread=timebase.Thread, transport_factory=pipes.transport_factory)
+                              thread=timebase.Thread, transport_factory=pipes.transport_factory,
+                              ugps_transport=lambda handle: MemoryUgpsTransport(handle, timebase))
 
 
 # Options whose value is a comma-separated list of numbers that may start with a minus

@@ -23,7 +23,9 @@ BlueOS UGPS extension; ``docs/ugps.md`` has the details and sources):
   ``{"orientation": deg}`` (the ROV's heading, only drawn in the GUI).
 
 Every failure is a ``UgpsError`` naming the URL, the field if one is at fault, and the fix.
-Thread-safe: each call is one HTTP request and keeps no state but the URL.
+Thread-safe: each call is one request and keeps no state but the URL. The requests travel by a
+transport (``hardware.ugps_transport``): HTTP by default; in a virtual-time flight an in-memory one
+onto the simulated topside (``hardware.ugps_memory``, URL ``memory://NAME``).
 """
 
 from __future__ import annotations
@@ -31,16 +33,17 @@ from __future__ import annotations
 import json
 import math
 import socket
-import urllib.error
 import urllib.parse
-import urllib.request
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from hardware.ugps_transport import MAX_BODY_BYTES, HttpTransport, UgpsTransport, UgpsTransportError
+
 DEFAULT_URL = "http://192.168.2.94"  # Water Linked's default topside address (port 80)
 SUPPORTED_API = "v1"
-_MAX_BODY_BYTES = 1 << 16
+_MAX_BODY_BYTES = MAX_BODY_BYTES
 _NO_DATA = -1.0
+MEMORY_SCHEME = "memory://"  # an in-process topside (hardware.ugps_memory), not a network address
 
 
 class UgpsError(Exception):
@@ -145,16 +148,23 @@ def normalize_url(text: str) -> str:
 class UgpsClient:
     """Typed requests to one Underwater GPS topside (see the module docstring).
 
-    ``base_url``: "http://HOST[:PORT]" (a bare host is taken as http); ``timeout_s`` bounds
-    each request (connect and read).
+    ``base_url``: "http://HOST[:PORT]" (a bare host is taken as http), or with an in-memory
+    ``transport`` its "memory://NAME"; ``timeout_s`` bounds each request (connect and read);
+    ``transport``: how requests travel (default ``HttpTransport``, urllib).
     """
 
-    def __init__(self, base_url: str = DEFAULT_URL, *, timeout_s: float = 1.0) -> None:
+    def __init__(self, base_url: str = DEFAULT_URL, *, timeout_s: float = 1.0, transport: UgpsTransport | None = None) -> None:
         if not timeout_s > 0:
             raise ValueError("timeout_s must be positive")
-        self.base_url = normalize_url(base_url)
+        if base_url.startswith(MEMORY_SCHEME):
+            if transport is None:
+                raise ValueError(f"{base_url}: an in-process Underwater GPS (a virtual-time flight's); give its transport "
+                                 "(hardware.ugps_memory.MemoryUgpsTransport), or the topside's http://HOST[:PORT]")
+            self.base_url = base_url.rstrip("/")
+        else:
+            self.base_url = normalize_url(base_url)
         self.timeout_s = float(timeout_s)
-        self._opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))  # a LAN device: never a proxy
+        self.transport: UgpsTransport = transport if transport is not None else HttpTransport()
 
     # ------------------------------------------------------------------ identity
 
@@ -253,21 +263,16 @@ class UgpsClient:
     def _request(self, method: str, path: str, payload: Mapping[str, Any] | None = None) -> Any:
         url = self._url(path)
         data = None if payload is None else json.dumps(payload).encode()
-        request = urllib.request.Request(url, data=data, method=method, headers={"Accept": "application/json"})
-        if data is not None:
-            request.add_header("Content-Type", "application/json")
         try:
-            with self._opener.open(request, timeout=self.timeout_s) as response:
-                raw = response.read(_MAX_BODY_BYTES + 1)
-        except urllib.error.HTTPError as exc:
-            reason = f"HTTP {exc.code} {exc.reason}"
-            hint = ("this firmware does not serve that path: update the topside software" if exc.code == 404
-                    else "see the topside's status page (Diagnostic)")
-            raise UgpsError(f"{method} {url}: the Underwater GPS answered {reason}; {hint}", url=url, kind="http") from None
-        except urllib.error.URLError as exc:
+            reply = self.transport.exchange(method, url, data, self.timeout_s)
+        except UgpsTransportError as exc:
             raise self._transport_error(method, url, exc.reason) from None
-        except (TimeoutError, socket.timeout, ConnectionError, OSError) as exc:
-            raise self._transport_error(method, url, exc) from None
+        if reply.status >= 300:  # what urllib raises HTTPError for (it follows redirects itself)
+            reason = f"HTTP {reply.status} {reply.reason}"
+            hint = ("this firmware does not serve that path: update the topside software" if reply.status == 404
+                    else "see the topside's status page (Diagnostic)")
+            raise UgpsError(f"{method} {url}: the Underwater GPS answered {reason}; {hint}", url=url, kind="http")
+        raw = reply.body
         if len(raw) > _MAX_BODY_BYTES:
             raise UgpsError(f"{method} {url}: answer longer than {_MAX_BODY_BYTES} bytes; is this an Underwater GPS?", url=url, kind="json")
         text = raw.decode("utf-8", errors="replace")

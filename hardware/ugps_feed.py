@@ -22,18 +22,20 @@ describes). ``fix_to_plan_ne`` maps it into the plan frame through ``hardware.fr
 
 Nothing raises into the caller's thread: request failures and callback errors are counted
 (``counters``) with the last message; ``on_fix`` runs on the feed's thread, keep it short.
+The thread, its pacing and its stop come from ``timebase`` (``hardware.timebase``: the computer's
+by default, or a virtual-time flight's, whose rules it follows).
 """
 
 from __future__ import annotations
 
 import threading
-import time
 from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
 from hardware.frames import GeodeticLike, GeoPoint, geodetic_to_plan
+from hardware.timebase import WALL, ThreadLike, Timebase
 from hardware.ugps import LocatorGlobal, LocatorRelative, UgpsClient, UgpsError
 
 DEFAULT_LATENCY_S = 0.5  # acoustic round trip, processing and the device's filter (UGPS G2, order of magnitude)
@@ -92,13 +94,15 @@ class UgpsFeed:
 
     ``on_fix(fix)``: called with each new valid fix. ``depth_source()``: the ROV's depth and
     water temperature to send each cycle, or None (no depth is sent). ``clock``: seconds,
-    monotonic (the vehicle's clock if fixes go into a filter running on it). ``latency_s``:
-    stated on every fix.
+    monotonic (the vehicle's clock if fixes go into a filter running on it; default the
+    timebase's). ``latency_s``: stated on every fix. ``timebase``: the thread's, its pacing's and
+    its stop's (default the computer's).
     """
 
     def __init__(self, client: UgpsClient, *, rate_hz: float = 4.0, on_fix: Callable[[UgpsFix], None],
-                 depth_source: DepthSource | None = None, clock: Callable[[], float] = time.monotonic,
-                 latency_s: float = DEFAULT_LATENCY_S, pace: Callable[[], float] | None = None) -> None:
+                 depth_source: DepthSource | None = None, clock: Callable[[], float] | None = None,
+                 latency_s: float = DEFAULT_LATENCY_S, pace: Callable[[], float] | None = None,
+                 timebase: Timebase = WALL) -> None:
         if not 0.1 <= rate_hz <= 20.0:
             raise ValueError(f"rate_hz {rate_hz}: poll the Underwater GPS at 0.1-20 Hz (it updates at 1-4 Hz)")
         if latency_s < 0:
@@ -108,10 +112,11 @@ class UgpsFeed:
         self.latency_s = float(latency_s)
         self._on_fix = on_fix
         self._depth_source = depth_source
-        self._clock = clock
-        self._pace = pace  # clock seconds per wall second (a simulator's speed-up): polls keep rate_hz on the clock
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._timebase = timebase
+        self._clock = clock if clock is not None else timebase.monotonic
+        self._pace = pace  # clock seconds per timebase second (a simulator's speed-up): polls keep rate_hz on the clock
+        self._stop = timebase.Event()
+        self._thread: ThreadLike | None = None
         self._lock = threading.Lock()
         self._counters = UgpsFeedCounters()
         self._latest: UgpsFix | None = None
@@ -122,7 +127,7 @@ class UgpsFeed:
     def start(self) -> "UgpsFeed":
         if self._thread is not None:
             raise RuntimeError("UgpsFeed already started")
-        self._thread = threading.Thread(target=self._run, name="ugps-feed", daemon=True)
+        self._thread = self._timebase.Thread(self._run, "ugps-feed")
         self._thread.start()
         return self
 
@@ -185,14 +190,15 @@ class UgpsFeed:
     # ------------------------------------------------------------------ thread
 
     def _run(self) -> None:
-        next_s = time.monotonic()
+        now = self._timebase.monotonic
+        next_s = now()
         while not self._stop.is_set():
             self.poll_once()
             pace = self._pace() if self._pace is not None else 1.0
             next_s += 1.0 / (self.rate_hz * min(max(pace, 0.1), 100.0))
-            delay = next_s - time.monotonic()
+            delay = next_s - now()
             if delay < 0:  # a slow request: do not burst to catch up
-                next_s, delay = time.monotonic(), 0.0
+                next_s, delay = now(), 0.0
             self._stop.wait(delay)
 
     def _send_depth(self) -> None:

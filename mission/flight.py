@@ -20,6 +20,7 @@ from typing import Callable, Iterator
 from coralguide.planfile import PlanData
 from hardware.timebase import WALL, Timebase
 from hardware.transport import ConnectionSpec, Transport, open_transport
+from hardware.ugps_transport import UgpsTransport
 from mission.events import EventBus, Subscriber
 from mission.executor.mission_executor import MissionExecutor
 from mission.executor.options import ExecutorOptions, MissionResult
@@ -69,15 +70,18 @@ def prepared_flight(plan: PlanData, session_options: SessionOptions, executor_op
                     confirm: Callable[[str, str], bool], bus: EventBus | None = None, log_path: Path | None = None,
                     log_metadata: dict | None = None, live=None, warn: Callable[[str], None] = print,
                     prepare: Callable[[VehicleSession], PlanData] | None = None, timebase: Timebase = WALL,
-                    transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> Iterator[PreparedFlight]:
+                    transport_factory: Callable[[ConnectionSpec], Transport] = open_transport,
+                    ugps_transport: UgpsTransport | None = None) -> Iterator[PreparedFlight]:
     """Connect both vehicles (signing if asked), build the executor with ``confirm`` as its
     hook, open the run log on its bus; on the way out close the bus (and so the log) and the
     links. Running the executor is the caller's: ``fly`` at once, the TUI on a key press.
     ``prepare(session)``, once the links are up, gives the plan to fly instead (``--resume``:
     ``mission.executor.resume.reattach``). ``timebase``, ``transport_factory``: the computer's clock and
-    sockets, or a virtual-time flight's (``hardware.virtual_time``, ``hardware.memory_transport``)."""
+    sockets, or a virtual-time flight's (``hardware.virtual_time``, ``hardware.memory_transport``), and
+    ``ugps_transport`` the UGPS topside's (None: HTTP; in virtual time ``hardware.ugps_memory``)."""
     bus = bus or EventBus(timebase=timebase)
-    with VehicleSession(session_options, plan.origin, warn=warn, timebase=timebase, transport_factory=transport_factory) as session:
+    with VehicleSession(session_options, plan.origin, warn=warn, timebase=timebase, transport_factory=transport_factory,
+                        ugps_transport=ugps_transport) as session:
         for problem in session.setup_signing():
             warn(problem)
         if prepare is not None:
@@ -107,7 +111,8 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         on_executor: Callable[[MissionExecutor, VehicleSession], None] | None = None,
         warn: Callable[[str], None] = print, prepare: Callable[[VehicleSession], PlanData] | None = None,
         accept_registration: bool = False, timebase: Timebase = WALL,
-        transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> FlightOutcome:
+        transport_factory: Callable[[ConnectionSpec], Transport] = open_transport,
+        ugps_transport: UgpsTransport | None = None) -> FlightOutcome:
     """Fly ``plan`` on the vehicles ``session_options`` names; returns when the mission ends.
     With ``log_path`` every frame, snapshot and event goes to that MCAP run log; ``prepare`` as
     ``prepared_flight``'s."""
@@ -117,7 +122,7 @@ def fly(plan: PlanData, session_options: SessionOptions, executor_options: Execu
         ProgressDisplay(bus)
     with prepared_flight(plan, session_options, executor_options, confirm=confirm, bus=bus, log_path=log_path,
                          log_metadata=log_metadata, live=live, warn=warn, prepare=prepare, timebase=timebase,
-                         transport_factory=transport_factory) as flight:
+                         transport_factory=transport_factory, ugps_transport=ugps_transport) as flight:
         executor = flight.executor
         if on_executor is not None:
             on_executor(executor, flight.session)

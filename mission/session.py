@@ -30,6 +30,7 @@ from hardware.signing import SigningKey
 from hardware.telemetry_fit import FitOptions, TelemetryFitter, capacity_of_baud
 from hardware.timebase import WALL, Timebase
 from hardware.transport import ConnectionSpec, Transport, open_transport, parse_connection
+from hardware.ugps_transport import UgpsTransport
 
 log = logging.getLogger(__name__)
 VIRTUAL_POLL_S = 0.02  # a link reader's longest wait before its periodic work, in virtual time (the wall's: LinkOptions.poll_s)
@@ -49,7 +50,8 @@ class SessionOptions:
     link_rate_baud: float | None = None  # both links' radio rate (--link-rate): telemetry is fitted into it
     fit_telemetry: bool = True  # lower the telemetry rates when a link saturates (hardware.telemetry_fit)
     asv_vehicle: str = "blueboat"  # the surface role's platform: "blueboat" (ArduRover) or "bluerov2" (ArduSub at the surface)
-    ugps: str | None = None  # the Water Linked UGPS topside, http://HOST[:PORT] (--ugps; its default address 192.168.2.94)
+    ugps: str | None = None  # the Water Linked UGPS topside, http://HOST[:PORT] (--ugps; its default address 192.168.2.94),
+    # or an in-process simulator's memory://ugps (with VehicleSession's ugps_transport)
     link: str | None = None  # one radio for the pair (--link CONN)
     asv_sysid: int | None = None
     auv_sysid: int | None = None
@@ -81,9 +83,12 @@ class VehicleSession:
     """The boat and the ROV, connected."""
 
     def __init__(self, options: SessionOptions, plan_origin: GeoPoint, *, warn: Callable[[str], None] = log.warning,
-                 timebase: Timebase = WALL, transport_factory: Callable[[ConnectionSpec], Transport] = open_transport) -> None:
+                 timebase: Timebase = WALL, transport_factory: Callable[[ConnectionSpec], Transport] = open_transport,
+                 ugps_transport: UgpsTransport | None = None) -> None:
         """``timebase`` and ``transport_factory``: the computer's clock and sockets, or a virtual-time
-        flight's (``hardware.virtual_time``, ``hardware.memory_transport``)."""
+        flight's (``hardware.virtual_time``, ``hardware.memory_transport``); ``ugps_transport``: how
+        the UGPS topside ``options.ugps`` is reached (None: HTTP; a virtual-time flight's simulator
+        hands an in-memory one, ``hardware.ugps_memory``)."""
         self.options = options
         self.timebase = timebase
         # In virtual time a reader's idle pass costs CPU and nothing else (no socket to drain): 50 Hz.
@@ -121,7 +126,7 @@ class VehicleSession:
 
         self.ugps = None  # mission.executor.ugps.UgpsFixes: the Water Linked UGPS topside's fixes of the ROV
         if options.ugps:
-            self.ugps = _open_ugps(options.ugps, self.adapters["auv"], plan_origin)
+            self.ugps = _open_ugps(options.ugps, self.adapters["auv"], plan_origin, timebase=timebase, transport=ugps_transport)
 
     def start(self) -> "VehicleSession":
         if self.radio is not None:
@@ -178,14 +183,14 @@ def open_radio(options: SessionOptions, link_options: LinkOptions, *, warn: Call
     return radio
 
 
-def _open_ugps(url: str, rov, plan_origin: GeoPoint):
-    """The UGPS topside's fixes of the ROV, polled on the ROV's clock, the ROV's depth sent to its
-    Locator (the A1 needs it) from its pressure sensor."""
-    from hardware.ugps import UgpsClient, normalize_url
+def _open_ugps(url: str, rov, plan_origin: GeoPoint, *, timebase: Timebase = WALL, transport: UgpsTransport | None = None):
+    """The UGPS topside's fixes of the ROV, polled on the ROV's clock (the feed's thread and pacing on
+    ``timebase``), the ROV's depth sent to its Locator (the A1 needs it) from its pressure sensor."""
+    from hardware.ugps import MEMORY_SCHEME, UgpsClient, normalize_url
     from hardware.ugps_feed import UgpsFeed
     from mission.executor.ugps import UgpsFixes
 
-    client = UgpsClient(normalize_url(url))
+    client = UgpsClient(url if url.startswith(MEMORY_SCHEME) else normalize_url(url), transport=transport)
 
     def depth():
         state = rov.state()
@@ -195,4 +200,5 @@ def _open_ugps(url: str, rov, plan_origin: GeoPoint):
     rate_hz = 10.0  # polled faster than the topside's 1-4 Hz, so that a new fix is at most 0.1 s old when read ...
     latency_s = 0.5 + 0.5 / rate_hz  # ... and its stated latency (Water Linked: about 0.5 s) gets half of that on top
     return UgpsFixes(lambda on_fix: UgpsFeed(client, rate_hz=rate_hz, on_fix=on_fix, depth_source=depth, latency_s=latency_s,
-                                             clock=lambda: clock.now_s() or 0.0, pace=lambda: clock.rate), plan_origin)
+                                             clock=lambda: clock.now_s() or 0.0, pace=lambda: clock.rate, timebase=timebase),
+                     plan_origin)

@@ -46,6 +46,7 @@ class SimulatorEndpoints:
     dvl: tuple[str, int] | None
     ugps: tuple[str, int] | None = None  # the Underwater GPS API's HOST, PORT (url http://HOST:PORT)
     radio: str | None = None
+    ugps_url: str | None = None  # the Underwater GPS API's URL: http://HOST:PORT, or in process memory://ugps (no socket)
 
 
 def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
@@ -75,7 +76,8 @@ def _child_main(spec: SimulatorSpec, conn, stop) -> None:  # runs in the child
     urls = {v: endpoints[v][0].client_url if endpoints[v] else "" for v in VEHICLES}
     conn.send(("ready", SimulatorEndpoints(urls["asv"], urls["auv"], dvl.address if dvl is not None else None,
                                            ugps=ugps.address if ugps is not None else None,
-                                           radio=radio[0].client_url if radio else None)))
+                                           radio=radio[0].client_url if radio else None,
+                                           ugps_url=ugps.url if ugps is not None else None)))
     parent = os.getppid()
     deadline = time.monotonic() + spec.max_wall_s
     checks = [0]
@@ -114,6 +116,7 @@ class SimulatorChild:
         self.endpoints: SimulatorEndpoints | None = None
         self.summary: dict[str, float] | None = None
         self.transport_factory = None  # sockets: the ground station opens its links itself (sitl.in_process hands one)
+        self.ugps_transport = None  # the Underwater GPS over HTTP (endpoints.ugps_url): the client's default transport
 
     def start(self) -> SimulatorEndpoints:
         self._process.start()

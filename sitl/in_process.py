@@ -8,8 +8,12 @@ clock as the executor, each vehicle's MAVLink on an in-process byte pipe
 a caller flies against either the same way. The simulator still imports nothing of the
 ground station's: the pipes, the clock, the sleep and the thread factory are handed in.
 
-Not served in process: the DVL's TCP JSON and the Underwater GPS's HTTP API (both are
-sockets); asking for the UGPS is an error, the DVL is left out (``endpoints.dvl`` is None).
+The Underwater GPS (``spec.ugps``) is served in process too: its API (``sitl.ugps_api.UgpsApi``,
+the request handling its HTTP server runs) is stepped by the loop and handed, as
+``handle(method, path, body)``, to the ``ugps_transport`` factory the caller gives (the ground
+station's in-memory transport, ``hardware.ugps_memory``, on the flight's clock); the result is
+``ugps_transport``, and ``endpoints.ugps_url`` is ``memory://ugps``. Not served in process: the
+DVL's TCP JSON (a socket); it is left out (``endpoints.dvl`` is None).
 """
 
 from __future__ import annotations
@@ -18,6 +22,10 @@ from typing import Any, Callable, Mapping
 
 from sitl.child import SimulatorEndpoints, SimulatorSpec
 from sitl.mavlink.memory_endpoint import MemoryEndpoint, PipeEnd
+from sitl.ugps_api import UgpsApi
+from sitl.ugps_model import UgpsErrorModel
+
+UgpsHandler = Callable[[str, str, "bytes | None"], "tuple[int, bytes]"]  # UgpsApi.handle: method, path, body -> status, JSON
 
 VEHICLE_PIPES = ("asv", "auv")
 RADIO_PIPE = "radio"
@@ -29,16 +37,22 @@ class InProcessSimulator:
     ``pipes``: one ``PipeEnd`` per vehicle ("asv", "auv"), or with ``spec.radio`` one "radio";
     ``clock``/``sleep``/``thread``: the flight's timebase's ``monotonic``, ``sleep`` and
     ``Thread``; ``transport_factory``: what the ground station opens its links with (the
-    caller's, kept here so that one handle carries what a flight needs)."""
+    caller's, kept here so that one handle carries what a flight needs); ``ugps_transport``: with
+    ``spec.ugps``, ``factory(handle)`` makes the ground station's transport onto the simulated
+    topside's request handling (its result is ``self.ugps_transport`` once started)."""
 
     def __init__(self, spec: SimulatorSpec, pipes: Mapping[str, PipeEnd], *, clock: Callable[[], float],
-                 sleep: Callable[[float], None], thread: Callable[..., Any], transport_factory: Callable[..., Any]) -> None:
-        if spec.ugps:
-            raise ValueError("the Underwater GPS API is served over HTTP: fly with --ugps on the wall clock (--clock wall)")
+                 sleep: Callable[[float], None], thread: Callable[..., Any], transport_factory: Callable[..., Any],
+                 ugps_transport: Callable[[UgpsHandler], Any] | None = None) -> None:
+        if spec.ugps and ugps_transport is None:
+            raise ValueError("the Underwater GPS in process needs the flight's in-memory transport (ugps_transport="
+                             "lambda handle: hardware.ugps_memory.MemoryUgpsTransport(handle, timebase))")
         self.spec = spec
         self._pipes = pipes
         self._clock, self._sleep, self._thread_factory = clock, sleep, thread
         self.transport_factory = transport_factory
+        self._ugps_transport_factory = ugps_transport
+        self.ugps_transport: Any = None  # the ground station's transport onto the simulated topside, once started
         self.endpoints: SimulatorEndpoints | None = None
         self.summary: dict[str, Any] | None = None
         self.runner = None
@@ -61,10 +75,16 @@ class InProcessSimulator:
         else:
             radio = []
             endpoints = {v: [MemoryEndpoint(self._pipes[v])] for v in VEHICLE_PIPES}
-        self.runner = SimulatorRunner(scenario, endpoints, sim_config, wall_clock=self._clock, sleep=self._sleep, radio=radio)
+        ugps = None
+        if self.spec.ugps:
+            assert self._ugps_transport_factory is not None
+            ugps = UgpsApi(origin=scenario.origin, seed=sim_config.seed, model=UgpsErrorModel(master_gps_sigma_m=self.spec.ugps_gnss_sigma_m))
+            self.ugps_transport = self._ugps_transport_factory(ugps.handle)
+        self.runner = SimulatorRunner(scenario, endpoints, sim_config, wall_clock=self._clock, sleep=self._sleep, radio=radio, ugps=ugps)
         urls = {v: "" if self.spec.radio else f"memory:{self._pipes[v].name}" for v in VEHICLE_PIPES}
         self.endpoints = SimulatorEndpoints(urls["asv"], urls["auv"], None,
-                                            radio=f"memory:{self._pipes[RADIO_PIPE].name}" if self.spec.radio else None)
+                                            radio=f"memory:{self._pipes[RADIO_PIPE].name}" if self.spec.radio else None,
+                                            ugps_url=ugps.url if ugps is not None else None)
         self._thread = self._thread_factory(self._loop, "simulator")
         self._thread.start()
         return self.endpoints

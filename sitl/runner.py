@@ -31,6 +31,7 @@ from sitl.mavlink.link_gate import GatedEndpoint
 from sitl.physics.current import OrnsteinUhlenbeckCurrent
 from sitl.physics.sensors import DVL_DROPOUT, SensorConfig
 from sitl.physics.waves import WaveParams
+from sitl.ugps_api import UgpsApi
 from sitl.ugps_server import UgpsServer
 from sitl.radio import RadioHub
 from sitl.world import SimWorld
@@ -115,7 +116,7 @@ class SimulatorRunner:
         wall_clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
         dvl: DvlA50Server | None = None,
-        ugps: UgpsServer | None = None,
+        ugps: UgpsServer | UgpsApi | None = None,
         on_fault: Callable[[FaultEvent], None] | None = None,
         radio: Sequence[MavlinkEndpoint] = (),
     ) -> None:
@@ -178,7 +179,7 @@ class SimulatorRunner:
             self.faults.inject(fault)
         # The ROV's DVL, also served as a Water Linked A50 speaks it (TCP JSON).
         self.dvl = dvl
-        # The ROV's position as a Water Linked Underwater GPS on the boat (or fixed) measures it (HTTP JSON).
+        # The ROV's position as a Water Linked Underwater GPS on the boat (or fixed) measures it (HTTP JSON, or in process).
         self.ugps = ugps
         self.dt_s = 1.0 / config.control_rate_hz
         self._wall_clock = wall_clock

@@ -6,29 +6,23 @@ error model). HTTP requests are answered on a thread of their own (``ThreadingHT
 from the latest answers, so a client polling at any rate sees what the device would show
 then, and changes only at the device's update instants.
 
-Paths served (as the device's OpenAPI description names them, ``docs/ugps.md``):
-``GET /api/``, ``/api/v1/about``, ``/api/v1/position/global``, ``/api/v1/position/master``,
-``/api/v1/position/acoustic/filtered`` and ``/raw`` (the same fix: the emulation runs no
-filter of its own), ``GET``/``PUT /api/v1/external/orientation``, ``PUT /api/v1/external/depth``
-(required: no recent depth, no valid fix, as with the Locator A1). Anything else is 404; a
-malformed PUT is 400 with the API's ``{"success": false, "error": ...}``.
+The paths, status codes and bodies are ``sitl.ugps_api.UgpsApi``'s (one implementation of the
+API, which a virtual-time flight reaches without a socket): this module only carries them over
+HTTP.
 """
 
 from __future__ import annotations
 
-import json
-import math
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from typing import Any, Sequence
+from typing import Sequence
 
 from coralguide.geodesy import GeoPoint
-from sitl.ugps_model import UgpsEmulation, UgpsErrorModel
+from sitl.ugps_api import ABOUT, MAX_BODY_BYTES, UgpsApi
+from sitl.ugps_model import UgpsErrorModel
 
+__all__ = ["ABOUT", "DEVICE_PORT", "UgpsServer"]
 DEVICE_PORT = 80  # the topside's web server (default address 192.168.2.94)
-ABOUT = {"chipid": "0xC0A1601DE", "hardware_revision": 2, "product_id": 1, "product_name": "Underwater GPS G2 (CoralGuide simulator)",
-         "variant": "simulated", "version": "2.4.0 (coralguide-sim)", "version_short": "2.4.0"}
-_MAX_BODY_BYTES = 4096
 
 
 class UgpsServer:
@@ -36,22 +30,30 @@ class UgpsServer:
 
     ``origin``/``seed``: the scenario's origin and the run's seed (same seed, same errors);
     ``model``: the error figures; ``antenna_plan_ne_m``/``antenna_heading_deg``: a fixed
-    antenna (None: on the boat). ``requests``: {path: count} served.
+    antenna (None: on the boat). ``api``: serve this ``UgpsApi`` instead of a new one (the
+    others are then ignored). ``requests``: {path: count} served.
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, *, origin: GeoPoint, seed: int = 0,
+    def __init__(self, host: str = "127.0.0.1", port: int = 0, *, origin: GeoPoint | None = None, seed: int = 0,
                  model: UgpsErrorModel | None = None, antenna_plan_ne_m: Sequence[float] | None = None,
-                 antenna_heading_deg: float = 0.0) -> None:
-        self.emulation = UgpsEmulation(origin, seed, model=model, antenna_plan_ne_m=antenna_plan_ne_m,
-                                       antenna_heading_deg=antenna_heading_deg)
-        self._lock = threading.Lock()
-        self.requests: dict[str, int] = {}
-        self._httpd = ThreadingHTTPServer((host, port), _handler(self))
+                 antenna_heading_deg: float = 0.0, api: UgpsApi | None = None) -> None:
+        if api is None:
+            if origin is None:
+                raise ValueError("UgpsServer: give the scenario's origin (or an api to serve)")
+            api = UgpsApi(origin=origin, seed=seed, model=model, antenna_plan_ne_m=antenna_plan_ne_m,
+                          antenna_heading_deg=antenna_heading_deg)
+        self.api = api
+        self.emulation = api.emulation
+        self._httpd = ThreadingHTTPServer((host, port), _handler(api))
         self._httpd.daemon_threads = True
         self._thread = threading.Thread(target=self._httpd.serve_forever, kwargs={"poll_interval": 0.1},
                                         name="ugps-server", daemon=True)
         self._thread.start()
         self._closed = False
+
+    @property
+    def requests(self) -> dict[str, int]:
+        return self.api.requests
 
     @property
     def address(self) -> tuple[str, int]:
@@ -66,8 +68,7 @@ class UgpsServer:
     def update(self, now_s: float, rov_ned: Sequence[float], boat_ned: Sequence[float], boat_yaw_rad: float,
                boat_velocity_ned: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
         """The simulator's truth at ``now_s`` (see ``UgpsEmulation.step``)."""
-        with self._lock:
-            self.emulation.step(now_s, rov_ned, boat_ned, boat_yaw_rad, boat_velocity_ned)
+        self.api.update(now_s, rov_ned, boat_ned, boat_yaw_rad, boat_velocity_ned)
 
     def close(self) -> None:
         """Stop serving (idempotent)."""
@@ -84,91 +85,25 @@ class UgpsServer:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # ------------------------------------------------------------------ requests (server threads)
 
-    def _get(self, path: str) -> dict[str, Any] | None:
-        with self._lock:
-            if path == "/api/":
-                return {"versions": ["v1"]}
-            if path == "/api/v1/about":
-                return dict(ABOUT)
-            answers = self.emulation.answers()
-            if path == "/api/v1/position/global":
-                return answers["global"]
-            if path == "/api/v1/position/master":
-                return answers["master"]
-            if path in ("/api/v1/position/acoustic/filtered", "/api/v1/position/acoustic/raw"):
-                return answers["acoustic"]
-            if path == "/api/v1/external/orientation":
-                o = self.emulation.orientation_deg
-                return {"orientation": -1 if o is None else o}
-        return None
-
-    def _put(self, path: str, body: Any) -> tuple[int, dict[str, Any]]:
-        if path == "/api/v1/external/depth":
-            depth, temp = _number(body, "depth"), _number(body, "temp")
-            if depth is None or temp is None or not (0.0 <= depth <= 500.0 and -10.0 <= temp <= 60.0):
-                return 400, {"success": False, "error": "expected {\"depth\": 0-500 m, \"temp\": -10-60 C}"}
-            with self._lock:
-                self.emulation.set_external_depth(depth, temp)
-            return 200, {"success": True}
-        if path == "/api/v1/external/orientation":
-            orientation = _number(body, "orientation")
-            if orientation is None or not -1.0 <= orientation < 360.0:
-                return 400, {"success": False, "error": "expected {\"orientation\": 0-359.999 degrees, or -1}"}
-            with self._lock:
-                self.emulation.orientation_deg = None if orientation == -1.0 else orientation
-            return 200, {"success": True}
-        return 404, {"success": False, "error": f"no such path {path}"}
-
-    def _count(self, path: str) -> None:
-        with self._lock:
-            self.requests[path] = self.requests.get(path, 0) + 1
-
-
-def _number(body: Any, name: str) -> float | None:
-    value = body.get(name) if isinstance(body, dict) else None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return None
-    return float(value)
-
-
-def _handler(server: UgpsServer) -> type[BaseHTTPRequestHandler]:
+def _handler(api: UgpsApi) -> type[BaseHTTPRequestHandler]:
     class Handler(BaseHTTPRequestHandler):
         server_version = "CoralGuideUGPS/1"
 
         def log_message(self, *args: object) -> None:
             pass
 
-        def _send(self, status: int, body: dict[str, Any]) -> None:
-            data = json.dumps(body).encode()
+        def _answer(self) -> None:
+            length = int(self.headers.get("Content-Length") or 0)
+            # At most one byte past the limit is read: enough for the API to refuse a body too long.
+            body = self.rfile.read(min(length, MAX_BODY_BYTES + 1)) if length else None
+            status, data = api.handle(self.command, self.path, body)
             self.send_response(status)
             self.send_header("Content-Type", "application/json")
             self.send_header("Content-Length", str(len(data)))
             self.end_headers()
             self.wfile.write(data)
 
-        def do_GET(self) -> None:  # noqa: N802
-            path = self.path.split("?", 1)[0]
-            server._count(path)
-            body = server._get(path)
-            if body is None:
-                self._send(404, {"success": False, "error": f"no such path {path}"})
-            else:
-                self._send(200, body)
-
-        def do_PUT(self) -> None:  # noqa: N802
-            path = self.path.split("?", 1)[0]
-            server._count(path)
-            length = int(self.headers.get("Content-Length") or 0)
-            if length > _MAX_BODY_BYTES:
-                self._send(400, {"success": False, "error": "body too long"})
-                return
-            try:
-                body = json.loads(self.rfile.read(length) or b"null")
-            except json.JSONDecodeError:
-                self._send(400, {"success": False, "error": "body is not JSON"})
-                return
-            self._send(*server._put(path, body))
+        do_GET = do_PUT = do_POST = do_DELETE = _answer  # noqa: N815 - BaseHTTPRequestHandler's names
 
     return Handler

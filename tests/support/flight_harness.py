@@ -5,7 +5,8 @@ thread of the flight on in-memory pipes, every wait on one deterministic clock, 
 the CPU goes and the same on every run. ``clock="wall"`` runs the simulator in a child
 process (as ``coralguide demo`` runs it) on free loopback ports, what the tests of sockets
 and timing need; optional ``LoopbackProxy`` links between the executor and each vehicle let
-a test cut one (wall clock only, as the UGPS, whose API is HTTP). The flight is recorded (``mission.recording``) and judged by ``coralguide analyze``'s
+a test cut one (wall clock only). The UGPS is served either way: over HTTP on the wall
+clock, in memory (``hardware.ugps_memory``) in virtual time. The flight is recorded (``mission.recording``) and judged by ``coralguide analyze``'s
 analysis of that run log, from the simulator's ground truth (SIM_STATE), and by the
 simulator's own collision counters, never by what the executor believes.
 """
@@ -35,6 +36,7 @@ from mission.recording import record_run, run_metadata
 from hardware.memory_transport import MemoryPipes
 from hardware.timebase import WALL
 from hardware.transport import open_transport
+from hardware.ugps_memory import MemoryUgpsTransport
 from hardware.virtual_time import VirtualTimebase
 from sitl.child import SimulatorChild, SimulatorSpec
 from sitl.in_process import InProcessSimulator
@@ -105,7 +107,8 @@ def simulator(scenario: str, *, speedup: float, current=None, params=None, max_w
     if timebase.virtual:
         pipes = MemoryPipes(("asv", "auv", "radio"), timebase)
         sim = InProcessSimulator(spec, pipes.pipes, clock=timebase.monotonic, sleep=timebase.sleep, thread=timebase.Thread,
-                                 transport_factory=pipes.transport_factory)
+                                 transport_factory=pipes.transport_factory,
+                                 ugps_transport=lambda handle: MemoryUgpsTransport(handle, timebase))
     else:
         sim = SimulatorChild(spec)
     sim.start()
@@ -132,13 +135,13 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
     ``ugps``: the simulator serves the Water Linked UGPS API and the executor uses it; ``world``:
     more ``SimulatorConfig`` fields (``estimation_error``, ``seed``, ...); ``fast_boot`` False: the
     firmware's start-up (tens of seconds, the vehicles drifting meanwhile). ``clock``: "virtual" or
-    "wall"; by default virtual unless the flight needs sockets (``proxied``, ``ugps``) or a real
-    thread beside it (``during``). ``speedup`` is the wall clock's."""
+    "wall"; by default virtual unless the flight needs sockets (``proxied``) or a real thread beside
+    it (``during``). ``speedup`` is the wall clock's."""
     data = data or planned(scenario, first)
     if clock is None:
-        clock = "wall" if proxied or ugps or during is not None else "virtual"
-    if clock == "virtual" and (proxied or ugps or during is not None):
-        raise ValueError("a virtual-time flight has no sockets to proxy, no HTTP for the UGPS and no real thread for `during`")
+        clock = "wall" if proxied or during is not None else "virtual"
+    if clock == "virtual" and (proxied or during is not None):
+        raise ValueError("a virtual-time flight has no sockets to proxy and no real thread for `during`")
     timebase = VirtualTimebase() if clock == "virtual" else WALL
 
     @contextmanager
@@ -146,9 +149,9 @@ def fly_scenario(scenario: str, *, first: str | None = None, data: PlanData | No
         with simulator(scenario, speedup=speedup, current=current, params=params, links=links, asv_vehicle=data.asv_vehicle,
                        radio=radio, ugps=ugps, world=world, fast_boot=fast_boot, timebase=timebase) as sim:
             urls = {"link": sim.endpoints.radio} if radio else {"asv": sim.endpoints.asv, "auv": sim.endpoints.auv}
-            if sim.endpoints.ugps is not None:
-                urls["ugps"] = "http://%s:%d" % sim.endpoints.ugps
-            yield urls, lambda: sim.summary or {}, sim.transport_factory
+            if sim.endpoints.ugps_url is not None:
+                urls["ugps"] = sim.endpoints.ugps_url
+            yield urls, lambda: sim.summary or {}, sim.transport_factory, sim.ugps_transport
 
     return fly_on(vehicles, data, options=options, proxied=proxied, during=during, confirm=confirm, timeout_s=timeout_s,
                   log_path=log_path, stop_on_hold=stop_on_hold, session=session, timebase=timebase)
@@ -160,7 +163,8 @@ def fly_on(vehicles, data: PlanData, *, options: ExecutorOptions = DEFAULT_OPTIO
     """Fly ``data`` on whatever ``vehicles()`` starts: a context manager yielding the connection
     URLs (``asv`` and ``auv``, or one ``link`` carrying both), a function giving the simulator's
     summary once it stopped and optionally the transport factory of its in-memory pipes (on a
-    virtual ``timebase``; ``timeout_s`` is then in virtual seconds)."""
+    virtual ``timebase``; ``timeout_s`` is then in virtual seconds) and its UGPS transport (with a
+    ``ugps`` URL among the URLs: None for HTTP)."""
     # The suite's heap so far (hundreds of thousands of objects) is frozen out of the garbage
     # collector: a full collection over it pauses this process for ~0.3 s, which at a
     # speed-up of 5-10 is seconds of vehicle time without a GCS heartbeat (a fresh
@@ -186,6 +190,7 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
         bus.subscribe("stop-on-hold", on_snapshot=lambda snapshot: _stop_if_held(executor_box, snapshot))
     with vehicles() as (endpoints, summary_of, *pipes):
         transport_factory = pipes[0] if pipes and pipes[0] is not None else open_transport
+        ugps_transport = pipes[1] if len(pipes) > 1 else None
         urls = dict(endpoints)
         if "ugps" in urls:
             session_extra = {**session_extra, "ugps": urls.pop("ugps")}
@@ -195,7 +200,7 @@ def _fly(vehicles, data, options, proxied, during, confirm, timeout_s, log_path,
         try:
             connections = {"link": urls["link"]} if "link" in urls else {"asv": urls["asv"], "auv": urls["auv"]}
             with VehicleSession(SessionOptions(**connections, **{"asv_vehicle": data.asv_vehicle, **session_extra}), data.origin,
-                                timebase=timebase, transport_factory=transport_factory) as session:
+                                timebase=timebase, transport_factory=transport_factory, ugps_transport=ugps_transport) as session:
                 problems = session.setup_signing()
                 assert not problems, problems
                 executor = MissionExecutor(session.adapters, data, options=options, bus=bus, confirm=confirm)

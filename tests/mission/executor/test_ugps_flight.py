@@ -23,19 +23,26 @@ from coralguide.uncertainty import budget_of_option
 from tests.support.flight_harness import DEFAULT_OPTIONS, fly_scenario, planned
 from mission.executor.preflight import PreflightOptions
 
-pytestmark = [pytest.mark.timeout(300), pytest.mark.flight, pytest.mark.wall_clock]
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 CURRENT = (0.08, 0.05, 0.0)
-# A fix is stamped on the ROV's clock when it is read: at a speed-up of K a wall millisecond of HTTP
-# or scheduling is K of them in vehicle time, and at 0.5 m/s each 0.1 s is 5 cm along the track.
+# On the wall clock (the HTTP flight) a fix is stamped on the ROV's clock when it is read: at a
+# speed-up of K a wall millisecond of HTTP or scheduling is K of them in vehicle time, and at
+# 0.5 m/s each 0.1 s is 5 cm along the track. In virtual time (the others) there is no such delay.
 SPEEDUP = 4.0
 RTK_TOPSIDE_M = 0.02  # the topside's GNSS, 1-sigma per axis: an RTK receiver (the model's default, 0.3 m, is a plain one)
 POOR_SEED = 3  # a poor draw that can halve (see the poor test's docstring)
 
 
-def _fly(plan, registration: str, estimation: str, *, ugps: bool, seed: int = 1, gnss_sigma_m: float = 0.3):
+def _fly(plan, registration: str, estimation: str, *, ugps: bool, seed: int = 1, gnss_sigma_m: float = 0.3, clock: str = "virtual"):
+    """In virtual time (the UGPS in memory, hardware.ugps_memory) unless ``clock="wall"`` (HTTP on loopback)."""
     options = replace(DEFAULT_OPTIONS, preflight=PreflightOptions(auv_registration=registration))
     return fly_scenario("bop", data=plan, options=options, current=CURRENT, ugps=ugps, fast_boot=False, speedup=SPEEDUP,
-                        world={"estimation_error": estimation, "seed": seed, "ugps_gnss_sigma_m": gnss_sigma_m})
+                        world={"estimation_error": estimation, "seed": seed, "ugps_gnss_sigma_m": gnss_sigma_m}, clock=clock)
+
+
+def _realistic_plan():
+    budgeted = make_plan(load_scenario("bop"), PlannerOptions(first_vehicle="auv", uncertainty=budget_of_option("realistic,k=1")))
+    return parse_plan(budgeted.plan, "bop-auv-realistic-k1")
 
 
 def _rov_true_mean_mm(flight) -> np.ndarray:
@@ -52,10 +59,25 @@ def test_realistic_estimation_registered_and_kept_on_the_ugps_holds_the_rov_with
     The plan budgets for the boat's ``realistic`` GPS (0.7 m 1-sigma, k = 1; k = 2 has no plan on
     bop: docs/uncertainty.md), as an operator would plan at sea: this draw's boat is 1.4 m off its
     plan by the truth, and on the unbudgeted plan its tether caught the BOP frame's corner in 1 of 4
-    flights (and twice in the suite's runs), the ROV itself within 0.1 m each time."""
-    budgeted = make_plan(load_scenario("bop"), PlannerOptions(first_vehicle="auv", uncertainty=budget_of_option("realistic,k=1")))
-    plan = parse_plan(budgeted.plan, "bop-auv-realistic-k1")
-    flight = _fly(plan, "ugps", "realistic", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=1)
+    flights on the wall clock (and twice in the suite's runs), the ROV itself within 0.1 m each time.
+    Flown in virtual time: the UGPS's API in memory, its answers those at the flight's instant."""
+    flight = _fly(_realistic_plan(), "ugps", "realistic", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=1)
+    _assert_held_within_0_2_m(flight)
+    counters = flight.executor.ugps_corrector.fixes.feed.counters
+    assert counters.failures == 0 and counters.fixes > 100, counters
+
+
+@pytest.mark.wall_clock
+def test_the_same_flight_over_http_on_a_loopback_socket():
+    """The flight above on the wall clock at speed-up 4, the simulator in a process of its own serving
+    the UGPS over HTTP on 127.0.0.1 (the client's default transport, urllib): the same holds."""
+    flight = _fly(_realistic_plan(), "ugps", "realistic", ugps=True, gnss_sigma_m=RTK_TOPSIDE_M, seed=1, clock="wall")
+    _assert_held_within_0_2_m(flight)
+    client = flight.executor.ugps_corrector.fixes.feed.client
+    assert client.base_url.startswith("http://127.0.0.1:") and type(client.transport).__name__ == "HttpTransport"
+
+
+def _assert_held_within_0_2_m(flight) -> None:
     assert flight.result.completed, flight.result.reason
     registered = next(e for e in flight.events if e.kind == "registration" and e.data.get("how") == "ugps")
     assert registered.data["sigma_m"] < 0.5
