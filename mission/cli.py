@@ -163,6 +163,9 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--uncertainty", metavar="SPEC", help="plan with this uncertainty budget, as `coralguide plan --uncertainty` "
                    "(e.g. realistic, or asv=0.7,auv=0.2,k=2); the executor holds when a vehicle's live uncertainty exceeds it")
     p.add_argument("--fault-at", metavar="NAME@SHARE", help="a fault of a sweep's list (e.g. leak@0.4) when the plan is SHARE through (a sweep's replay)")
+    p.add_argument("--ugps", dest="sim_ugps", action="store_true",
+                   help="the simulator serves the Water Linked Underwater GPS (over HTTP, or in memory with --clock virtual): the ROV "
+                        "registered by its fixes and its map kept on them, as run --ugps URL --auv-registration ugps")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
     _common_flight_options(p)
@@ -191,7 +194,8 @@ def _link_rate(args: argparse.Namespace) -> float | None:
 
 def _executor_options(args: argparse.Namespace, *, registration: str, on_done: str, apply_params: bool = False,
                       force_arm: bool = False, unattended: bool = False, current_reserve: float | None = None,
-                      done_hold_s: float | None = None) -> "ExecutorOptions":
+                      done_hold_s: float | None = None, ugps_served: bool = False) -> "ExecutorOptions":
+    """``ugps_served``: the simulator serves the UGPS (demo --ugps), no --ugps URL to check."""
     from mission.executor.guidance import BoatGuidanceOptions
     from mission.executor.options import ExecutorOptions
     from mission.executor.preflight import PreflightOptions
@@ -201,7 +205,7 @@ def _executor_options(args: argparse.Namespace, *, registration: str, on_done: s
         from hardware.ugps import normalize_url
 
         normalize_url(ugps)  # a bad URL is bad input, said before anything connects
-    elif registration == "ugps":
+    elif registration == "ugps" and not ugps_served:
         raise ValueError("--auv-registration ugps needs --ugps http://HOST[:PORT] (the UGPS topside; Water Linked's default 192.168.2.94)")
     preflight = PreflightOptions(auv_registration=registration, gcs_system_id=args.gcs_sysid, apply_param_suggestions=apply_params)
     return ExecutorOptions(rate_hz=args.rate, preflight=preflight, boat=BoatGuidanceOptions(mode=args.boat_guidance),
@@ -419,8 +423,10 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         reserve = args.current_reserve
         if reserve is None:  # the demo knows its water: the current, and twice how far it wanders
             reserve = (math.hypot(*current[:2]) if current else 0.0) + (2.0 * variation[0] if variation else 0.0)
-        options = _executor_options(args, registration="origin", on_done="disarm", unattended=not args.tui,  # in the console the operator resumes holds
-                                    current_reserve=reserve)
+        ugps = bool(getattr(args, "sim_ugps", False))
+        options = _executor_options(args, registration="ugps" if ugps else "origin", on_done="disarm",
+                                    unattended=not args.tui,  # in the console the operator resumes holds
+                                    current_reserve=reserve, ugps_served=ugps)
         link_rate = _link_rate(args)
     except ValueError as exc:
         print(f"coralguide demo: error: {exc}", file=sys.stderr)
@@ -445,13 +451,15 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
     pace = "in virtual time" if virtual else f"at {args.speedup:g}x"
 
     def flight():
-        with start_simulator(args.scenario, args.seed, config, timebase=timebase) as sim:
+        with start_simulator(args.scenario, args.seed, config, timebase=timebase, **({"ugps": True} if ugps else {})) as sim:
             endpoints = sim.endpoints
             surface = "surface BlueROV2" if scenario.asv_vehicle == "bluerov2" else "boat"
-            print(f"simulator {pace}: {surface} {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else ""))
+            print(f"simulator {pace}: {surface} {endpoints.asv}, ROV {endpoints.auv}" + (f", current {current} m/s" if current else "")
+                  + (f", UGPS {endpoints.ugps_url}" if ugps else ""))
             dvl = f"{endpoints.dvl[0]}:{endpoints.dvl[1]}" if endpoints.dvl else None
             session = SessionOptions(asv=endpoints.asv, auv=endpoints.auv, gcs_system_id=args.gcs_sysid, boat_hold_mode=args.boat_hold,
-                                     dvl=dvl, link_rate_baud=link_rate, asv_vehicle=plan.asv_vehicle)
+                                     dvl=dvl, link_rate_baud=link_rate, asv_vehicle=plan.asv_vehicle,
+                                     ugps=endpoints.ugps_url if ugps else None)
             if log_path is not None:
                 print(f"run log: {log_path}")
             live = _live_server(args)
@@ -469,7 +477,7 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
                         print(f"fault: {fault.describe()}")
                         bus.subscribe("fault", on_snapshot=FaultTrigger(fault, sim.inject).on_snapshot, maxlen=1000)
                     outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn,
-                                  bus=bus, timebase=timebase,
+                                  bus=bus, timebase=timebase, ugps_transport=getattr(sim, "ugps_transport", None) if ugps else None,
                                   **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
             finally:
                 if live is not None:

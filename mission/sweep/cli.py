@@ -43,6 +43,9 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--uncertainty", default="auto", metavar="auto|none|SPEC",
                    help="the plans' uncertainty budget: auto (default) the runs' --estimation-error preset's (none with off), none, "
                         "or as `coralguide plan --uncertainty` (asv=0.7,auv=0.2,k=2)")
+    g.add_argument("--ugps", action="store_true",
+                   help="each run's simulator serves the Water Linked Underwater GPS, and the ROV is registered by its fixes and "
+                        "its map kept on them in flight, as `coralguide run --ugps URL --auv-registration ugps` (docs/ugps.md)")
     g.add_argument("--workers", type=int, help="runs at once in a process pool (default: all cores)")
     g.add_argument("--dask", metavar="SCHEDULER", help="run on this Dask distributed scheduler (tcp://HOST:PORT) instead of a local pool")
     g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
@@ -96,7 +99,7 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
         options = SweepOptions(scenarios=tuple(args.scenarios or PAPER_SCENARIOS), runs=args.runs, seed0=args.seed0,
                                current_max_m_s=current_max, current_variation=variation,
                                speedup=args.speedup, asv_vehicle=args.asv_vehicle or "blueboat", clock=args.clock, world=world,
-                               uncertainty=args.uncertainty)
+                               uncertainty=args.uncertainty, ugps=bool(getattr(args, "ugps", False)))
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}: must be at least 1")
         if args.workers is not None and args.dask:
@@ -116,7 +119,8 @@ def cmd_fly(args: argparse.Namespace, start_simulator: Callable[..., Any], *, st
     backend = _backend(args, task)
     print(f"sweep: {len(specs)} run(s) to fly of {options.runs} ({len(earlier)} on file) over {', '.join(options.scenarios)}, "
           f"currents up to {options.current_max_m_s:g} m/s, "
-          f"{'virtual time' if options.clock == 'virtual' else f'speed-up {options.speedup:g}'}, on a {backend.description}; "
+          f"{'virtual time' if options.clock == 'virtual' else f'speed-up {options.speedup:g}'}"
+          f"{', the ROV on the UGPS' if options.ugps else ''}, on a {backend.description}; "
           f"table {table_path}", file=stream)
     stop = StopRequest()
     restore = install_sigint(stop)

@@ -69,7 +69,7 @@ def base_row(spec: RunSpec) -> dict[str, Any]:
             "current_variation": (f"{spec.current_variation[0]:g},{spec.current_variation[1]:g}" if spec.current_variation else ""),
             "speedup": spec.speedup if spec.clock == "wall" else None, "clock": spec.clock,
             "estimation_error": spec.world.estimation_error, "sea_state": spec.world.sea_state, "link": spec.world.link,
-            "fault": spec.fault.describe() if spec.fault is not None else "", "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
+            "fault": spec.fault.describe() if spec.fault is not None else "", "ugps": spec.ugps, "outcome": "error", "reason": "", "passed": False, "replay": spec.replay_command()}
 
 
 def _plan(spec: RunSpec, row: dict[str, Any]):
@@ -105,8 +105,8 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
 
     # As `coralguide demo` (the row's replay command): the executor knows the run's water.
     reserve = spec.current_speed_m_s + (2.0 * spec.current_variation[0] if spec.current_variation else 0.0)
-    options = ExecutorOptions(rate_hz=spec.rate_hz, preflight=PreflightOptions(auv_registration="origin"), on_done="disarm",
-                              current_reserve_m_s=reserve)
+    options = ExecutorOptions(rate_hz=spec.rate_hz, preflight=PreflightOptions(auv_registration="ugps" if spec.ugps else "origin"),
+                              on_done="disarm", current_reserve_m_s=reserve)
     log_path.parent.mkdir(parents=True, exist_ok=True)
     plan_s = float(data.t_s[-1]) / (plan_rate_for_current(data, reserve) if reserve > 0 else 1.0)
     virtual = spec.clock == "virtual"
@@ -120,16 +120,21 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
         bus = EventBus(timebase=timebase)
         watch = _Watchdog(bound_s, timebase)
         bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
-        with start_simulator(spec.scenario, spec.seed, spec.simulator_config(), timebase=timebase) as sim:
+        with start_simulator(spec.scenario, spec.seed, spec.simulator_config(), timebase=timebase,
+                             **({"ugps": True} if spec.ugps else {})) as sim:
             trigger = FaultTrigger(spec.fault, sim.inject) if spec.fault is not None else None
             if trigger is not None:  # the run's fault, when the plan's clock reaches its share of the plan
                 bus.subscribe("fault", on_snapshot=trigger.on_snapshot, maxlen=1000)
-            session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
+            # With --ugps as `coralguide run --ugps URL --auv-registration ugps`: the simulator's topside,
+            # in memory in virtual time (its ugps_transport), over HTTP on the wall clock.
+            session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle,
+                                     ugps=sim.endpoints.ugps_url if spec.ugps else None)
             outcome = fly(data, session, options, yes=True, progress=False, bus=bus, log_path=log_path,
                           log_metadata={"simulator": simulator, "current_ned": str(spec.current_ned_m_s),
                                         "sweep_run": spec.index, "seed": spec.seed},
                           on_executor=lambda executor, _session: watch.start(executor), warn=lambda _text: None,
-                          timebase=timebase, **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
+                          timebase=timebase, ugps_transport=getattr(sim, "ugps_transport", None) if spec.ugps else None,
+                          **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
             watch.finish()
         return outcome, watch, sim.summary, trigger
 
@@ -154,7 +159,19 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     row["sim_s"] = round(float(summary["sim_s"]), 1) if "sim_s" in summary else None
     row["log_dropped"] = outcome.log_dropped
     row["pilot_input_lost"] = watch.pilot_input_lost
+    _ugps_figures(outcome.executor, row)
     _analysed(log_path, row, spec)
+
+
+def _ugps_figures(executor, row: dict[str, Any]) -> None:
+    """With the UGPS: the fixes the feed delivered and the map's corrections in flight (None before
+    a registration by UGPS, or without it)."""
+    corrector = executor.ugps_corrector
+    if corrector is None:
+        return
+    row["ugps_fixes"] = corrector.fixes.feed.counters.fixes
+    row["ugps_corrections"] = corrector.corrections
+    row["ugps_restarts"] = corrector.resets
 
 
 def _analysed(log_path: Path, row: dict[str, Any], spec: RunSpec) -> None:

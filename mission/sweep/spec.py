@@ -45,6 +45,9 @@ class SweepOptions:
     # The plans' uncertainty budget (coralguide.uncertainty.sweep_budget): "auto" = the runs'
     # estimation preset's, "none", or an --uncertainty spec ("asv=0.7,auv=0.3,k=2").
     uncertainty: str = "auto"
+    # Each run's simulator serves the Water Linked UGPS (--ugps): the ROV registered by its fixes and its
+    # map kept on them in flight (in memory in virtual time, over HTTP on the wall clock; docs/ugps.md).
+    ugps: bool = False
 
     def __post_init__(self) -> None:
         from coralguide.uncertainty import sweep_budget
@@ -75,6 +78,8 @@ class SweepOptions:
             del d["world"]  # a kind world, as every sweep before the world was a choice
         if self.uncertainty == "auto":
             del d["uncertainty"]
+        if not self.ugps:
+            del d["ugps"]  # sweeps from before the UGPS was a choice compare equal
         return d
 
 
@@ -95,6 +100,7 @@ class RunSpec:
     world: WorldOptions = WorldOptions()
     fault: FaultDraw | None = None  # the fault this run meets (drawn when the world's faults are "random")
     uncertainty: str = "auto"
+    ugps: bool = False  # the simulator serves the UGPS; the ROV registered (--auv-registration ugps) and kept on it
 
     def budget(self):
         """The ``coralguide.uncertainty.UncertaintyBudget`` this run plans with, or None."""
@@ -140,6 +146,8 @@ class RunSpec:
             parts += ["--link", w.link]
         if self.fault is not None:
             parts += ["--fault-at", self.fault.replay_argument()]
+        if self.ugps:
+            parts += ["--ugps"]
         if self.uncertainty == "auto" and self.world.estimation_error != "off":
             parts += ["--uncertainty", self.world.estimation_error]
         elif self.uncertainty not in ("auto", "none"):
@@ -157,7 +165,7 @@ def draw_run(options: SweepOptions, index: int) -> RunSpec:
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
     current = (round(speed * math.cos(heading), 3) + 0.0, round(speed * math.sin(heading), 3) + 0.0, 0.0)
     return RunSpec(index, seed, scenario, first, current, options.current_variation, options.speedup, options.rate_hz, options.asv_vehicle,
-                   options.clock, options.world, draw_fault(seed, options.world.faults), options.uncertainty)
+                   options.clock, options.world, draw_fault(seed, options.world.faults), options.uncertainty, options.ugps)
 
 
 def draw_runs(options: SweepOptions, skip: Sequence[int] = ()) -> list[RunSpec]:

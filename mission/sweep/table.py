@@ -18,7 +18,10 @@ completed, or held after its fault (the safe thing to do). ``collisions``,
 ``contacts_before_arming`` how many of them it reported before the executor began arming
 (a vehicle drifting in the current while it boots; ``logs.contacts``). ``pilot_input_lost``: the ROV
 said "Lost manual control" (ArduSub's pilot-input failsafe: the ground station sent no
-MANUAL_CONTROL for 3 vehicle seconds: 3/K wall seconds at speed-up K).
+MANUAL_CONTROL for 3 vehicle seconds: 3/K wall seconds at speed-up K). ``ugps``: the run flew with the
+Water Linked UGPS (``--ugps``: registered by its fixes, the map kept on them); ``ugps_fixes`` the fixes
+its feed delivered, ``ugps_corrections`` the map's corrections and ``ugps_restarts`` its restarts in
+flight (empty without the UGPS, or when no registration by it came).
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ COLUMN_TYPES: dict[str, type] = dict([
     ("run", _INT), ("seed", _INT), ("scenario", _STR), ("first", _STR),
     ("current_n_m_s", _FLOAT), ("current_e_m_s", _FLOAT), ("current_d_m_s", _FLOAT), ("current_speed_m_s", _FLOAT),
     ("current_variation", _STR), ("speedup", _FLOAT), ("clock", _STR),
-    ("estimation_error", _STR), ("sea_state", _FLOAT), ("link", _STR), ("fault", _STR), ("fault_at_plan_s", _FLOAT),
+    ("estimation_error", _STR), ("sea_state", _FLOAT), ("link", _STR), ("fault", _STR), ("fault_at_plan_s", _FLOAT), ("ugps", _BOOL),
     ("budget", _STR), ("budget_held", _BOOL),
     ("outcome", _STR), ("passed", _BOOL), ("safe", _BOOL), ("reason", _STR),
     ("collisions", _INT), ("seabed_contacts", _INT), ("tether_snags", _INT), ("contacts_before_arming", _INT),
@@ -46,6 +49,7 @@ COLUMN_TYPES: dict[str, type] = dict([
     *_DEVIATION, ("asv_max_3d_mm", _FLOAT), ("auv_max_3d_mm", _FLOAT), *_BELIEVED, *_START_ERROR,
     ("skew_max_abs_s", _FLOAT), ("skew_mean_abs_s", _FLOAT), ("arrivals_with_both", _INT), ("arrivals_both_moving", _INT),
     ("waypoints", _INT),
+    ("ugps_fixes", _INT), ("ugps_corrections", _INT), ("ugps_restarts", _INT),
     ("replans", _INT), ("failsafes", _STR), ("plan_duration_s", _FLOAT), ("flown_s", _FLOAT), ("sim_s", _FLOAT),
     ("wall_s", _FLOAT), ("log_dropped", _INT), ("pilot_input_lost", _BOOL), ("log", _STR), ("replay", _STR),
 ])

@@ -15,12 +15,13 @@ POND = str(Path(__file__).parent / "data" / "pond.toml")
 TEST_PARAMS = {"auv": {"FS_PILOT_TIMEOUT": 30.0, "FS_GCS_TIMEOUT": 30.0}}
 
 
-def start_test_simulator(scenario: str, seed: int | None, config: dict, *, timebase=None):
-    """On the wall clock a child process (no DVL, bounded in time); in virtual time the composition root's."""
+def start_test_simulator(scenario: str, seed: int | None, config: dict, *, timebase=None, ugps: bool = False):
+    """On the wall clock a child process (no DVL, bounded in time); in virtual time the composition root's.
+    ``ugps``: it serves the Underwater GPS (HTTP, or in memory in virtual time)."""
     if timebase is not None and timebase.virtual:
         from coralguide.cli import _start_simulator
 
-        return _start_simulator(scenario, seed, dict(config, params=TEST_PARAMS), timebase=timebase)
+        return _start_simulator(scenario, seed, dict(config, params=TEST_PARAMS), timebase=timebase, ugps=ugps)
     from sitl.child import SimulatorChild, SimulatorSpec
 
-    return SimulatorChild(SimulatorSpec(scenario, seed, dict(config, params=TEST_PARAMS), dvl=False, max_wall_s=300.0))
+    return SimulatorChild(SimulatorSpec(scenario, seed, dict(config, params=TEST_PARAMS), dvl=False, max_wall_s=300.0, ugps=ugps))
