@@ -14,14 +14,13 @@ from typing import TYPE_CHECKING, Mapping
 
 from coralguide.vehicles import VEHICLES
 from hardware.param_checks import ardurover_rules, ardusub_rules
-from hardware.radio import SharedRadio
+from hardware.radio import ROLE_WORDS as WHO, SharedRadio
 from hardware.vehicle import VehicleAdapter
 from mission.executor.failsafes import Trigger
 
 if TYPE_CHECKING:
     from mission.executor.vehicle_profile import VehicleProfile
 
-WHO = {"asv": "the boat", "auv": "the ROV"}
 DEFAULT_GCS_TIMEOUT_S = 5.0  # FS_GCS_TIMEOUT's default on ArduSub and ArduRover
 # The other vehicle's silence, as a share of the link-loss time, at which one vehicle's loss is taken
 # as the radio's: the two vehicles' last frames came over the same radio within a cycle or two.
