@@ -3,8 +3,12 @@ by its own truth (a STATUSTEXT of the contact may be lost on a lossy link; its c
 
 from __future__ import annotations
 
+import pytest
+
 from sitl.world import CONTACT_COUNTERS
 from tests.sitl.stepped_sim import SteppedSim
+
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
 
 ROVER_HOLD = 4
 # The ROV, unpowered, set by a 0.35 m/s current from its start onto the BOP frame (~10 s).
