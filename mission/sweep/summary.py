@@ -105,12 +105,24 @@ def summarise(rows: Sequence[dict[str, Any]], *, worst: int = 5) -> dict[str, An
         "start_error_abs_mm": start_error,
         "arrival_skew_s": {"max_abs": percentiles([r.get("skew_max_abs_s") for r in completed]),
                            "mean_abs": percentiles([r.get("skew_mean_abs_s") for r in completed])},
+        "budget": _budget_summary(rows),
         "pilot_input_lost": sum(1 for r in rows if r.get("pilot_input_lost")),
         "replans": {"total": int(sum(r.get("replans") or 0 for r in rows)), "runs": sum(1 for r in rows if r.get("replans")),
                     "max": max((r.get("replans") or 0 for r in rows), default=0)},
         "wall_s_per_run": percentiles([r.get("wall_s") for r in flown]),
         "worst": worst_runs(rows, worst),
     }
+
+
+def _budget_summary(rows: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """How often the plans' uncertainty budget held by the truth (``budget_held``: each vehicle
+    within k sigma of its belief while the plan flew), over the runs that can say; None when no
+    run flew with a budget."""
+    judged = [r["budget_held"] for r in rows if r.get("budget") and r.get("budget_held") is not None]
+    if not judged:
+        return None
+    held = sum(1 for x in judged if x)
+    return {"runs": len(judged), "held": held, "share": round(held / len(judged), 4)}
 
 
 def _count(items) -> dict[str, int]:
@@ -154,6 +166,10 @@ def format_summary(summary: dict[str, Any]) -> str:
         lines.append(f"faults: {faults['drawn']} runs drew one, {faults['met_in_flight']} met it in flight "
                      f"({faults['held']} held, {faults['completed']} completed); " + ", ".join(f"{k} {v}" for k, v in faults["by_kind"].items()))
     lines.append(f"safe (nothing touched from arming on, tether within its length): {s.get('safe', 0)} of {s['runs']} runs")
+    budget = s.get("budget")
+    if budget:
+        lines.append(f"uncertainty budget held (each vehicle within k sigma of its belief while the plan flew, by the truth): "
+                     f"{budget['held']} of {budget['runs']} runs ({100 * budget['share']:.1f}%)")
     head = f"  {'vehicle axis':14s} {'figure':9s}" + "".join(f"{k:>8s}" for k in ("p50", "p90", "p95", "p99", "max", "runs"))
     tables = (("true deviation from the plan of the completed runs, mm (percentiles over runs of each run's figure):",
                "deviation_of_completed_runs"),

@@ -121,3 +121,17 @@ def test_a_run_passes_on_what_it_touched_from_arming_on():
     assert not run_passed({**sea, "outcome": "held", "contacts_before_arming": 1}), "held, but it touched something"
     assert not run_passed({**sea, "outcome": "aborted"})
     assert not run_passed({**row, "collisions": None, "contacts_before_arming": 0})  # no counts: not a pass
+
+
+def test_the_summary_says_how_often_the_uncertainty_budget_held_by_the_truth():
+    rows = _rows()
+    assert summarise(rows)["budget"] is None  # no run flew with a budget
+    flown = [r for r in rows if r["outcome"] != "plan-failed"]
+    for i, r in enumerate(flown):
+        r["budget"] = "asv 0.70 m, auv 0.17 m (1-sigma), k=2"
+        r["budget_held"] = None if i % 5 == 0 else i % 3 != 0  # None: no truth to judge it by
+    judged = [r["budget_held"] for r in flown if r["budget_held"] is not None]
+    s = summarise(rows)
+    assert s["budget"] == {"runs": len(judged), "held": sum(judged), "share": round(sum(judged) / len(judged), 4)}
+    assert 0 < s["budget"]["held"] < s["budget"]["runs"]
+    assert f"uncertainty budget held (each vehicle within k sigma of its belief while the plan flew, by the truth): {sum(judged)} of {len(judged)} runs" in format_summary(s)
