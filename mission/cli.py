@@ -166,6 +166,9 @@ def add_demo_parser(sub: Any, start_simulator: Callable[..., Any]) -> None:
     p.add_argument("--ugps", dest="sim_ugps", action="store_true",
                    help="the simulator serves the Water Linked Underwater GPS (over HTTP, or in memory with --clock virtual): the ROV "
                         "registered by its fixes and its map kept on them, as run --ugps URL --auv-registration ugps")
+    p.add_argument("--stop-at-hold", action="store_true",
+                   help="end the flight as a sweep's run ends (a row's replay): at a hold before the plan's end, at once "
+                        "(nobody is there to resume), or past the sweep's time bound")
     p.add_argument("--log", metavar="FILE.mcap", help="write the run log here (default runs/<UTC time>-<scenario>.mcap)")
     p.add_argument("--tui", action="store_true", help="watch and control the flight in the operator's console (keys; no --yes)")
     _common_flight_options(p)
@@ -420,6 +423,8 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
         virtual = getattr(args, "clock", "wall") == "virtual"
         if virtual and args.tui:
             raise ValueError("--tui: the console runs on the wall clock; use --clock wall (the default)")
+        if args.stop_at_hold and args.tui:
+            raise ValueError("--stop-at-hold: in the console the operator answers a hold; leave out --tui")
         reserve = args.current_reserve
         if reserve is None:  # the demo knows its water: the current, and twice how far it wanders
             reserve = (math.hypot(*current[:2]) if current else 0.0) + (2.0 * variation[0] if variation else 0.0)
@@ -473,12 +478,23 @@ def cmd_demo(args: argparse.Namespace, start_simulator: Callable[..., Any]) -> i
                                        title=f"CoralGuide console - demo '{scenario.name}' on the built-in simulator")
                 else:
                     bus = EventBus(timebase=timebase)
+                    watch = None
+                    if args.stop_at_hold:  # as the sweep's runs end (mission.sweep.watchdog), so that its replay is the run
+                        from mission.sweep.watchdog import UnattendedWatchdog, plan_seconds, run_bound_s
+
+                        watch = UnattendedWatchdog(run_bound_s(plan_seconds(plan, reserve), virtual=virtual, speedup=args.speedup), timebase)
+                        bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
                     if fault is not None:
                         print(f"fault: {fault.describe()}")
                         bus.subscribe("fault", on_snapshot=FaultTrigger(fault, sim.inject).on_snapshot, maxlen=1000)
                     outcome = fly(plan, session, options, yes=True, log_path=log_path, live=live, log_metadata=metadata, warn=warn,
                                   bus=bus, timebase=timebase, ugps_transport=getattr(sim, "ugps_transport", None) if ugps else None,
+                                  on_executor=(lambda executor, _session: watch.start(executor)) if watch is not None else None,
                                   **({"transport_factory": sim.transport_factory} if sim.transport_factory else {}))
+                    if watch is not None:
+                        watch.finish()
+                        if watch.why is not None:
+                            print(f"ended as a sweep's run ends: {watch.why[0]} ({watch.why[1]})")
             finally:
                 if live is not None:
                     live.close()

@@ -4,9 +4,10 @@
 exactly what ``coralguide demo`` flies for the run's replay command (``mission.flight.fly``
 with the demo's executor options), on a simulator started by the ``start_simulator``
 callable the composition root hands in (``start_simulator(scenario, seed, config)``, a
-context manager with ``endpoints`` and, once stopped, ``summary``), with two differences
-a sweep needs: nobody is there to answer a hold, so a hold before the plan's end ends the
-run (outcome ``held``), and every run has a wall-clock bound (outcome ``timeout``).
+context manager with ``endpoints`` and, once stopped, ``summary``), ended as nobody attends it
+(``mission.sweep.watchdog``: a hold before the plan's end ends the run, outcome ``held``; past
+its time bound, outcome ``timeout``), as the replay's ``--stop-at-hold`` ends the demo: in
+virtual time the replay is the run, byte for byte.
 
 A run passes when the mission completed, the simulator counted no collision, seabed
 contact or tether snag from the start of arming on (what it reported before, a vehicle
@@ -24,13 +25,11 @@ from typing import Any, Callable
 
 from coralguide.vehicles import VEHICLES
 from mission.sweep.spec import RunSpec
+from mission.sweep.watchdog import UnattendedWatchdog, plan_seconds, run_bound_s
 from mission.sweep.world import FaultTrigger
 
 AXES = ("n", "e", "d")
 StartSimulator = Callable[[str, "int | None", dict], Any]
-# Wall-clock bound of a run: preflight, arming and the approach take up to a couple of
-# simulated minutes on top of the plan; a loaded machine runs the simulator slower than asked.
-_WALL_MARGIN_S, _SIM_ALLOWANCE_S, _SLOWDOWN = 60.0, 150.0, 4.0
 
 
 def fly_run(spec: RunSpec, start_simulator: StartSimulator, out_dir: str | Path, keep_logs: bool = False) -> dict[str, Any]:
@@ -101,24 +100,19 @@ def _fly(spec: RunSpec, data, start_simulator: StartSimulator, log_path: Path, r
     from mission.executor.preflight import PreflightOptions
     from mission.session import SessionOptions
 
-    from mission.executor.sync import plan_rate_for_current
-
     # As `coralguide demo` (the row's replay command): the executor knows the run's water.
     reserve = spec.current_speed_m_s + (2.0 * spec.current_variation[0] if spec.current_variation else 0.0)
     options = ExecutorOptions(rate_hz=spec.rate_hz, preflight=PreflightOptions(auv_registration="ugps" if spec.ugps else "origin"),
                               on_done="disarm", current_reserve_m_s=reserve)
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    plan_s = float(data.t_s[-1]) / (plan_rate_for_current(data, reserve) if reserve > 0 else 1.0)
     virtual = spec.clock == "virtual"
     timebase = VirtualTimebase() if virtual else WALL
-    # The bound, in the flight's own seconds in virtual time: the wall clock's in simulated seconds (a plan
-    # whose clock the governor slows for a lagging vehicle in a current takes several times its duration).
-    bound_s = _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) if virtual else _WALL_MARGIN_S + _SLOWDOWN * (plan_s + _SIM_ALLOWANCE_S) / spec.speedup
+    bound_s = run_bound_s(plan_seconds(data, reserve), virtual=virtual, speedup=spec.speedup)
     simulator = "built-in, virtual time" if virtual else f"built-in, speed-up {spec.speedup:g}"
 
     def flight():
         bus = EventBus(timebase=timebase)
-        watch = _Watchdog(bound_s, timebase)
+        watch = UnattendedWatchdog(bound_s, timebase)
         bus.subscribe("sweep", on_snapshot=watch.on_snapshot, on_event=watch.on_event, maxlen=1000)
         with start_simulator(spec.scenario, spec.seed, spec.simulator_config(), timebase=timebase,
                              **({"ugps": True} if spec.ugps else {})) as sim:
@@ -253,43 +247,3 @@ def run_passed(row: dict[str, Any]) -> bool:
     kind world a hold is a failure: nothing should have made it."""
     stopped_safely = row["outcome"] in ("held", "refused") and not kind_world(row)
     return run_safe(row) and (row["outcome"] == "completed" or stopped_safely)
-
-
-class _Watchdog:
-    """Ends a run nobody attends: at a hold before the plan's end, or past its time bound
-    (``bound_s`` on the flight's ``timebase``: the wall clock's seconds, or virtual ones)."""
-
-    def __init__(self, bound_s: float, timebase) -> None:
-        self.bound_s = bound_s
-        self.why: tuple[str, str] | None = None
-        self._executor = None
-        self._timebase = timebase
-        self._done = timebase.Event()
-        self._thread = None
-        self.pilot_input_lost = False  # ArduSub's pilot-input failsafe fired: no MANUAL_CONTROL for 3 vehicle s
-
-    def start(self, executor) -> None:
-        self._executor = executor
-        self._thread = self._timebase.Thread(self._bound, "sweep-watchdog")
-        self._thread.start()
-
-    def on_snapshot(self, snapshot) -> None:
-        if self.why is None and self._executor is not None and snapshot.state.value == "holding" \
-                and snapshot.plan_time_s < snapshot.plan_duration_s - 1e-6 and snapshot.reason != "mission complete":
-            self.why = ("held", snapshot.reason or "held before the plan's end")
-            self._executor.stop()
-
-    def on_event(self, event) -> None:
-        if event.kind == "statustext" and event.vehicle == "auv" and "lost manual control" in event.text.lower():
-            self.pilot_input_lost = True
-
-    def _bound(self) -> None:
-        if not self._done.wait(self.bound_s) and self.why is None:
-            clock = "virtual" if self._timebase.virtual else "wall"
-            self.why = ("timeout", f"not finished within {self.bound_s:.0f} s of {clock} time")
-            self._executor.stop()
-
-    def finish(self) -> None:
-        self._done.set()
-        if self._thread is not None:
-            self._thread.join(1.0)

@@ -125,11 +125,12 @@ class RunSpec:
         return config | self.world.simulator_config()
 
     def replay_command(self) -> str:
-        """The ``coralguide demo`` command that flies this run again (same plan, current and noise).
+        """The ``coralguide demo`` command that flies this run again (same plan, current and noise,
+        ended as the run was: ``--stop-at-hold``).
         ``--current=`` with the equals sign: a value starting with a minus is not an option."""
         n, e, d = self.current_ned_m_s
         parts = ["coralguide", "demo", self.scenario, "--seed", str(self.seed), "--first", self.first,
-                 f"--current={n:g},{e:g},{d:g}", "--sim-seed", str(self.seed)]
+                 f"--current={n:g},{e:g},{d:g}", "--sim-seed", str(self.seed), "--stop-at-hold"]
         parts += ["--clock", "virtual"] if self.clock == "virtual" else ["--speedup", f"{self.speedup:g}"]
         if self.current_variation is not None:
             parts += ["--current-variation", f"{self.current_variation[0]:g},{self.current_variation[1]:g}"]

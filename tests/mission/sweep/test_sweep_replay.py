@@ -1,0 +1,58 @@
+"""A sweep's row replays exactly: its ``coralguide demo`` command flies the run again, byte for byte.
+
+A run of the sea world that its fault held (bop, seed 13: the ROV's pack at 12 % half-way
+through the plan), flown by ``coralguide evaluate --fly`` and then by the row's replay command,
+both in virtual time through the composition root: every MAVLink frame and mission state in
+the two run logs is the same, at the same log time, and ``coralguide analyze`` of the two
+gives the same figures (the events name the plan by its file, which differs)."""
+
+from __future__ import annotations
+
+import hashlib
+import shlex
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from coralguide.cli import main
+from logs.analysis import analyze
+from logs.rundata import load_mcap
+from mission.sweep.table import read_rows
+
+pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
+
+NAMED_BY_FILE = {"/mission/events", "/mission/log", "/plan"}  # they name the plan by its file
+
+
+def _topics(path: Path) -> dict[str, tuple[int, str]]:
+    digests: dict[str, "hashlib._Hash"] = defaultdict(hashlib.sha256)
+    counts: dict[str, int] = defaultdict(int)
+    with path.open("rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            digests[channel.topic].update(message.log_time.to_bytes(8, "little") + message.data)
+            counts[channel.topic] += 1
+    return {topic: (counts[topic], digest.hexdigest()) for topic, digest in digests.items()}
+
+
+def test_the_replay_command_of_a_held_sea_run_flies_the_run_again_byte_for_byte(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    main(["evaluate", "--fly", "--world", "sea", "--runs", "1", "--seed0", "13", "--scenarios", "bop", "--workers", "1",
+          "--keep-logs", "--out", str(out)])
+    (row,) = read_rows(out / "runs.csv")
+    assert row["outcome"] == "held" and row["fault"].startswith("low-battery"), row
+    assert "--stop-at-hold" in row["replay"] and "--fault-at low-battery@" in row["replay"]
+    replayed = tmp_path / "replay.mcap"
+    argv = shlex.split(row["replay"])
+    assert argv[:2] == ["coralguide", "demo"]
+    main(argv[1:] + ["--log", str(replayed)])
+    assert "ended as a sweep's run ends: held (auv battery 12 %" in capsys.readouterr().out
+
+    flown, again = _topics(Path(row["log"])), _topics(replayed)
+    assert set(flown) == set(again)
+    differ = sorted(t for t in flown if flown[t] != again[t])
+    assert set(differ) <= NAMED_BY_FILE, f"the replay differs in {differ}"
+    assert sum(n for t, (n, _) in flown.items() if t.startswith("/mavlink/")) > 10_000
+    summary = lambda p: {k: v for k, v in analyze(load_mcap(p)).summary.items() if k != "file"}  # noqa: E731
+    assert summary(Path(row["log"])) == summary(replayed)
