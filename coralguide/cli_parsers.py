@@ -1,6 +1,6 @@
-"""Option values that several commands share, parsed once: ``--current`` (``sitl``, ``demo``)
-and ``--current-variation`` (``sitl``, ``demo``, ``evaluate --fly``), and ``--uncertainty``
-(``plan``).
+"""Options that several commands share, defined and parsed once: ``--current`` (``sitl``, ``demo``)
+and ``--current-variation`` (``sitl``, ``demo``, ``evaluate --fly``), ``--uncertainty``
+(``plan``), and ``--asv-vehicle`` (``add_asv_vehicle_option``: every command that takes it).
 
 Each returns None when the option was not given and raises ``ValueError`` naming the option
 and the fix otherwise. Pure: no imports beyond the standard library, so that building the
@@ -8,6 +8,10 @@ command line stays light.
 """
 
 from __future__ import annotations
+
+import argparse
+
+from coralguide.platforms import ASV_PLATFORMS
 
 MAX_CURRENT_M_S = 5.0  # per axis: beyond any site the vehicles can work
 MAX_VARIATION_STD_M_S = 2.0
@@ -75,3 +79,10 @@ def parse_uncertainty(text: str | None) -> dict[str, float | str] | None:
             raise ValueError(f"--uncertainty {text!r}: {what}")
         out[_UNCERTAINTY_KEYS[key]] = number
     return out
+
+
+def add_asv_vehicle_option(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--asv-vehicle``: the surface role's platform (one definition for every command that takes it)."""
+    p.add_argument("--asv-vehicle", choices=ASV_PLATFORMS, default=None,
+                   help="the surface vehicle: blueboat (ArduRover, GPS) or bluerov2 (ArduSub held at the surface, as in the paper's "
+                        "tank trials); default: the scenario's (plan, demo) or the plan file's (run, tui)")

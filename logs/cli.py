@@ -1,12 +1,12 @@
-"""``coralguide analyze``: the command behind the subparser that ``coralguide/cli.py``
-registers (arguments: log, --json, --plot DIR, --compare OTHER, --plan, --plan-start,
---asv-sysid, --auv-sysid)."""
+"""``coralguide analyze``: its options (``add_analyze_parser``, which the composition root,
+``coralguide/cli.py``, wires) and the command (``cmd_analyze``)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from typing import Any
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -73,3 +73,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             for path in write_plots(result, directory):
                 print(f"plot written to {path}", file=sys.stderr if args.json else sys.stdout)
     return EXIT_OK
+
+
+def add_analyze_parser(sub: Any) -> None:
+    """Register ``coralguide analyze`` on ``sub`` (argparse subparsers)."""
+    p = sub.add_parser("analyze", help="deviation from the plan, tether, arrival skew and Table I of a run log (.mcap) or telemetry log (.tlog)")
+    p.add_argument("log", help="run log (.mcap from `coralguide run`/`demo`) or MAVLink telemetry log (.tlog, with --plan)")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--plot", metavar="DIR", help="write paths.png, deviation.png and tether.png into DIR")
+    p.add_argument("--compare", metavar="OTHER", help="a second log (.mcap or .tlog) to put side by side")
+    p.add_argument("--plan", metavar="PLAN.json", help="the plan flown: required for a .tlog; for a .mcap it replaces the recorded plan 0")
+    p.add_argument("--plan-start", type=float, metavar="UNIX_S", help="when the plan's clock started, for logs without the executor's state (default: from the motion)")
+    p.add_argument("--asv-sysid", type=int, default=2, help="MAVLink system id of the boat in a .tlog (default 2)")
+    p.add_argument("--auv-sysid", type=int, default=1, help="MAVLink system id of the ROV in a .tlog (default 1)")
+    p.set_defaults(func=cmd_analyze)

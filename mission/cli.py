@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
+from coralguide.cli_parsers import add_asv_vehicle_option
 from coralguide.vehicles import VEHICLES
 
 # Only argparse at import time: `coralguide plan` builds these parsers too and must stay light.
@@ -64,13 +65,6 @@ def _mission_end_options(p: argparse.ArgumentParser) -> None:
                         "disarm both, or release them at once (hold modes, then their own failsafes: said before leaving)")
     p.add_argument("--hold-s", type=float, default=60.0, metavar="S",
                    help="with --yes and --on-done hold: seconds of vehicle time both hold at their goals before release (default 60)")
-
-
-def add_asv_vehicle_option(p: argparse.ArgumentParser) -> None:
-    """``--asv-vehicle``: the surface role's platform (one helper for every command that takes it)."""
-    p.add_argument("--asv-vehicle", choices=("blueboat", "bluerov2"), default=None,
-                   help="the surface vehicle: blueboat (ArduRover, GPS) or bluerov2 (ArduSub held at the surface, as in the paper's "
-                        "tank trials); default: the scenario's (plan, demo) or the plan file's (run, tui)")
 
 
 def _asv_vehicle(args: argparse.Namespace, plan) -> str:

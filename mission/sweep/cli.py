@@ -51,7 +51,7 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--out", metavar="DIR", help="where the table, summary and failing runs' logs go (default runs/sweep-<UTC time>)")
     g.add_argument("--keep-logs", action="store_true", help="keep every run's MCAP log, not only the failing runs'")
     g.add_argument("--resume", action="store_true", help="continue the sweep in --out DIR: fly only the runs not yet in its table")
-    from mission.cli import add_asv_vehicle_option
+    from coralguide.cli_parsers import add_asv_vehicle_option
 
     add_asv_vehicle_option(g)  # type: ignore[arg-type]
 

@@ -185,13 +185,13 @@ def test_usage_errors_exit_2() -> None:
 
 
 def test_plan_loads_neither_the_simulator_nor_mavlink(tmp_path: Path) -> None:
-    # The composition root imports other rooms lazily: planning stays light. (The flight
-    # commands' argument definitions, mission.cli and mission.sweep.cli, are plain argparse
-    # and load nothing else.)
+    # The composition root imports other rooms lazily: planning stays light. (The other rooms'
+    # command definitions, sitl.cli, mission.cli, mission.sweep.cli and logs.cli, are plain
+    # argparse and load nothing else.)
     code = (
         "import sys; from coralguide.cli import main; rc = main(['plan', 'open']); "
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('sitl', 'mission', 'hardware', 'logs', 'pymavlink', 'mavsdk') "
-        "and m not in ('mission', 'mission.cli', 'mission.sweep', 'mission.sweep.cli')); "
+        "and m not in ('sitl', 'sitl.cli', 'mission', 'mission.cli', 'mission.sweep', 'mission.sweep.cli', 'logs', 'logs.cli')); "
         "print(rc, heavy)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path)
