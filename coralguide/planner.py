@@ -97,6 +97,14 @@ class PlannerOptions:
     # Position uncertainty to budget for (coralguide.uncertainty); None: the scenario's
     # [uncertainty] section, if it has one. A zero budget plans as without one.
     uncertainty: UncertaintyBudget | None = None
+    # Where no plan exists with the budget, say what is too tight by how much and the largest k
+    # that plans (``budget_diagnosis``: several more plans, seconds to minutes on a loaded machine).
+    # False: only that none exists, and why the search failed (a replan in flight cannot wait).
+    diagnose_budget: bool = True
+    # Expansions of each vehicle's lattice search before it gives up (``search.search_path``): the
+    # paper scenarios' searches that find a path take at most a few hundred; one that cannot,
+    # with its boat headings and budget margins, may take minutes to exhaust this.
+    max_expansions: int = 200_000
 
 
 @dataclass
@@ -230,6 +238,7 @@ def _search(setup: _Setup, vehicle: str, reach: TetherReach | None, options: Pla
             goal_yaw_rad=task.goal_yaw_rad if vehicle == "asv" else None,
             reach=reach,
             heuristic_weight=options.heuristic_weight,
+            max_expansions=options.max_expansions,
         )
     except SearchFailed as exc:
         raise PlanningError(
@@ -517,7 +526,7 @@ def plan(scenario: Scenario, options: PlannerOptions = PlannerOptions(), stopwat
     try:
         return _plan(scenario, options, leader, stopwatch)
     except PlanningError as exc:
-        if budget is None:
+        if budget is None or not options.diagnose_budget:
             raise
         from coralguide.budget_diagnosis import search_reason
 

@@ -36,6 +36,11 @@ log = logging.getLogger(__name__)
 # The Unix time at virtual second 0: fixed, so that stamps derived from it (run-log times,
 # MAVLink2 signing timestamps) are the same on every run. 2026-01-01T00:00:00Z.
 UNIX_AT_ZERO_S = 1_767_225_600
+# How long [s of the computer's time] one participant may run without waiting before the flight is
+# reported stalled. Long enough for the longest honest computation of a flight on a loaded machine:
+# a replan whose searches all fail tries the boat at eight headings, each search up to its
+# expansion limit (mission.executor.replan.REPLAN_MAX_EXPANSIONS).
+STALL_S = 300.0
 
 
 class VirtualTimeStopped(BaseException):
@@ -66,7 +71,7 @@ class VirtualTimebase:
 
     virtual = True
 
-    def __init__(self, *, start_s: float = 0.0, unix_at_zero_s: int = UNIX_AT_ZERO_S, stall_s: float = 120.0,
+    def __init__(self, *, start_s: float = 0.0, unix_at_zero_s: int = UNIX_AT_ZERO_S, stall_s: float = STALL_S,
                  wrap: Callable[[str, Callable[..., object]], Callable[..., object]] | None = None) -> None:
         """``wrap(name, target)``: what each participant runs instead of its target (a benchmark's
         per-thread profiler, say); None runs the targets as they are."""

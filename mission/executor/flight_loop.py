@@ -50,9 +50,13 @@ class FlightLoop:
                                          roles=self.roles)
             except ApproachError as exc:
                 self._event("failsafe", str(exc), "error")
-                if self._replan_to(str(exc)):
+                # At most max_replans: a replan whose approach is refused again (a boat against a
+                # monopile may not move closer to it, and every new plan starts beyond it) would
+                # replan for ever, while no vehicle second passes.
+                if self.replans < self.options.max_replans and self._replan_to(str(exc)):
                     return REPLAN
-                self._safe_hold(str(exc))
+                tried = f" ({self.replans} replans did not clear it)" if self.replans >= self.options.max_replans else ""
+                self._safe_hold(str(exc) + tried)
                 return HOLD
             self._set_state(MissionState.APPROACH, "to the plan: " + ", ".join(f"{v} {d:.1f} m" for v, d in far.items()))
             outcome = self._fly(approach, approach=True)

@@ -28,6 +28,10 @@ _DEFAULT_RESOLUTION_M = 0.5
 _DEFAULT_TETHER_CLEARANCE_M = 0.1
 _DEFAULT_TURN_RADIUS_M = 1.0
 _START_EXTRA_M = 0.05  # a new start this far beyond the planner's margin, so its first moves are clear
+# A replan runs while the executor waits, the vehicles holding on their own: each search may expand
+# this many nodes (the paper scenarios' searches that succeed take at most ~300; the planner's own
+# limit, 200 000, let one failing search in a sea sweep run for over ten minutes of a loaded CPU).
+REPLAN_MAX_EXPANSIONS = 5_000
 
 
 def _inside(world: World, point: np.ndarray, margin_m: float) -> np.ndarray:
@@ -119,8 +123,10 @@ def replan(data: PlanData, starts: dict[str, np.ndarray], start_yaw_rad: dict[st
     for pivot in (0.0, *_BOAT_PIVOTS_RAD):
         scenario = scenario_from_plan(data, starts, {**start_yaw_rad, "asv": boat_yaw + pivot}, goals, extra_obstacles)
         try:
-            # The flown plan's uncertainty budget holds for its replans too (the vehicles' beliefs are no better).
-            result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle, uncertainty=data.uncertainty))
+            # The flown plan's uncertainty budget holds for its replans too (the vehicles' beliefs are no better);
+            # no diagnosis of a budget that cannot be met: it plans again and again while the executor waits.
+            result = plan(scenario, PlannerOptions(first_vehicle=data.first_vehicle, uncertainty=data.uncertainty, diagnose_budget=False,
+                                                   max_expansions=REPLAN_MAX_EXPANSIONS))
         except PlanningError as exc:
             first_error = first_error or exc
             continue
