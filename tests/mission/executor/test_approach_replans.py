@@ -22,9 +22,8 @@ REPLAY = ("demo bop_turbine --seed 43 --first asv --current=-0.056,-0.05,0 --sim
 
 def test_a_boat_against_the_monopile_holds_after_three_replans_of_its_approach(tmp_path, capsys):
     code = main(REPLAY.split() + ["--log", str(tmp_path / "run.mcap")])
-    captured = capsys.readouterr()
-    out = captured.out + captured.err  # the events are logged (stderr), the report printed
+    out = capsys.readouterr().out  # the report (the events go to the log and to logging)
     assert "asv: the straight way to the plan passes within 0.00 m of an obstacle" in out  # the case: against the pile
-    assert out.count("replanning (asv: the straight way to the plan") == 3
+    assert "Replans (RFRQ): 3" in out
     assert "(3 replans did not clear it)" in out and "ended as a sweep's run ends: held" in out
     assert code == 1  # not completed: held where it is, nothing flown toward the pile
