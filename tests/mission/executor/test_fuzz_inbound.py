@@ -28,7 +28,7 @@ from coralguide.geodesy import GeoPoint, geodetic_to_plan
 from mission.executor.envelope import EnvelopeGuards, EnvelopeOptions
 from mission.executor.estimation import AutopilotEstimator
 from mission.executor.guidance import BoatGuidance, rov_setpoint, stationary_setpoint
-from mission.executor.plan_track import PlanPoint, PlanTrack
+from mission.executor.plan_track import PlanTrack
 from mission.executor.snapshot import vehicle_snapshot
 from mission.executor.vehicle_profile import Role
 
