@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import hashlib
 import os
 import pstats
 import sys
@@ -27,8 +26,6 @@ from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from mcap.reader import make_reader  # noqa: E402
-
 from coralguide.cli import _start_simulator  # noqa: E402
 from coralguide.planfile import parse_plan  # noqa: E402
 from coralguide.planner import PlannerOptions, plan  # noqa: E402
@@ -38,6 +35,7 @@ from mission.executor.options import ExecutorOptions  # noqa: E402
 from mission.flight import fly  # noqa: E402
 from mission.executor.preflight import PreflightOptions  # noqa: E402
 from mission.session import SessionOptions  # noqa: E402
+from tests.support.log_digest import topic_digests  # noqa: E402
 
 
 
@@ -103,16 +101,6 @@ def _fly(data, scenario: str, current, log: Path, wrap=None) -> tuple[float, flo
     return tb.monotonic(), wall
 
 
-def _topics(log: Path) -> dict[str, tuple[int, str]]:
-    digests = defaultdict(hashlib.sha256)
-    counts: dict[str, int] = defaultdict(int)
-    with log.open("rb") as f:
-        for _s, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            digests[channel.topic].update(message.log_time.to_bytes(8, "little") + message.data)
-            counts[channel.topic] += 1
-    return {t: (counts[t], d.hexdigest()) for t, d in digests.items()}
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default="bop")
@@ -132,7 +120,7 @@ def main() -> None:
         for group, cpu in sorted(profiles.cpu_s.items(), key=lambda kv: -kv[1]):
             print(f"  {group:32s} {cpu:6.2f} s  {100 * cpu / total:5.1f} %")
         print(f"  MAVLink packing and parsing (inside pymavlink, all threads): {100 * profiles.encoding_share():.1f} % of the profiled time")
-        a, b = _topics(Path(scratch) / "a.mcap"), _topics(Path(scratch) / "b.mcap")
+        a, b = topic_digests(Path(scratch) / "a.mcap"), topic_digests(Path(scratch) / "b.mcap")
         differ = sorted(t for t in set(a) | set(b) if a.get(t) != b.get(t))
         mavlink = sum(n for t, (n, _) in a.items() if t.count("/") == 3 and t.startswith("/mavlink/"))
         print(f"the two run logs: {len(a)} topics, {mavlink} raw MAVLink frames; "

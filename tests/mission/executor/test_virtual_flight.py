@@ -8,29 +8,14 @@ truth; and by the simulator's own contact counters.
 
 from __future__ import annotations
 
-import hashlib
-from collections import defaultdict
-from pathlib import Path
-
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
 from tests.support.flight_harness import fly_scenario, planned
+from tests.support.log_digest import topic_digests
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 CURRENT = (0.06, 0.1, 0.0)
-
-
-def _topics(log: Path) -> dict[str, tuple[int, str]]:
-    """Per topic: how many messages, and a digest of their log times and bytes in order."""
-    digests: dict[str, hashlib._Hash] = defaultdict(hashlib.sha256)
-    counts: dict[str, int] = defaultdict(int)
-    with log.open("rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            digests[channel.topic].update(message.log_time.to_bytes(8, "little") + message.data)
-            counts[channel.topic] += 1
-    return {t: (counts[t], d.hexdigest()) for t, d in digests.items()}
 
 
 def test_the_same_flight_twice_in_virtual_time_is_the_same_log_byte_for_byte(tmp_path):
@@ -39,7 +24,7 @@ def test_the_same_flight_twice_in_virtual_time_is_the_same_log_byte_for_byte(tmp
     second = fly_scenario("bop", data=data, current=CURRENT, clock="virtual", log_path=tmp_path / "b.mcap")
     assert first.result.completed, first.result.reason
     first.assert_no_contact_in_flight()
-    a, b = _topics(tmp_path / "a.mcap"), _topics(tmp_path / "b.mcap")
+    a, b = topic_digests(tmp_path / "a.mcap"), topic_digests(tmp_path / "b.mcap")
     assert {"/mavlink/auv/rx", "/mavlink/auv/tx", "/mavlink/asv/rx", "/mavlink/asv/tx"} <= set(a)
     assert a["/mavlink/auv/tx"][0] > 100, "setpoints were streamed"
     assert a == b, [t for t in a if a[t] != b.get(t)]

@@ -8,32 +8,20 @@ gives the same figures (the events name the plan by its file, which differs)."""
 
 from __future__ import annotations
 
-import hashlib
 import shlex
-from collections import defaultdict
 from pathlib import Path
 
 import pytest
-from mcap.reader import make_reader
 
 from coralguide.cli import main
 from logs.analysis import analyze
 from logs.rundata import load_mcap
 from mission.sweep.table import read_rows
+from tests.support.log_digest import topic_digests
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.flight]
 
 NAMED_BY_FILE = {"/mission/events", "/mission/log", "/plan"}  # they name the plan by its file
-
-
-def _topics(path: Path) -> dict[str, tuple[int, str]]:
-    digests: dict[str, "hashlib._Hash"] = defaultdict(hashlib.sha256)
-    counts: dict[str, int] = defaultdict(int)
-    with path.open("rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
-            digests[channel.topic].update(message.log_time.to_bytes(8, "little") + message.data)
-            counts[channel.topic] += 1
-    return {topic: (counts[topic], digest.hexdigest()) for topic, digest in digests.items()}
 
 
 def test_the_replay_command_of_a_held_sea_run_flies_the_run_again_byte_for_byte(tmp_path, capsys):
@@ -49,7 +37,7 @@ def test_the_replay_command_of_a_held_sea_run_flies_the_run_again_byte_for_byte(
     main(argv[1:] + ["--log", str(replayed)])
     assert "ended as a sweep's run ends: held (auv battery 12 %" in capsys.readouterr().out
 
-    flown, again = _topics(Path(row["log"])), _topics(replayed)
+    flown, again = topic_digests(Path(row["log"])), topic_digests(replayed)
     assert set(flown) == set(again)
     differ = sorted(t for t in flown if flown[t] != again[t])
     assert set(differ) <= NAMED_BY_FILE, f"the replay differs in {differ}"
