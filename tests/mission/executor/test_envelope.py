@@ -26,13 +26,27 @@ LIMIT = {v: OPTIONS.speed_factor * PLAN.limits[v].max_speed_m_s for v in ("asv",
 TARGETS = ("SET_POSITION_TARGET_LOCAL_NED", "SET_POSITION_TARGET_GLOBAL_INT")
 
 
-@pytest.fixture(scope="module")
-def fleet():
+def _fleet():
     vehicles = memory_vehicles(ORIGIN, rov_offset_ned=(3.0, -2.0, 0.0))
     reports = []
     guards = EnvelopeGuards.install(vehicles.adapters, PLAN, OPTIONS, roles=ROLES, report=lambda v, text, data: reports.append((v, text, data)))
-    yield vehicles, guards, reports
-    vehicles.close()
+    return vehicles, guards, reports
+
+
+@pytest.fixture(scope="module")
+def fleet():
+    built = _fleet()
+    yield built
+    built[0].close()
+
+
+@pytest.fixture
+def fresh_fleet():
+    """A fleet of its own: reports are paced by the wall clock, so refusals of an earlier test
+    less than ``report_period_s`` ago would hold back this test's first report."""
+    built = _fleet()
+    yield built
+    built[0].close()
 
 
 EDGE_M = 0.05  # the wire's resolution (float32 metres, 1e-7 degrees): examples this close to a limit are not judged
@@ -124,8 +138,8 @@ def test_the_plan_itself_is_never_refused(fleet):
     assert {v: guards.guards[v].refusals for v in ("asv", "auv")} == before
 
 
-def test_refusals_are_counted_reported_and_become_a_failsafe_when_they_persist(fleet):
-    vehicles, guards, reports = fleet
+def test_refusals_are_counted_reported_and_become_a_failsafe_when_they_persist(fresh_fleet):
+    vehicles, guards, reports = fresh_fleet
     rov, guard = vehicles.adapters["auv"], guards.guards["auv"]
     vehicles.place("auv", (0.0, 0.0, 2.0))
     assert rov.send_setpoint(Setpoint(np.array([0.5, 0.0, 2.0]), np.zeros(3), 0.0)), "a target next to the ROV goes"
