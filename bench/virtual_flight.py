@@ -1,12 +1,15 @@
 """One mission in virtual time: virtual seconds per wall second, where the CPU goes, and the bytes.
 
-Flies the same plan, current and simulator seed twice in virtual time (``hardware.virtual_time``)
-and prints, for the first: the flight's virtual seconds per wall second; the CPU each thread
+Flies the same plan, current and simulator seed three times in virtual time
+(``hardware.virtual_time``): with its threads on one leased core (``hardware.core_lease``),
+where the scheduler puts them, and with a profiler in every thread. It prints, for the first
+two, the flight's virtual seconds per wall second and the wall time of one thread switch (and
+the pinned flight's speed over the unpinned one's); for the profiled one, the CPU each thread
 took (the simulator; the two link readers; the executor and its helpers; the event bus's
-subscribers, the run log's feed among them) as shares of the whole; and the share of all of it
+subscribers, the run log's feed among them) as shares of the whole, and the share of all of it
 spent packing and parsing MAVLink (the time inside pymavlink's code, by cProfile in every
-thread). Then it compares the two flights' run logs topic by topic (count and a SHA-256
-of every message's log time and bytes): identical, or which topics differ.
+thread). Then it compares the three run logs topic by topic (count and a SHA-256 of every
+message's log time and bytes): identical, or which topics differ.
 
     python bench/virtual_flight.py [--scenario bop] [--first auv] [--current 0.06,0.1,0]
 """
@@ -82,11 +85,13 @@ def _group(name: str) -> str:
     return "executor and helpers"
 
 
-def _fly(data, scenario: str, current, log: Path, wrap=None) -> tuple[float, float]:
-    tb = VirtualTimebase(wrap=wrap)
+def _fly(data, scenario: str, current, log: Path, wrap=None, pin: bool = True) -> tuple[float, float]:
+    tb = VirtualTimebase(wrap=wrap, pin=pin)
+    core = []
     options = ExecutorOptions(preflight=PreflightOptions(auv_registration="origin"), on_done="disarm")
 
     def flight():
+        core.append(tb.core)
         config = {"speedup": 1.0, "current_ned": current, "seed": 0}
         with _start_simulator(scenario, None, config, timebase=tb) as sim:
             session = SessionOptions(asv=sim.endpoints.asv, auv=sim.endpoints.auv, asv_vehicle=data.asv_vehicle)
@@ -97,8 +102,28 @@ def _fly(data, scenario: str, current, log: Path, wrap=None) -> tuple[float, flo
     outcome = tb.run(flight)
     wall = time.monotonic() - started
     print(f"  {outcome.result.state.value}: {outcome.result.reason}; {tb.monotonic():.1f} virtual s in {wall:.2f} wall s "
-          f"= {tb.monotonic() / wall:.1f} virtual s per wall s; {tb.switches} thread switches", flush=True)
+          f"= {tb.monotonic() / wall:.1f} virtual s per wall s; {tb.switches} thread switches; "
+          + (f"its threads on core {core[0]}" if core and core[0] is not None else "not pinned"), flush=True)
     return tb.monotonic(), wall
+
+
+def _switch_us(pin: bool, switches: int = 20_000) -> float:
+    """Wall time of one hand-over between two participants that do nothing else [µs]."""
+    tb = VirtualTimebase(pin=pin)
+
+    def ticker(offset_s: float) -> None:
+        tb.sleep(offset_s)
+        for _ in range(switches // 2):
+            tb.sleep(0.002)  # the other's deadline falls between two of this one's: every wake is a switch
+
+    def main() -> None:
+        a, b = tb.Thread(ticker, "a", args=(0.0,)), tb.Thread(ticker, "b", args=(0.001,))
+        a.start(), b.start()
+        a.join(), b.join()
+
+    started = time.perf_counter()
+    tb.run(main)
+    return 1e6 * (time.perf_counter() - started) / tb.switches
 
 
 def main() -> None:
@@ -110,8 +135,12 @@ def main() -> None:
     current = tuple(float(x) for x in args.current.split(","))
     data = parse_plan(plan(load_scenario(args.scenario), PlannerOptions(first_vehicle=args.first)).plan, args.scenario)
     with tempfile.TemporaryDirectory() as scratch:
-        print(f"{args.scenario}, {args.first.upper()} first, current {current} m/s, plan {data.t_s[-1]:.1f} s; without profiling:")
-        _fly(data, args.scenario, current, Path(scratch) / "a.mcap")
+        print(f"{args.scenario}, {args.first.upper()} first, current {current} m/s, plan {data.t_s[-1]:.1f} s; without profiling, "
+              "its threads on one leased core (hardware.core_lease), then where the scheduler puts them:")
+        _, pinned = _fly(data, args.scenario, current, Path(scratch) / "a.mcap")
+        _, free = _fly(data, args.scenario, current, Path(scratch) / "c.mcap", pin=False)
+        print(f"  pinned to one core: {free / pinned:.2f}x the speed of the unpinned flight; one thread switch "
+              f"{_switch_us(True):.1f} µs pinned, {_switch_us(False):.1f} µs not (two threads that only hand over)")
         print("again (the second log), with a profiler in every thread (slower):")
         profiles = ThreadProfiles()
         _fly(data, args.scenario, current, Path(scratch) / "b.mcap", wrap=profiles.wrap)
@@ -120,10 +149,10 @@ def main() -> None:
         for group, cpu in sorted(profiles.cpu_s.items(), key=lambda kv: -kv[1]):
             print(f"  {group:32s} {cpu:6.2f} s  {100 * cpu / total:5.1f} %")
         print(f"  MAVLink packing and parsing (inside pymavlink, all threads): {100 * profiles.encoding_share():.1f} % of the profiled time")
-        a, b = topic_digests(Path(scratch) / "a.mcap"), topic_digests(Path(scratch) / "b.mcap")
-        differ = sorted(t for t in set(a) | set(b) if a.get(t) != b.get(t))
+        a, b, c = (topic_digests(Path(scratch) / f"{x}.mcap") for x in "abc")
+        differ = sorted(t for t in set(a) | set(b) | set(c) if not a.get(t) == b.get(t) == c.get(t))
         mavlink = sum(n for t, (n, _) in a.items() if t.count("/") == 3 and t.startswith("/mavlink/"))
-        print(f"the two run logs: {len(a)} topics, {mavlink} raw MAVLink frames; "
+        print(f"the three run logs (pinned, unpinned, profiled): {len(a)} topics, {mavlink} raw MAVLink frames; "
               + ("identical, topic by topic (log times and bytes)" if not differ else f"DIFFER in {', '.join(differ)}"))
 
 

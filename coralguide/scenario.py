@@ -399,6 +399,7 @@ def randomized(
     engage_m: float | None = 1.5,
     attempts: int = 20000,
     budget: UncertaintyBudget | None = None,
+    budget_attempts: int = 40,
 ) -> Scenario:
     """The scenario with starts and goals drawn at random, as the paper's evaluation does.
 
@@ -409,7 +410,9 @@ def randomized(
     anywhere), as in the paper's scenarios, which are built around their structure.
     With an uncertainty ``budget``, only draws whose starts and goals hold it
     (``coralguide.budget_diagnosis.end_limits``) are kept; without one (or a zero one) the
-    draws are as they always were.
+    draws are as they always were. After ``budget_attempts`` draws valid but for the budget
+    (the paper's scenarios at sea needed at most 12 of them, over 300 seeds each), the site cannot
+    hold it: ScenarioError saying by how much the closest draw fell short, and where.
     """
     if budget is not None and budget.is_zero:
         budget = None
@@ -454,6 +457,7 @@ def randomized(
     # start would forbid (such draws have no feasible pairing at all).
     reach = tc.max_chord_ratio * tc.length_m - 2.0 * scenario.asv.min_turn_radius_m
     reach = max(reach, 0.5 * tc.length_m)
+    over_budget, closest = 0, None
     for _ in range(attempts):
         first = "asv" if rng.random() < 0.5 else "auv"
         other = "auv" if first == "asv" else "asv"
@@ -480,7 +484,15 @@ def randomized(
         yaw = {v: float(rng.uniform(-np.pi, np.pi)) for v in VEHICLES}
         if budget is not None:
             ends = {v: replace(scenario.task(v), start_ned=tuple(starts[v]), goal_ned=tuple(goals[v])) for v in VEHICLES}
-            if any(e.shortfall_m > 0 for e in end_limits(scenario.with_tasks(ends["asv"], ends["auv"]), tc.max_chord_ratio, budget)):
+            worst = max(end_limits(scenario.with_tasks(ends["asv"], ends["auv"]), tc.max_chord_ratio, budget), key=lambda e: e.shortfall_m)
+            if worst.shortfall_m > 0:
+                over_budget += 1
+                closest = worst if closest is None or worst.shortfall_m < closest.shortfall_m else closest
+                if over_budget >= budget_attempts:
+                    raise ScenarioError(scenario.source, "(seed)", f"no start and goal of seed {seed} hold the uncertainty budget "
+                                        f"({budget.describe()}) in {over_budget} draws valid but for it: the closest fell "
+                                        f"{closest.shortfall_m:.2f} m short ({closest.what}); plan with a smaller budget "
+                                        "(--uncertainty) or in a larger site")
                 continue
         tasks = {
             v: replace(

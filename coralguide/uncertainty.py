@@ -250,18 +250,23 @@ def budget_from_dict(data: Any, source: str, field: str = "uncertainty") -> Unce
 #   gps_sigma_m per axis (realistic 0.7, poor 2.0, rtk 0.01); the white noise (0.1 / 0.3 /
 #   0.005 m) is averaged away by the EKF's 1 s lag; the heading bias does not move a
 #   GPS-aided position. Sigma = gps_sigma_m.
-# - ROV (DvlDeadReckoning): the error of dead reckoning over PRESET_ROV_TRAVEL_M of travel and
-#   PRESET_ROV_DURATION_S: a DVL scale error s and a heading bias h (drawn once) give an error
-#   of D * sqrt(s^2 + h^2) / sqrt(2) per axis; the velocity bias (Ornstein-Uhlenbeck, spread b,
-#   time tau) integrates to a variance 2 b^2 tau^2 (T / tau - 1 + exp(-T / tau)). realistic:
-#   s 0.005, h 1 deg, b 0.002 m/s, tau 60 s -> 0.17 m; poor: s 0.02, h 4 deg, b 0.01 m/s ->
-#   0.71 m; rtk: the realistic ROV -> 0.17 m.
+# - ROV (DvlDeadReckoning): its registration and the error of its dead reckoning since. The
+#   registration: the EKF origin is not exactly where the dead reckoning began, start_sigma_m
+#   per axis (realistic 0.3, the topside GNSS's; poor 1.0; rtk 0.3), drawn once; registering by
+#   UGPS fixes is no better (their global positions carry the same topside GNSS). The dead
+#   reckoning over PRESET_ROV_TRAVEL_M of travel and PRESET_ROV_DURATION_S: a DVL scale error s
+#   and a heading bias h (drawn once) give an error of D * sqrt(s^2 + h^2) / sqrt(2) per axis; the
+#   velocity bias (Ornstein-Uhlenbeck, spread b, time tau) integrates to a variance
+#   2 b^2 tau^2 (T / tau - 1 + exp(-T / tau)). realistic: s 0.005, h 1 deg, b 0.002 m/s,
+#   tau 60 s -> 0.17 m; poor: s 0.02, h 4 deg, b 0.01 m/s -> 0.71 m; rtk: the realistic ROV
+#   -> 0.17 m. Together (in quadrature): realistic 0.34 m, poor 1.23 m, rtk 0.34 m.
 # - depth: measured by pressure, without model error (the module's docstring): 0.
 _ROV_MODELS = {  # (scale_sigma, heading_sigma_deg, bias_sigma_m_s, bias_tau_s)
     "realistic": (0.005, 1.0, 0.002, 60.0),
     "poor": (0.02, 4.0, 0.01, 60.0),
     "rtk": (0.005, 1.0, 0.002, 60.0),
 }
+_ROV_REGISTRATION_SIGMA_M = {"realistic": 0.3, "poor": 1.0, "rtk": 0.3}  # DvlDeadReckoning.start_sigma_m
 _BOAT_GPS_SIGMA_M = {"realistic": 0.7, "poor": 2.0, "rtk": 0.01}
 
 
@@ -279,15 +284,16 @@ PRESETS = ("off", *_ROV_MODELS)
 
 
 def preset_sigmas_m(name: str, rov_travel_m: float = PRESET_ROV_TRAVEL_M, rov_duration_s: float = PRESET_ROV_DURATION_S) -> tuple[float, float]:
-    """(boat, ROV) horizontal 1-sigma per axis [m] of an estimation preset, the ROV's after
-    ``rov_travel_m`` in ``rov_duration_s``, rounded to the centimetre; ValueError naming the
-    choices for an unknown preset."""
+    """(boat, ROV) horizontal 1-sigma per axis [m] of an estimation preset, the ROV's its
+    registration and its dead reckoning after ``rov_travel_m`` in ``rov_duration_s`` together,
+    rounded to the centimetre; ValueError naming the choices for an unknown preset."""
     key = str(name).strip().lower()
     if key not in PRESETS:
         raise ValueError(f"estimation preset {name!r}: choose one of {', '.join(PRESETS)}")
     if key == "off":
         return 0.0, 0.0
-    return _BOAT_GPS_SIGMA_M[key], round(rov_dead_reckoning_sigma_m(*_ROV_MODELS[key], travel_m=rov_travel_m, duration_s=rov_duration_s), 2)
+    drift = rov_dead_reckoning_sigma_m(*_ROV_MODELS[key], travel_m=rov_travel_m, duration_s=rov_duration_s)
+    return _BOAT_GPS_SIGMA_M[key], round(math.hypot(_ROV_REGISTRATION_SIGMA_M[key], drift), 2)
 
 
 def budget_for_preset(name: str, k: float = DEFAULT_K, *, rov_travel_m: float = PRESET_ROV_TRAVEL_M,

@@ -30,6 +30,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Callable, TypeVar
 
+from hardware.core_lease import CoreLease
+
 T = TypeVar("T")
 log = logging.getLogger(__name__)
 
@@ -72,10 +74,15 @@ class VirtualTimebase:
     virtual = True
 
     def __init__(self, *, start_s: float = 0.0, unix_at_zero_s: int = UNIX_AT_ZERO_S, stall_s: float = STALL_S,
-                 wrap: Callable[[str, Callable[..., object]], Callable[..., object]] | None = None) -> None:
+                 wrap: Callable[[str, Callable[..., object]], Callable[..., object]] | None = None, pin: bool = True,
+                 core_lease: CoreLease | None = None) -> None:
         """``wrap(name, target)``: what each participant runs instead of its target (a benchmark's
-        per-thread profiler, say); None runs the targets as they are."""
+        per-thread profiler, say); None runs the targets as they are. ``pin``: keep the participants
+        on one leased core while the flight runs (``hardware.core_lease``: their hand-overs are
+        cheaper there; the order, and so the bytes, are the same either way); ``core_lease``: the
+        lease to take (one on the machine's shared folder by default)."""
         self._wrap = wrap
+        self._lease = (core_lease or CoreLease()) if pin else None
         self._now = float(start_s)
         self._unix_at_zero_ns = int(unix_at_zero_s) * 1_000_000_000
         self.stall_s = stall_s
@@ -128,6 +135,20 @@ class VirtualTimebase:
         in their next wait) and return what ``main`` returned, or raise what it raised."""
         if self._started:
             raise RuntimeError("a VirtualTimebase runs one flight; make a new one for the next")
+        if self._lease is not None:
+            self._lease.acquire()
+        try:
+            return self._run(main)
+        finally:
+            if self._lease is not None:
+                self._lease.release()
+
+    @property
+    def core(self) -> int | None:
+        """The core this flight's threads are kept on while it runs; None: not pinned."""
+        return None if self._lease is None else self._lease.core
+
+    def _run(self, main: Callable[[], T]) -> T:
         thread = _VirtualThread(self, main, "virtual-main", (), main_thread=True)
         with self._mutex:
             self._started = True
@@ -281,6 +302,8 @@ class _VirtualThread:
         tb, task = self._timebase, self.task
         tb._local.task = task
         task.resume.acquire()
+        if tb._lease is not None:
+            tb._lease.pin_this_thread()  # first resumed: run() holds its lease by now
         try:
             if task.reason != "stopped":
                 task.result = target(*args)

@@ -16,7 +16,12 @@ is wrong. SIM_STATE and SIMSTATE keep the truth.
   coasts on the IMU, its velocity error growing with an accelerometer bias drawn per
   loss; after ``dead_reckon_s`` it stops aiding and holds its last position while the
   vehicle drifts, so the error grows with all of the true motion. The error stays
-  when the DVL comes back: dead reckoning never recovers an absolute position.
+  when the DVL comes back: dead reckoning never recovers an absolute position. It also never
+  knew one: the dead reckoning starts off by a registration error drawn once (``start_sigma_m``
+  per horizontal axis: the EKF origin an operator sets from the topside's GNSS at the launch
+  point is not exactly where the ROV's dead reckoning began). Registering the ROV by its start,
+  a plan position or UGPS fixes absorbs it; trusting its EKF origin (``--auv-registration
+  origin``) flies with it.
 - ``GpsFollowing`` (the BlueBoat): the EKF follows its GPS (first-order, ``ekf_tau_s``),
   whose error is the GPS receiver's own slowly varying (Gauss-Markov) error, so
   GPS_RAW_INT and GLOBAL_POSITION_INT agree as they do at sea; plus a heading bias.
@@ -54,6 +59,8 @@ class DvlDeadReckoning:
     ``heading_sigma_deg``: standard deviation of the heading bias, drawn once.
     ``bias_sigma_m_s`` / ``bias_tau_s``: spread and correlation time of the velocity bias.
     ``coast_accel_sigma_m_s2``: accelerometer bias while coasting, drawn per loss of the DVL.
+    ``start_sigma_m``: the registration error of its EKF origin per horizontal axis, drawn once
+    (a topside GNSS of 0.3 m, as the UGPS topside's ``master_gps_sigma_m`` in ``sitl.ugps_model``).
     """
 
     scale_sigma: float = 0.005
@@ -61,6 +68,7 @@ class DvlDeadReckoning:
     bias_sigma_m_s: float = 0.002
     bias_tau_s: float = 60.0
     coast_accel_sigma_m_s2: float = 0.005
+    start_sigma_m: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -112,7 +120,8 @@ PRESETS: dict[str, EstimationErrorConfig] = {
     "off": EstimationErrorConfig(),
     "realistic": EstimationErrorConfig(rov=DvlDeadReckoning(), boat=GpsFollowing()),
     "poor": EstimationErrorConfig(
-        rov=DvlDeadReckoning(scale_sigma=0.02, heading_sigma_deg=4.0, bias_sigma_m_s=0.01, coast_accel_sigma_m_s2=0.02),
+        rov=DvlDeadReckoning(scale_sigma=0.02, heading_sigma_deg=4.0, bias_sigma_m_s=0.01, coast_accel_sigma_m_s2=0.02,
+                             start_sigma_m=1.0),
         boat=GpsFollowing(gps_sigma_m=2.0, gps_tau_s=300.0, gps_white_m=0.3, heading_sigma_deg=4.0, coast_accel_sigma_m_s2=0.05),
     ),
     # RTK fixed: ~1 cm + 1 ppm horizontal (u-blox ZED-F9P class); the EKF follows it (ekf_tau_s as realistic)
@@ -281,6 +290,9 @@ class DvlDeadReckoningEstimate(_DriftingEstimate):
         c, s = math.cos(self.yaw_error_rad), math.sin(self.yaw_error_rad)
         k = 1.0 + self.scale_error
         self._m = (k * c - 1.0, -k * s, k * s, k * c - 1.0)  # (1 + s) R(h) - I
+        # From a stream of its own, so that the other draws stay those of the same seed.
+        self._err = [model.start_sigma_m * float(x) for x in rng.spawn(1)[0].standard_normal(2)]
+        self.start_error_ned = self.position_error_ned
 
     def _aided(self, dt: float, vn: float, ve: float, truth: Truth, sensors: SensorFrame) -> None:
         m = self.model

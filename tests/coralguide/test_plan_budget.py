@@ -172,3 +172,21 @@ def test_randomized_draws_ends_that_hold_the_budget(name: str) -> None:
         assert randomized(base, seed) == randomized(base, seed, budget=UncertaintyBudget())
         drawn = randomized(base, seed, budget=budget)
         assert all(e.shortfall_m <= 0 for e in end_limits(drawn, 0.95, budget))
+
+
+def test_a_site_too_small_for_the_budget_fails_after_a_few_draws_saying_by_how_much_and_what_to_do() -> None:
+    """The tank at sea (a standalone GPS, k = 2): its cable cannot keep the budget's clearance from
+    the floor at any start and goal. A few draws valid but for the budget say so (40 by default:
+    the paper scenarios' draws needed at most twelve; here 10, to be quick), instead of 20 000
+    draws in half a minute."""
+    from coralguide.scenario import ScenarioError, randomized
+
+    budget, tank = budget_for_preset("realistic"), load_scenario("tank")
+    with pytest.raises(ScenarioError) as failed:
+        randomized(tank, 0, budget=budget, budget_attempts=10)
+    text = str(failed.value)
+    assert re.search(r"no start and goal of seed 0 hold the uncertainty budget \(asv 0\.70 m, auv 0\.34 m .*\) in 10 draws "
+                     r"valid but for it: the closest fell \d+\.\d\d m short \(.+\); plan with a smaller budget \(--uncertainty\)", text), text
+    shortfall = float(re.search(r"fell (\d+\.\d\d) m short", text).group(1))
+    assert shortfall > 0
+    assert randomized(tank, 0, budget=UncertaintyBudget()) == randomized(tank, 0), "a zero budget draws as none"

@@ -3,6 +3,8 @@ tether constraint with a budget against a brute-force reading."""
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import replace
 
 import numpy as np
@@ -74,7 +76,13 @@ def test_margins(s_asv, s_auv, s_down, k) -> None:
 def test_presets_follow_the_simulator_models() -> None:
     assert preset_sigmas_m("off") == (0.0, 0.0) and budget_for_preset("off").is_zero
     boat, rov = preset_sigmas_m("realistic")
-    assert boat == 0.7 and 0.1 < rov < 0.3  # GPS 0.7 m; DVL dead reckoning over 12 m, 40 s
+    assert boat == 0.7 and 0.3 < rov < 0.4  # GPS 0.7 m; registration 0.3 m and DVL dead reckoning over 12 m, 40 s
+    from sitl.mavlink.estimator import PRESETS as SIMULATED  # the figures copied from the simulator's models
+
+    for name in ("realistic", "poor", "rtk"):
+        m = SIMULATED[name].rov
+        drift = rov_dead_reckoning_sigma_m(m.scale_sigma, m.heading_sigma_deg, m.bias_sigma_m_s, m.bias_tau_s)
+        assert preset_sigmas_m(name) == (SIMULATED[name].boat.gps_sigma_m, round(math.hypot(m.start_sigma_m, drift), 2)), name
     assert preset_sigmas_m("poor")[0] > boat and preset_sigmas_m("poor")[1] > rov
     assert preset_sigmas_m("rtk") == (0.01, rov)
     assert budget_for_preset("realistic", rov_travel_m=40.0).auv_sigma_h_m > rov

@@ -90,20 +90,26 @@ def test_rov_dead_reckoning_error_grows_with_the_distance_flown_as_the_model_say
     with SteppedSim("open", fast_boot=True, estimation_error="realistic", seed=8) as sim:
         estimator = sim.runner.autopilots["auv"].estimator
         _ready_rov(sim)
+        armed_s = sim.received["auv"][-1][0]
         start = _true_ned(sim, sim.last("auv", "SIM_STATE"))
         target = (-1.0, 1.0, 3.0)  # 6 m east of the start, as the ROV believes
         _fly_local(sim, target, 25.0)
         local = sim.last("auv", "LOCAL_POSITION_NED")
         assert math.dist((local.x, local.y, local.z), target) < 0.15  # it arrives where it believes the target is
-        _, believed, true = _paired(sim, "auv")[-1]
-        error = (believed - true)[:2]
+        pairs = _paired(sim, "auv", since_s=armed_s)  # its origin set: a global position to compare
+        _, believed0, true0 = pairs[0]
+        start_error = estimator.start_error_ned[:2]
+        assert np.linalg.norm(start_error) > 0.05, "seed 8 draws a registration error large enough to see"
+        assert (believed0 - true0)[:2] == pytest.approx(start_error, abs=0.01), "the dead reckoning starts off by it"
+        _, believed, true = pairs[-1]
+        grown = (believed - true)[:2] - start_error
         s, h = estimator.scale_error, estimator.yaw_error_rad
         m = (1.0 + s) * np.array([[math.cos(h), -math.sin(h)], [math.sin(h), math.cos(h)]]) - np.eye(2)
         predicted = m @ (true - start)[:2]
         assert np.linalg.norm(predicted) > 0.05, "seed 8 draws a scale/heading error large enough to see"
-        assert error == pytest.approx(predicted, abs=0.05)  # plus the slowly wandering velocity bias
+        assert grown == pytest.approx(predicted, abs=0.05)  # plus the slowly wandering velocity bias
         distance = float(np.linalg.norm((true - start)[:2]))
-        assert 0.001 < np.linalg.norm(error) / distance < 0.05
+        assert 0.001 < np.linalg.norm(grown) / distance < 0.05
         # The heading bias is in the attitude the autopilot reports; SIM_STATE has the truth.
         att, state = sim.last("auv", "ATTITUDE"), sim.last("auv", "SIM_STATE")
         assert math.remainder(att.yaw - state.yaw - h, 2 * math.pi) == pytest.approx(0.0, abs=0.01)
@@ -161,3 +167,24 @@ def test_rtk_boat_reports_float_then_fixed_and_centimetres() -> None:
         pairs = _paired(sim, "asv", since_s=switch + 10.0)
         errors = np.array([np.linalg.norm((b - t)[:2]) for _, b, t in pairs])
         assert len(errors) > 50 and errors.max() < 0.1, errors.max()  # centimetres, not the realistic metre
+
+
+@pytest.mark.parametrize("preset, sigma", [("realistic", 0.3), ("poor", 1.0), ("rtk", 0.3)])
+def test_the_rovs_dead_reckoning_starts_off_by_its_presets_registration_error_and_nothing_else_moves(preset, sigma) -> None:
+    """The EKF origin an operator sets is not exactly where the ROV's dead reckoning began: each
+    seed draws that error per horizontal axis with the preset's 1-sigma, from a stream of its
+    own, so the DVL's scale and heading errors of a seed are those drawn without it."""
+    from dataclasses import replace
+
+    from sitl.mavlink.estimator import DvlDeadReckoningEstimate
+
+    model = EstimationErrorConfig.preset(preset).rov
+    assert model.start_sigma_m == sigma
+    draws = np.array([DvlDeadReckoningEstimate(model, np.random.default_rng(seed)).start_error_ned for seed in range(400)])
+    assert np.all(draws[:, 2] == 0.0), "depth is measured: no start error"
+    assert draws[:, :2].std(axis=0) == pytest.approx([sigma, sigma], rel=0.15)
+    assert np.abs(draws[:, :2].mean(axis=0)).max() < 0.2 * sigma
+    exact = DvlDeadReckoningEstimate(replace(model, start_sigma_m=0.0), np.random.default_rng(7))
+    drawn = DvlDeadReckoningEstimate(model, np.random.default_rng(7))
+    assert np.array_equal(exact.start_error_ned, np.zeros(3))
+    assert (exact.scale_error, exact.yaw_error_rad) == (drawn.scale_error, drawn.yaw_error_rad)
