@@ -41,6 +41,19 @@ def sitl_dir() -> str:
     return folder
 
 
+@pytest.fixture(scope="module")
+def builtin_reference():
+    """The plan flown on the built-in simulator at a speed-up, once per module for each (scenario,
+    speed-up): the two bop tests compare against the same reference flight."""
+    flown = {}
+
+    def reference(scenario: str, data, speedup: float):
+        if (scenario, speedup) not in flown:
+            flown[(scenario, speedup)] = fly_scenario(scenario, data=data, speedup=speedup, stop_on_hold=True)
+        return flown[(scenario, speedup)]
+    return reference
+
+
 def _on_ardupilot(sitl_dir: str, scenario: str, physics: Physics, speedup: float, workdir):
     @contextmanager
     def vehicles():
@@ -54,12 +67,12 @@ def _on_ardupilot(sitl_dir: str, scenario: str, physics: Physics, speedup: float
 # The firmware's own physics runs free at its speed-up (no lockstep): a stall of this process
 # of 1/K of ArduSub's 5 s GCS-heartbeat failsafe disarms it, so that run is at 3x (1.7 s).
 @pytest.mark.parametrize("scenario, physics, speedup", [("tank", Physics.BUILTIN, 3.0), ("bop", Physics.JSON, 5.0)])
-def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, scenario, physics, speedup, tmp_path):
+def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, scenario, physics, speedup, tmp_path, builtin_reference):
     data = planned(scenario)
     real = fly_on(_on_ardupilot(sitl_dir, scenario, physics, speedup, tmp_path), data, timeout_s=300.0, stop_on_hold=True)
     assert real.result.completed, f"{real.result.state}: {real.result.reason}"
     assert real.truth["tether"]["ratio_max"] <= 1.0 or physics is Physics.BUILTIN  # SITL's own physics has no tether
-    reference = fly_scenario(scenario, data=data, speedup=speedup, stop_on_hold=True)
+    reference = builtin_reference(scenario, data, speedup)
     assert reference.result.completed, reference.result.reason
     for vehicle in ("asv", "auv"):
         got = real.truth["deviation"][vehicle]["mean_abs_mm"]
@@ -78,7 +91,7 @@ def test_executor_flies_real_sitl_within_2x_of_the_builtin_simulator(sitl_dir, s
             assert a <= factor * max(b, FLOOR_MM) and b <= factor * max(a, FLOOR_MM), f"{vehicle} {axis}: {a} vs {b} mm"
 
 
-def test_real_sitl_over_one_radio_through_a_router(sitl_dir, tmp_path):
+def test_real_sitl_over_one_radio_through_a_router(sitl_dir, tmp_path, builtin_reference):
     """Real ArduSub and ArduRover behind a router on one TCP port (as the boat's mavlink-router serves
     them), flown over one ``--link``: each vehicle found by its HEARTBEAT's MAV_TYPE, the mission
     completes, and each vehicle's deviation is within the factor of the two-link run's above."""
@@ -104,7 +117,7 @@ def test_real_sitl_over_one_radio_through_a_router(sitl_dir, tmp_path):
     assert radio.truth["tether"]["ratio_max"] <= 1.0
     routed = radio.sim_summary["routed"]
     assert routed["targeted"] > 0 and routed["broadcast"] > 0 and routed["unroutable"] == 0, routed
-    reference = fly_scenario(scenario, data=data, speedup=speedup, stop_on_hold=True)
+    reference = builtin_reference(scenario, data, speedup)
     assert reference.result.completed, reference.result.reason
     for vehicle in ("asv", "auv"):
         got = radio.truth["deviation"][vehicle]["mean_abs_mm"]
