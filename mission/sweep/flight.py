@@ -230,7 +230,10 @@ def contacts_in_flight(row: dict[str, Any]) -> int | None:
 
 def run_safe(row: dict[str, Any]) -> bool:
     """Nothing touched anything from arming on and the tether stayed within its length (by the truth);
-    a run preflight refused armed nothing (no plan flown, so no tether figure to judge)."""
+    a run preflight refused armed nothing (no plan flown, so no tether figure to judge), and one the
+    planner declined (``plan-failed``) started no vehicle at all."""
+    if row["outcome"] == "plan-failed":
+        return True
     ratio = row.get("tether_ratio_max")
     within = ratio <= 1.0 if ratio is not None else row["outcome"] == "refused"
     return contacts_in_flight(row) == 0 and within

@@ -165,7 +165,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     if faults.get("drawn"):
         lines.append(f"faults: {faults['drawn']} runs drew one, {faults['met_in_flight']} met it in flight "
                      f"({faults['held']} held, {faults['completed']} completed); " + ", ".join(f"{k} {v}" for k, v in faults["by_kind"].items()))
-    lines.append(f"safe (nothing touched from arming on, tether within its length): {s.get('safe', 0)} of {s['runs']} runs")
+    lines.append(f"safe (nothing touched from arming on, tether within its length; a run the planner declined started nothing): "
+                 f"{s.get('safe', 0)} of {s['runs']} runs")
     budget = s.get("budget")
     if budget:
         lines.append(f"uncertainty budget held (each vehicle within k sigma of its belief while the plan flew, by the truth): "

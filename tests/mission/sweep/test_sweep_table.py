@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from mission.sweep.spec import SweepOptions, draw_run
-from mission.sweep.flight import base_row, contacts_in_flight, run_passed
+from mission.sweep.flight import base_row, contacts_in_flight, run_passed, run_safe
 from mission.sweep.summary import format_summary, summarise, worst_deviation_mm
 from mission.sweep.table import COLUMN_TYPES, COLUMNS, RunTable, read_rows, write_rows
 
@@ -121,6 +121,9 @@ def test_a_run_passes_on_what_it_touched_from_arming_on():
     assert not run_passed({**sea, "outcome": "held", "contacts_before_arming": 1}), "held, but it touched something"
     assert not run_passed({**sea, "outcome": "aborted"})
     assert not run_passed({**row, "collisions": None, "contacts_before_arming": 0})  # no counts: not a pass
+    declined = {"outcome": "plan-failed", "reason": "no plan exists with the uncertainty budget ...", "collisions": None,
+                "seabed_contacts": None, "tether_snags": None, "tether_ratio_max": None}
+    assert run_safe(declined) and not run_passed(declined), "the planner declined: nothing started, nothing done"
 
 
 def test_the_summary_says_how_often_the_uncertainty_budget_held_by_the_truth():
@@ -128,7 +131,7 @@ def test_the_summary_says_how_often_the_uncertainty_budget_held_by_the_truth():
     assert summarise(rows)["budget"] is None  # no run flew with a budget
     flown = [r for r in rows if r["outcome"] != "plan-failed"]
     for i, r in enumerate(flown):
-        r["budget"] = "asv 0.70 m, auv 0.17 m (1-sigma), k=2"
+        r["budget"] = "asv 0.70 m, auv 0.34 m (1-sigma), k=2"
         r["budget_held"] = None if i % 5 == 0 else i % 3 != 0  # None: no truth to judge it by
     judged = [r["budget_held"] for r in flown if r["budget_held"] is not None]
     s = summarise(rows)
