@@ -4,7 +4,8 @@ a random fault in one run in five), judged by the truth.
 
 What is asserted is what the sea sweep must give its user: every run once, in the world it was
 asked for, each row with the deviation as the vehicles believed it and as it really was, the
-registration it flew with, its budget and whether it held, the fault it met and when; a run is
+registration it flew with (the ROV's EKF origin, off by the simulator's drawn registration
+error), its budget and whether it held, the fault it met and when; a run is
 safe or says what it touched; the summary is the table's. And two of the goals of the issue,
 as far as they hold today: the tether never beyond its length, and contacts from arming on in
 at most one run of the twenty (the goal is none: run 7, bop_turbine, has its boat drift onto a
@@ -52,7 +53,11 @@ def test_twenty_runs_in_the_sea_world(tmp_path, capsys):
         for v in ("asv", "auv"):
             assert r[f"{v}_mean_abs_n_mm"] is not None and r[f"{v}_believed_mean_abs_n_mm"] is not None
             assert r[f"{v}_start_error_n_mm"] is not None
-        assert r["budget"].startswith("asv 0.70 m") and r["budget_held"] in (True, False)
+        assert r["budget"].startswith("asv 0.70 m, auv 0.34 m") and r["budget_held"] in (True, False)
+    # Registered as an operator without a USBL would, by its EKF origin, the ROV starts off by the
+    # simulator's drawn registration error (0.3 m per axis): not the exact start of a kind world.
+    rov_start = sorted(abs(r["auv_start_error_n_mm"]) + abs(r["auv_start_error_e_mm"]) for r in completed)
+    assert rov_start[len(rov_start) // 2] > 100.0, rov_start
     for r in rows:
         if r["fault"]:
             assert r["fault"].split(" ", 1)[0] in {"dvl-bottom-lock-lost", "boat-gps-lost", "rov-link-cut", "boat-link-cut", "leak",
