@@ -5,10 +5,12 @@ vehicles, every step, the final dense check included) over ``--repeats`` runs, f
 CoralGuide and for the baseline in the same run, and their ratio. The figures are
 printed; nothing is asserted (speed targets live here, not in timed tests).
 
-Then the same with each uncertainty budget of ``--budgets`` (``plan --uncertainty`` specs;
-docs/uncertainty.md): its latency and ratio to the same plain A* baseline, and what the
-budget costs against the unbudgeted plan (path length of each vehicle, duration), or, where
-no plan exists with it, the time the planner takes to say so (one run) and what it says.
+Each plan and its baseline run in turn, one of each per repeat, so that on a shared machine the
+two see the same load. Then the same with each uncertainty budget of ``--budgets`` (``plan
+--uncertainty`` specs; docs/uncertainty.md): its latency and ratio to the plain A* baseline
+(again run in turn with it), and what the budget costs against the unbudgeted plan (path length
+of each vehicle, duration), or, where no plan exists with it, the time the planner takes to say
+so (one run) and what it says.
 
     python bench/plan_latency.py [--repeats 5] [--scenarios open bop ...] [--budgets rtk realistic ...]
 """
@@ -49,6 +51,20 @@ def _median_ms(fn, repeats: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
+def _paired_median_ms(fn, baseline, repeats: int) -> tuple[float, float, object]:
+    """The medians of ``fn`` and of ``baseline``, run in turn (one of each per repeat): on a shared
+    machine both then see the same load, so their ratio is the one to read."""
+    times, base, out = [], [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        t1 = time.perf_counter()
+        baseline()
+        base.append((time.perf_counter() - t1) * 1e3)
+        times.append((t1 - t0) * 1e3)
+    return statistics.median(times), statistics.median(base), out
+
+
 def _budget(spec: str) -> UncertaintyBudget:
     fields = parse_uncertainty(spec)
     assert fields is not None
@@ -71,25 +87,26 @@ def main() -> None:
     for name in args.scenarios:
         scenario = load_scenario(name)
         for first in VEHICLES:
-            cg_ms, result = _median_ms(lambda: plan(scenario, PlannerOptions(first_vehicle=first), stopwatch=time.perf_counter), args.repeats)
+            baseline = lambda: plan(scenario, PlannerOptions(first_vehicle=first, baseline=True))  # noqa: E731
+            cg_ms, base_ms, result = _paired_median_ms(lambda: plan(scenario, PlannerOptions(first_vehicle=first), stopwatch=time.perf_counter),
+                                                       baseline, args.repeats)
             check_ms, _ = _median_ms(lambda: check_plan(result.data), args.repeats)
-            base_ms, _ = _median_ms(lambda: plan(scenario, PlannerOptions(first_vehicle=first, baseline=True)), args.repeats)
             steps = " ".join(f"{k}={result.metrics[k] * 1e3:.0f}" for k in ("CASV", "CAUV", "CTRAJ"))
             if name in PAPER:
                 worst = max(worst, cg_ms)
                 worst_ratio["(none)"] = max(worst_ratio["(none)"], cg_ms / base_ms)
             print(f"{name:<12} {first:<5} {cg_ms:13.1f} {check_ms:9.1f} {base_ms:11.1f} {cg_ms / base_ms:6.2f}  {steps}", flush=True)
-            rows.append((name, first, scenario, result, base_ms))
+            rows.append((name, first, scenario, result, base_ms, baseline))
     print(f"worst paper scenario: {worst:.1f} ms (target <= {TARGET_MS:.0f} ms)")
     if not budgets:
         return
     print()
-    print("with an uncertainty budget (ratio: to the plain A* baseline above; cost: against the unbudgeted plan)")
+    print("with an uncertainty budget (ratio: to the plain A* baseline, run in turn with it; cost: against the unbudgeted plan)")
     print(f"{'budget':<16} {'scenario':<12} {'first':<5} {'budgeted ms':>11} {'ratio':>6}  {'dLASV m':>8} {'dLAUV m':>8} {'dDUR s':>7}  margins left (m)")
     failed: dict[str, list[str]] = {}
     for budget, spec in zip(budgets, args.budgets):
         worst_ratio[spec] = 0.0
-        for name, first, scenario, plain, base_ms in rows:
+        for name, first, scenario, plain, base_ms, baseline in rows:
             options = PlannerOptions(first_vehicle=first, uncertainty=budget)
             t0 = time.perf_counter()
             try:
@@ -99,7 +116,7 @@ def main() -> None:
                 failed.setdefault(spec, []).append(f"{name}/{first}")
                 print(f"{spec:<16} {name:<12} {first:<5} {ms:11.1f} {'-':>6}  no plan ({ms / base_ms:.1f}x to say so): {exc.reason[:150]}", flush=True)
                 continue
-            ms, result = _median_ms(lambda: plan(scenario, options, stopwatch=time.perf_counter), args.repeats)
+            ms, base_ms, result = _paired_median_ms(lambda: plan(scenario, options, stopwatch=time.perf_counter), baseline, args.repeats)
             m, p = result.metrics, plain.metrics
             b = result.report.budget
             assert b is not None
