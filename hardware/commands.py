@@ -6,8 +6,11 @@ arrive interleaved with newer ones, so each ACK is matched to the oldest outstan
 command *of the same id* that it answers. A command with no answer is re-sent (with
 ``confirmation`` counting up, as the MAVLink spec asks) up to ``retries`` times, then
 it ends as ``timed_out``. Results are pymavlink's MAV_RESULT values. On a link that loses
-packets the command is tried as often as it takes to get through with 99.9 % odds at the loss
-measured so far (``attempts_for_loss``: 7 tries at 20 % each way), never fewer than asked.
+packets the command is tried as often as it takes to get through with 99.999 % odds at the
+loss measured so far (``attempts_for_loss``: 5 tries at 5 % each way, 8 at 20 %), never fewer
+than asked. A mission sends tens of commands and a sweep flies hundreds of missions: at 99.9 %
+the sea sweep's 5 % lossy link left 3 of some 650 missions with an arm or a mode change
+unanswered (refused before anything moved); at 99.999 % one in 100 000 commands.
 
 ``send`` returns a ``PendingCommand`` at once (usable from the link's own thread, e.g.
 in a reconnect hook, with ``add_done_callback``); ``run`` waits for the outcome and must
@@ -31,7 +34,7 @@ RESULT_NAMES = {value: entry.name.removeprefix("MAV_RESULT_") for value, entry i
 MAX_ATTEMPTS = 8
 
 
-def attempts_for_loss(loss: float, *, odds: float = 0.999) -> int:
+def attempts_for_loss(loss: float, *, odds: float = 0.99999) -> int:
     """Tries a command needs to be answered with ``odds`` when a fraction ``loss`` of the packets is lost
     each way (the command and its ACK both have to get through), at most ``MAX_ATTEMPTS``."""
     through = (1.0 - min(max(loss, 0.0), 0.95)) ** 2

@@ -99,7 +99,7 @@ def test_a_forged_packet_with_a_late_timestamp_does_not_lock_out_the_vehicle():
     assert kinds == ["HEARTBEAT", "BAD_DATA", "BAD_DATA"], "pymavlink alone is locked out by one forged packet"
 
 
-@pytest.mark.parametrize("loss, attempts", [(0.0, 1), (0.01, 2), (0.2, 7), (0.5, 8)])
+@pytest.mark.parametrize("loss, attempts", [(0.0, 1), (0.01, 3), (0.05, 5), (0.2, 8), (0.5, 8)])
 def test_a_command_is_tried_as_often_as_the_loss_needs(loss, attempts):
     assert attempts_for_loss(loss) == attempts
 
